@@ -1,0 +1,34 @@
+# pdo-fmu: the two set-up commands are `make demo` and `make test`.
+# Each creates .venv (python3 -m venv) if missing and installs the package with
+# its extras from pyproject.toml before running.
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test bench lint clean venv
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/pdo-fmu demo --out out
+
+test: $(STAMP)
+	$(BIN)/ruff check pdo_fmu tests bench fmu_src
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/python bench/run_bench.py --out bench/results.json
+
+lint: $(STAMP)
+	$(BIN)/ruff check pdo_fmu tests bench fmu_src
+
+clean:
+	rm -rf $(VENV) out build *.egg-info .pytest_cache .hypothesis

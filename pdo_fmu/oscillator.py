@@ -1,0 +1,170 @@
+"""Exact motion of one damped modal oscillator between pulses, eq. (6).
+
+Each mode obeys ẍ + γẋ + ω₀²x = Fᵢ(τ) with ω₀ = Ωᵢ² (eq. (6)); between the
+sampling instants Fᵢ = 0 and the motion is the free solution, here in closed
+form for any step h. A pulse ``Fᵢ = ψᵢ(ξa) J δ(τ − τₙ)`` is a jump of the
+velocity by ψᵢ(ξa)·J (the kick).
+
+With a = γ/2 and the damping ratio ρ = γ/(2ω₀) the free solution is
+
+    x(h) = (c + a s) x₀ + s ẋ₀,     ẋ(h) = −ω₀² s x₀ + (c − a s) ẋ₀,
+
+where, with w = ω₀√|1 − ρ²|,
+
+    ρ < 1 (under-damped):  c = e^{−ah} cos wh,   s = e^{−ah} sin(wh)/w
+    ρ = 1 (critical):      c = e^{−ah},          s = e^{−ah} h
+    ρ > 1 (over-damped):   c = e^{−ah} cosh wh,  s = e^{−ah} sinh(wh)/w
+
+(the over-damped case is evaluated as ½e^{−(a−w)h}(1 ± e^{−2wh}), which neither
+overflows nor cancels). All three regimes are handled exactly here; the PDO map
+of eq. (13) needs ρ < 1, and :class:`pdo_fmu.params.PDOParams` refuses ρ ≥ 1.
+
+All functions broadcast over numpy arrays (one element per mode).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "free_response_coefficients",
+    "propagate",
+    "kick",
+    "to_map_coordinates",
+    "from_map_coordinates",
+    "modal_energy",
+]
+
+Array = NDArray[np.float64]
+
+
+def free_response_coefficients(
+    h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike
+) -> tuple[Array, Array, Array, Array]:
+    """Transition matrix Φ(h) of the free oscillator, (x, ẋ)(h) = Φ(h)·(x, ẋ)(0).
+
+    Parameters
+    ----------
+    h : array_like
+        Step length (dimensionless time τ of eq. (3)), h ≥ 0.
+    omega0 : array_like
+        Undamped angular frequency ω₀ = Ωᵢ² > 0 of each mode.
+    gamma : array_like
+        Dimensionless damping γ ≥ 0 of eq. (1).
+
+    Returns
+    -------
+    phi11, phi12, phi21, phi22 : ndarray
+        Entries of Φ(h), broadcast over the inputs.
+    """
+    h = np.asarray(h, dtype=float)
+    w0 = np.asarray(omega0, dtype=float)
+    a = 0.5 * np.asarray(gamma, dtype=float)
+    h, w0, a = np.broadcast_arrays(h, w0, a)
+    disc = (w0 - a) * (w0 + a)  # ω_d² = ω₀²(1 − ρ²), exact 0 at ρ = 1
+    decay = np.exp(-a * h)
+    c = np.empty_like(disc)
+    s = np.empty_like(disc)
+    under = disc > 0.0
+    over = disc < 0.0
+    crit = ~(under | over)
+    if np.any(under):
+        w = np.sqrt(disc[under])
+        c[under] = decay[under] * np.cos(w * h[under])
+        s[under] = decay[under] * np.sin(w * h[under]) / w
+    if np.any(crit):
+        c[crit] = decay[crit]
+        s[crit] = decay[crit] * h[crit]
+    if np.any(over):
+        w = np.sqrt(-disc[over])
+        ho = h[over]
+        slow = 0.5 * np.exp(-(a[over] - w) * ho)  # a > w, so this decays
+        fast = np.exp(-2.0 * w * ho)
+        c[over] = slow * (1.0 + fast)
+        s[over] = slow * -np.expm1(-2.0 * w * ho) / w
+    return c + a * s, s, -(w0 * w0) * s, c - a * s
+
+
+def propagate(
+    x: ArrayLike, xdot: ArrayLike, h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike
+) -> tuple[Array, Array]:
+    """Free motion of eq. (6) over a step h, exactly.
+
+    Parameters
+    ----------
+    x, xdot : array_like
+        Modal position xᵢ and velocity dxᵢ/dτ at the start of the step.
+    h : array_like
+        Step length in τ (h ≥ 0; any size, the solution is exact).
+    omega0 : array_like
+        ω₀ = Ωᵢ² per mode.
+    gamma : array_like
+        Damping γ of eq. (1).
+
+    Returns
+    -------
+    x, xdot : ndarray
+        State at the end of the step.
+    """
+    p11, p12, p21, p22 = free_response_coefficients(h, omega0, gamma)
+    x = np.asarray(x, dtype=float)
+    xdot = np.asarray(xdot, dtype=float)
+    return p11 * x + p12 * xdot, p21 * x + p22 * xdot
+
+
+def kick(xdot: ArrayLike, psi_a: ArrayLike, impulse: float) -> Array:
+    """Velocity jump of a delta pulse: ẋᵢ⁺ = ẋᵢ⁻ + ψᵢ(ξa)·J (eqs. (7)–(8)).
+
+    ``impulse`` is J = −σ F₀ b (eq. (8)), ``psi_a`` the mode shapes at the
+    actuation point.
+    """
+    return np.asarray(xdot, dtype=float) + np.asarray(psi_a, dtype=float) * impulse
+
+
+def _damped_frequency(omega0: Array, gamma: Array) -> Array:
+    a = 0.5 * gamma
+    disc = (omega0 - a) * (omega0 + a)
+    if np.any(disc <= 0.0):
+        raise ValueError(
+            "map coordinates need an under-damped mode: allowed rho = gamma/(2*Omega_i^2) < 1"
+        )
+    return np.sqrt(disc)
+
+
+def to_map_coordinates(
+    x: ArrayLike, xdot: ArrayLike, omega0: ArrayLike, gamma: ArrayLike
+) -> tuple[Array, Array]:
+    """(x, ẋ) → (x, v) with v = −(ρx + ẋ/Ω²)/√(1−ρ²) of eq. (13).
+
+    Equivalently v = −(a x + ẋ)/ω_d with a = γ/2 and ω_d = Ω²√(1−ρ²); in (x, v)
+    the free motion over Ts is the rotation by 2πf with contraction α of eq. (13).
+    """
+    w0 = np.asarray(omega0, dtype=float)
+    g = np.asarray(gamma, dtype=float)
+    wd = _damped_frequency(w0, g)
+    x = np.asarray(x, dtype=float)
+    return x, -(0.5 * g * x + np.asarray(xdot, dtype=float)) / wd
+
+
+def from_map_coordinates(
+    x: ArrayLike, v: ArrayLike, omega0: ArrayLike, gamma: ArrayLike
+) -> tuple[Array, Array]:
+    """(x, v) → (x, ẋ), the inverse of :func:`to_map_coordinates`: ẋ = −a x − ω_d v."""
+    w0 = np.asarray(omega0, dtype=float)
+    g = np.asarray(gamma, dtype=float)
+    wd = _damped_frequency(w0, g)
+    x = np.asarray(x, dtype=float)
+    return x, -0.5 * g * x - wd * np.asarray(v, dtype=float)
+
+
+def modal_energy(x: ArrayLike, xdot: ArrayLike, omega0: ArrayLike) -> Array:
+    """Mechanical energy of each mode, Eᵢ = ½ẋᵢ² + ½ω₀ᵢ²xᵢ² (unit modal mass, ∫ψᵢ² = 1).
+
+    The beam's energy is the sum over modes (the modes are orthogonal in both
+    the kinetic and the strain energy).
+    """
+    x = np.asarray(x, dtype=float)
+    xdot = np.asarray(xdot, dtype=float)
+    w0 = np.asarray(omega0, dtype=float)
+    return 0.5 * xdot * xdot + 0.5 * (w0 * x) ** 2

@@ -1,0 +1,268 @@
+"""Validated parameters of the PDO loop and the derived map constants, eq. (14).
+
+Conventions (DESIGN.md §1): dimensionless time τ of eq. (3); the sample ratio
+of mode i is fᵢ = ω_d,ᵢ Ts / (2π) with ω_d,ᵢ = Ωᵢ²√(1 − ρᵢ²); given f₁ the
+sampling period is Ts = 2π f₁ / ω_d,₁. Then the contraction of eq. (14) is
+exactly αᵢ = exp(−γ Ts / 2) for every mode. The paper's "Ts = 1/fs" makes
+eq. (14) consistent only if fs is the *angular* sampling frequency 2π/Ts.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .modes import MAX_MODES, cantilever_roots, mode_shapes
+from .oscillator import to_map_coordinates
+from .validation import check_choice, check_int, check_real, check_real_vector
+
+__all__ = ["PDOParams", "PaperApproximations", "MAX_DELAY", "DEFAULT_F1"]
+
+#: Largest extra loop delay L accepted.
+MAX_DELAY = 1000
+#: Sample ratio of the paper's Fig. 4, used when neither f1 nor Ts is given.
+DEFAULT_F1 = 0.19
+
+Array = NDArray[np.float64]
+
+
+class PaperApproximations(NamedTuple):
+    """The paper's approximate relations of eq. (16), per mode (index 0 = mode 1).
+
+    ``rho`` is exact (ρᵢ = ρ₁/νᵢ²); ``f``, ``zeta`` and ``alpha`` neglect the
+    √(1−ρᵢ²) factors and differ from the exact values by O(ρ₁²).
+    """
+
+    nu: Array  #: νᵢ = Ωᵢ/Ω₁ (eq. (15))
+    rho: Array  #: ρ₁/νᵢ²
+    f: Array  #: νᵢ² f₁
+    zeta: Array  #: μᵢ ζ₁ / νᵢ²
+    alpha: Array  #: α₁ for every mode
+
+
+@dataclass(frozen=True)
+class PDOParams:
+    """One parameter set of the PDO loop (eqs. (8)–(14)), checked on creation.
+
+    Parameters
+    ----------
+    n_modes : int
+        Number of beam modes M, 1 ≤ M ≤ 100.
+    gamma : float
+        Dimensionless damping γ of eq. (3), 0 ≤ γ < 2Ω₁² ≈ 7.032 (every mode
+        under-damped, ρᵢ < 1, which the map of eq. (13) needs).
+    f1 : float, optional
+        Sample ratio of mode 1, f₁ = ω_d,₁Ts/(2π) > 0 (cycles of mode 1 per
+        sample). Give either ``f1`` or ``Ts``; with neither, f₁ = 0.19.
+    Ts : float, optional
+        Sampling period in τ, Ts > 0.
+    L : int
+        Extra loop delay, 0 ≤ L ≤ 1000: the pulse at τₙ uses b₍ₙ₋L₋₁₎ (L + 1
+        samples of delay in total, Fig. 1).
+    sigma : int
+        Loop sign σ = ±1 of eq. (8); the impulse is Jₙ = −σ F₀ b₍ₙ₋L₋₁₎.
+        The default +1 is the sign that sustains the oscillations of the
+        paper's Figs. 4–5 (see README, "Loop sign").
+    F0 : float
+        Pulse strength F₀ > 0 of eq. (8) (impulse per pulse, dimensionless).
+    xi_s, xi_a : float
+        Sensing and actuation points, 0 < ξ ≤ 1 (1 = tip).
+    x0, xdot0 : sequence of float, optional
+        Modal positions and velocities at τ₀, after the (absent) pulse at τ₀.
+        Defaults: x0 = (1e−3, 0, …), xdot0 = 0.
+    b_pre : int
+        The bits b₋L … b₋₁ before the start, −1, 0 or +1 (0 = no pulse);
+        they drive the pulses at τ₁ … τ_L.
+
+    Raises
+    ------
+    ValueError
+        For any invalid value; the message names the parameter, the value and
+        the allowed range.
+
+    Examples
+    --------
+    >>> p = PDOParams(f1=0.19)
+    >>> round(p.Ts, 6), p.f.round(4).tolist()
+    (0.339534, [0.19, 1.1907])
+    """
+
+    n_modes: int = 2
+    gamma: float = 0.005
+    f1: float | None = None
+    Ts: float | None = None
+    L: int = 0
+    sigma: int = 1
+    F0: float = 1e-3
+    xi_s: float = 1.0
+    xi_a: float = 1.0
+    x0: Sequence[float] | None = None
+    xdot0: Sequence[float] | None = None
+    b_pre: int = 0
+    _omega_d1: float = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        m = check_int("n_modes", self.n_modes, 1, MAX_MODES)
+        set_(self, "n_modes", m)
+        omega1_sq = float(cantilever_roots(1)[0] ** 2)
+        set_(self, "gamma", check_real("gamma", self.gamma, 0.0, 2.0 * omega1_sq, hi_open=True))
+        a = 0.5 * self.gamma
+        omega_d1 = math.sqrt((omega1_sq - a) * (omega1_sq + a))
+        set_(self, "_omega_d1", omega_d1)
+        if self.f1 is not None and self.Ts is not None:
+            raise ValueError(
+                f"f1 = {self.f1!r} and Ts = {self.Ts!r} both given: allowed one of them "
+                "(Ts = 2*pi*f1/omega_d1)"
+            )
+        if self.Ts is not None:
+            ts = check_real("Ts", self.Ts, 0.0, 1e6, lo_open=True)
+            set_(self, "Ts", ts)
+            set_(self, "f1", omega_d1 * ts / (2.0 * math.pi))
+        else:
+            f1 = DEFAULT_F1 if self.f1 is None else self.f1
+            f1 = check_real("f1", f1, 0.0, 1e6, lo_open=True)
+            set_(self, "f1", f1)
+            set_(self, "Ts", 2.0 * math.pi * f1 / omega_d1)
+        set_(self, "L", check_int("L", self.L, 0, MAX_DELAY))
+        set_(self, "sigma", check_choice("sigma", self.sigma, (-1, 1)))
+        set_(self, "F0", check_real("F0", self.F0, 0.0, 1e100, lo_open=True))
+        set_(self, "xi_s", check_real("xi_s", self.xi_s, 0.0, 1.0, lo_open=True))
+        set_(self, "xi_a", check_real("xi_a", self.xi_a, 0.0, 1.0, lo_open=True))
+        x0 = (1e-3,) + (0.0,) * (m - 1) if self.x0 is None else self.x0
+        xdot0 = (0.0,) * m if self.xdot0 is None else self.xdot0
+        set_(self, "x0", check_real_vector("x0", _as_sequence("x0", x0), m))
+        set_(self, "xdot0", check_real_vector("xdot0", _as_sequence("xdot0", xdot0), m))
+        set_(self, "b_pre", check_choice("b_pre", self.b_pre, (-1, 0, 1)))
+
+    # ----------------------------------------------------------------- modes
+    @cached_property
+    def Omega(self) -> Array:
+        """Spatial frequencies Ωᵢ (eq. (5)), shape (M,)."""
+        return cantilever_roots(self.n_modes)
+
+    @cached_property
+    def omega0(self) -> Array:
+        """Undamped angular frequencies ω₀ᵢ = Ωᵢ² (eq. (6))."""
+        return self.Omega**2
+
+    @cached_property
+    def rho(self) -> Array:
+        """Damping ratios ρᵢ = γ/(2Ωᵢ²) (eq. (14))."""
+        return self.gamma / (2.0 * self.omega0)
+
+    @cached_property
+    def omega_d(self) -> Array:
+        """Damped angular frequencies ω_d,ᵢ = Ωᵢ²√(1 − ρᵢ²)."""
+        a = 0.5 * self.gamma
+        return np.sqrt((self.omega0 - a) * (self.omega0 + a))
+
+    @cached_property
+    def psi_s(self) -> Array:
+        """ψᵢ(ξs), the sensing projections (eqs. (10)–(11))."""
+        return mode_shapes(self.xi_s, self.n_modes)
+
+    @cached_property
+    def psi_a(self) -> Array:
+        """ψᵢ(ξa), the actuation projections (eqs. (11)–(12))."""
+        return mode_shapes(self.xi_a, self.n_modes)
+
+    @property
+    def beta(self) -> Array:
+        """βᵢ = ψᵢ(ξs)/ψ₁(ξs) (eq. (11); the paper's β is β₂)."""
+        return self.psi_s / self.psi_s[0]
+
+    @property
+    def mu(self) -> Array:
+        """μᵢ = ψᵢ(ξa)/ψ₁(ξa) (eq. (11); the paper's μ is μ₂)."""
+        return self.psi_a / self.psi_a[0]
+
+    @property
+    def F0_modes(self) -> Array:
+        """Modal pulse amplitudes F₀ᵢ = F₀ ψᵢ(ξa) (eq. (12))."""
+        return self.F0 * self.psi_a
+
+    # ------------------------------------------------------- map constants
+    @cached_property
+    def f(self) -> Array:
+        """Exact sample ratios fᵢ = ω_d,ᵢ Ts/(2π) (eq. (14), DESIGN §1)."""
+        return self.omega_d * self.Ts / (2.0 * np.pi)
+
+    @cached_property
+    def alpha(self) -> Array:
+        """Contraction factors αᵢ = exp(−γTs/2), equal for all modes (eq. (14))."""
+        return np.full(self.n_modes, math.exp(-0.5 * self.gamma * self.Ts))
+
+    @cached_property
+    def zeta(self) -> Array:
+        """Normalised increments ζᵢ = σF₀ᵢ/(Ωᵢ²√(1 − ρᵢ²)) (eq. (14))."""
+        return self.sigma * self.F0_modes / self.omega_d
+
+    def approximations(self) -> PaperApproximations:
+        """The paper's approximations of eq. (16), for comparison with the exact values."""
+        nu = self.Omega / self.Omega[0]
+        return PaperApproximations(
+            nu=nu,
+            rho=self.rho[0] / nu**2,
+            f=nu**2 * self.f1,
+            zeta=self.mu * self.zeta[0] / nu**2,
+            alpha=np.full(self.n_modes, self.alpha[0]),
+        )
+
+    # ------------------------------------------------------- initial state
+    def initial_map_state(self) -> tuple[Array, Array]:
+        """(x, v) at τ₀ (post-pulse) in the coordinates of eq. (13)."""
+        return to_map_coordinates(np.array(self.x0), np.array(self.xdot0), self.omega0, self.gamma)
+
+    def replace(self, **changes: object) -> PDOParams:
+        """A copy with some fields changed (f1/Ts: giving one drops the other)."""
+        values = {
+            name: getattr(self, name)
+            for name in (
+                "n_modes", "gamma", "f1", "L", "sigma", "F0", "xi_s", "xi_a", "x0",
+                "xdot0", "b_pre",
+            )
+        }
+        if "Ts" in changes:
+            values.pop("f1")
+        if "n_modes" in changes:
+            values.pop("x0")
+            values.pop("xdot0")
+        values.update(changes)
+        return PDOParams(**values)  # type: ignore[arg-type]
+
+    def summary(self) -> dict[str, object]:
+        """Parameters and derived constants as plain JSON-serialisable values."""
+        return {
+            "n_modes": self.n_modes,
+            "gamma": self.gamma,
+            "f1": self.f1,
+            "Ts": self.Ts,
+            "L": self.L,
+            "sigma": self.sigma,
+            "F0": self.F0,
+            "xi_s": self.xi_s,
+            "xi_a": self.xi_a,
+            "x0": list(self.x0),
+            "xdot0": list(self.xdot0),
+            "b_pre": self.b_pre,
+            "Omega": self.Omega.tolist(),
+            "f": self.f.tolist(),
+            "rho": self.rho.tolist(),
+            "alpha": self.alpha.tolist(),
+            "zeta": self.zeta.tolist(),
+            "psi_s": self.psi_s.tolist(),
+            "psi_a": self.psi_a.tolist(),
+        }
+
+
+def _as_sequence(name: str, value: object) -> Sequence[object]:
+    if isinstance(value, (str, bytes)) or np.ndim(value) != 1:  # type: ignore[arg-type]
+        raise ValueError(f"{name} = {value!r} is invalid: allowed a sequence of finite real numbers")
+    return list(value)  # type: ignore[call-overload]

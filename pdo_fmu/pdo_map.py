@@ -1,0 +1,286 @@
+"""The closed-form iterated map of the PDO, eq. (13), for M modes.
+
+State and indices (DESIGN.md §1): (x, v)ₙ is the state just **after** the
+pulse at τₙ = n·Ts; one step rotates by 2πfᵢ and contracts by αᵢ (free motion
+over Ts), then adds the pulse at τₙ₊₁, which uses the bit b₍ₙ₋L₎:
+
+    (x, v)ᵢ,ₙ₊₁ = αᵢ R(2πfᵢ) (x, v)ᵢ,ₙ + (0, ζᵢ b₍ₙ₋L₎),
+    bₙ = sgn(Σᵢ ψᵢ(ξs) xᵢ,ₙ),  sgn(0) = +1,
+
+with b₋L … b₋₁ = ``b_pre``. In complex form zᵢ = xᵢ + i vᵢ this is
+zᵢ ← αᵢ e^{2πi fᵢ} zᵢ + i ζᵢ b, which is how it is computed here (one complex
+multiply per mode and step). The impulse applied at τₙ is Jₙ = −σF₀b₍ₙ₋L₋₁₎
+(eq. (8)), J₀ = 0.
+
+Two paths: :func:`iterate_map` records one whole trajectory;
+:func:`iterate_map_batch` runs many parameter sets at once (vectorised over the
+batch) and keeps only what sweeps need.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .params import PDOParams
+from .validation import check_int
+
+__all__ = ["MapTrajectory", "BatchResult", "iterate_map", "iterate_map_batch", "sgn"]
+
+Array = NDArray[np.float64]
+
+#: Longest run accepted by the map (steps).
+MAX_STEPS = 10**9
+
+
+def sgn(y: NDArray[np.float64] | float) -> NDArray[np.float64]:
+    """The quantiser of eq. (10): +1 for y ≥ 0 (also for −0.0), −1 for y < 0."""
+    return np.where(np.asarray(y) >= 0.0, 1.0, -1.0)
+
+
+@dataclass(frozen=True)
+class MapTrajectory:
+    """One trajectory of the map, n = 0 … N (N = number of steps).
+
+    Attributes
+    ----------
+    params : PDOParams
+        The parameters it was computed with.
+    t : ndarray, shape (N+1,)
+        Sampling instants τₙ = n·Ts.
+    x, v : ndarray, shape (N+1, M)
+        Modal positions and map velocities of eq. (13), **post-pulse** at τₙ.
+    bits : ndarray of int8, shape (N+1,)
+        bₙ = sgn(u(ξs, τₙ)).
+    impulse : ndarray, shape (N+1,)
+        Jₙ = −σF₀b₍ₙ₋L₋₁₎ applied at τₙ (J₀ = 0; b_pre before the start).
+    """
+
+    params: PDOParams
+    t: Array
+    x: Array
+    v: Array
+    bits: NDArray[np.int8]
+    impulse: Array
+
+    @property
+    def y(self) -> Array:
+        """Sensed deflection u(ξs, τₙ) = Σ ψᵢ(ξs) xᵢ,ₙ."""
+        return self.x @ self.params.psi_s
+
+    def v_pre(self) -> Array:
+        """Map velocities just **before** the pulse at τₙ (v₀ unchanged: no pulse at τ₀)."""
+        return self.v - np.outer(self.impulse / (-self.params.sigma * self.params.F0),
+                                 self.params.zeta)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Summary of a batch run of B parameter sets over N steps.
+
+    Attributes
+    ----------
+    x, v : ndarray, shape (B, M)
+        Final (post-pulse) state at τ_N.
+    x_max, x_min : ndarray, shape (B, M)
+        Extremes of xᵢ,ₙ over the window n ≥ ``window_start``; the steady-state
+        amplitude of DESIGN §4 is ½(x_max − x_min).
+    window_start : int
+        First step of that window.
+    x_tail, v_tail : ndarray, shape (K, B, M)
+        States of the last K = ``record_last`` steps (n = N−K+1 … N).
+    bits_tail : ndarray of int8, shape (K, B)
+        Bits of the same steps.
+    """
+
+    x: Array
+    v: Array
+    x_max: Array
+    x_min: Array
+    window_start: int
+    x_tail: Array
+    v_tail: Array
+    bits_tail: NDArray[np.int8]
+
+    @property
+    def amplitude(self) -> Array:
+        """Half peak-to-peak of xᵢ over the window, shape (B, M) (DESIGN §4)."""
+        return 0.5 * (self.x_max - self.x_min)
+
+
+def _stack(params: Sequence[PDOParams]) -> dict[str, np.ndarray]:
+    """Map constants of B parameter sets, mode-major: arrays of shape (M, B)."""
+    m = params[0].n_modes
+    lag = params[0].L
+    for k, p in enumerate(params):
+        if p.n_modes != m or p.L != lag:
+            raise ValueError(
+                f"params[{k}] has n_modes = {p.n_modes}, L = {p.L}: allowed only the "
+                f"n_modes = {m}, L = {lag} of params[0] within one batch"
+            )
+    alpha = np.array([p.alpha for p in params]).T
+    f = np.array([p.f for p in params]).T
+    x0, v0 = zip(*(p.initial_map_state() for p in params), strict=True)
+    return {
+        "rot": alpha * np.exp(2j * np.pi * f),
+        "zeta": np.array([p.zeta for p in params]).T.copy(),
+        "psi_s": np.array([p.psi_s for p in params]).T.copy(),
+        "z0": (np.array(x0) + 1j * np.array(v0)).T.copy(),
+        "b_pre": np.array([float(p.b_pre) for p in params]),
+    }
+
+
+def _run(
+    c: dict[str, np.ndarray], lag: int, n_steps: int, record_from: int, window_start: int
+) -> tuple[np.ndarray, ...]:
+    """Iterate eq. (13) on the constants ``c`` of :func:`_stack`.
+
+    Returns the final state z (M, B), the states and bits recorded for
+    n ≥ ``record_from`` and the extremes of x over n ≥ ``window_start``.
+    The loop body is a handful of in-place ufunc calls on (M, B) arrays.
+    """
+    rot, zeta, psi_s = c["rot"], c["zeta"], c["psi_s"]
+    z = c["z0"].copy()
+    n_modes, n_batch = z.shape
+    n_rec = n_steps + 1 - record_from
+    z_rec = np.empty((n_rec, n_modes, n_batch), dtype=complex)
+    bits_rec = np.empty((n_rec, n_batch), dtype=np.int8)
+    ring = np.empty((lag + 1, n_batch))  # ring[k mod (L+1)] = b_k, k = n-L … n
+    ring[:] = c["b_pre"]
+    zr, zi = z.real, z.imag  # views: stay current while z is updated in place
+    y = np.empty(n_batch)
+    tmp = np.empty((n_modes, n_batch))
+    x_max = np.full((n_modes, n_batch), -np.inf)
+    x_min = np.full((n_modes, n_batch), np.inf)
+    slots = list(ring)  # row views; slots[k % (L+1)] holds b_k
+    mul, add, csign, reduce_ = np.multiply, np.add, np.copysign, np.add.reduce
+    vmax, vmin = np.maximum, np.minimum
+
+    def quantise(slot: np.ndarray) -> None:  # slot ← sgn(Σ ψᵢ(ξs) xᵢ)
+        mul(zr, psi_s, out=tmp)
+        reduce_(tmp, axis=0, out=y)
+        add(y, 0.0, out=y)  # −0.0 → +0.0, so that sgn(0) = +1
+        csign(1.0, y, out=slot)
+
+    def observe(n: int, slot: np.ndarray) -> None:
+        if n >= window_start:
+            vmax(x_max, zr, out=x_max)
+            vmin(x_min, zr, out=x_min)
+        if n >= record_from:
+            z_rec[n - record_from] = z
+            bits_rec[n - record_from] = slot
+
+    quantise(slots[0])
+    observe(0, slots[0])
+    # The step n-1 → n is written out in full below; it is the hot loop of
+    # every sweep. Steps before the window and the record need no bookkeeping.
+    first_observed = max(1, min(window_start, record_from))
+    for n in range(1, min(first_observed, n_steps + 1)):
+        slot = slots[n % (lag + 1)]  # holds b_{(n-1)-L}, drives the pulse at τ_n
+        mul(z, rot, out=z)  # free motion over Ts: α R(2πf)
+        mul(zeta, slot, out=tmp)  # pulse at τ_n: v += ζ b_{n-1-L}
+        add(zi, tmp, out=zi)
+        mul(zr, psi_s, out=tmp)  # b_n = sgn(Σ ψᵢ(ξs) xᵢ) replaces b_{n-1-L}
+        reduce_(tmp, axis=0, out=y)
+        add(y, 0.0, out=y)
+        csign(1.0, y, out=slot)
+    for n in range(first_observed, n_steps + 1):
+        slot = slots[n % (lag + 1)]
+        mul(z, rot, out=z)
+        mul(zeta, slot, out=tmp)
+        add(zi, tmp, out=zi)
+        quantise(slot)
+        observe(n, slot)
+    return z, z_rec, bits_rec, x_max, x_min
+
+
+def iterate_map(params: PDOParams, n_steps: int) -> MapTrajectory:
+    """Iterate the closed-form map of eq. (13) for one parameter set.
+
+    Parameters
+    ----------
+    params : PDOParams
+        The loop (M modes, L, σ, ξs, ξa, initial state, b_pre …).
+    n_steps : int
+        Number of map steps N ≥ 0 (samples τ₀ … τ_N).
+
+    Returns
+    -------
+    MapTrajectory
+        Bits, post-pulse (x, v) and impulses for n = 0 … N.
+
+    Examples
+    --------
+    >>> traj = iterate_map(PDOParams(f1=0.19), 1000)
+    >>> traj.bits[:8].tolist()
+    [1, 1, -1, -1, 1, 1, -1, -1]
+    """
+    n = check_int("n_steps", n_steps, 0, MAX_STEPS)
+    _, z_rec, bits_rec, _, _ = _run(_stack([params]), params.L, n, 0, n + 1)
+    bits = bits_rec[:, 0]
+    impulse = np.zeros(n + 1)
+    if n:
+        # delayed[j] = b_{j-L-1}: the pre-history b_pre, then the bits
+        delayed = np.concatenate([np.full(params.L + 1, params.b_pre, dtype=float), bits[:-1]])
+        impulse[1:] = -params.sigma * params.F0 * delayed[1 : n + 1]
+    return MapTrajectory(
+        params=params,
+        t=np.arange(n + 1) * params.Ts,
+        x=np.ascontiguousarray(z_rec[:, :, 0].real),
+        v=np.ascontiguousarray(z_rec[:, :, 0].imag),
+        bits=bits,
+        impulse=impulse,
+    )
+
+
+def iterate_map_batch(
+    params: Sequence[PDOParams],
+    n_steps: int,
+    *,
+    window: int | None = None,
+    record_last: int = 0,
+) -> BatchResult:
+    """Iterate eq. (13) for B parameter sets at once (vectorised over the batch).
+
+    All sets must share ``n_modes`` and ``L``; everything else (f₁ or Ts, γ,
+    σ, F₀, ξs, ξa, initial state, b_pre) may differ.
+
+    Parameters
+    ----------
+    params : sequence of PDOParams
+        The B parameter sets.
+    n_steps : int
+        Number of map steps N.
+    window : int, optional
+        Length of the final window over which the extremes of xᵢ are taken
+        (default: the last quarter of the run, at least one sample).
+    record_last : int
+        Number of final steps whose states and bits are kept (0 … N+1).
+
+    Returns
+    -------
+    BatchResult
+        Final state, extremes over the window, and the recorded tail.
+    """
+    if len(params) == 0:
+        raise ValueError("params = [] is invalid: allowed a non-empty sequence of PDOParams")
+    n = check_int("n_steps", n_steps, 0, MAX_STEPS)
+    win = max(1, (n + 1) // 4) if window is None else check_int("window", window, 1, n + 1)
+    k = check_int("record_last", record_last, 0, n + 1)
+    z, z_rec, bits_rec, x_max, x_min = _run(
+        _stack(list(params)), params[0].L, n, n + 1 - k, n + 1 - win
+    )
+    tail = z_rec.transpose(0, 2, 1)  # (K, B, M)
+    return BatchResult(
+        x=z.real.T.copy(),
+        v=z.imag.T.copy(),
+        x_max=x_max.T.copy(),
+        x_min=x_min.T.copy(),
+        window_start=n + 1 - win,
+        x_tail=np.ascontiguousarray(tail.real),
+        v_tail=np.ascontiguousarray(tail.imag),
+        bits_tail=bits_rec,
+    )
