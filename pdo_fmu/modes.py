@@ -26,14 +26,14 @@ With this (the paper's) scaling, ∫₀¹ ψᵢ ψⱼ dξ = δᵢⱼ and ψᵢ(1
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .validation import check_int
 
-__all__ = ["MAX_MODES", "cantilever_roots", "mode_shapes", "frequency_ratio"]
+__all__ = ["MAX_MODES", "cantilever_roots", "mode_shapes", "frequency_ratio", "deflection"]
 
 #: Largest number of modes accepted by the public API.
 MAX_MODES = 100
@@ -45,7 +45,7 @@ def _characteristic(omega: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.cos(omega) + 2.0 * e / (1.0 + e * e)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _roots(n_modes: int) -> tuple[float, ...]:
     i = np.arange(1, n_modes + 1, dtype=float)
     lo = (i - 1.0) * np.pi  # g(lo) has the sign (-1)^(i-1): exactly one root inside
@@ -146,3 +146,22 @@ def mode_shapes(xi: ArrayLike, n_modes: int, derivative: int = 0) -> NDArray[np.
         + kappa * (e_plus - sign_k * e_minus) / d
     )
     return omega**k * shape
+
+
+def deflection(x: ArrayLike, xi: ArrayLike) -> NDArray[np.float64]:
+    """Beam deflection u(ξ) = Σᵢ xᵢ ψᵢ(ξ) of eq. (4) from modal coordinates.
+
+    Parameters
+    ----------
+    x : array_like, shape (..., M)
+        Modal positions (the last axis runs over the M modes).
+    xi : array_like, shape (K,)
+        Axial positions, 0 ≤ ξ ≤ 1.
+
+    Returns
+    -------
+    ndarray, shape (..., K)
+        u at every ξ for every leading index of ``x``.
+    """
+    x = np.asarray(x, dtype=float)
+    return x @ mode_shapes(np.asarray(xi, dtype=float).ravel(), x.shape[-1])

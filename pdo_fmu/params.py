@@ -264,5 +264,7 @@ class PDOParams:
 
 def _as_sequence(name: str, value: object) -> Sequence[object]:
     if isinstance(value, (str, bytes)) or np.ndim(value) != 1:  # type: ignore[arg-type]
-        raise ValueError(f"{name} = {value!r} is invalid: allowed a sequence of finite real numbers")
+        raise ValueError(
+            f"{name} = {value!r} is invalid: allowed a sequence of finite real numbers"
+        )
     return list(value)  # type: ignore[call-overload]

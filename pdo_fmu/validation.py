@@ -106,7 +106,8 @@ def check_choice(name: str, value: object, choices: Sequence[int]) -> int:
         If ``value`` is not an integer or not among ``choices``.
     """
     allowed = "one of " + ", ".join(f"{c:+d}" if c else "0" for c in choices) + " (an integer)"
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) not in choices:
+    is_int = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if not is_int or int(value) not in choices:  # type: ignore[call-overload]
         raise _fail(name, value, allowed)
     return int(value)
 

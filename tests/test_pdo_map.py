@@ -147,3 +147,22 @@ def test_non_power_of_two_scaling_is_linear_to_round_off():
 def test_bad_step_count_is_refused(bad):
     with pytest.raises(ValueError, match=r"n_steps = .* allowed 0 <= n_steps"):
         iterate_map(PDOParams(), bad)
+
+
+def test_a_beam_exactly_at_rest_senses_plus_zero():
+    # x0 = 0, b_pre = 0, L = 3: no pulse until τ₄, the state stays exactly zero (signed
+    # zeros included) and every bit must be sgn(0) = +1; the first pulse is −σF₀ at τ₄.
+    p = PDOParams(x0=[0.0, 0.0], L=3, b_pre=0, sigma=1, F0=1e-3)
+    traj = iterate_map(p, 6)
+    assert traj.bits[:4].tolist() == [1, 1, 1, 1]
+    assert traj.impulse[:5].tolist() == [0.0, 0.0, 0.0, 0.0, -1e-3]
+    x_ref, _, bits_ref, _ = duhamel_pdo(p, 6)
+    assert np.array_equal(traj.bits, bits_ref)
+
+
+def test_batch_split_over_worker_processes_gives_identical_results():
+    params = [PDOParams(f1=f, sigma=s) for f in (0.05, 0.19, 0.3, 0.44) for s in (1, -1)]
+    one = iterate_map_batch(params, 2000, record_last=50)
+    two = iterate_map_batch(params, 2000, record_last=50, workers=2)
+    for name in ("x", "v", "x_max", "x_min", "x_tail", "v_tail", "bits_tail"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name

@@ -1,0 +1,92 @@
+"""Benchmarks of the closed-form map (``make bench``): figures into bench/results.json.
+
+Measured, never asserted: the test suite only checks that this script runs
+(``--quick``). Targets of issue #2 on the 2-core machine: batch ≥ 5e7
+mode-steps/s, the 500-point × 200,000-step f₁ sweep ≤ 10 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pdo_fmu import PDOParams, iterate_map, iterate_map_batch
+
+
+def best_of(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--out", type=Path, default=Path("bench/results.json"))
+    ap.add_argument("--quick", action="store_true", help="tiny sizes: check the script runs")
+    args = ap.parse_args()
+    q = args.quick
+    single_steps = 2_000 if q else 200_000
+    batch_sets, batch_steps = (20, 500) if q else (500, 20_000)
+    sweep_points, sweep_steps = (20, 1_000) if q else (500, 200_000)
+    repeat = 1 if q else 5  # best of 5: the least disturbed run on a shared VM
+
+    results: dict[str, object] = {
+        "machine": {
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "cpus": os.cpu_count(),
+            "processor": platform.processor() or platform.machine(),
+        },
+        "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "quick": q,
+    }
+
+    p = PDOParams(n_modes=2, f1=0.19)
+    t = best_of(lambda: iterate_map(p, single_steps), repeat)
+    results["single_trajectory"] = {
+        "n_modes": 2, "steps": single_steps, "seconds": t, "steps_per_s": single_steps / t,
+    }
+
+    params = [PDOParams(n_modes=2, f1=f) for f in np.linspace(0.001, 0.499, batch_sets)]
+    t = best_of(lambda: iterate_map_batch(params, batch_steps), repeat)
+    t2 = best_of(lambda: iterate_map_batch(params, batch_steps, workers=2), repeat)
+    results["batch"] = {
+        "n_modes": 2, "sets": batch_sets, "steps": batch_steps,
+        "seconds": t, "mode_steps_per_s": 2 * batch_sets * batch_steps / t,
+        "seconds_2_workers": t2, "mode_steps_per_s_2_workers": 2 * batch_sets * batch_steps / t2,
+        "target_mode_steps_per_s": 5e7,
+    }
+
+    sweep = [PDOParams(n_modes=2, f1=f) for f in np.linspace(0.001, 0.499, sweep_points)]
+    sweep_times = {}
+    for w in (1, 2):
+        t0 = time.perf_counter()
+        iterate_map_batch(sweep, sweep_steps, window=sweep_steps // 4, workers=w)
+        sweep_times[w] = time.perf_counter() - t0
+    results["f1_sweep"] = {
+        "points": sweep_points, "steps": sweep_steps, "seconds": sweep_times[1],
+        "seconds_2_workers": sweep_times[2], "target_seconds": 10.0,
+    }
+
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(results, indent=2) + "\n")
+    s, b, w = results["single_trajectory"], results["batch"], results["f1_sweep"]
+    print(f"single trajectory (M=2): {s['steps_per_s']:.3g} steps/s")
+    print(f"batch ({batch_sets} sets, M=2): {b['mode_steps_per_s']:.3g} mode-steps/s in one "
+          f"process, {b['mode_steps_per_s_2_workers']:.3g} with 2 workers (target 5e7)")
+    print(f"f1 sweep {sweep_points} x {sweep_steps} steps: {w['seconds']:.2f} s in one process, "
+          f"{w['seconds_2_workers']:.2f} s with 2 workers (target 10 s)")
+    print(f"written to {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,74 @@
+"""Reading trajectories: steady-state amplitudes, the dominant mode, the loop's state.
+
+Amplitude convention (DESIGN.md §4): half the peak-to-peak of xᵢ over the last
+part of the run — not √(x² + v²), which would count a latched, constant state
+as an amplitude.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .validation import check_real
+
+__all__ = ["steady_amplitude", "dominant_mode", "loop_state", "bit_string"]
+
+LoopState = Literal["oscillating", "latched", "chattering"]
+
+#: An oscillation counts as sustained when its amplitude exceeds this many
+#: pulse increments |ζ|: the energy rule (pdo_fmu.energy, E3) gives limit
+#: cycles of r* ≈ (4/π)|ζ sin φ|/(γTs) ≫ |ζ|, and a mode the pulses do not
+#: sustain stays at the ζ level.
+SUSTAINED_FACTOR = 10.0
+
+
+def steady_amplitude(x: ArrayLike, tail: float = 0.25) -> NDArray[np.float64]:
+    """Half peak-to-peak of each column of ``x`` over the last fraction ``tail`` of rows.
+
+    Parameters
+    ----------
+    x : array_like, shape (N, M)
+        Modal positions per sample.
+    tail : float
+        Fraction of the run to use, 0 < tail ≤ 1 (at least one sample).
+
+    Returns
+    -------
+    ndarray, shape (M,)
+    """
+    frac = check_real("tail", tail, 0.0, 1.0, lo_open=True)
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    k = max(1, int(round(frac * x.shape[0])))
+    return 0.5 * np.ptp(x[-k:], axis=0)
+
+
+def dominant_mode(amplitudes: ArrayLike) -> int:
+    """1-based index of the mode with the largest amplitude (ties: the lower mode)."""
+    return int(np.argmax(np.asarray(amplitudes, dtype=float))) + 1
+
+
+def loop_state(amplitudes: ArrayLike, zeta: ArrayLike, bits: ArrayLike) -> LoopState:
+    """Whether the loop oscillates, is latched (constant bits) or chatters at the ζ level.
+
+    Parameters
+    ----------
+    amplitudes : array_like, shape (M,)
+        Steady-state amplitudes (:func:`steady_amplitude`).
+    zeta : array_like, shape (M,)
+        Pulse increments ζᵢ of eq. (14).
+    bits : array_like
+        The bits over the same final window.
+    """
+    b = np.asarray(bits)
+    if b.size and np.all(b == b.flat[0]):
+        return "latched"
+    ratio = np.asarray(amplitudes, dtype=float) / np.abs(np.asarray(zeta, dtype=float))
+    return "oscillating" if np.max(ratio) > SUSTAINED_FACTOR else "chattering"
+
+
+def bit_string(bits: ArrayLike) -> str:
+    """The bitstream as text, '+' for +1, '-' for −1, '0' for 0."""
+    return "".join({1: "+", -1: "-", 0: "0"}[int(b)] for b in np.asarray(bits).ravel())

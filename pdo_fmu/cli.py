@@ -1,0 +1,141 @@
+"""The ``pdo-fmu`` command line (argparse).
+
+Sub-commands: ``map`` (the closed-form map of eq. (13)) and ``demo`` (the
+paper's two cases). ``--json`` prints a machine-readable summary as the last
+line of output. Invalid parameters exit with status 2 and a message naming
+the parameter, its value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import bit_string, dominant_mode, loop_state, steady_amplitude
+from .params import PDOParams
+
+__all__ = ["main", "build_parser"]
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(t) for t in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a comma-separated list of numbers (e.g. 1e-3,0)"
+        ) from None
+
+
+def _add_loop_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("loop parameters (dimensionless, eq. (3))")
+    rate = g.add_mutually_exclusive_group()
+    rate.add_argument("--f1", type=float, help="sample ratio of mode 1 (default 0.19)")
+    rate.add_argument("--Ts", type=float, help="sampling period in τ (instead of --f1)")
+    g.add_argument("--gamma", type=float, default=0.005, help="damping γ (default 0.005)")
+    g.add_argument("--modes", type=int, default=2, help="number of modes M (default 2)")
+    g.add_argument("--L", type=int, default=0, help="extra loop delay L (default 0)")
+    g.add_argument("--sigma", type=int, default=1, help="loop sign σ = ±1 (default +1)")
+    g.add_argument("--F0", type=float, default=1e-3, help="pulse strength F0 (default 1e-3)")
+    g.add_argument("--xi-s", type=float, default=1.0, help="sensing point ξs (default 1)")
+    g.add_argument("--xi-a", type=float, default=1.0, help="actuation point ξa (default 1)")
+    g.add_argument("--x0", type=_floats, help="modal initial positions, comma-separated")
+    g.add_argument("--xdot0", type=_floats, help="modal initial velocities, comma-separated")
+    g.add_argument("--b-pre", type=int, default=0, help="bits before the start: -1, 0, 1")
+    g.add_argument("--steps", type=int, default=10_000, help="number of samples (default 1e4)")
+
+
+def _params(args: argparse.Namespace) -> PDOParams:
+    return PDOParams(
+        n_modes=args.modes, gamma=args.gamma, f1=args.f1, Ts=args.Ts, L=args.L,
+        sigma=args.sigma, F0=args.F0, xi_s=args.xi_s, xi_a=args.xi_a, x0=args.x0,
+        xdot0=args.xdot0, b_pre=args.b_pre,
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pdo-fmu",
+        description="MEMS cantilever in a Pulsed Digital Oscillator: closed-form map, "
+        "FMUs and figures.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    m = sub.add_parser("map", help="iterate the closed-form map, eq. (13)")
+    _add_loop_options(m)
+    m.add_argument("--csv", type=Path, help="write the trajectory to this CSV file")
+    m.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+    d = sub.add_parser("demo", help="the paper's two cases (Figs. 4, 5), figures into --out")
+    d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
+    d.add_argument("--steps", type=int, default=400_000, help="samples per case")
+    d.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+    return parser
+
+
+def _cmd_map(args: argparse.Namespace) -> dict[str, object]:
+    from .pdo_map import iterate_map
+
+    p = _params(args)
+    traj = iterate_map(p, args.steps)
+    amp = steady_amplitude(traj.x)
+    window = max(1, len(traj.bits) // 4)
+    summary = {
+        "command": "map",
+        "params": p.summary(),
+        "n_steps": args.steps,
+        "amplitudes": amp.tolist(),
+        "dominant_mode": dominant_mode(amp),
+        "loop_state": loop_state(amp, p.zeta, traj.bits[-window:]),
+        "bits_last_64": bit_string(traj.bits[-64:]),
+    }
+    print(f"Ts = {p.Ts:.6g}, f = {np.array2string(p.f, precision=5)}, "
+          f"alpha = {p.alpha[0]:.8f}, zeta = {np.array2string(p.zeta, precision=4)}")
+    print(f"amplitudes (half peak-to-peak, last quarter): "
+          f"{np.array2string(amp, precision=5)}; dominant mode {summary['dominant_mode']}; "
+          f"{summary['loop_state']}")
+    print(f"last bits: {summary['bits_last_64']}")
+    if args.csv:
+        cols = [traj.t, traj.y, traj.bits, traj.impulse, *traj.x.T, *traj.v.T]
+        names = ["t", "y", "b", "impulse"] + [f"x{i + 1}" for i in range(p.n_modes)] + [
+            f"v{i + 1}" for i in range(p.n_modes)]
+        args.csv.parent.mkdir(parents=True, exist_ok=True)
+        np.savetxt(args.csv, np.column_stack(cols), delimiter=",", header=",".join(names),
+                   comments="", fmt="%.17g")
+        print(f"trajectory (post-pulse states) written to {args.csv}")
+    return summary
+
+
+def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
+    from .demo import run_demo
+
+    summary = run_demo(args.out, args.steps)
+    for name, case in summary.items():
+        for start in ("rest", "x0_1e-3"):
+            c = case[start]  # type: ignore[index]
+            amp = np.array2string(np.array(c["amplitudes"]), precision=4)
+            print(f"{name} from {start}: amplitudes {amp}, dominant mode "
+                  f"{c['dominant_mode']}, {c['loop_state']}")
+        print(f"  figure: {case['figure']}")  # type: ignore[index]
+    print(f"summary: {Path(args.out) / 'summary.json'}")
+    return {"command": "demo", **summary}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``pdo-fmu``; returns the process exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        summary = {"map": _cmd_map, "demo": _cmd_demo}[args.command](args)
+    except ValueError as err:
+        print(f"pdo-fmu {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    if getattr(args, "json", False):
+        print(json.dumps(summary))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""The pdo-fmu command line (pdo_fmu.cli), run as a separate process as a user would."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pdo_fmu import PDOParams, iterate_map
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "pdo_fmu.cli", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+def test_map_json_summary_is_the_last_line_and_matches_the_api(tmp_path):
+    csv = tmp_path / "traj.csv"
+    r = run("map", "--f1", "0.21", "--modes", "3", "--L", "1", "--xi-s", "0.8",
+            "--x0", "1e-3,0,0", "--steps", "3000", "--csv", str(csv), "--json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["params"]["n_modes"] == 3 and summary["params"]["L"] == 1
+    assert set(summary) >= {"params", "amplitudes", "dominant_mode", "loop_state"}
+    traj = iterate_map(PDOParams(n_modes=3, f1=0.21, L=1, xi_s=0.8), 3000)
+    data = np.genfromtxt(csv, delimiter=",", names=True)
+    assert len(data) == 3001
+    assert np.array_equal(data["b"], traj.bits)
+    assert np.array_equal(data["x2"], traj.x[:, 1])  # %.17g round-trips doubles
+    assert summary["bits_last_64"] == "".join("+" if b > 0 else "-" for b in traj.bits[-64:])
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--sigma", "0"], "sigma = 0 is invalid: allowed one of -1, +1"),
+        (["--gamma", "nan"], "gamma = nan is invalid: allowed 0 <= gamma < 7.03"),
+        (["--modes", "0"], "n_modes = 0 is invalid: allowed 1 <= n_modes <= 100"),
+        (["--xi-a", "1.2"], "xi_a = 1.2 is invalid: allowed 0 < xi_a <= 1"),
+        (["--x0", "1e-3"], "x0 has 1 elements: allowed exactly 2"),
+        (["--b-pre", "3"], "b_pre = 3 is invalid: allowed one of -1, 0, +1"),
+        (["--steps", "-5"], "n_steps = -5 is invalid"),
+        (["--x0", "a,b"], "argument --x0: 'a,b' is not a comma-separated list"),
+        (["--f1", "0.1", "--Ts", "1"], "not allowed with argument --f1"),
+    ],
+)
+def test_bad_input_exits_2_naming_parameter_value_and_range(args, needle):
+    r = run("map", *args)
+    assert r.returncode == 2
+    assert needle in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.slow
+def test_demo_writes_figures_and_summary(tmp_path):
+    r = run("demo", "--out", str(tmp_path), "--steps", "300000", "--json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for name in ("fig4", "fig5"):
+        png = tmp_path / f"{name}_map.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+    # the paper's qualitative claims, from rest (sgn(0) = +1 starts the loop):
+    # Fig. 4 (f₁ = 0.19) mode 1 dominant with a visible mode 2; Fig. 5 (f₁ = 0.024) mode 2
+    fig4, fig5 = summary["fig4"]["rest"], summary["fig5"]["rest"]
+    assert fig4["dominant_mode"] == 1 and fig4["loop_state"] == "oscillating"
+    assert 0.01 < fig4["amplitudes"][1] / fig4["amplitudes"][0] < 0.2
+    assert fig5["dominant_mode"] == 2 and fig5["loop_state"] == "oscillating"
+    # bistable: from x₀ = (1e−3, 0) the f₁ = 0.024 loop settles on mode 1 instead
+    assert summary["fig5"]["x0_1e-3"]["dominant_mode"] == 1
+    assert json.loads(r.stdout.strip().splitlines()[-1])["command"] == "demo"
