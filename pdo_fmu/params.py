@@ -32,6 +32,46 @@ DEFAULT_F1 = 0.19
 Array = NDArray[np.float64]
 
 
+def gamma_limit() -> float:
+    """Largest damping (exclusive) with every mode under-damped: 2Ω₁² ≈ 7.032."""
+    return 2.0 * float(cantilever_roots(1)[0] ** 2)
+
+
+def check_gamma(value: object) -> float:
+    """γ with 0 ≤ γ < 2Ω₁² (every mode under-damped, ρᵢ < 1)."""
+    return check_real("gamma", value, 0.0, gamma_limit(), hi_open=True)
+
+
+def check_position(name: str, value: object) -> float:
+    """A sensing or actuation point 0 < ξ ≤ 1."""
+    return check_real(name, value, 0.0, 1.0, lo_open=True)
+
+
+def check_Ts(value: object) -> float:
+    """Sampling period 0 < Ts ≤ 10⁶."""
+    return check_real("Ts", value, 0.0, 1e6, lo_open=True)
+
+
+def check_L(value: object) -> int:
+    """Extra loop delay 0 ≤ L ≤ MAX_DELAY."""
+    return check_int("L", value, 0, MAX_DELAY)
+
+
+def check_sigma(value: object) -> int:
+    """Loop sign σ ∈ {−1, +1}."""
+    return check_choice("sigma", value, (-1, 1))
+
+
+def check_F0(value: object) -> float:
+    """Pulse strength 0 < F₀ ≤ 10¹⁰⁰."""
+    return check_real("F0", value, 0.0, 1e100, lo_open=True)
+
+
+def check_b_pre(value: object) -> int:
+    """Pre-history bit b_pre ∈ {−1, 0, +1}."""
+    return check_choice("b_pre", value, (-1, 0, 1))
+
+
 class PaperApproximations(NamedTuple):
     """The paper's approximate relations of eq. (16), per mode (index 0 = mode 1).
 
@@ -112,7 +152,7 @@ class PDOParams:
         m = check_int("n_modes", self.n_modes, 1, MAX_MODES)
         set_(self, "n_modes", m)
         omega1_sq = float(cantilever_roots(1)[0] ** 2)
-        set_(self, "gamma", check_real("gamma", self.gamma, 0.0, 2.0 * omega1_sq, hi_open=True))
+        set_(self, "gamma", check_gamma(self.gamma))
         a = 0.5 * self.gamma
         omega_d1 = math.sqrt((omega1_sq - a) * (omega1_sq + a))
         set_(self, "_omega_d1", omega_d1)
@@ -122,7 +162,7 @@ class PDOParams:
                 "(Ts = 2*pi*f1/omega_d1)"
             )
         if self.Ts is not None:
-            ts = check_real("Ts", self.Ts, 0.0, 1e6, lo_open=True)
+            ts = check_Ts(self.Ts)
             set_(self, "Ts", ts)
             set_(self, "f1", omega_d1 * ts / (2.0 * math.pi))
         else:
@@ -130,16 +170,16 @@ class PDOParams:
             f1 = check_real("f1", f1, 0.0, 1e6, lo_open=True)
             set_(self, "f1", f1)
             set_(self, "Ts", 2.0 * math.pi * f1 / omega_d1)
-        set_(self, "L", check_int("L", self.L, 0, MAX_DELAY))
-        set_(self, "sigma", check_choice("sigma", self.sigma, (-1, 1)))
-        set_(self, "F0", check_real("F0", self.F0, 0.0, 1e100, lo_open=True))
-        set_(self, "xi_s", check_real("xi_s", self.xi_s, 0.0, 1.0, lo_open=True))
-        set_(self, "xi_a", check_real("xi_a", self.xi_a, 0.0, 1.0, lo_open=True))
+        set_(self, "L", check_L(self.L))
+        set_(self, "sigma", check_sigma(self.sigma))
+        set_(self, "F0", check_F0(self.F0))
+        set_(self, "xi_s", check_position("xi_s", self.xi_s))
+        set_(self, "xi_a", check_position("xi_a", self.xi_a))
         x0 = (1e-3,) + (0.0,) * (m - 1) if self.x0 is None else self.x0
         xdot0 = (0.0,) * m if self.xdot0 is None else self.xdot0
         set_(self, "x0", check_real_vector("x0", _as_sequence("x0", x0), m))
         set_(self, "xdot0", check_real_vector("xdot0", _as_sequence("xdot0", xdot0), m))
-        set_(self, "b_pre", check_choice("b_pre", self.b_pre, (-1, 0, 1)))
+        set_(self, "b_pre", check_b_pre(self.b_pre))
 
     # ----------------------------------------------------------------- modes
     @cached_property

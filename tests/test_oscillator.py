@@ -125,3 +125,14 @@ def test_map_coordinates_refuse_non_oscillating_modes():
 
 def test_kick_adds_the_projected_impulse():
     assert np.allclose(kick([1.0, 2.0], [2.0, -2.0], 0.25), [1.5, 1.5])
+
+
+@pytest.mark.parametrize(("gamma", "h"), [(0.005, 0.34), (0.3, 4.0), (2.0, 0.05), (0.0, 1.0)])
+def test_closed_form_dissipation_matches_quadrature(gamma, h):
+    from pdo_fmu.oscillator import dissipated_energy
+
+    omega0 = 3.516
+    ref, _ = quad(lambda t: propagate(0.2, -0.7, t, omega0, gamma)[1] ** 2, 0, h,
+                  epsabs=1e-15, epsrel=1e-13, limit=200)
+    assert dissipated_energy(0.2, -0.7, h, omega0, gamma) == pytest.approx(
+        gamma * ref, rel=1e-11, abs=1e-300)

@@ -1,0 +1,166 @@
+"""The modal beam with delta-kick input, as stepped by the ``ModalBeam`` FMU (DESIGN §2).
+
+State: modal positions xᵢ and velocities ẋᵢ (eq. (6)). One step of length h:
+apply the current impulse J as a velocity jump ẋᵢ += ψᵢ(ξa)J (eqs. (7)–(8)),
+then the exact free motion over h (:mod:`pdo_fmu.oscillator`). Outputs are
+read at communication points, **before** the impulse of that point.
+
+The per-step work is plain Python floats (the FMU steps one sample at a time,
+where numpy's per-call overhead would dominate); the transition coefficients
+come from :func:`pdo_fmu.oscillator.free_response_coefficients` and are cached
+per step size.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .modes import MAX_MODES, cantilever_roots, mode_shapes
+from .oscillator import dissipated_energy, free_response_coefficients
+from .params import check_gamma, check_position
+from .validation import check_int, check_real, check_real_vector
+
+__all__ = ["BeamModel", "PROFILE_POINTS"]
+
+#: ξ of the profile outputs u[1] … u[11] (DESIGN §2).
+PROFILE_POINTS = tuple(k / 10 for k in range(11))
+_CACHE_SIZE = 8
+
+
+class BeamModel:
+    """M damped modal oscillators of the cantilever, kicked at ξa and sensed at ξs.
+
+    Parameters
+    ----------
+    n_modes : int
+        Number of modes M (1 … 100).
+    gamma : float
+        Damping γ, 0 ≤ γ < 2Ω₁² (eq. (3)).
+    xi_s, xi_a : float
+        Sensing and actuation points, 0 < ξ ≤ 1.
+    x0, xdot0 : sequence of float
+        Modal state at the start time.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter, its value and the allowed range.
+    """
+
+    def __init__(
+        self,
+        n_modes: int,
+        gamma: float,
+        xi_s: float,
+        xi_a: float,
+        x0: Sequence[float],
+        xdot0: Sequence[float],
+    ) -> None:
+        m = check_int("n_modes", n_modes, 1, MAX_MODES)
+        self.n_modes = m
+        self.gamma = check_gamma(gamma)
+        self.xi_s = check_position("xi_s", xi_s)
+        self.xi_a = check_position("xi_a", xi_a)
+        self.x = list(check_real_vector("x0", x0, m))
+        self.xdot = list(check_real_vector("xdot0", xdot0, m))
+        omega = cantilever_roots(m)
+        self._omega0_arr = omega**2
+        self.omega0 = self._omega0_arr.tolist()
+        a = 0.5 * self.gamma
+        self._omega_d = np.sqrt((self._omega0_arr - a) * (self._omega0_arr + a))
+        self.psi_s = mode_shapes(self.xi_s, m).tolist()
+        self.psi_a = mode_shapes(self.xi_a, m).tolist()
+        self.psi_tip = mode_shapes(1.0, m).tolist()
+        self.psi_profile = mode_shapes(np.array(PROFILE_POINTS), m).T.tolist()  # [k][i]
+        self.energy_injected = 0.0
+        self.energy_dissipated = 0.0
+        self._coeffs: dict[float, list[tuple[float, float, float, float]]] = {}
+
+    # ------------------------------------------------------------ stepping
+    def _coefficients(self, h: float) -> list[tuple[float, float, float, float]]:
+        c = self._coeffs.get(h)
+        if c is None:
+            p11, p12, p21, p22 = free_response_coefficients(h, self._omega0_arr, self.gamma)
+            c = list(zip(p11.tolist(), p12.tolist(), p21.tolist(), p22.tolist(), strict=True))
+            if len(self._coeffs) >= _CACHE_SIZE:
+                self._coeffs.pop(next(iter(self._coeffs)))
+            self._coeffs[h] = c
+        return c
+
+    def kick(self, impulse: float) -> None:
+        """Velocity jump ẋᵢ += ψᵢ(ξa)·J; adds the injected energy (E1) to the tally."""
+        if impulse == 0.0:
+            return
+        xdot, psi_a = self.xdot, self.psi_a
+        gain = 0.0
+        for i in range(self.n_modes):
+            dv = psi_a[i] * impulse
+            gain += dv * xdot[i] + 0.5 * dv * dv
+            xdot[i] += dv
+        self.energy_injected += gain
+
+    def advance(self, h: float, track_dissipation: bool = True) -> None:
+        """Exact free motion over h ≥ 0 (eq. (6) with F = 0)."""
+        if track_dissipation and self.gamma > 0.0:
+            self.energy_dissipated += float(
+                np.sum(dissipated_energy(self.x, self.xdot, h, self._omega0_arr, self.gamma))
+            )
+        x, xdot = self.x, self.xdot
+        for i, (p11, p12, p21, p22) in enumerate(self._coefficients(h)):
+            xi, vi = x[i], xdot[i]
+            x[i] = p11 * xi + p12 * vi
+            xdot[i] = p21 * xi + p22 * vi
+
+    def step(self, impulse: float, h: float) -> None:
+        """One communication step: kick with ``impulse``, then move freely over ``h``."""
+        self.kick(impulse)
+        self.advance(h)
+
+    # ------------------------------------------------------------- outputs
+    def deflection_at(self, psi: Sequence[float]) -> float:
+        return sum(p * xi for p, xi in zip(psi, self.x, strict=True))
+
+    @property
+    def y(self) -> float:
+        """Sensed deflection u(ξs) = Σ ψᵢ(ξs)xᵢ (eq. (10))."""
+        return self.deflection_at(self.psi_s)
+
+    @property
+    def u_tip(self) -> float:
+        """Tip deflection u(1)."""
+        return self.deflection_at(self.psi_tip)
+
+    def profile(self) -> list[float]:
+        """u(ξ) at ξ = 0, 0.1, …, 1 (eq. (4))."""
+        return [self.deflection_at(row) for row in self.psi_profile]
+
+    def v(self) -> list[float]:
+        """Map velocities vᵢ = −(axᵢ + ẋᵢ)/ω_d,ᵢ of eq. (13), from the current state."""
+        a = 0.5 * self.gamma
+        return [-(a * x + xd) / wd for x, xd, wd in
+                zip(self.x, self.xdot, self._omega_d.tolist(), strict=True)]
+
+    @property
+    def energy(self) -> float:
+        """Stored energy Σ ½(ẋᵢ² + Ωᵢ⁴xᵢ²) (unit modal mass)."""
+        return sum(0.5 * xd * xd + 0.5 * (w * x) ** 2
+                   for x, xd, w in zip(self.x, self.xdot, self.omega0, strict=True))
+
+    # --------------------------------------------------------------- state
+    def get_state(self) -> dict[str, object]:
+        """The full dynamic state as JSON-serialisable plain lists/floats."""
+        return {
+            "x": list(self.x),
+            "xdot": list(self.xdot),
+            "energy_injected": self.energy_injected,
+            "energy_dissipated": self.energy_dissipated,
+        }
+
+    def set_state(self, state: dict[str, object]) -> None:
+        """Restore a state from :meth:`get_state`."""
+        self.x = list(check_real_vector("x", state["x"], self.n_modes))  # type: ignore[arg-type]
+        self.xdot = list(check_real_vector("xdot", state["xdot"], self.n_modes))  # type: ignore[arg-type]
+        self.energy_injected = check_real("energy_injected", state["energy_injected"])
+        self.energy_dissipated = check_real("energy_dissipated", state["energy_dissipated"])

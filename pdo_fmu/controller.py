@@ -1,0 +1,117 @@
+"""The PDO controller: 1-bit quantiser and delay line, as stepped by ``PulseController``.
+
+Semantics (DESIGN.md §1–2): at a sampling instant τₙ the controller outputs the
+impulse Jₙ = −σF₀b₍ₙ₋L₋₁₎ (J₀ = 0: the initial state is post-pulse; the bits
+before the start are ``b_pre``) and, when the step from τₙ begins, samples
+bₙ = sgn(y) with sgn(0) = +1 into its delay line of L + 1 bits. Between sampling
+instants the impulse output is 0. The bit output b = sgn(y) of the current input
+is for monitoring (direct feedthrough); the impulse does not depend on y at the
+same instant, so the closed loop has no algebraic loop.
+
+Communication steps may be Ts/k (k ≥ 1 integer). Sampling instants are counted
+from the accumulated step sizes with a relative tolerance of 1e−6·Ts (engines
+such as libcosim step in whole nanoseconds); a step that would jump across an
+instant is refused.
+"""
+
+from __future__ import annotations
+
+from .params import check_b_pre, check_F0, check_L, check_sigma, check_Ts
+
+__all__ = ["PulseControllerModel", "STEP_TOLERANCE", "quantise"]
+
+#: Relative tolerance on Ts when counting sampling instants from step sizes.
+STEP_TOLERANCE = 1e-6
+
+
+def quantise(y: float) -> int:
+    """sgn(y) with sgn(0) = +1 (eq. (10), DESIGN §1); −0.0 counts as 0."""
+    return 1 if y >= 0.0 else -1
+
+
+class PulseControllerModel:
+    """Quantiser + delay line of the PDO loop (Fig. 1 of the paper).
+
+    Parameters
+    ----------
+    Ts : float
+        Sampling period (0 < Ts ≤ 10⁶).
+    L : int
+        Extra delay samples (0 … 1000).
+    sigma : int
+        Loop sign ±1.
+    F0 : float
+        Pulse strength (> 0).
+    b_pre : int
+        Bits before the start, −1, 0 or 1.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter, its value and the allowed range.
+    """
+
+    def __init__(self, Ts: float, L: int, sigma: int, F0: float, b_pre: int) -> None:
+        self.Ts = check_Ts(Ts)
+        self.L = check_L(L)
+        self.sigma = check_sigma(sigma)
+        self.F0 = check_F0(F0)
+        self.b_pre = check_b_pre(b_pre)
+        self.delay = [self.b_pre] * (self.L + 1)  # b_{n-L-1} … b_{n-1}, oldest first
+        self.n = 0  # index of the last sampling instant reached
+        self.phase = 0.0  # time since that instant
+        self.y = 0.0
+
+    @property
+    def at_sample(self) -> bool:
+        """Whether the current communication point is a sampling instant."""
+        return self.phase == 0.0
+
+    @property
+    def impulse(self) -> float:
+        """Jₙ at a sampling instant (0 at τ₀ and between instants)."""
+        if not self.at_sample or self.n == 0:
+            return 0.0
+        return -self.sigma * self.F0 * self.delay[0]
+
+    @property
+    def b(self) -> int:
+        """sgn of the current input (monitoring output)."""
+        return quantise(self.y)
+
+    def check_step(self, h: float) -> str | None:
+        """Why a step of length h is not allowed now, or None if it is."""
+        if not (h > 0.0) or h != h:
+            return f"step size h = {h!r} is invalid: allowed 0 < h <= Ts = {self.Ts!r}"
+        if self.phase + h > self.Ts * (1.0 + STEP_TOLERANCE):
+            return (
+                f"step size h = {h!r} from t = {self.phase!r} after sampling instant "
+                f"{self.n} jumps across the next sampling instant: allowed h <= "
+                f"{self.Ts - self.phase!r} (communication steps Ts/k, Ts = {self.Ts!r})"
+            )
+        return None
+
+    def step(self, h: float) -> None:
+        """Advance by h (checked with :meth:`check_step` first)."""
+        if self.at_sample:
+            self.delay = self.delay[1:] + [quantise(self.y)]
+        phase = self.phase + h
+        if abs(phase - self.Ts) <= STEP_TOLERANCE * self.Ts:
+            self.n += 1
+            self.phase = 0.0
+        else:
+            self.phase = phase
+
+    def get_state(self) -> dict[str, object]:
+        """The full dynamic state (delay line, counters, input) as plain JSON values."""
+        return {"delay": list(self.delay), "n": self.n, "phase": self.phase, "y": self.y}
+
+    def set_state(self, state: dict[str, object]) -> None:
+        """Restore a state from :meth:`get_state`."""
+        delay = [int(b) for b in state["delay"]]  # type: ignore[union-attr]
+        if len(delay) != self.L + 1 or any(b not in (-1, 0, 1) for b in delay):
+            raise ValueError(f"delay = {delay!r} is invalid: allowed {self.L + 1} bits in -1, 0, 1")
+        self.delay = delay
+        self.n = int(state["n"])  # type: ignore[call-overload]
+        self.phase = float(state["phase"])  # type: ignore[arg-type]
+        self.y = float(state["y"])  # type: ignore[arg-type]

@@ -1,0 +1,167 @@
+"""Book-keeping shared by the two FMU slaves (fmu_src/): parameters, errors, XML.
+
+Bundled into the FMUs with the physics core; it does not import pythonfmu
+(the slaves pass their own logging callback in).
+
+Error policy (pythonfmu 0.7, DESIGN.md §2): a bad parameter value is refused at
+fmi2ExitInitializationMode, a change of a fixed parameter after it and a
+non-finite input at the set call — by raising ``ValueError``, which pythonfmu
+turns into fmi2Fatal; the message is logged first through the importer's
+callback. The slaves keep every instance alive in a module-level list, so the
+references pythonfmu drops after an exception never free a live object. Steps
+that cannot be taken (before initialisation, after a failed one, a bad step
+size) make doStep return False: fmi2Discard with a logged message.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+__all__ = ["ParameterStore", "finish_model_description"]
+
+
+class ParameterStore:
+    """Parameter values of one slave instance.
+
+    Parameters
+    ----------
+    defaults : dict
+        Name → value (a list for array parameters, 0-based inside, 1-based in
+        the FMI names ``x0[1]`` …).
+    build : callable
+        Makes the physics model from the values; raises ``ValueError`` naming
+        the parameter, value and allowed range for a bad one.
+    report : callable
+        Logs an error message through the importer's callback.
+    """
+
+    def __init__(self, defaults: dict[str, Any], build: Callable[[dict[str, Any]], Any],
+                 report: Callable[[str], None]) -> None:
+        self.values = copy.deepcopy(defaults)
+        self.build = build
+        self.report = report
+        self.initialized = False
+        self.failure: str | None = None
+
+    def _fail(self, message: str) -> ValueError:
+        self.report(message)
+        return ValueError(message)
+
+    def getter(self, name: str, index: int | None = None) -> Callable[[], Any]:
+        if index is None:
+            return lambda: self.values[name]
+        return lambda: self.values[name][index]
+
+    def setter(self, name: str, index: int | None = None) -> Callable[[Any], None]:
+        label = name if index is None else f"{name}[{index + 1}]"
+
+        def set_value(value: Any) -> None:
+            if self.initialized:
+                current = self.values[name] if index is None else self.values[name][index]
+                raise self._fail(
+                    f"{label} = {value!r} is refused: {label} is a fixed parameter, allowed "
+                    f"to change only before initialisation (it stays {current!r})"
+                )
+            if index is None:
+                self.values[name] = value
+            else:
+                self.values[name][index] = value
+
+        return set_value
+
+    def check_input(self, name: str, value: Any) -> float:
+        """A finite real input value."""
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not number or not math.isfinite(value):
+            raise self._fail(f"{name} = {value!r} is invalid: allowed a finite real number")
+        return float(value)
+
+    def freeze(self) -> Any:
+        """Check every parameter (at fmi2ExitInitializationMode) and build the model."""
+        try:
+            model = self.build(self.values)
+        except ValueError as err:
+            self.failure = str(err)
+            raise self._fail(f"initialisation refused: {err}") from None
+        self.initialized = True
+        return model
+
+    def step_problem(self, h: float) -> str | None:
+        """Why doStep cannot proceed, or None."""
+        if self.failure is not None:
+            return f"doStep refused: initialisation failed ({self.failure})"
+        if not self.initialized:
+            return ("doStep refused: the instance is not initialised (call "
+                    "fmi2EnterInitializationMode and fmi2ExitInitializationMode first)")
+        if not (isinstance(h, float) and math.isfinite(h) and h > 0.0):
+            return f"communication step size h = {h!r} is invalid: allowed 0 < h (finite)"
+        return None
+
+    def get_state(self) -> dict[str, Any]:
+        return {"values": copy.deepcopy(self.values), "initialized": self.initialized,
+                "failure": self.failure}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.values = copy.deepcopy(state["values"])
+        self.initialized = bool(state["initialized"])
+        self.failure = state["failure"]
+
+
+_CAPABILITIES = {
+    "needsExecutionTool": "false",
+    "canHandleVariableCommunicationStepSize": "true",
+    "canInterpolateInputs": "false",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+}
+
+
+def finish_model_description(
+    root: Element, real_starts: dict[str, float], feedthrough: dict[str, list[str]]
+) -> Element:
+    """Complete pythonfmu's modelDescription: capability flags, exact starts, ModelStructure.
+
+    Real start values are rewritten with ``repr`` (pythonfmu writes 16 digits,
+    which does not always round-trip a double); the generation date is dropped
+    (optional in FMI 2.0) so that a build is reproducible. Every output gets
+    ``dependencies`` — empty (no direct feedthrough) unless ``feedthrough``
+    names the inputs it depends on; calculated parameters are listed as
+    InitialUnknowns.
+    """
+    root.attrib.pop("generationDateAndTime", None)
+    cosim = root.find("CoSimulation")
+    assert cosim is not None
+    for key, value in _CAPABILITIES.items():
+        cosim.set(key, value)
+    variables = root.find("ModelVariables")
+    assert variables is not None
+    index = {sv.get("name"): k + 1 for k, sv in enumerate(variables)}
+    for sv in variables:
+        real = sv.find("Real")
+        if real is not None and sv.get("name") in real_starts:
+            real.set("start", repr(real_starts[sv.get("name")]))
+    structure = root.find("ModelStructure")
+    assert structure is not None
+    for child in list(structure):
+        structure.remove(child)
+    outputs = SubElement(structure, "Outputs")
+    for sv in variables:
+        if sv.get("causality") == "output":
+            deps = feedthrough.get(sv.get("name", ""), [])
+            attrib = {"index": str(index[sv.get("name")]),
+                      "dependencies": " ".join(str(index[d]) for d in deps)}
+            if deps:
+                attrib["dependenciesKind"] = " ".join("dependent" for _ in deps)
+            SubElement(outputs, "Unknown", attrib)
+    calculated = [sv for sv in variables if sv.get("causality") == "calculatedParameter"]
+    if calculated:
+        initial = SubElement(structure, "InitialUnknowns")
+        for sv in calculated:
+            SubElement(initial, "Unknown", {"index": str(index[sv.get("name")]),
+                                            "dependencies": ""})
+    return root
