@@ -103,7 +103,7 @@ class ModalBeam(Fmi2Slave):
             self.register_variable(Real(
                 f"v[{i + 1}]", description=f"map velocity v_{i + 1} of eq. (13) "
                 "(-(rho x + xdot/Omega^2)/sqrt(1-rho^2)), before the impulse", **out,
-                getter=lambda i=i: self.model.v()[i]))
+                getter=lambda i=i: self.model.v(i)))
         self.register_variable(Real(
             "energy", description="stored energy sum 1/2 (xdot_i^2 + Omega_i^4 x_i^2)", **out,
             getter=lambda: self.model.energy))
@@ -121,6 +121,14 @@ class ModalBeam(Fmi2Slave):
 
     def _set_impulse(self, value):
         self.impulse = self.params.check_input("impulse", value)
+
+    def set_real(self, vrs, values):
+        self.params.check_types(self.vars, vrs, Real, "fmi2SetReal")
+        super().set_real(vrs, values)
+
+    def set_integer(self, vrs, values):
+        self.params.check_types(self.vars, vrs, Integer, "fmi2SetInteger")
+        super().set_integer(vrs, values)
 
     def to_xml(self, model_options=None):
         root = super().to_xml(model_options or {})

@@ -85,6 +85,14 @@ class PulseController(Fmi2Slave):
     def _set_y(self, value):
         self.model.y = self.params.check_input("y", value)
 
+    def set_real(self, vrs, values):
+        self.params.check_types(self.vars, vrs, Real, "fmi2SetReal")
+        super().set_real(vrs, values)
+
+    def set_integer(self, vrs, values):
+        self.params.check_types(self.vars, vrs, Integer, "fmi2SetInteger")
+        super().set_integer(vrs, values)
+
     def to_xml(self, model_options=None):
         root = super().to_xml(model_options or {})
         starts = {v.name: float(v.getter()) for v in self.vars.values() if isinstance(v, Real)

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .modes import MAX_MODES, cantilever_roots, mode_shapes
-from .oscillator import dissipated_energy, free_response_coefficients
+from .oscillator import dissipation_form, free_response_coefficients
 from .params import check_gamma, check_position
 from .validation import check_int, check_real, check_real_vector
 
@@ -69,21 +69,23 @@ class BeamModel:
         self._omega0_arr = omega**2
         self.omega0 = self._omega0_arr.tolist()
         a = 0.5 * self.gamma
-        self._omega_d = np.sqrt((self._omega0_arr - a) * (self._omega0_arr + a))
+        self._omega_d_list = np.sqrt((self._omega0_arr - a) * (self._omega0_arr + a)).tolist()
         self.psi_s = mode_shapes(self.xi_s, m).tolist()
         self.psi_a = mode_shapes(self.xi_a, m).tolist()
         self.psi_tip = mode_shapes(1.0, m).tolist()
         self.psi_profile = mode_shapes(np.array(PROFILE_POINTS), m).T.tolist()  # [k][i]
         self.energy_injected = 0.0
         self.energy_dissipated = 0.0
-        self._coeffs: dict[float, list[tuple[float, float, float, float]]] = {}
+        self._coeffs: dict[float, list[tuple[float, ...]]] = {}
 
     # ------------------------------------------------------------ stepping
-    def _coefficients(self, h: float) -> list[tuple[float, float, float, float]]:
+    def _coefficients(self, h: float) -> list[tuple[float, ...]]:
+        """Per mode: the transition matrix Φ(h) and the dissipation form over h."""
         c = self._coeffs.get(h)
         if c is None:
-            p11, p12, p21, p22 = free_response_coefficients(h, self._omega0_arr, self.gamma)
-            c = list(zip(p11.tolist(), p12.tolist(), p21.tolist(), p22.tolist(), strict=True))
+            phi = free_response_coefficients(h, self._omega0_arr, self.gamma)
+            q = dissipation_form(h, self._omega0_arr, self.gamma)
+            c = list(zip(*(a.tolist() for a in (*phi, *q)), strict=True))
             if len(self._coeffs) >= _CACHE_SIZE:
                 self._coeffs.pop(next(iter(self._coeffs)))
             self._coeffs[h] = c
@@ -101,17 +103,16 @@ class BeamModel:
             xdot[i] += dv
         self.energy_injected += gain
 
-    def advance(self, h: float, track_dissipation: bool = True) -> None:
-        """Exact free motion over h ≥ 0 (eq. (6) with F = 0)."""
-        if track_dissipation and self.gamma > 0.0:
-            self.energy_dissipated += float(
-                np.sum(dissipated_energy(self.x, self.xdot, h, self._omega0_arr, self.gamma))
-            )
+    def advance(self, h: float) -> None:
+        """Exact free motion over h ≥ 0 (eq. (6) with F = 0); tallies the dissipated energy."""
         x, xdot = self.x, self.xdot
-        for i, (p11, p12, p21, p22) in enumerate(self._coefficients(h)):
+        lost = 0.0
+        for i, (p11, p12, p21, p22, q_xx, q_xv, q_vv) in enumerate(self._coefficients(h)):
             xi, vi = x[i], xdot[i]
+            lost += (q_xx * xi + q_xv * vi) * xi + q_vv * vi * vi
             x[i] = p11 * xi + p12 * vi
             xdot[i] = p21 * xi + p22 * vi
+        self.energy_dissipated += lost
 
     def step(self, impulse: float, h: float) -> None:
         """One communication step: kick with ``impulse``, then move freely over ``h``."""
@@ -136,11 +137,9 @@ class BeamModel:
         """u(ξ) at ξ = 0, 0.1, …, 1 (eq. (4))."""
         return [self.deflection_at(row) for row in self.psi_profile]
 
-    def v(self) -> list[float]:
-        """Map velocities vᵢ = −(axᵢ + ẋᵢ)/ω_d,ᵢ of eq. (13), from the current state."""
-        a = 0.5 * self.gamma
-        return [-(a * x + xd) / wd for x, xd, wd in
-                zip(self.x, self.xdot, self._omega_d.tolist(), strict=True)]
+    def v(self, i: int) -> float:
+        """Map velocity vᵢ = −(a xᵢ + ẋᵢ)/ω_d,ᵢ of eq. (13) (0-based i), current state."""
+        return -(0.5 * self.gamma * self.x[i] + self.xdot[i]) / self._omega_d_list[i]
 
     @property
     def energy(self) -> float:

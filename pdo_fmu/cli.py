@@ -1,16 +1,24 @@
 """The ``pdo-fmu`` command line (argparse).
 
-Sub-commands: ``map`` (the closed-form map of eq. (13)) and ``demo`` (the
-paper's two cases). ``--json`` prints a machine-readable summary as the last
-line of output. Invalid parameters exit with status 2 and a message naming
-the parameter, its value and the allowed range.
+Sub-commands: ``map`` (the closed-form map of eq. (13)), ``build`` (the two
+FMUs and PDO.ssp), ``simulate`` (FMU co-simulation), ``verify`` (co-simulation
+against the map; exit 1 on disagreement) and ``demo`` (the paper's two cases).
+``--json`` prints a machine-readable summary as the last line of output.
+Invalid parameters exit with status 2 and a message naming the parameter, its
+value and the allowed range.
+
+Commands that load FMUs end their process with ``os._exit`` after flushing
+their output: a process that loaded a pythonfmu 0.7 FMU can abort at exit
+(DESIGN.md §2), which must not change the exit status.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -68,6 +76,20 @@ def build_parser() -> argparse.ArgumentParser:
     _add_loop_options(m)
     m.add_argument("--csv", type=Path, help="write the trajectory to this CSV file")
     m.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+    b = sub.add_parser("build", help="build ModalBeam.fmu, PulseController.fmu and PDO.ssp")
+    b.add_argument("--modes", type=int, default=2, help="number of beam modes M (default 2)")
+    b.add_argument("--out", type=Path, default=Path("build"), help="output folder (build)")
+    b.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+    for name, text in (("simulate", "co-simulate the FMUs with fmpy"),
+                       ("verify", "co-simulation vs closed-form map (exit 1 on disagreement)")):
+        c = sub.add_parser(name, help=text)
+        _add_loop_options(c)
+        c.add_argument("--substeps", type=int, default=1,
+                       help="communication steps per sampling period k (step Ts/k)")
+        c.add_argument("--fmu-dir", type=Path,
+                       help="use the FMUs in this folder (default: build them afresh)")
+        c.add_argument("--csv", type=Path, help="write the recorded trajectory to this CSV")
+        c.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     d = sub.add_parser("demo", help="the paper's two cases (Figs. 4, 5), figures into --out")
     d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     d.add_argument("--steps", type=int, default=400_000, help="samples per case")
@@ -108,6 +130,81 @@ def _cmd_map(args: argparse.Namespace) -> dict[str, object]:
     return summary
 
 
+def _cmd_build(args: argparse.Namespace) -> dict[str, object]:
+    from .build import build_fmus
+
+    built = build_fmus(args.out, args.modes)
+    for path in (built.beam, built.controller, built.ssp):
+        print(f"wrote {path}")
+    return {"command": "build", "n_modes": built.n_modes, "beam": str(built.beam),
+            "controller": str(built.controller), "ssp": str(built.ssp)}
+
+
+def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
+    if args.fmu_dir is not None:
+        beam, ctrl = args.fmu_dir / "ModalBeam.fmu", args.fmu_dir / "PulseController.fmu"
+        for path in (beam, ctrl):
+            if not path.is_file():
+                raise ValueError(f"--fmu-dir = {str(args.fmu_dir)!r} is invalid: allowed a "
+                                 f"folder with ModalBeam.fmu and PulseController.fmu "
+                                 f"(pdo-fmu build --out DIR); {path.name} is missing")
+        return beam, ctrl
+    from .build import build_fmus
+
+    built = build_fmus(tmp, args.modes)
+    return built.beam, built.controller
+
+
+def _cosim_summary(p: PDOParams, cosim, extra: dict[str, object]) -> dict[str, object]:  # noqa: ANN001
+    s = cosim.samples()
+    amp = steady_amplitude(cosim.x[s])
+    window = max(1, len(cosim.b[s]) // 4)
+    summary = {
+        "params": p.summary(),
+        "n_samples": len(cosim.b[s]) - 1,
+        "substeps": cosim.substeps,
+        "amplitudes": amp.tolist(),
+        "dominant_mode": dominant_mode(amp),
+        "loop_state": loop_state(amp, p.zeta, cosim.b[s][-window:]),
+        "bits_last_64": bit_string(cosim.b[s][-64:]),
+        **extra,
+    }
+    print(f"amplitudes (half peak-to-peak, last quarter): "
+          f"{np.array2string(amp, precision=5)}; dominant mode {summary['dominant_mode']}; "
+          f"{summary['loop_state']}")
+    print(f"last bits: {summary['bits_last_64']}")
+    return summary
+
+
+def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
+    from .master import cosimulate
+
+    p = _params(args)
+    with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
+        beam, ctrl = _fmus(args, tmp)
+        cosim = cosimulate(p, args.steps, beam, ctrl, substeps=args.substeps)
+    summary = _cosim_summary(p, cosim, {"command": "simulate"})
+    if args.csv:
+        cosim.to_csv(args.csv)
+        print(f"trajectory (outputs before each pulse) written to {args.csv}")
+    return summary
+
+
+def _cmd_verify(args: argparse.Namespace) -> dict[str, object]:
+    from .verify import verify
+
+    p = _params(args)
+    with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
+        beam, ctrl = _fmus(args, tmp)
+        result, cosim = verify(p, args.steps, beam, ctrl, substeps=args.substeps)
+    summary = _cosim_summary(p, cosim, {"command": "verify", "verification": result.to_dict()})
+    print(result.report())
+    if args.csv:
+        cosim.to_csv(args.csv)
+    summary["exit_status"] = 0 if result.ok else 1
+    return summary
+
+
 def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
     from .demo import run_demo
 
@@ -123,18 +220,44 @@ def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
     return {"command": "demo", **summary}
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``pdo-fmu``; returns the process exit status."""
+_COMMANDS = {"map": _cmd_map, "build": _cmd_build, "simulate": _cmd_simulate,
+             "verify": _cmd_verify, "demo": _cmd_demo}
+_LOADS_FMUS = {"simulate", "verify"}
+
+
+def run(argv: Sequence[str] | None = None) -> int:
+    """Run one command; returns its exit status (0 ok, 1 disagreement/FMU error, 2 bad input)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        summary = {"map": _cmd_map, "demo": _cmd_demo}[args.command](args)
+        summary = _COMMANDS[args.command](args)
     except ValueError as err:
         print(f"pdo-fmu {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except Exception as err:  # an FMU call failed: report it with the FMU's log
+        if args.command not in _LOADS_FMUS:
+            raise
+        from .master import fmu_messages
+
+        print(f"pdo-fmu {args.command}: FMU error: {err}", file=sys.stderr)
+        for status, _category, message in fmu_messages():
+            if status >= 2:
+                print(f"  FMU log: {message}", file=sys.stderr)
+        return 1
     if getattr(args, "json", False):
         print(json.dumps(summary))
-    return 0
+    return int(summary.get("exit_status", 0))  # type: ignore[call-overload]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``pdo-fmu``; commands that load FMUs end the process with os._exit."""
+    status = run(argv)
+    args = sys.argv[1:] if argv is None else list(argv)
+    if args and args[0] in _LOADS_FMUS:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -48,8 +48,24 @@ class ParameterStore:
         self.failure: str | None = None
 
     def _fail(self, message: str) -> ValueError:
+        """Log ``message``; the instance refuses further steps (after fmi2Fatal)."""
         self.report(message)
+        if self.failure is None:
+            self.failure = message
         return ValueError(message)
+
+    def check_types(self, variables: dict[int, Any], vrs: list[int], kind: type,
+                    function: str) -> None:
+        """Refuse value references that are unknown or of another type than ``function`` sets."""
+        for vr in vrs:
+            var = variables.get(vr)
+            if var is None:
+                raise self._fail(f"value reference {vr} is invalid: allowed 0 … "
+                                 f"{len(variables) - 1}")
+            if not isinstance(var, kind):
+                raise self._fail(
+                    f"{var.name} (value reference {vr}) is of type {type(var).__name__}: "
+                    f"it cannot be set with {function}")
 
     def getter(self, name: str, index: int | None = None) -> Callable[[], Any]:
         if index is None:
@@ -85,7 +101,6 @@ class ParameterStore:
         try:
             model = self.build(self.values)
         except ValueError as err:
-            self.failure = str(err)
             raise self._fail(f"initialisation refused: {err}") from None
         self.initialized = True
         return model
@@ -93,7 +108,7 @@ class ParameterStore:
     def step_problem(self, h: float) -> str | None:
         """Why doStep cannot proceed, or None."""
         if self.failure is not None:
-            return f"doStep refused: initialisation failed ({self.failure})"
+            return f"doStep refused after an earlier error: {self.failure}"
         if not self.initialized:
             return ("doStep refused: the instance is not initialised (call "
                     "fmi2EnterInitializationMode and fmi2ExitInitializationMode first)")

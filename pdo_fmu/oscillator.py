@@ -35,6 +35,7 @@ __all__ = [
     "from_map_coordinates",
     "modal_energy",
     "dissipated_energy",
+    "dissipation_form",
 ]
 
 Array = NDArray[np.float64]
@@ -171,34 +172,45 @@ def modal_energy(x: ArrayLike, xdot: ArrayLike, omega0: ArrayLike) -> Array:
     return 0.5 * xdot * xdot + 0.5 * (w0 * x) ** 2
 
 
-def dissipated_energy(
-    x: ArrayLike, xdot: ArrayLike, h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike
-) -> Array:
-    """Energy lost to damping during free motion over h: D = γ ∫₀ʰ ẋ(τ)² dτ, in closed form.
+def dissipation_form(
+    h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike
+) -> tuple[Array, Array, Array]:
+    """Coefficients of the energy lost to damping over a free step h, as a quadratic form.
 
-    With ẋ(τ) = e^{−aτ}(A cos ω_dτ + B sin ω_dτ), A = ẋ₀, B = −(ω₀²x₀ + aẋ₀)/ω_d
-    (a = γ/2) the integrand expands into e^{−2aτ}[(A²+B²)/2 + (A²−B²)/2 cos 2ω_dτ
-    + AB sin 2ω_dτ], whose integrals are elementary. This is an independent route
-    to the energy balance E(h) = E(0) − D (eq. (6)); under-damped modes only.
+    D = γ ∫₀ʰ ẋ(τ)² dτ = q_xx x₀² + q_xv x₀ẋ₀ + q_vv ẋ₀² for the state (x₀, ẋ₀) at
+    the start of the step. With ẋ(τ) = e^{−aτ}(A cos ω_dτ + B sin ω_dτ), A = ẋ₀,
+    B = −(ω₀²x₀ + aẋ₀)/ω_d (a = γ/2), the integrand is e^{−2aτ}[(A²+B²)/2 +
+    (A²−B²)/2 cos 2ω_dτ + AB sin 2ω_dτ], whose integrals I₀, I_c, I_s are
+    elementary. An independent route to the energy balance E(h) = E(0) − D of
+    eq. (6); under-damped modes only.
     """
-    x = np.asarray(x, dtype=float)
-    xdot = np.asarray(xdot, dtype=float)
     h = np.asarray(h, dtype=float)
     w0 = np.asarray(omega0, dtype=float)
     g = np.asarray(gamma, dtype=float)
     wd = _damped_frequency(w0, g)
     a = 0.5 * g
-    amp_c = xdot
-    amp_s = -(w0 * w0 * x + a * xdot) / wd
     with np.errstate(divide="ignore", invalid="ignore"):
         i0 = np.where(a > 0.0, -np.expm1(-2.0 * a * h) / (2.0 * a), h)
     # ∫₀ʰ e^{cτ} dτ with c = −2a + 2iω_d, written without cancellation for small h
-    c = -2.0 * a + 2j * wd
-    rot = np.exp(2j * wd * h)
-    growth = np.expm1(-2.0 * a * h) * rot + 2j * np.sin(wd * h) * np.exp(1j * wd * h)
-    ic = growth / c
-    return g * (
-        0.5 * (amp_c**2 + amp_s**2) * i0
-        + 0.5 * (amp_c**2 - amp_s**2) * ic.real
-        + amp_c * amp_s * ic.imag
-    )
+    growth = (np.expm1(-2.0 * a * h) * np.exp(2j * wd * h)
+              + 2j * np.sin(wd * h) * np.exp(1j * wd * h))
+    ic_is = growth / (-2.0 * a + 2j * wd)
+    i_c, i_s = ic_is.real, ic_is.imag
+    bx, bv = -w0 * w0 / wd, -a / wd  # B = bx·x₀ + bv·ẋ₀
+    q_xx = 0.5 * bx * bx * (i0 - i_c)
+    q_xv = bx * bv * (i0 - i_c) + bx * i_s
+    q_vv = 0.5 * (1.0 + bv * bv) * i0 + 0.5 * (1.0 - bv * bv) * i_c + bv * i_s
+    return g * q_xx, g * q_xv, g * q_vv
+
+
+def dissipated_energy(
+    x: ArrayLike, xdot: ArrayLike, h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike
+) -> Array:
+    """Energy lost to damping during free motion over h, D = γ ∫₀ʰ ẋ² dτ (closed form).
+
+    See :func:`dissipation_form`.
+    """
+    q_xx, q_xv, q_vv = dissipation_form(h, omega0, gamma)
+    x = np.asarray(x, dtype=float)
+    xdot = np.asarray(xdot, dtype=float)
+    return q_xx * x * x + q_xv * x * xdot + q_vv * xdot * xdot
