@@ -26,6 +26,7 @@ import numpy as np
 
 from .analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 from .params import PDOParams
+from .validation import check_real
 
 __all__ = ["main", "build_parser"]
 
@@ -90,6 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="use the FMUs in this folder (default: build them afresh)")
         c.add_argument("--csv", type=Path, help="write the recorded trajectory to this CSV")
         c.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+        if name == "verify":
+            c.add_argument("--tol", type=float, default=1e-9,
+                           help="largest accepted relative state deviation (default 1e-9)")
     d = sub.add_parser("demo", help="the paper's two cases (Figs. 4, 5), figures into --out")
     d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     d.add_argument("--steps", type=int, default=400_000, help="samples per case")
@@ -196,7 +200,8 @@ def _cmd_verify(args: argparse.Namespace) -> dict[str, object]:
     p = _params(args)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
         beam, ctrl = _fmus(args, tmp)
-        result, cosim = verify(p, args.steps, beam, ctrl, substeps=args.substeps)
+        tol = check_real("--tol", args.tol, 0.0, 1.0)
+        result, cosim = verify(p, args.steps, beam, ctrl, substeps=args.substeps, tol=tol)
     summary = _cosim_summary(p, cosim, {"command": "verify", "verification": result.to_dict()})
     print(result.report())
     if args.csv:

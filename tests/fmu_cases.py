@@ -1,0 +1,201 @@
+"""Functions that load FMUs; the tests run each in a child process (tests/isolated.py)."""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+
+
+def verify_cases(cases, beam, ctrl):
+    """Verification dicts for a list of (PDOParams kwargs, n_samples, substeps)."""
+    from pdo_fmu import PDOParams
+    from pdo_fmu.verify import verify
+
+    out = []
+    for kwargs, n, k in cases:
+        result, _ = verify(PDOParams(**kwargs), n, beam, ctrl, substeps=k)
+        out.append(result.to_dict())
+    return out
+
+
+def _loop(beam, ctrl, n, h, start=0):
+    """Step an initialised pair n times from step index ``start``; record (y, b, x…)."""
+    bvr, cvr = beam.vr, ctrl.vr
+    names = [v.name for v in beam.md.modelVariables if v.causality == "output"]
+    vrs = [bvr[n_] for n_ in names]
+    rows = []
+    for j in range(start, start + n):
+        y = beam.fmu.getReal([bvr["y"]])
+        ctrl.fmu.setReal([cvr["y"]], y)
+        b = ctrl.fmu.getInteger([cvr["b"]])
+        imp = ctrl.fmu.getReal([cvr["impulse"]])
+        beam.fmu.setReal([bvr["impulse"]], imp)
+        rows.append((b[0], imp[0], tuple(beam.fmu.getReal(vrs))))
+        beam.fmu.doStep(j * h, h)
+        ctrl.fmu.doStep(j * h, h)
+    return rows
+
+
+def state_round_trips(beam_path, ctrl_path, params_kwargs, k):
+    """get/set and serialise/deserialise FMU state: the following steps must repeat exactly."""
+    from pdo_fmu import PDOParams
+    from pdo_fmu.master import LoadedFMU, beam_parameters, controller_parameters
+
+    p = PDOParams(**params_kwargs)
+    h = p.Ts / k
+    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
+        beam.initialize(beam_parameters(p))
+        ctrl.initialize(controller_parameters(p))
+        _loop(beam, ctrl, 37 * k + 1, h)  # stop between two sampling instants if k > 1
+        start = 37 * k + 1
+        sb, sc = beam.fmu.getFMUstate(), ctrl.fmu.getFMUstate()
+        blob_b = beam.fmu.serializeFMUstate(sb)
+        blob_c = ctrl.fmu.serializeFMUstate(sc)
+        first = _loop(beam, ctrl, 300, h, start)
+        beam.fmu.setFMUstate(sb)
+        ctrl.fmu.setFMUstate(sc)
+        again = _loop(beam, ctrl, 300, h, start)
+        beam.fmu.freeFMUstate(sb)
+        ctrl.fmu.freeFMUstate(sc)
+    # a fresh pair of instances, restored from the serialised bytes
+    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
+        beam.initialize(beam_parameters(PDOParams(n_modes=p.n_modes)))
+        ctrl.initialize(controller_parameters(PDOParams()))
+        sb = beam.fmu.deSerializeFMUstate(blob_b)
+        sc = ctrl.fmu.deSerializeFMUstate(blob_c)
+        beam.fmu.setFMUstate(sb)
+        ctrl.fmu.setFMUstate(sc)
+        restored = _loop(beam, ctrl, 300, h, start)
+    return {"first": first, "again": again, "restored": restored,
+            "state_json": json.loads(blob_c.decode())}
+
+
+def several_instances(beam_path, ctrl_path, kwargs_list, n):
+    """Several closed loops in one process, stepped interleaved; each vs its own map."""
+    import numpy as np
+
+    from pdo_fmu import PDOParams, iterate_map
+    from pdo_fmu.master import LoadedFMU, beam_parameters, controller_parameters
+
+    params = [PDOParams(**kw) for kw in kwargs_list]
+    loops = []
+    for p in params:
+        beam, ctrl = LoadedFMU(beam_path), LoadedFMU(ctrl_path)
+        beam.initialize(beam_parameters(p))
+        ctrl.initialize(controller_parameters(p))
+        loops.append((p, beam, ctrl, []))
+    for j in range(n + 1):
+        for p, beam, ctrl, bits in loops:
+            rows = _loop(beam, ctrl, 1, p.Ts, j)
+            bits.append(rows[0][0])
+    out = []
+    for p, beam, ctrl, bits in loops:
+        ref = iterate_map(p, n).bits
+        out.append(int(np.count_nonzero(np.array(bits) != ref)))
+        beam.close()
+        ctrl.close()
+    return out
+
+
+def bad_input(case, beam_path, ctrl_path):
+    """Provoke one bad input; report the status, the log and whether later calls stay safe."""
+    from fmpy.fmi1 import FMICallException
+
+    from pdo_fmu.master import LoadedFMU
+
+    report = {"errors": [], "messages": []}
+
+    def attempt(label, fn):
+        try:
+            fn()
+            report["errors"].append((label, None))
+        except FMICallException as err:
+            report["errors"].append((label, err.status))
+
+    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
+        target, action = case
+        fmu = beam if target == "beam" else ctrl
+        if action[0] == "param":
+            _, name, value = action
+            attempt("set", lambda: fmu.set({name: value}))
+            attempt("init", lambda: fmu.initialize({}))
+        elif action[0] == "setReal_on_integer":
+            fmu.initialize({})
+            attempt("set", lambda: fmu.fmu.setReal([fmu.vr[action[1]]], [1.0]))
+        elif action[0] == "after_init":
+            fmu.initialize({})
+            attempt("set", lambda: fmu.set({action[1]: action[2]}))
+        elif action[0] == "input":
+            fmu.initialize({})
+            attempt("set", lambda: fmu.fmu.setReal([fmu.vr[action[1]]], [action[2]]))
+        elif action[0] == "step_before_init":
+            attempt("doStep", lambda: fmu.fmu.doStep(0.0, 0.1))
+        elif action[0] == "step":
+            fmu.initialize({"Ts": 1.0} if target == "ctrl" else {})
+            for t, h in action[1]:
+                attempt("doStep", lambda t=t, h=h: fmu.fmu.doStep(t, h))
+        # later calls must return errors (or work), never crash the process
+        attempt("later doStep", lambda: fmu.fmu.doStep(0.0, 1e-3))
+        attempt("later getReal", lambda: fmu.fmu.getReal([0]))
+        report["messages"] = [m for m in fmu.messages()]
+    report["survived"] = True
+    return report
+
+
+def long_run(beam_path, ctrl_path, n, checkpoints):
+    """n closed-loop steps; RSS (kB) at the checkpoints; energy balance at the end."""
+    from pdo_fmu import PDOParams
+    from pdo_fmu.master import LoadedFMU, beam_parameters, controller_parameters
+
+    def rss_kb():
+        with open(f"/proc/{os.getpid()}/statm") as fh:
+            return int(fh.read().split()[1]) * resource.getpagesize() // 1024
+
+    p = PDOParams(f1=0.19)
+    rss = {}
+    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
+        beam.initialize(beam_parameters(p))
+        ctrl.initialize(controller_parameters(p))
+        bvr, cvr = beam.vr, ctrl.vr
+        vr_y, vr_i = [bvr["y"]], [bvr["impulse"]]
+        vr_cy, vr_ci = [cvr["y"]], [cvr["impulse"]]
+        e_vrs = [bvr["energy"], bvr["energy_injected"], bvr["energy_dissipated"]]
+        e0 = beam.fmu.getReal(e_vrs)
+        bf, cf, h = beam.fmu, ctrl.fmu, p.Ts
+        peak_energy = 0.0
+        for j in range(n):
+            y = bf.getReal(vr_y)
+            cf.setReal(vr_cy, y)
+            bf.setReal(vr_i, cf.getReal(vr_ci))
+            bf.doStep(j * h, h)
+            cf.doStep(j * h, h)
+            if (j + 1) in checkpoints:
+                rss[j + 1] = rss_kb()
+                peak_energy = max(peak_energy, bf.getReal(e_vrs)[0])
+        e1 = beam.fmu.getReal(e_vrs)
+    return {"rss_kb": rss, "e0": e0, "e1": e1, "peak_energy": peak_energy}
+
+
+def bundled_beam_runs(beam_path):
+    """Step the beam FMU with fmpy alone while `import pdo_fmu` is blocked."""
+    import tempfile
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(beam_path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    with tempfile.TemporaryDirectory() as tmp:
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(beam_path, tmp),
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="b")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.setReal([vr["impulse"]], [1e-3])
+        fmu.doStep(0.0, 0.3)
+        values = fmu.getReal([vr["y"], vr["x[1]"], vr["x[2]"]])
+        fmu.terminate()
+        fmu.freeInstance()
+    return values

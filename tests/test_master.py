@@ -1,0 +1,95 @@
+"""The fmpy master (pdo_fmu.master) and verification against the map (pdo_fmu.verify).
+
+Everything that loads FMUs runs in child processes (tests/isolated.py).
+"""
+
+import numpy as np
+import pytest
+from isolated import run_isolated
+
+# Issue #3: M = 1, 2, 3, 5; L = 0, 1, 3; σ = ±1; off-tip ξs/ξa; b_pre = −1/0/1; k = 1, 4.
+CASES = {
+    1: [(dict(n_modes=1, f1=0.19, x0=[1e-3]), 10_000, 1),
+        (dict(n_modes=1, f1=0.36, L=1, sigma=-1, x0=[1e-3], b_pre=-1), 10_000, 4)],
+    2: [(dict(n_modes=2, f1=0.19), 10_000, 1),
+        (dict(n_modes=2, f1=0.024, x0=[0.0, 0.0]), 10_000, 4),
+        (dict(n_modes=2, f1=0.36, L=1, sigma=-1, xi_s=0.8, xi_a=0.6, b_pre=1), 10_000, 1)],
+    3: [(dict(n_modes=3, f1=0.11, xi_s=0.7, xi_a=0.45, x0=[1e-3, -2e-4, 1e-4]), 10_000, 1),
+        (dict(n_modes=3, f1=0.05, L=3, b_pre=1, xi_s=0.55, gamma=0.02), 10_000, 4)],
+    5: [(dict(n_modes=5, f1=0.27, L=3, sigma=-1, xi_s=0.9, xi_a=0.75, b_pre=-1,
+              x0=[1e-3, 0, 0, 0, 0]), 10_000, 1)],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n_modes", sorted(CASES))
+def test_cosimulation_agrees_with_the_closed_form_map(fmu_dirs, n_modes):
+    built = fmu_dirs(n_modes)
+    results = run_isolated("fmu_cases:verify_cases", CASES[n_modes], str(built.beam),
+                           str(built.controller))
+    for (kwargs, _, k), r in zip(CASES[n_modes], results, strict=True):
+        assert r["n_samples"] == 10_000 and r["substeps"] == k
+        assert r["bit_mismatches"] == 0, kwargs
+        assert r["impulse_mismatches"] == 0, kwargs
+        assert r["max_rel_dx"] <= 1e-9 and r["max_rel_dv"] <= 1e-9, (kwargs, r)
+        assert r["ok"]
+
+
+@pytest.mark.parametrize("k", [1, 4])
+def test_fmu_state_round_trips_reproduce_the_following_steps(fmu_dirs, k):
+    built = fmu_dirs(2)
+    r = run_isolated("fmu_cases:state_round_trips", str(built.beam), str(built.controller),
+                     dict(f1=0.19, L=3, b_pre=1), k)
+    assert r["first"] == r["again"]  # get/set state: bit for bit
+    assert r["first"] == r["restored"]  # serialise/deserialise into fresh instances
+    assert len(r["state_json"]["model"]["delay"]) == 4  # the delay line is in the state
+    assert len({row[0] for row in r["first"]}) == 2
+
+
+def test_several_instances_in_one_process_stay_independent(fmu_dirs):
+    built = fmu_dirs(2)
+    loops = [dict(f1=0.19), dict(f1=0.36, L=1, sigma=-1, xi_s=0.8),
+             dict(f1=0.024, x0=[0.0, 0.0], F0=5e-3)]
+    mismatches = run_isolated("fmu_cases:several_instances", str(built.beam),
+                              str(built.controller), loops, 2000)
+    assert mismatches == [0, 0, 0]
+
+
+@pytest.mark.slow
+def test_long_run_keeps_memory_flat_and_energy_balanced(fmu_dirs, record_property):
+    built = fmu_dirs(2)
+    n = 1_000_000
+    r = run_isolated("fmu_cases:long_run", str(built.beam), str(built.controller), n,
+                     [100_000, 500_000, n])
+    rss = r["rss_kb"]
+    growth = rss[n] - rss[100_000]
+    record_property("rss_kb", rss)
+    print(f"RSS after 1e5 / 5e5 / 1e6 steps: {rss} kB (growth {growth} kB)")
+    assert growth < 2048  # < 2 MB over 900,000 steps: nothing accumulates per step
+    e0, inj0, dis0 = r["e0"]
+    e1, inj1, dis1 = r["e1"]
+    # E(t) − E(0) = injected − dissipated; the dissipation is the closed form of γ∫ẋ²
+    balance = (e1 - e0) - ((inj1 - inj0) - (dis1 - dis0))
+    assert abs(balance) <= 1e-9 * max(inj1, dis1)
+    assert inj1 > 100 * r["peak_energy"]  # many times the stored energy went through
+
+
+def test_master_refuses_a_mode_count_the_fmu_was_not_built_for(fmu_dirs):
+    from pdo_fmu import PDOParams
+
+    built = fmu_dirs(2)
+    with pytest.raises(Exception, match=r"n_modes = 3 is invalid for ModalBeam.fmu"):
+        run_isolated("pdo_fmu.master:cosimulate", PDOParams(n_modes=3), 10, str(built.beam),
+                     str(built.controller))
+
+
+def test_cosim_result_csv_round_trips(fmu_dirs, tmp_path):
+    from pdo_fmu import PDOParams
+
+    built = fmu_dirs(2)
+    r = run_isolated("pdo_fmu.master:cosimulate", PDOParams(), 50, str(built.beam),
+                     str(built.controller), kwargs={"substeps": 2})
+    path = r.to_csv(tmp_path / "c.csv")
+    data = np.genfromtxt(path, delimiter=",", names=True, deletechars="")
+    assert len(data) == 101 and np.array_equal(data["x[1]"], r.x[:, 0])
+    assert np.array_equal(data["b"], r.b)
