@@ -69,3 +69,45 @@ def test_demo_writes_figures_and_summary(tmp_path):
     # bistable: from x₀ = (1e−3, 0) the f₁ = 0.024 loop settles on mode 1 instead
     assert summary["fig5"]["x0_1e-3"]["dominant_mode"] == 1
     assert json.loads(r.stdout.strip().splitlines()[-1])["command"] == "demo"
+
+
+def test_build_writes_both_fmus_and_the_ssp(tmp_path):
+    r = run("build", "--modes", "3", "--out", str(tmp_path), "--json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["n_modes"] == 3
+    for name in ("ModalBeam.fmu", "PulseController.fmu", "PDO.ssp"):
+        assert (tmp_path / name).stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_fmu_commands_exit_with_the_right_status_every_time(tmp_path):
+    # pythonfmu 0.7 may abort a process at exit; the CLI ends FMU commands with os._exit
+    assert run("build", "--out", str(tmp_path)).returncode == 0
+    fmus = ["--fmu-dir", str(tmp_path)]
+    for _ in range(5):
+        r = run("simulate", "--steps", "300", *fmus)
+        assert r.returncode == 0, r.stderr
+    r = run("verify", "--steps", "2000", "--substeps", "4", "--json", *fmus)
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout.strip().splitlines()[-1])["verification"]
+    assert result["ok"] and result["bit_mismatches"] == 0
+    assert "AGREE" in r.stdout
+    # a tolerance of 0 cannot be met by round-off-level deviations: disagreement, exit 1
+    r = run("verify", "--steps", "500", "--tol", "0", *fmus)
+    assert r.returncode == 1 and "DISAGREE" in r.stdout
+    r = run("simulate", "--steps", "10", "--modes", "3", *fmus)
+    assert r.returncode == 2 and "built with --modes 2" in r.stderr
+    r = run("simulate", "--steps", "10", "--fmu-dir", str(tmp_path / "missing"))
+    assert r.returncode == 2 and "ModalBeam.fmu" in r.stderr
+
+
+def test_simulate_writes_csv_with_substeps(tmp_path):
+    csv = tmp_path / "sim.csv"
+    r = run("simulate", "--steps", "40", "--substeps", "4", "--csv", str(csv), "--json")
+    assert r.returncode == 0, r.stderr
+    data = np.genfromtxt(csv, delimiter=",", names=True, deletechars="")
+    assert len(data) == 161
+    traj = iterate_map(PDOParams(), 40)
+    assert np.array_equal(data["b"][::4], traj.bits)  # sampled bits = the map's
+    assert np.count_nonzero(data["impulse"][1::4]) == 0  # no pulse between instants

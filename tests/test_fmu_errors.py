@@ -1,0 +1,81 @@
+"""Bad input to the FMUs: an error status, a log message naming parameter, value and
+allowed range, and a host process that survives with later calls still safe.
+
+Each case runs in its own child process (tests/isolated.py): a crash is a failure
+of that case, not a dead test run. fmpy raises for statuses above fmi2Warning;
+pythonfmu 0.7 reports a refused set or initialisation as fmi2Fatal (4) and a
+refused step as fmi2Discard (2) (DESIGN.md §2).
+"""
+
+import math
+
+import pytest
+from isolated import run_isolated
+
+NAN, INF = math.nan, math.inf
+
+# (target, action, call expected to fail, status, text the log must contain)
+CASES = {
+    "gamma_nan": ("beam", ("param", "gamma", NAN), "init", 4,
+                 "gamma = nan is invalid: allowed 0 <= gamma < 7.03"),
+    "gamma_negative": ("beam", ("param", "gamma", -0.1), "init", 4,
+                      "gamma = -0.1 is invalid: allowed 0 <= gamma"),
+    "gamma_overdamped": ("beam", ("param", "gamma", 8.0), "init", 4,
+                        "gamma = 8.0 is invalid: allowed 0 <= gamma < 7.03"),
+    "xi_s_zero": ("beam", ("param", "xi_s", 0.0), "init", 4,
+                 "xi_s = 0.0 is invalid: allowed 0 < xi_s <= 1"),
+    "xi_a_beyond_tip": ("beam", ("param", "xi_a", 1.5), "init", 4,
+                       "xi_a = 1.5 is invalid: allowed 0 < xi_a <= 1"),
+    "x0_infinite": ("beam", ("param", "x0[2]", INF), "init", 4, "x0[2] = inf is invalid"),
+    "Ts_zero": ("ctrl", ("param", "Ts", 0.0), "init", 4, "Ts = 0.0 is invalid: allowed 0 < Ts"),
+    "Ts_nan": ("ctrl", ("param", "Ts", NAN), "init", 4, "Ts = nan is invalid: allowed 0 < Ts"),
+    "L_negative": ("ctrl", ("param", "L", -1), "init", 4,
+                  "L = -1 is invalid: allowed 0 <= L <= 1000"),
+    "sigma_zero": ("ctrl", ("param", "sigma", 0), "init", 4,
+                  "sigma = 0 is invalid: allowed one of -1, +1"),
+    "F0_wrong_sign": ("ctrl", ("param", "F0", -1e-3), "init", 4,
+                     "F0 = -0.001 is invalid: allowed 0 < F0"),
+    "b_pre_two": ("ctrl", ("param", "b_pre", 2), "init", 4,
+                 "b_pre = 2 is invalid: allowed one of -1, 0, +1"),
+    "L_set_as_real": ("ctrl", ("setReal_on_integer", "L"), "set", 4,
+                     "L (value reference 1) is of type Integer"),
+    "gamma_after_init": ("beam", ("after_init", "gamma", 0.3), "set", 4,
+                        "gamma = 0.3 is refused: gamma is a fixed parameter"),
+    "L_after_init": ("ctrl", ("after_init", "L", 2), "set", 4,
+                    "L = 2 is refused: L is a fixed parameter"),
+    "impulse_nan": ("beam", ("input", "impulse", NAN), "set", 4,
+                   "impulse = nan is invalid: allowed a finite real number"),
+    "y_infinite": ("ctrl", ("input", "y", INF), "set", 4,
+                  "y = inf is invalid: allowed a finite real number"),
+    "step_before_init": ("beam", ("step_before_init",), "doStep", 2,
+                        "the instance is not initialised"),
+    "step_across_sample": ("ctrl", ("step", [(0.0, 0.6), (0.6, 0.6)]), "doStep", 2,
+                          "jumps across the next sampling instant: allowed h <= 0.4"),
+    "step_size_zero": ("beam", ("step", [(0.0, 0.0)]), "doStep", 2,
+                      "communication step size h = 0.0 is invalid: allowed 0 < h"),
+    "step_size_negative": ("ctrl", ("step", [(0.0, -0.5)]), "doStep", 2, "h = -0.5 is invalid"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_bad_input_gives_an_error_status_and_a_clear_message(fmu_dirs, name):
+    target, action, call, status, text = CASES[name]
+    built = fmu_dirs(2)
+    report = run_isolated("fmu_cases:bad_input", (target, action), str(built.beam),
+                          str(built.controller))
+    assert report["survived"]
+    statuses = dict(report["errors"][:-2])
+    assert statuses[call] == status, report["errors"]
+    messages = " | ".join(m[2] for m in report["messages"])
+    assert text in messages, messages
+    # afterwards getReal still answers; after a fatal error doStep keeps returning an
+    # error status, after a refused (discarded) step a valid step may proceed
+    later_step, later_get = report["errors"][-2:]
+    assert later_step[0] == "later doStep"
+    if status == 4:
+        assert later_step[1] is not None and later_step[1] >= 2
+    assert later_get == ("later getReal", None)
+
+
+def test_there_are_at_least_twelve_distinct_bad_inputs():
+    assert len(CASES) >= 12
