@@ -18,6 +18,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
+	$(BIN)/pdo-fmu build --out build
+	$(BIN)/pdo-fmu verify --fmu-dir build --steps 10000
 	$(BIN)/pdo-fmu demo --out out
 
 test: $(STAMP)

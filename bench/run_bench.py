@@ -11,6 +11,8 @@ import argparse
 import json
 import os
 import platform
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -77,6 +79,13 @@ def main() -> None:
         "seconds_2_workers": sweep_times[2], "target_seconds": 10.0,
     }
 
+    # closed-loop co-simulation through fmpy (its own process: pythonfmu exit-time abort)
+    cosim_steps = 500 if q else 20_000
+    proc = subprocess.run([sys.executable, str(Path(__file__).with_name("cosim_bench.py")),
+                           str(cosim_steps)], capture_output=True, text=True, check=True)
+    results["cosim"] = json.loads(proc.stdout.strip().splitlines()[-1])
+    results["cosim"]["target_ratio"] = 1.5
+
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
     s, b, w = results["single_trajectory"], results["batch"], results["f1_sweep"]
@@ -85,6 +94,10 @@ def main() -> None:
           f"process, {b['mode_steps_per_s_2_workers']:.3g} with 2 workers (target 5e7)")
     print(f"f1 sweep {sweep_points} x {sweep_steps} steps: {w['seconds']:.2f} s in one process, "
           f"{w['seconds_2_workers']:.2f} s with 2 workers (target 10 s)")
+    c = results["cosim"]
+    print(f"co-simulation (fmpy, M=2, {c['steps']} steps): {c['ours_us_per_step']:.1f} us/step; "
+          f"trivial pythonfmu pair {c['trivial_us_per_step']:.1f} us/step; ratio "
+          f"{c['ratio']:.2f} (target <= 1.5)")
     print(f"written to {args.out}")
 
 

@@ -116,12 +116,17 @@ class BeamModel:
 
     def step(self, impulse: float, h: float) -> None:
         """One communication step: kick with ``impulse``, then move freely over ``h``."""
-        self.kick(impulse)
+        if impulse != 0.0:
+            self.kick(impulse)
         self.advance(h)
 
     # ------------------------------------------------------------- outputs
     def deflection_at(self, psi: Sequence[float]) -> float:
-        return sum(p * xi for p, xi in zip(psi, self.x, strict=True))
+        """Σ ψᵢ xᵢ for mode-shape values ψ at one point (eq. (4))."""
+        u = 0.0
+        for p, xi in zip(psi, self.x):  # noqa: B905 - both have M entries
+            u += p * xi
+        return u
 
     @property
     def y(self) -> float:
@@ -144,8 +149,11 @@ class BeamModel:
     @property
     def energy(self) -> float:
         """Stored energy Σ ½(ẋᵢ² + Ωᵢ⁴xᵢ²) (unit modal mass)."""
-        return sum(0.5 * xd * xd + 0.5 * (w * x) ** 2
-                   for x, xd, w in zip(self.x, self.xdot, self.omega0, strict=True))
+        e = 0.0
+        for x, xd, w in zip(self.x, self.xdot, self.omega0):  # noqa: B905 - M entries each
+            wx = w * x
+            e += 0.5 * (xd * xd + wx * wx)
+        return e
 
     # --------------------------------------------------------------- state
     def get_state(self) -> dict[str, object]:

@@ -16,6 +16,8 @@ instant is refused.
 
 from __future__ import annotations
 
+from collections import deque
+
 from .params import check_b_pre, check_F0, check_L, check_sigma, check_Ts
 
 __all__ = ["PulseControllerModel", "STEP_TOLERANCE", "quantise"]
@@ -57,7 +59,8 @@ class PulseControllerModel:
         self.sigma = check_sigma(sigma)
         self.F0 = check_F0(F0)
         self.b_pre = check_b_pre(b_pre)
-        self.delay = [self.b_pre] * (self.L + 1)  # b_{n-L-1} … b_{n-1}, oldest first
+        # b_{n-L-1} … b_{n-1}, oldest first; appending drops the oldest
+        self.delay = deque([self.b_pre] * (self.L + 1), maxlen=self.L + 1)
         self.n = 0  # index of the last sampling instant reached
         self.phase = 0.0  # time since that instant
         self.y = 0.0
@@ -93,8 +96,8 @@ class PulseControllerModel:
 
     def step(self, h: float) -> None:
         """Advance by h (checked with :meth:`check_step` first)."""
-        if self.at_sample:
-            self.delay = self.delay[1:] + [quantise(self.y)]
+        if self.phase == 0.0:  # at a sampling instant: sample b_n
+            self.delay.append(1 if self.y >= 0.0 else -1)
         phase = self.phase + h
         if abs(phase - self.Ts) <= STEP_TOLERANCE * self.Ts:
             self.n += 1
@@ -111,7 +114,7 @@ class PulseControllerModel:
         delay = [int(b) for b in state["delay"]]  # type: ignore[union-attr]
         if len(delay) != self.L + 1 or any(b not in (-1, 0, 1) for b in delay):
             raise ValueError(f"delay = {delay!r} is invalid: allowed {self.L + 1} bits in -1, 0, 1")
-        self.delay = delay
+        self.delay = deque(delay, maxlen=self.L + 1)
         self.n = int(state["n"])  # type: ignore[call-overload]
         self.phase = float(state["phase"])  # type: ignore[arg-type]
         self.y = float(state["y"])  # type: ignore[arg-type]

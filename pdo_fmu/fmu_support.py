@@ -46,6 +46,7 @@ class ParameterStore:
         self.report = report
         self.initialized = False
         self.failure: str | None = None
+        self._typed: dict[type, frozenset[int]] = {}
 
     def _fail(self, message: str) -> ValueError:
         """Log ``message``; the instance refuses further steps (after fmi2Fatal)."""
@@ -57,6 +58,12 @@ class ParameterStore:
     def check_types(self, variables: dict[int, Any], vrs: list[int], kind: type,
                     function: str) -> None:
         """Refuse value references that are unknown or of another type than ``function`` sets."""
+        ok = self._typed.get(kind)
+        if ok is None:
+            ok = self._typed[kind] = frozenset(
+                vr for vr, var in variables.items() if isinstance(var, kind))
+        if ok.issuperset(vrs):
+            return
         for vr in vrs:
             var = variables.get(vr)
             if var is None:

@@ -16,3 +16,4 @@ def test_bench_quick_writes_results(tmp_path):
     res = json.loads(out.read_text())
     assert res["quick"] is True
     assert res["batch"]["mode_steps_per_s"] > 0 and res["f1_sweep"]["seconds"] > 0
+    assert res["cosim"]["ours_us_per_step"] > 0 and res["cosim"]["trivial_us_per_step"] > 0

@@ -1,0 +1,52 @@
+"""µs per closed-loop co-simulation step: our FMUs vs a do-nothing pair (run by run_bench.py).
+
+Runs in its own process and ends with os._exit (pythonfmu 0.7 exit-time abort);
+prints one JSON line.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def main() -> None:
+    from pythonfmu import FmuBuilder
+
+    from pdo_fmu import PDOParams
+    from pdo_fmu.build import build_fmus
+    from pdo_fmu.master import cosimulate
+
+    steps = int(sys.argv[1])
+    p = PDOParams(f1=0.19)
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        built = build_fmus(Path(tmp) / "real", 2)
+        trivial = {}
+        for name in ("trivial_beam", "trivial_controller"):
+            trivial[name] = FmuBuilder.build_FMU(HERE / "trivial" / f"{name}.py",
+                                                 dest=Path(tmp) / "trivial")
+        for label, beam, ctrl in (("ours", built.beam, built.controller),
+                                  ("trivial", trivial["trivial_beam"],
+                                   trivial["trivial_controller"])):
+            best = float("inf")
+            for _ in range(3):
+                t0 = time.perf_counter()
+                cosimulate(p, steps, beam, ctrl)
+                best = min(best, time.perf_counter() - t0)
+            out[f"{label}_us_per_step"] = best / steps * 1e6
+    out["ratio"] = out["ours_us_per_step"] / out["trivial_us_per_step"]
+    out["steps"] = steps
+    print(json.dumps(out))
+    sys.stdout.flush()
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    main()
