@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import settings
+
+# Deterministic property tests: the same examples on every run and machine (CI included).
+settings.register_profile("pdo_fmu", derandomize=True, deadline=None)
+settings.load_profile("pdo_fmu")
 
 
 @pytest.fixture(scope="session")

@@ -199,3 +199,27 @@ def bundled_beam_runs(beam_path):
         fmu.terminate()
         fmu.freeInstance()
     return values
+
+
+def error_then_run(beam_path, ctrl_path):
+    """An error inside the master frees the instances and files; the next run works."""
+    import tempfile as tf
+
+    import numpy as np
+
+    from pdo_fmu import PDOParams, iterate_map
+    from pdo_fmu.master import cosimulate
+
+    def extracted():
+        return sorted(p for p in os.listdir(tf.gettempdir()) if p.startswith("pdo_fmu_"))
+
+    before = extracted()
+    try:
+        cosimulate(PDOParams(n_modes=3), 10, beam_path, ctrl_path)
+        raised = None
+    except ValueError as err:
+        raised = str(err)
+    after = extracted()
+    r = cosimulate(PDOParams(), 200, beam_path, ctrl_path)
+    return {"raised": raised, "leaked": sorted(set(after) - set(before)),
+            "mismatches": int(np.count_nonzero(r.b != iterate_map(PDOParams(), 200).bits))}

@@ -93,3 +93,11 @@ def test_cosim_result_csv_round_trips(fmu_dirs, tmp_path):
     data = np.genfromtxt(path, delimiter=",", names=True, deletechars="")
     assert len(data) == 101 and np.array_equal(data["x[1]"], r.x[:, 0])
     assert np.array_equal(data["b"], r.b)
+
+
+def test_an_error_frees_instances_and_files_and_the_next_run_works(fmu_dirs):
+    built = fmu_dirs(2)
+    r = run_isolated("fmu_cases:error_then_run", str(built.beam), str(built.controller))
+    assert "n_modes = 3 is invalid" in r["raised"]
+    assert r["leaked"] == []
+    assert r["mismatches"] == 0

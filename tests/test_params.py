@@ -184,10 +184,22 @@ def test_reals_outside_the_documented_range_raise_naming_the_parameter(name, val
         PDOParams(**{name: value})
 
 
+# values drawn inside each documented range (bounds included where the range includes them)
+INSIDE = {
+    "gamma": st.floats(0.0, GAMMA_MAX, exclude_max=True),
+    "f1": st.floats(0.0, 1e6, exclude_min=True),
+    "F0": st.floats(0.0, 1e100, exclude_min=True),
+    "xi_s": st.floats(0.0, 1.0, exclude_min=True),
+    "xi_a": st.floats(0.0, 1.0, exclude_min=True),
+}
+
+
 @settings(max_examples=60, deadline=None)
-@given(name=st.sampled_from(sorted(DOCUMENTED)), value=st.floats(allow_nan=False))
-def test_reals_inside_the_documented_range_are_accepted(name, value):
-    assume(DOCUMENTED[name](value))
+@given(case=st.sampled_from(sorted(INSIDE)).flatmap(
+    lambda name: st.tuples(st.just(name), INSIDE[name])))
+def test_reals_inside_the_documented_range_are_accepted(case):
+    name, value = case
+    assert DOCUMENTED[name](value)  # the strategy and the documented range agree
     assert getattr(PDOParams(**{name: value}), name) == value
 
 

@@ -1,0 +1,44 @@
+"""The comparison of pdo_fmu.verify, on synthetic co-simulation records (no FMU needed)."""
+
+import numpy as np
+
+from pdo_fmu import PDOParams, iterate_map
+from pdo_fmu.master import CoSimResult
+from pdo_fmu.verify import compare
+
+
+def fake_cosim(traj, k=1):
+    """A record as the FMUs would give it: outputs before each pulse, k rows per sample."""
+    n = len(traj.bits)
+    rows = (n - 1) * k + 1
+    pick = np.repeat(np.arange(n), k)[:rows]
+    impulse = np.zeros(rows)
+    impulse[::k] = traj.impulse
+    zeros = np.zeros(rows)
+    return CoSimResult(params=traj.params, substeps=k, t=np.arange(rows) * traj.params.Ts / k,
+                       y=traj.y[pick], b=traj.bits[pick].copy(), impulse=impulse,
+                       x=traj.x[pick].copy(), xdot=np.zeros_like(traj.x[pick]),
+                       v=traj.v_pre()[pick].copy(), u_tip=zeros, energy=zeros,
+                       energy_injected=zeros, energy_dissipated=zeros)
+
+
+def test_identical_records_agree():
+    traj = iterate_map(PDOParams(), 500)
+    r = compare(fake_cosim(traj, 3), traj)
+    assert r.ok and r.bit_mismatches == 0 and r.max_rel_dx == 0.0 and r.n_samples == 500
+
+
+def test_a_flipped_bit_a_stray_pulse_and_a_drift_are_each_caught():
+    traj = iterate_map(PDOParams(), 500)
+    c = fake_cosim(traj)
+    c.b[123] *= -1
+    r = compare(c, traj)
+    assert not r.ok and r.bit_mismatches == 1 and r.first_bit_mismatch == 123
+    c = fake_cosim(traj, 2)
+    c.impulse[7] = 1e-3  # a pulse between two sampling instants
+    assert compare(c, traj).impulse_mismatches == 1
+    c = fake_cosim(traj)
+    c.v[-1] *= 1 + 1e-6
+    r = compare(c, traj)
+    assert not r.ok and 1e-7 < r.max_rel_dv < 1e-5
+    assert "DISAGREE" in r.report()
