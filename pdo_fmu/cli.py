@@ -96,7 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
                            help="largest accepted relative state deviation (default 1e-9)")
     d = sub.add_parser("demo", help="the paper's two cases (Figs. 4, 5), figures into --out")
     d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
-    d.add_argument("--steps", type=int, default=400_000, help="samples per case")
+    d.add_argument("--scale", type=float, default=1.0,
+                   help="factor on the samples per case (default 1: 40,000 and 120,000)")
+    d.add_argument("--fmu-dir", type=Path, help="use the FMUs in this folder (default: build)")
     d.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     return parser
 
@@ -213,21 +215,28 @@ def _cmd_verify(args: argparse.Namespace) -> dict[str, object]:
 def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
     from .demo import run_demo
 
-    summary = run_demo(args.out, args.steps)
+    scale = check_real("--scale", args.scale, 0.0, 100.0, lo_open=True)
+    summary = run_demo(args.out, scale, args.fmu_dir)
     for name, case in summary.items():
-        for start in ("rest", "x0_1e-3"):
-            c = case[start]  # type: ignore[index]
-            amp = np.array2string(np.array(c["amplitudes"]), precision=4)
-            print(f"{name} from {start}: amplitudes {amp}, dominant mode "
-                  f"{c['dominant_mode']}, {c['loop_state']}")
-        print(f"  figure: {case['figure']}")  # type: ignore[index]
+        c = case  # type: ignore[assignment]
+        amp = np.array2string(np.array(c["amplitudes"]), precision=4)
+        ver = c["verification"]
+        print(f"{name}: f1 = {c['params']['f1']}, {c['n_samples']} samples through the FMUs: "
+              f"A = {amp}, dominant mode {c['dominant_mode']}, {c['loop_state']}")
+        print(f"  vs map: bit mismatches {ver['bit_mismatches']}, max rel. deviation "
+              f"x {ver['max_rel_dx']:.2e}, v {ver['max_rel_dv']:.2e}"
+              f" -> {'AGREE' if ver['ok'] else 'DISAGREE'}")
+        alt = c["from_x0_1e-3_map"]
+        print(f"  (from x0 = (1e-3, 0) instead: dominant mode {alt['dominant_mode']}, map)")
+        print(f"  figure: {c['figure']}")
     print(f"summary: {Path(args.out) / 'summary.json'}")
-    return {"command": "demo", **summary}
+    ok = all(c["verification"]["ok"] for c in summary.values())  # type: ignore[index]
+    return {"command": "demo", **summary, "exit_status": 0 if ok else 1}
 
 
 _COMMANDS = {"map": _cmd_map, "build": _cmd_build, "simulate": _cmd_simulate,
              "verify": _cmd_verify, "demo": _cmd_demo}
-_LOADS_FMUS = {"simulate", "verify"}
+_LOADS_FMUS = {"simulate", "verify", "demo"}
 
 
 def run(argv: Sequence[str] | None = None) -> int:

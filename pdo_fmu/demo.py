@@ -1,67 +1,106 @@
-"""The paper's two cases (Figs. 4 and 5), run end to end and drawn.
+"""The paper's two cases (Figs. 4 and 5), end to end through the FMU co-simulation.
 
-For now the cases run on the closed-form map (eq. (13)); the FMU
-co-simulation joins them with the FMU issue.
+γ = 0.005, ξs = ξa = 1, M = 2, f₁ = 0.19 (Fig. 4) and f₁ = 0.024 (Fig. 5),
+σ = +1 (the sign that sustains these oscillations, README "Loop sign"), L = 0,
+from rest (x₀ = 0: the quantiser's sgn(0) = +1 fires the first pulse). Each
+case runs through the two FMUs with the fmpy master, is verified against the
+closed-form map, and is drawn like the paper's figures. The f₁ = 0.024 case is
+bistable; the summary also reports, from the map, where the DESIGN default start
+x₀ = (1e−3, 0) ends up.
 """
 
 from __future__ import annotations
 
 import json
+import tempfile
 from pathlib import Path
 
-from .analysis import dominant_mode, loop_state
+import numpy as np
+
+from .analysis import dominant_mode, loop_state, steady_amplitude
 from .figures import plot_limit_cycles_and_profile
 from .params import PDOParams
-from .pdo_map import iterate_map_batch
+from .pdo_map import iterate_map, iterate_map_batch
+from .verify import compare
 
-__all__ = ["PAPER_CASES", "run_demo"]
+__all__ = ["PAPER_CASES", "paper_params", "run_demo"]
 
-#: γ = 0.005, ξs = ξa = 1, M = 2 (paper, Figs. 4–5); σ = +1 is the sign that
-#: sustains these oscillations (README, "Loop sign"). Both start from rest:
-#: the quantiser's sgn(0) = +1 fires the first pulse.
+#: name → (f₁, samples to run: several decay times 1/(1−α) beyond the transient)
 PAPER_CASES = {
-    "fig4": dict(f1=0.19),
-    "fig5": dict(f1=0.024),
+    "fig4": (0.19, 40_000),
+    "fig5": (0.024, 120_000),
 }
 
 
-def run_demo(out: str | Path = "out", n_steps: int = 400_000) -> dict[str, object]:
-    """Run both paper cases, write ``<case>_map.png`` and ``summary.json`` into ``out``.
+def paper_params(f1: float, x0: tuple[float, float] = (0.0, 0.0)) -> PDOParams:
+    """The paper's case at sample ratio f₁ (γ = 0.005, ξs = ξa = 1, M = 2, σ = +1, L = 0)."""
+    return PDOParams(n_modes=2, gamma=0.005, f1=f1, xi_s=1.0, xi_a=1.0, sigma=1, L=0,
+                     x0=list(x0))
 
-    Returns the summary: per case the parameters, amplitudes A₁, A₂ (half
-    peak-to-peak over the last quarter), the dominant mode and the loop state;
-    also the result from the DESIGN default start x₀ = (1e−3, 0), since the
-    f₁ = 0.024 case is bistable.
+
+def run_demo(out: str | Path = "out", scale: float = 1.0,
+             fmu_dir: str | Path | None = None) -> dict[str, object]:
+    """Run both cases through the FMUs; write ``fig4.png``, ``fig5.png``, ``summary.json``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder.
+    scale : float
+        Factor on the number of samples of each case (1 = as in ``PAPER_CASES``).
+    fmu_dir : path, optional
+        Folder with ``ModalBeam.fmu`` (M = 2) and ``PulseController.fmu``; by
+        default they are built into a temporary folder.
+
+    Returns
+    -------
+    dict
+        Per case: parameters, amplitudes A₁, A₂ (half peak-to-peak over the last
+        quarter), dominant mode, loop state, the verification against the map and
+        the figure path; plus the map's verdict from x₀ = (1e−3, 0).
     """
+    from .build import build_fmus
+    from .master import cosimulate
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    starts = {"rest": [0.0, 0.0], "x0_1e-3": [1e-3, 0.0]}
-    runs = [(name, start) for name in PAPER_CASES for start in starts]
-    params = [
-        PDOParams(n_modes=2, gamma=0.005, xi_s=1.0, xi_a=1.0, sigma=1, L=0,
-                  x0=starts[start], **PAPER_CASES[name])
-        for name, start in runs
-    ]
-    window = max(1, n_steps // 4)
-    tail = min(4000, n_steps + 1)
-    result = iterate_map_batch(params, n_steps, window=window, record_last=window)
-    summary: dict[str, object] = {name: {} for name in PAPER_CASES}
-    for k, ((name, start), p) in enumerate(zip(runs, params, strict=True)):
-        amp = result.amplitude[k]
-        case = summary[name]
-        case[start] = {  # type: ignore[index]
-            "x0": starts[start],
-            "amplitudes": amp.tolist(),
-            "dominant_mode": dominant_mode(amp),
-            "loop_state": loop_state(amp, p.zeta, result.bits_tail[:, k]),
-        }
-        if start == "rest":
-            case["params"] = p.summary()  # type: ignore[index]
+    summary: dict[str, object] = {}
+    with tempfile.TemporaryDirectory(prefix="pdo_fmu_demo_") as tmp:
+        if fmu_dir is None:
+            built = build_fmus(tmp, 2)
+            beam, ctrl = built.beam, built.controller
+        else:
+            beam, ctrl = Path(fmu_dir) / "ModalBeam.fmu", Path(fmu_dir) / "PulseController.fmu"
+        for name, (f1, n) in PAPER_CASES.items():
+            n = max(100, int(n * scale))
+            p = paper_params(f1)
+            cosim = cosimulate(p, n, beam, ctrl)
+            check = compare(cosim, iterate_map(p, n))
+            s = cosim.samples()
+            x, v_pre, imp = cosim.x[s], cosim.v[s], cosim.impulse[s]
+            # the map's post-pulse velocity (eq. (13)): v⁺ = v⁻ + ζ·b, b = J/(−σF₀)
+            v_post = v_pre + np.outer(imp / (-p.sigma * p.F0), p.zeta)
+            amp = steady_amplitude(x)
             png = plot_limit_cycles_and_profile(
-                result.x_tail[-tail:, k], result.v_tail[-tail:, k], out / f"{name}_map.png",
-                f"{name}: γ = {p.gamma}, f₁ = {p.f1}, ξs = ξa = 1, σ = +1, L = 0, "
-                f"from rest — closed-form map, eq. (13)",
-            )
-            case["figure"] = str(png)  # type: ignore[index]
+                x, v_post, out / f"{name}.png",
+                f"{name}: γ = {p.gamma}, f₁ = {p.f1}, ξs = ξa = 1, σ = +1, L = 0, from rest"
+                f" — FMU co-simulation, {n} samples (bits = map: {check.bit_mismatches == 0})")
+            summary[name] = {
+                "params": p.summary(),
+                "n_samples": n,
+                "amplitudes": amp.tolist(),
+                "A2_over_A1": float(amp[1] / amp[0]),
+                "dominant_mode": dominant_mode(amp),
+                "loop_state": loop_state(amp, p.zeta, cosim.b[s][-(n // 4):]),
+                "verification": check.to_dict(),
+                "figure": str(png),
+            }
+    # bistability (DESIGN default start), from the map: cheap and exact
+    starts = [paper_params(f1, (1e-3, 0.0)) for f1, _ in PAPER_CASES.values()]
+    longest = max(n for _, n in PAPER_CASES.values())
+    res = iterate_map_batch(starts, longest, window=longest // 4)
+    for (name, _), amp in zip(PAPER_CASES.items(), res.amplitude, strict=True):
+        summary[name]["from_x0_1e-3_map"] = {  # type: ignore[index]
+            "amplitudes": amp.tolist(), "dominant_mode": dominant_mode(amp)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

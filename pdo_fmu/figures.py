@@ -25,59 +25,77 @@ def plot_limit_cycles_and_profile(
     path: str | Path,
     title: str,
     tail: int = 4000,
+    n_instants: int = 4,
 ) -> Path:
     """Save a figure like the paper's Figs. 4–5 and return its path.
 
     Parameters
     ----------
     x, v : ndarray, shape (N+1, M)
-        Modal positions and map velocities (eq. (13)) per sample.
+        Modal positions and map velocities (eq. (13), post-pulse) per sample.
     path : str or Path
         PNG file to write.
     title : str
         Figure title (parameters of the case).
     tail : int
         Number of final samples drawn in the limit cycles.
+    n_instants : int
+        Number of instants shown in (b), spread over one period of the dominant
+        mode at the end of the run.
 
     Notes
     -----
-    (a) the limit cycles (xᵢ,ₙ, vᵢ,ₙ) of the first modes (up to three), each on
-    its own axes, since mode 2 is often far smaller than mode 1; (b) the profile
-    u(ξ) = Σ xᵢψᵢ(ξ) (eq. (4)) at the sample of largest tip deflection in the
-    tail, with each modal contribution dashed and the sum solid.
+    Top row (a): the limit cycles (xᵢ,ₙ, vᵢ,ₙ) of the first modes (up to three),
+    each on its own axes, since mode 2 is often far smaller than mode 1.
+    Bottom row (b): the profile u(ξ) = Σ xᵢψᵢ(ξ) (eq. (4)) at ``n_instants``
+    sampling instants, each modal contribution dashed and the sum solid, on a
+    common scale.
     """
     n_modes = x.shape[1]
     shown = min(n_modes, 3)
     xs, vs = x[-tail:], v[-tail:]
-    fig = plt.figure(figsize=(4.0 * (shown + 1.3), 4.2), layout="constrained")
-    grid = fig.add_gridspec(1, shown + 1, width_ratios=[1] * shown + [1.5])
+    fig = plt.figure(figsize=(3.4 * max(shown, n_instants) + 0.5, 7.4), layout="constrained")
+    top = fig.add_gridspec(2, 1, height_ratios=[1.15, 1])
+    row_a = top[0].subgridspec(1, shown)
+    row_b = top[1].subgridspec(1, n_instants)
     for i in range(shown):
-        ax = fig.add_subplot(grid[0, i])
+        ax = fig.add_subplot(row_a[0, i])
         ax.plot(xs[:, i], vs[:, i], ".", ms=1.5, color=_COLORS[i % 4])
         ax.set_xlabel(rf"$x_{{{i + 1},n}}$")
         ax.set_ylabel(rf"$v_{{{i + 1},n}}$")
-        ax.set_title(f"(a{i + 1}) limit cycle of mode {i + 1}")
+        amp = 0.5 * np.ptp(xs[:, i])
+        ax.set_title(f"(a{i + 1}) limit cycle of mode {i + 1} (A{i + 1} = {amp:.3g})")
         ax.set_aspect("equal", adjustable="datalim")
         ax.ticklabel_format(style="sci", scilimits=(-2, 2))
         ax.grid(alpha=0.3)
     xi = np.linspace(0.0, 1.0, 201)
     psi = mode_shapes(xi, n_modes)
-    tip = xs @ mode_shapes(1.0, n_modes)
-    k = int(np.argmax(np.abs(tip)))
-    ax = fig.add_subplot(grid[0, shown])
-    ax.plot(xi, xs[k] @ psi, "k-", lw=2.5, label="beam u(ξ)")
-    for i in range(n_modes):  # dashed on top, so that a mode close to the sum stays visible
-        ax.plot(xi, xs[k, i] * psi[i], "--", lw=1.5, color=_COLORS[i % 4], zorder=3,
-                label=f"mode {i + 1}")
-    ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.set_xlabel("ξ (0 = clamp, 1 = tip)")
-    ax.set_ylabel("u(ξ)")
-    ax.set_title("(b) beam profile at the largest tip deflection")
-    ax.legend(loc="upper left", fontsize=8)
-    ax.grid(alpha=0.3)
+    amps = 0.5 * np.ptp(xs, axis=0)
+    dom = int(np.argmax(amps))
+    # one period of the dominant mode, in samples (its rotation per sample is ~ its angle step)
+    angle = np.unwrap(np.arctan2(vs[:, dom], xs[:, dom]))
+    step = abs(np.median(np.diff(angle[-200:]))) or np.pi / 2
+    period = int(np.clip(round(2 * np.pi / step), n_instants, len(xs)))
+    picks = len(xs) - 1 - np.linspace(0, period - 1, n_instants).round().astype(int)[::-1]
+    u_all = xs[picks] @ psi
+    lim = 1.1 * max(np.abs(u_all).max(), np.abs(xs[picks][:, :, None] * psi).max())
+    for j, k in enumerate(picks):
+        ax = fig.add_subplot(row_b[0, j])
+        ax.plot(xi, xs[k] @ psi, "k-", lw=2.5, label="beam u(ξ)")
+        for i in range(n_modes):  # dashed on top, so that a mode close to the sum stays visible
+            ax.plot(xi, xs[k, i] * psi[i], "--", lw=1.5, color=_COLORS[i % 4], zorder=3,
+                    label=f"mode {i + 1}")
+        ax.axhline(0.0, color="0.6", lw=0.8)
+        ax.set_ylim(-lim, lim)
+        ax.set_xlabel("ξ (0 = clamp, 1 = tip)")
+        if j == 0:
+            ax.set_ylabel("u(ξ)")
+            ax.legend(loc="lower left", fontsize=8)
+        ax.set_title(f"(b{j + 1}) profile at sample n = N−{len(xs) - 1 - k}", fontsize=10)
+        ax.grid(alpha=0.3)
     fig.suptitle(title)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=100)
     plt.close(fig)
     return out

@@ -53,21 +53,25 @@ def test_bad_input_exits_2_naming_parameter_value_and_range(args, needle):
 
 
 @pytest.mark.slow
-def test_demo_writes_figures_and_summary(tmp_path):
-    r = run("demo", "--out", str(tmp_path), "--steps", "300000", "--json")
+def test_demo_reproduces_the_papers_claims_through_the_fmus(tmp_path):
+    r = run("demo", "--out", str(tmp_path), "--json")
     assert r.returncode == 0, r.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     for name in ("fig4", "fig5"):
-        png = tmp_path / f"{name}_map.png"
+        png = tmp_path / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
-    # the paper's qualitative claims, from rest (sgn(0) = +1 starts the loop):
-    # Fig. 4 (f₁ = 0.19) mode 1 dominant with a visible mode 2; Fig. 5 (f₁ = 0.024) mode 2
-    fig4, fig5 = summary["fig4"]["rest"], summary["fig5"]["rest"]
+        ver = summary[name]["verification"]  # the co-simulation is the map's loop
+        assert ver["ok"] and ver["bit_mismatches"] == 0 and ver["max_rel_dx"] <= 1e-9
+    # the paper's qualitative claims, on the FMU co-simulation from rest:
+    # Fig. 4 (f₁ = 0.19): mode 1 dominant, mode 2 visible in the profile
+    fig4, fig5 = summary["fig4"], summary["fig5"]
     assert fig4["dominant_mode"] == 1 and fig4["loop_state"] == "oscillating"
-    assert 0.01 < fig4["amplitudes"][1] / fig4["amplitudes"][0] < 0.2
+    assert 0.01 < fig4["A2_over_A1"] < 0.2
+    # Fig. 5 (f₁ = 0.024): mode 2 dominant, mode 1 "significantly smaller"
     assert fig5["dominant_mode"] == 2 and fig5["loop_state"] == "oscillating"
+    assert fig5["A2_over_A1"] > 100
     # bistable: from x₀ = (1e−3, 0) the f₁ = 0.024 loop settles on mode 1 instead
-    assert summary["fig5"]["x0_1e-3"]["dominant_mode"] == 1
+    assert summary["fig5"]["from_x0_1e-3_map"]["dominant_mode"] == 1
     assert json.loads(r.stdout.strip().splitlines()[-1])["command"] == "demo"
 
 
