@@ -26,7 +26,7 @@ import numpy as np
 
 from .analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 from .params import PDOParams
-from .validation import check_real
+from .validation import check_int, check_real
 
 __all__ = ["main", "build_parser"]
 
@@ -94,6 +94,17 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "verify":
             c.add_argument("--tol", type=float, default=1e-9,
                            help="largest accepted relative state deviation (default 1e-9)")
+    w = sub.add_parser("sweep", help="mode dominance over f1, from the batch map")
+    _add_loop_options(w)
+    w.set_defaults(steps=200_000)
+    w.add_argument("--f1-min", type=float, default=0.001, help="smallest f1 (default 0.001)")
+    w.add_argument("--f1-max", type=float, default=0.499, help="largest f1 (default 0.499)")
+    w.add_argument("--points", type=int, default=500, help="number of f1 values (default 500)")
+    w.add_argument("--start", type=_floats, action="append", dest="starts",
+                   help="initial modal positions of one start (repeatable; default: rest and "
+                   "1e-3,0,...)")
+    w.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
+    w.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     d = sub.add_parser("demo", help="the paper's two cases (Figs. 4, 5), figures into --out")
     d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     d.add_argument("--scale", type=float, default=1.0,
@@ -212,6 +223,43 @@ def _cmd_verify(args: argparse.Namespace) -> dict[str, object]:
     return summary
 
 
+def _cmd_sweep(args: argparse.Namespace) -> dict[str, object]:
+    import time
+
+    from tqdm import tqdm
+
+    from .figures import plot_sweep
+    from .sweep import sweep
+
+    base = _params(args)
+    lo = check_real("--f1-min", args.f1_min, 0.0, 1e6, lo_open=True)
+    hi = check_real("--f1-max", args.f1_max, lo, 1e6)
+    points = check_int("--points", args.points, 1, 100_000)
+    m = base.n_modes
+    starts = args.starts or [[0.0] * m, [1e-3] + [0.0] * (m - 1)]
+    f1 = np.linspace(lo, hi, points)
+    t0 = time.perf_counter()
+    with tqdm(total=args.steps, unit="step", desc=f"sweep {points} x {len(starts)} sets",
+              disable=None, file=sys.stderr) as bar:
+        result = sweep(f1, base, starts, args.steps,
+                       progress=lambda n: bar.update(n - bar.n))
+    seconds = time.perf_counter() - t0
+    csv_path = result.to_csv(args.out / "sweep.csv")
+    npz_path = result.to_npz(args.out / "sweep.npz")
+    png = plot_sweep(result, args.out / "sweep.png",
+                     f"M = {m}, γ = {base.gamma}, L = {base.L}, σ = {base.sigma:+d}, "
+                     f"ξs = {base.xi_s}, ξa = {base.xi_a}: {points} values of f₁, "
+                     f"{args.steps} samples each (closed-form map)")
+    summary = {"command": "sweep", "params": base.summary(), "seconds": seconds,
+               **result.summary(), "csv": str(csv_path), "npz": str(npz_path),
+               "figure": str(png)}
+    print(f"{points} x {len(starts)} runs of {args.steps} samples in {seconds:.1f} s; "
+          f"dominant mode counts (first start): {summary['dominant_counts_first_start']}; "
+          f"starts disagree at {summary['disagreeing_points']} points")
+    print(f"wrote {csv_path}, {npz_path}, {png}")
+    return summary
+
+
 def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
     from .demo import run_demo
 
@@ -234,7 +282,7 @@ def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
     return {"command": "demo", **summary, "exit_status": 0 if ok else 1}
 
 
-_COMMANDS = {"map": _cmd_map, "build": _cmd_build, "simulate": _cmd_simulate,
+_COMMANDS = {"map": _cmd_map, "sweep": _cmd_sweep, "build": _cmd_build, "simulate": _cmd_simulate,
              "verify": _cmd_verify, "demo": _cmd_demo}
 _LOADS_FMUS = {"simulate", "verify", "demo"}
 

@@ -14,7 +14,7 @@ from numpy.typing import NDArray  # noqa: E402
 
 from .modes import mode_shapes  # noqa: E402
 
-__all__ = ["plot_limit_cycles_and_profile"]
+__all__ = ["plot_limit_cycles_and_profile", "plot_sweep"]
 
 _COLORS = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
 
@@ -93,6 +93,57 @@ def plot_limit_cycles_and_profile(
             ax.legend(loc="lower left", fontsize=8)
         ax.set_title(f"(b{j + 1}) profile at sample n = N−{len(xs) - 1 - k}", fontsize=10)
         ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def plot_sweep(result, path: str | Path, title: str) -> Path:  # noqa: ANN001 - SweepResult
+    """A₂/A₁ and the amplitudes over f₁ with the energy rule's gain bands shaded.
+
+    Shaded: where the linear gain of mode 1 (blue) or mode 2 (red) is positive,
+    σψᵢ(ξa)ψᵢ(ξs) sin(2πfᵢ(L+1)) > 0 (eq. (E4) of pdo_fmu.energy): only there can
+    that mode grow. Grey ticks on top mark f₁ where the starts disagree (bistable).
+    """
+    f1 = result.f1
+    n_modes = result.amplitude.shape[2]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True, layout="constrained")
+    for ax in (ax1, ax2):
+        for i in range(min(n_modes, 2)):
+            ax.fill_between(f1, 0, 1, where=result.growth[:, i] > 0, color=_COLORS[i],
+                            alpha=0.10, step="mid", transform=ax.get_xaxis_transform(),
+                            label=f"mode {i + 1} gain > 0 (energy rule)" if ax is ax1 else None)
+        ax.grid(alpha=0.3, which="both")
+    if n_modes > 1:
+        styles = ["-", "--", ":", "-."]
+        for s, x0 in enumerate(result.starts):
+            a = result.amplitude[s]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(a[:, 0] > 0, a[:, 1] / a[:, 0], np.nan)
+            ax1.semilogy(f1, ratio, styles[s % 4], color="k" if s == 0 else f"C{s + 2}", lw=1.2,
+                         label=f"start x0 = ({', '.join(f'{v:g}' for v in x0)})")
+        ax1.axhline(1.0, color="0.3", lw=0.8)
+        ax1.set_ylabel("A₂ / A₁")
+        bad = ~result.agree
+        if np.any(bad):
+            ax1.plot(f1[bad], np.full(bad.sum(), 0.97), "|", color="0.35", ms=8,
+                     transform=ax1.get_xaxis_transform(), label="starts disagree")
+        ax1.legend(loc="lower right", fontsize=8)
+        ax1.set_title("(a) mode ratio; above 1: mode 2 dominates")
+    for i in range(n_modes):
+        ax2.semilogy(f1, result.amplitude[0, :, i], color=_COLORS[i % 4], lw=1.2,
+                     label=f"A{i + 1}")
+    quiet = result.state[0] != 0
+    if np.any(quiet):
+        ax2.plot(f1[quiet], np.full(quiet.sum(), 0.03), "v", color="0.4", ms=3,
+                 transform=ax2.get_xaxis_transform(), label="not oscillating")
+    ax2.set_ylabel("amplitude (half peak-to-peak)")
+    ax2.set_xlabel("f₁ (mode-1 cycles per sample)")
+    ax2.set_title("(b) steady-state amplitudes, first start")
+    ax2.legend(loc="lower right", fontsize=8)
     fig.suptitle(title)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)

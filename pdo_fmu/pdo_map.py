@@ -20,7 +20,7 @@ batch) and keeps only what sweeps need.
 from __future__ import annotations
 
 import multiprocessing
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,7 +94,7 @@ class BatchResult:
     x_tail, v_tail : ndarray, shape (K, B, M)
         States of the last K = ``record_last`` steps (n = N−K+1 … N).
     bits_tail : ndarray of int8, shape (K, B)
-        Bits of the same steps.
+        Bits of the last ``bits_last`` steps.
     """
 
     x: Array
@@ -135,20 +135,24 @@ def _stack(params: Sequence[PDOParams]) -> dict[str, np.ndarray]:
 
 
 def _run(
-    c: dict[str, np.ndarray], lag: int, n_steps: int, record_from: int, window_start: int
+    c: dict[str, np.ndarray], lag: int, n_steps: int, record_from: int, window_start: int,
+    bits_from: int | None = None, progress: Callable[[int], None] | None = None,
 ) -> tuple[np.ndarray, ...]:
     """Iterate eq. (13) on the constants ``c`` of :func:`_stack`.
 
-    Returns the final state z (M, B), the states and bits recorded for
-    n ≥ ``record_from`` and the extremes of x over n ≥ ``window_start``.
-    The loop body is a handful of in-place ufunc calls on (M, B) arrays.
+    Returns the final state z (M, B), the states recorded for n ≥ ``record_from``,
+    the bits for n ≥ ``bits_from`` (default: ``record_from``) and the extremes of
+    x over n ≥ ``window_start``. ``progress`` is called now and then with the
+    number of steps done. The loop body is a handful of in-place ufunc calls on
+    (M, B) arrays.
     """
+    bits_from = record_from if bits_from is None else bits_from
     rot, zeta, psi_s = c["rot"], c["zeta"], c["psi_s"]
     z = c["z0"].copy()
     n_modes, n_batch = z.shape
     n_rec = n_steps + 1 - record_from
     z_rec = np.empty((n_rec, n_modes, n_batch), dtype=complex)
-    bits_rec = np.empty((n_rec, n_batch), dtype=np.int8)
+    bits_rec = np.empty((n_steps + 1 - bits_from, n_batch), dtype=np.int8)
     ring = np.empty((lag + 1, n_batch))  # ring[k mod (L+1)] = b_k, k = n-L … n
     ring[:] = c["b_pre"]
     zr, zi = z.real, z.imag  # views: stay current while z is updated in place
@@ -167,17 +171,22 @@ def _run(
         csign(1.0, y, slot)
 
     quantise(slots[0])
-    first_observed = min(window_start, record_from)
+    first_observed = min(window_start, record_from, bits_from)
+    plain_end = min(first_observed, n_steps + 1)
+    chunk = max(1000, n_steps // 100)
     # The step n-1 → n is written out in full below; it is the hot loop of
     # every sweep. Steps before the window and the record need no bookkeeping.
-    for n in range(1, min(first_observed, n_steps + 1)):
-        slot = slots[n % (lag + 1)]  # holds b_{(n-1)-L}, drives the pulse at τ_n
-        mul(z, rot, z)  # free motion over Ts: α R(2πf)
-        mul(zeta, slot, tmp)  # pulse at τ_n: v += ζ b_{n-1-L}
-        add(zi, tmp, zi)
-        mul(zr, psi_s, tmp)  # b_n = sgn(Σ ψᵢ(ξs) xᵢ) replaces b_{n-1-L}
-        reduce_(tmp, 0, None, y, False, 0.0)
-        csign(1.0, y, slot)
+    for lo in range(1, plain_end, chunk):
+        for n in range(lo, min(lo + chunk, plain_end)):
+            slot = slots[n % (lag + 1)]  # holds b_{(n-1)-L}, drives the pulse at τ_n
+            mul(z, rot, z)  # free motion over Ts: α R(2πf)
+            mul(zeta, slot, tmp)  # pulse at τ_n: v += ζ b_{n-1-L}
+            add(zi, tmp, zi)
+            mul(zr, psi_s, tmp)  # b_n = sgn(Σ ψᵢ(ξs) xᵢ) replaces b_{n-1-L}
+            reduce_(tmp, 0, None, y, False, 0.0)
+            csign(1.0, y, slot)
+        if progress is not None:
+            progress(min(lo + chunk, plain_end) - 1)
     for n in range(max(0, first_observed), n_steps + 1):
         slot = slots[n % (lag + 1)]
         if n:
@@ -192,7 +201,12 @@ def _run(
             vmin(x_min, zr, out=x_min)
         if n >= record_from:
             z_rec[n - record_from] = z
-            bits_rec[n - record_from] = slot
+        if n >= bits_from:
+            bits_rec[n - bits_from] = slot
+        if progress is not None and n % chunk == 0:
+            progress(n)
+    if progress is not None:
+        progress(n_steps)
     return z, z_rec, bits_rec, x_max, x_min
 
 
@@ -241,7 +255,9 @@ def iterate_map_batch(
     *,
     window: int | None = None,
     record_last: int = 0,
+    bits_last: int | None = None,
     workers: int = 1,
+    progress: Callable[[int], None] | None = None,
 ) -> BatchResult:
     """Iterate eq. (13) for B parameter sets at once (vectorised over the batch).
 
@@ -258,10 +274,14 @@ def iterate_map_batch(
         Length of the final window over which the extremes of xᵢ are taken
         (default: the last quarter of the run, at least one sample).
     record_last : int
-        Number of final steps whose states and bits are kept (0 … N+1).
+        Number of final steps whose states are kept (0 … N+1).
+    bits_last : int, optional
+        Number of final steps whose bits are kept (default: ``record_last``).
     workers : int
         Processes to split the batch over (1 … 64; 1 = this process). The
         sets are independent, so the result is the same for any value.
+    progress : callable, optional
+        Called now and then with the number of steps done (one process only).
 
     Returns
     -------
@@ -273,17 +293,18 @@ def iterate_map_batch(
     n = check_int("n_steps", n_steps, 0, MAX_STEPS)
     win = max(1, (n + 1) // 4) if window is None else check_int("window", window, 1, n + 1)
     k = check_int("record_last", record_last, 0, n + 1)
+    kb = k if bits_last is None else check_int("bits_last", bits_last, 0, n + 1)
     jobs = min(check_int("workers", workers, 1, 64), len(params))
     params = list(params)
     _stack(params)  # refuse a mixed batch here, not in a worker
     if jobs == 1:
-        return _batch(params, n, win, k)
+        return _batch(params, n, win, k, kb, progress)
     bounds = np.linspace(0, len(params), jobs + 1).astype(int)
     chunks = [params[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     with ctx.Pool(jobs) as pool:
-        parts = pool.starmap(_batch, [(c, n, win, k) for c in chunks])
+        parts = pool.starmap(_batch, [(c, n, win, k, kb) for c in chunks])
     return BatchResult(
         x=np.concatenate([r.x for r in parts]),
         v=np.concatenate([r.v for r in parts]),
@@ -296,8 +317,10 @@ def iterate_map_batch(
     )
 
 
-def _batch(params: list[PDOParams], n: int, win: int, k: int) -> BatchResult:
-    z, z_rec, bits_rec, x_max, x_min = _run(_stack(params), params[0].L, n, n + 1 - k, n + 1 - win)
+def _batch(params: list[PDOParams], n: int, win: int, k: int, kb: int,
+           progress: Callable[[int], None] | None = None) -> BatchResult:
+    z, z_rec, bits_rec, x_max, x_min = _run(_stack(params), params[0].L, n, n + 1 - k,
+                                            n + 1 - win, n + 1 - kb, progress)
     tail = z_rec.transpose(0, 2, 1)  # (K, B, M)
     return BatchResult(
         x=z.real.T.copy(),
