@@ -45,25 +45,80 @@ def _add_loop_options(p: argparse.ArgumentParser) -> None:
     rate = g.add_mutually_exclusive_group()
     rate.add_argument("--f1", type=float, help="sample ratio of mode 1 (default 0.19)")
     rate.add_argument("--Ts", type=float, help="sampling period in τ (instead of --f1)")
-    g.add_argument("--gamma", type=float, default=0.005, help="damping γ (default 0.005)")
+    g.add_argument("--gamma", type=float, help="damping γ (default 0.005)")
     g.add_argument("--modes", type=int, default=2, help="number of modes M (default 2)")
     g.add_argument("--L", type=int, default=0, help="extra loop delay L (default 0)")
     g.add_argument("--sigma", type=int, default=1, help="loop sign σ = ±1 (default +1)")
-    g.add_argument("--F0", type=float, default=1e-3, help="pulse strength F0 (default 1e-3)")
+    g.add_argument("--F0", type=float, help="pulse strength F0 (default 1e-3)")
     g.add_argument("--xi-s", type=float, default=1.0, help="sensing point ξs (default 1)")
     g.add_argument("--xi-a", type=float, default=1.0, help="actuation point ξa (default 1)")
     g.add_argument("--x0", type=_floats, help="modal initial positions, comma-separated")
     g.add_argument("--xdot0", type=_floats, help="modal initial velocities, comma-separated")
     g.add_argument("--b-pre", type=int, default=0, help="bits before the start: -1, 0, 1")
     g.add_argument("--steps", type=int, default=10_000, help="number of samples (default 1e4)")
+    si = p.add_argument_group(
+        "physical beam in SI units (instead of --gamma, --f1/--Ts, --F0; eq. (3))")
+    si.add_argument("--length", type=float, help="beam length l (m)")
+    si.add_argument("--width", type=float, help="beam width b (m)")
+    si.add_argument("--thickness", type=float, help="beam thickness h (m)")
+    si.add_argument("--E", type=float, help="Young's modulus (Pa)")
+    si.add_argument("--density", type=float, help="density (kg/m^3)")
+    si.add_argument("--c", type=float, help="viscous damping per length (N*s/m^2)")
+    si.add_argument("--Q", type=float, help="quality factor of mode 1 (instead of --c)")
+    si.add_argument("--fs", type=float, help="sampling frequency (Hz)")
+    si.add_argument("--impulse", type=float, help="impulse per pulse (N*s)")
+    si.add_argument("--force", type=float, help="pulse force (N), with --pulse-duration")
+    si.add_argument("--pulse-duration", type=float, help="pulse duration (s)")
+
+
+_SI = ("length", "width", "thickness", "E", "density", "c", "Q", "fs", "impulse", "force",
+       "pulse_duration")
+
+
+def _physical_beam(args: argparse.Namespace):  # noqa: ANN202 - PhysicalBeam or None
+    from .units import PhysicalBeam
+
+    if all(getattr(args, k, None) is None for k in _SI):
+        return None
+    missing = [k for k in ("length", "width", "thickness", "E", "density", "fs")
+               if getattr(args, k) is None]
+    if missing:
+        raise ValueError(f"--{missing[0].replace('_', '-')} = None is invalid: a physical "
+                         "beam needs --length, --width, --thickness, --E, --density, --fs, "
+                         "--c or --Q, and --impulse (or --force and --pulse-duration)")
+    clash = [k for k in ("gamma", "f1", "Ts", "F0") if getattr(args, k) is not None]
+    if clash:
+        raise ValueError(f"--{clash[0]} = {getattr(args, clash[0])!r} is invalid with a "
+                         "physical beam: allowed only one of the SI and the dimensionless form")
+    return PhysicalBeam(args.length, args.width, args.thickness, args.E, args.density,
+                        damping=args.c, q_factor=args.Q)
 
 
 def _params(args: argparse.Namespace) -> PDOParams:
-    return PDOParams(
-        n_modes=args.modes, gamma=args.gamma, f1=args.f1, Ts=args.Ts, L=args.L,
-        sigma=args.sigma, F0=args.F0, xi_s=args.xi_s, xi_a=args.xi_a, x0=args.x0,
-        xdot0=args.xdot0, b_pre=args.b_pre,
-    )
+    loop = dict(n_modes=args.modes, L=args.L, sigma=args.sigma, xi_s=args.xi_s,
+                xi_a=args.xi_a, x0=args.x0, xdot0=args.xdot0, b_pre=args.b_pre)
+    beam = _physical_beam(args)
+    args.physical_beam = beam
+    if beam is not None:
+        return beam.pdo_params(args.fs, impulse=args.impulse, force=args.force,
+                               pulse_duration=args.pulse_duration, **loop)
+    return PDOParams(gamma=0.005 if args.gamma is None else args.gamma, f1=args.f1,
+                     Ts=args.Ts, F0=1e-3 if args.F0 is None else args.F0, **loop)
+
+
+def _si_block(args: argparse.Namespace, p: PDOParams, amp: np.ndarray) -> dict[str, object]:
+    """The results back in SI units, when the loop was given as a physical beam."""
+    beam = getattr(args, "physical_beam", None)
+    if beam is None:
+        return {}
+    block = {**beam.summary(p.n_modes), "sampling_period_s": beam.to_seconds(p.Ts),
+             "amplitudes_m": [float(beam.to_metres(a)) for a in amp],
+             "F0": p.F0}
+    print(f"physical beam: T = {beam.time_scale:.6g} s per unit of tau, gamma = "
+          f"{beam.gamma:.6g}, f_modes = "
+          f"{np.array2string(beam.natural_frequencies_hz(p.n_modes), precision=6)} Hz; "
+          f"amplitudes {np.array2string(np.array(block['amplitudes_m']), precision=4)} m")
+    return {"si": block}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -130,6 +185,7 @@ def _cmd_map(args: argparse.Namespace) -> dict[str, object]:
         "loop_state": loop_state(amp, p.zeta, traj.bits[-window:]),
         "bits_last_64": bit_string(traj.bits[-64:]),
     }
+    summary |= _si_block(args, p, amp)
     print(f"Ts = {p.Ts:.6g}, f = {np.array2string(p.f, precision=5)}, "
           f"alpha = {p.alpha[0]:.8f}, zeta = {np.array2string(p.zeta, precision=4)}")
     print(f"amplitudes (half peak-to-peak, last quarter): "
@@ -172,7 +228,8 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
     return built.beam, built.controller
 
 
-def _cosim_summary(p: PDOParams, cosim, extra: dict[str, object]) -> dict[str, object]:  # noqa: ANN001
+def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,  # noqa: ANN001
+                   extra: dict[str, object]) -> dict[str, object]:
     s = cosim.samples()
     amp = steady_amplitude(cosim.x[s])
     window = max(1, len(cosim.b[s]) // 4)
@@ -186,6 +243,7 @@ def _cosim_summary(p: PDOParams, cosim, extra: dict[str, object]) -> dict[str, o
         "bits_last_64": bit_string(cosim.b[s][-64:]),
         **extra,
     }
+    summary |= _si_block(args, p, amp)
     print(f"amplitudes (half peak-to-peak, last quarter): "
           f"{np.array2string(amp, precision=5)}; dominant mode {summary['dominant_mode']}; "
           f"{summary['loop_state']}")
@@ -200,7 +258,7 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
         beam, ctrl = _fmus(args, tmp)
         cosim = cosimulate(p, args.steps, beam, ctrl, substeps=args.substeps)
-    summary = _cosim_summary(p, cosim, {"command": "simulate"})
+    summary = _cosim_summary(args, p, cosim, {"command": "simulate"})
     if args.csv:
         cosim.to_csv(args.csv)
         print(f"trajectory (outputs before each pulse) written to {args.csv}")
@@ -215,7 +273,8 @@ def _cmd_verify(args: argparse.Namespace) -> dict[str, object]:
         beam, ctrl = _fmus(args, tmp)
         tol = check_real("--tol", args.tol, 0.0, 1.0)
         result, cosim = verify(p, args.steps, beam, ctrl, substeps=args.substeps, tol=tol)
-    summary = _cosim_summary(p, cosim, {"command": "verify", "verification": result.to_dict()})
+    summary = _cosim_summary(args, p, cosim,
+                             {"command": "verify", "verification": result.to_dict()})
     print(result.report())
     if args.csv:
         cosim.to_csv(args.csv)
