@@ -146,6 +146,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help="use the FMUs in this folder (default: build them afresh)")
         c.add_argument("--csv", type=Path, help="write the recorded trajectory to this CSV")
         c.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+        if name == "simulate":
+            c.add_argument("--plot", type=Path,
+                           help="PNG of u_tip(tau) over the last --plot-samples, pulses marked")
+            c.add_argument("--plot-samples", type=int, default=12,
+                           help="sampling periods shown by --plot and --gif (default 12)")
+            c.add_argument("--gif", type=Path, help="animated GIF of the beam profile")
         if name == "verify":
             c.add_argument("--tol", type=float, default=1e-9,
                            help="largest accepted relative state deviation (default 1e-9)")
@@ -160,6 +166,15 @@ def build_parser() -> argparse.ArgumentParser:
                    "1e-3,0,...)")
     w.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     w.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+    sp = sub.add_parser("spectrum", help="bitstream spectrum and limit-cycle period")
+    _add_loop_options(sp)
+    sp.set_defaults(steps=100_000)
+    sp.add_argument("--tail", type=int, default=32_768,
+                    help="analyse the last TAIL bits (default 32768; the steady state)")
+    sp.add_argument("--source", choices=("map", "fmu"), default="map",
+                    help="bits from the closed-form map (default) or the FMU co-simulation")
+    sp.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
+    sp.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     d = sub.add_parser("demo", help="the paper's two cases (Figs. 4, 5), figures into --out")
     d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     d.add_argument("--scale", type=float, default=1.0,
@@ -262,6 +277,66 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
     if args.csv:
         cosim.to_csv(args.csv)
         print(f"trajectory (outputs before each pulse) written to {args.csv}")
+    if args.plot or args.gif:
+        from .figures import animate_profile, plot_tip_motion
+
+        rows = min(len(cosim.t), check_int("--plot-samples", args.plot_samples, 1, 10**6)
+                   * cosim.substeps + 1)
+        tail = slice(len(cosim.t) - rows, None)
+        what = (f"f1 = {p.f1:.4g}, sigma = {p.sigma:+d}, L = {p.L}, communication step "
+                f"Ts/{cosim.substeps}")
+        if args.plot:
+            summary["plot"] = str(plot_tip_motion(cosim.t[tail], cosim.u_tip[tail],
+                                                  cosim.impulse[tail], args.plot,
+                                                  f"tip motion between pulses: {what}"))
+            print(f"plot: {args.plot}")
+        if args.gif:
+            summary["gif"] = str(animate_profile(cosim.t[tail], cosim.x[tail], args.gif,
+                                                 f"beam profile: {what}"))
+            print(f"animation: {args.gif}")
+    return summary
+
+
+def _cmd_spectrum(args: argparse.Namespace) -> dict[str, object]:
+    from .bitstream import alias, bit_period, spectrum
+    from .figures import plot_spectrum
+
+    p = _params(args)
+    tail = check_int("--tail", args.tail, 16, 10**8)
+    if args.source == "map":
+        from .pdo_map import iterate_map
+
+        bits = iterate_map(p, args.steps).bits
+    else:
+        from .build import build_fmus
+        from .master import cosimulate
+
+        with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
+            built = build_fmus(tmp, p.n_modes)
+            bits = cosimulate(p, args.steps, built.beam, built.controller).b
+    bits = bits[-tail:]
+    freq, power = spectrum(bits)
+    aliases = alias(p.f)
+    period = bit_period(bits, min(10_000, len(bits) // 2))
+    order = np.argsort(power)[::-1]
+    peaks: list[float] = []
+    for k in order:  # the strongest distinct peaks (at least 3 bins apart)
+        if all(abs(freq[k] - q) > 3 * freq[1] for q in peaks):
+            peaks.append(float(freq[k]))
+        if len(peaks) == 5:
+            break
+    at_modes = [float(power[int(np.argmin(np.abs(freq - a)))]) for a in aliases]
+    png = plot_spectrum(freq, power, aliases, p.f, args.out / "spectrum.png",
+                        f"bitstream of the last {len(bits)} samples ({args.source}); "
+                        f"period {period if period else 'none found'}")
+    summary = {"command": "spectrum", "params": p.summary(), "source": args.source,
+               "n_bits": int(len(bits)), "period": period, "peak_frequencies": peaks,
+               "mode_aliases": aliases.tolist(), "power_at_mode_aliases": at_modes,
+               "figure": str(png)}
+    print(f"bit-pattern period: {period if period else 'none within the window'}; "
+          f"strongest peaks {np.array2string(np.array(peaks), precision=4)} cycles/sample; "
+          f"mode aliases {np.array2string(aliases, precision=4)}")
+    print(f"figure: {png}")
     return summary
 
 
@@ -341,9 +416,10 @@ def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
     return {"command": "demo", **summary, "exit_status": 0 if ok else 1}
 
 
-_COMMANDS = {"map": _cmd_map, "sweep": _cmd_sweep, "build": _cmd_build, "simulate": _cmd_simulate,
-             "verify": _cmd_verify, "demo": _cmd_demo}
-_LOADS_FMUS = {"simulate", "verify", "demo"}
+_COMMANDS = {"map": _cmd_map, "sweep": _cmd_sweep, "spectrum": _cmd_spectrum,
+             "build": _cmd_build, "simulate": _cmd_simulate, "verify": _cmd_verify,
+             "demo": _cmd_demo}
+_LOADS_FMUS = {"simulate", "verify", "demo", "spectrum"}
 
 
 def run(argv: Sequence[str] | None = None) -> int:

@@ -14,7 +14,8 @@ from numpy.typing import NDArray  # noqa: E402
 
 from .modes import mode_shapes  # noqa: E402
 
-__all__ = ["plot_limit_cycles_and_profile", "plot_sweep"]
+__all__ = ["plot_limit_cycles_and_profile", "plot_sweep", "plot_spectrum", "plot_tip_motion",
+           "animate_profile"]
 
 _COLORS = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
 
@@ -148,5 +149,75 @@ def plot_sweep(result, path: str | Path, title: str) -> Path:  # noqa: ANN001 - 
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def plot_spectrum(freq, power, mode_aliases, sample_ratios, path: str | Path, title: str) -> Path:  # noqa: ANN001
+    """Power spectral density of the bitstream, the modes' (aliased) frequencies marked."""
+    fig, ax = plt.subplots(figsize=(10, 4.8), layout="constrained")
+    ax.semilogy(freq, power, color="k", lw=0.8)
+    for i, (a, f) in enumerate(zip(mode_aliases, sample_ratios, strict=True)):
+        ax.axvline(a, ls="--", color=_COLORS[i % 4], lw=1.2,
+                   label=f"mode {i + 1}: f{i + 1} = {f:.4f} -> {a:.4f}")
+    ax.set_xlim(0, 0.5)
+    ax.set_xlabel("frequency (cycles per sample)")
+    ax.set_ylabel("power spectral density of the bits")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="upper right", title="sample ratio -> alias in 0..1/2")
+    ax.set_title(title)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def plot_tip_motion(t, u_tip, impulse, path: str | Path, title: str) -> Path:  # noqa: ANN001
+    """u_tip(τ) between and at the pulses (communication step Ts/k), pulses marked."""
+    fig, ax = plt.subplots(figsize=(11, 4.2), layout="constrained")
+    ax.plot(t, u_tip, "-", color="tab:blue", lw=1.2, label="u_tip(τ)")
+    for sign, marker, color in ((1, "^", "tab:green"), (-1, "v", "tab:red")):
+        hit = np.sign(impulse) == sign
+        ax.plot(t[hit], u_tip[hit], marker, color=color, ms=6, ls="none",
+                label=f"pulse J {'>' if sign > 0 else '<'} 0")
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlabel("τ (dimensionless time)")
+    ax.set_ylabel("tip deflection u(1, τ)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(title)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def animate_profile(t, x, path: str | Path, title: str, fps: int = 20) -> Path:  # noqa: ANN001
+    """GIF of the beam profile u(ξ, τ) = Σ xᵢ(τ)ψᵢ(ξ) over the given frames."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    xi = np.linspace(0.0, 1.0, 101)
+    psi = mode_shapes(xi, x.shape[1])
+    u = x @ psi
+    lim = 1.1 * max(np.abs(u).max(), 1e-300)
+    fig, ax = plt.subplots(figsize=(6, 3.6), layout="constrained")
+    (line,) = ax.plot(xi, u[0], "k-", lw=2)
+    label = ax.text(0.02, 0.92, "", transform=ax.transAxes)
+    ax.set_ylim(-lim, lim)
+    ax.set_xlabel("ξ (0 = clamp, 1 = tip)")
+    ax.set_ylabel("u(ξ)")
+    ax.grid(alpha=0.3)
+    ax.set_title(title, fontsize=9)
+
+    def frame(k: int):  # noqa: ANN202
+        line.set_ydata(u[k])
+        label.set_text(f"τ = {t[k]:.3f}")
+        return line, label
+
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    FuncAnimation(fig, frame, frames=len(t), blit=True).save(out, writer=PillowWriter(fps=fps))
     plt.close(fig)
     return out

@@ -115,3 +115,15 @@ def test_simulate_writes_csv_with_substeps(tmp_path):
     traj = iterate_map(PDOParams(), 40)
     assert np.array_equal(data["b"][::4], traj.bits)  # sampled bits = the map's
     assert np.count_nonzero(data["impulse"][1::4]) == 0  # no pulse between instants
+
+
+def test_simulate_with_substeps_draws_the_motion_between_pulses(tmp_path):
+    from PIL import Image
+
+    png, gif = tmp_path / "tip.png", tmp_path / "beam.gif"
+    r = run("simulate", "--steps", "60", "--substeps", "8", "--plot", str(png), "--gif",
+            str(gif), "--plot-samples", "3")
+    assert r.returncode == 0, r.stderr
+    assert png.read_bytes()[:4] == b"\x89PNG" and png.stat().st_size > 10_000
+    with Image.open(gif) as im:
+        assert im.n_frames == 3 * 8 + 1  # one frame per communication point shown
