@@ -390,6 +390,9 @@ def _cmd_sweep(args: argparse.Namespace) -> dict[str, object]:
     print(f"{points} x {len(starts)} runs of {args.steps} samples in {seconds:.1f} s; "
           f"dominant mode counts (first start): {summary['dominant_counts_first_start']}; "
           f"starts disagree at {summary['disagreeing_points']} points")
+    if summary["f1_with_fewer_than_5_decay_times"]:
+        print(f"note: {summary['f1_with_fewer_than_5_decay_times']} values of f1 ran for fewer "
+              "than 5 decay times 1/(1-alpha) (small f1): raise --steps there")
     print(f"wrote {csv_path}, {npz_path}, {png}")
     return summary
 

@@ -98,6 +98,16 @@ class SweepResult:
                  agree=self.agree, states=np.array(STATES))
         return path
 
+    @property
+    def decay_times(self) -> NDArray[np.float64]:
+        """Decay times 1/(1 − α) covered by the run at each f₁, shape (P,).
+
+        Fewer than ~5 means the amplitudes may not have settled (small f₁:
+        Ts and so 1 − α ≈ γTs/2 are small); run more steps there.
+        """
+        ts = np.array([self.base.replace(f1=float(f)).Ts for f in self.f1])
+        return self.n_steps * -np.expm1(-0.5 * self.base.gamma * ts)
+
     def summary(self) -> dict[str, object]:
         counts = {f"mode_{i + 1}": int(np.count_nonzero(self.dominant[0] == i + 1))
                   for i in range(self.amplitude.shape[2])}
@@ -109,6 +119,8 @@ class SweepResult:
                                    for k, name in enumerate(STATES)},
             "disagreeing_points": int(np.count_nonzero(~self.agree)),
             "disagreeing_f1": self.f1[~self.agree].tolist()[:50],
+            "min_decay_times": float(self.decay_times.min()),
+            "f1_with_fewer_than_5_decay_times": int(np.count_nonzero(self.decay_times < 5)),
         }
 
 

@@ -47,6 +47,13 @@ def test_gains_are_the_energy_rule(paper_sweep):
     assert np.allclose(res.growth, expected, rtol=1e-14)
 
 
+def test_decay_times_covered(paper_sweep):
+    res, _ = paper_sweep
+    # 1/(1 − α) with α = exp(−γTs/2): by hand for f₁ = 0.19, Ts = 0.339534: 1178.6 samples
+    assert res.decay_times[1] == pytest.approx(150_000 / 1178.6, rel=1e-3)
+    assert res.summary()["min_decay_times"] == pytest.approx(res.decay_times[0])
+
+
 def test_progress_reaches_the_end(paper_sweep):
     _, calls = paper_sweep
     assert calls == sorted(calls) and calls[-1] == 150_000 and len(calls) > 10
