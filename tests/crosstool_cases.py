@@ -64,3 +64,80 @@ def master_bits(kwargs: dict, n_samples: int, beam: str, ctrl: str):
 
 def sign(values) -> np.ndarray:
     return np.where(np.asarray(values) >= 0.0, 1, -1)
+
+
+def container_bits(beam_path: str, ctrl_path: str, params_kwargs: dict, n_samples: int,
+                   out_dir: str):
+    """Both FMUs inside an fmpy container FMU (fmpy.container_fmu), run by simulate_fmu.
+
+    Seen in a probe (fmpy 0.3.32): connections between FMI 2 components must be typed
+    Float64 (the container's own variables stay Real), value reference 0 is the
+    container's time, outputs must not carry start values (string starts break the
+    container's instantiation), and simulate_fmu steps by ``output_interval``, which
+    must be a whole multiple of the container's fixedInternalStepSize (here Ts).
+    Container parameters carry the case (Ts, x0[1], x0[2]) to the components.
+    """
+    import copy
+    from pathlib import Path
+
+    from fmpy import read_model_description, simulate_fmu
+    from fmpy.container_fmu.cli import create_container_fmu
+    from fmpy.container_fmu.config import Component, Configuration, Connection
+    from fmpy.model_description import (
+        CoSimulation,
+        DefaultExperiment,
+        ModelDescription,
+        ModelVariable,
+        Unknown,
+    )
+
+    from pdo_fmu import PDOParams
+
+    p = PDOParams(**params_kwargs)
+    mb, mc = read_model_description(beam_path), read_model_description(ctrl_path)
+    beam = Component(name="beam", filename=Path(beam_path), modelDescription=mb)
+    ctrl = Component(name="controller", filename=Path(ctrl_path), modelDescription=mc)
+    vb = {v.name: v for v in mb.modelVariables}
+    vc = {v.name: v for v in mc.modelVariables}
+
+    def float64(v):
+        w = copy.copy(v)
+        w.type = "Float64"
+        return w
+
+    def parameter(name, value):
+        return ModelVariable(name=name, type="Real", causality="parameter", variability="fixed",
+                             initial="exact", start=repr(float(value)))
+
+    time = ModelVariable(name="time", valueReference=0, type="Real", causality="independent",
+                         variability="continuous")
+    out_y = ModelVariable(name="y", type="Real", causality="output", variability="continuous")
+    out_b = ModelVariable(name="b", type="Integer", causality="output", variability="discrete")
+    pars = {"Ts": (parameter("Ts", p.Ts), ctrl, vc["Ts"]),
+            "x0_1": (parameter("x0_1", p.x0[0]), beam, vb["x0[1]"]),
+            "x0_2": (parameter("x0_2", p.x0[1]), beam, vb["x0[2]"])}
+    md = ModelDescription(
+        fmiVersion="2.0", modelName="PDO",
+        instantiationToken="{6d1c2b4e-0000-4000-8000-5d0c0a1e0001}",
+        coSimulation=CoSimulation(modelIdentifier="container_fmu", fixedInternalStepSize=p.Ts,
+                                  canHandleVariableCommunicationStepSize=True),
+        modelVariables=[time, out_y, out_b, *(v for v, _, _ in pars.values())],
+        defaultExperiment=DefaultExperiment(startTime="0", stopTime=repr(n_samples * p.Ts),
+                                            stepSize=repr(p.Ts)))
+    md.outputs = [Unknown(index=2, variable=out_y), Unknown(index=3, variable=out_b)]
+    config = Configuration(
+        parallelDoStep=False, modelDescription=md, components=[beam, ctrl],
+        connections=[
+            Connection(startElement=beam, startConnectors=[float64(vb["y"])], endElement=ctrl,
+                       endConnectors=[float64(vc["y"])]),
+            Connection(startElement=ctrl, startConnectors=[float64(vc["impulse"])],
+                       endElement=beam, endConnectors=[float64(vb["impulse"])])],
+        variableMappings={out_y: [(beam, vb["y"])], out_b: [(ctrl, vc["b"])],
+                          **{v: [(comp, var)] for v, comp, var in pars.values()}})
+    work = Path(out_dir)
+    (work / "unzipped").mkdir(parents=True, exist_ok=True)
+    fmu = work / "PDO_container.fmu"
+    create_container_fmu(config, work / "unzipped", fmu)
+    res = simulate_fmu(str(fmu), stop_time=n_samples * p.Ts, output_interval=p.Ts,
+                       output=["y", "b"])
+    return {"y": res["y"].tolist(), "b": res["b"].tolist(), "time": res["time"].tolist()}

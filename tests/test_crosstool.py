@@ -97,3 +97,15 @@ def test_fmutool_would_catch_a_continuous_integer_output(fmu_dirs, tmp_path):
     text = r.stdout + r.stderr
     assert "No semantic error" not in text
     assert "Variable 'b': a Integer variable cannot be continuous" in text
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_fmpy_container_fmu_gives_the_same_bitstream(fmu_dirs, tmp_path, name):
+    built = fmu_dirs(2)
+    r = run_isolated("crosstool_cases:container_bits", str(built.beam), str(built.controller),
+                     CASES[name], N, str(tmp_path))
+    ref = reference(built, name)
+    assert len(r["b"]) == N + 1
+    assert np.count_nonzero(np.array(r["b"]) != ref) == 0
+    assert np.count_nonzero(np.where(np.array(r["y"]) >= 0, 1, -1) != ref) == 0
