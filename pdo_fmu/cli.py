@@ -166,6 +166,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "1e-3,0,...)")
     w.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
     w.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+    cc = sub.add_parser("crosscheck", help="FMI cross-check reference files for both FMUs")
+    cc.add_argument("--out", type=Path, default=Path("crosscheck"), help="output folder")
+    cc.add_argument("--steps", type=int, default=2000, help="sampling periods (default 2000)")
+    cc.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     sp = sub.add_parser("spectrum", help="bitstream spectrum and limit-cycle period")
     _add_loop_options(sp)
     sp.set_defaults(steps=100_000)
@@ -297,6 +301,19 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
     return summary
 
 
+def _cmd_crosscheck(args: argparse.Namespace) -> dict[str, object]:
+    from .build import build_fmus
+    from .crosscheck import write_crosscheck
+
+    n = check_int("--steps", args.steps, 1, 10**7)
+    with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
+        built = build_fmus(tmp, 2)
+        folders = write_crosscheck(args.out, built.beam, built.controller, n)
+    for model, folder in folders.items():
+        print(f"{model}: {folder}")
+    return {"command": "crosscheck", **{k: str(v) for k, v in folders.items()}}
+
+
 def _cmd_spectrum(args: argparse.Namespace) -> dict[str, object]:
     from .bitstream import alias, bit_period, spectrum
     from .figures import plot_spectrum
@@ -421,8 +438,8 @@ def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
 
 _COMMANDS = {"map": _cmd_map, "sweep": _cmd_sweep, "spectrum": _cmd_spectrum,
              "build": _cmd_build, "simulate": _cmd_simulate, "verify": _cmd_verify,
-             "demo": _cmd_demo}
-_LOADS_FMUS = {"simulate", "verify", "demo", "spectrum"}
+             "crosscheck": _cmd_crosscheck, "demo": _cmd_demo}
+_LOADS_FMUS = {"simulate", "verify", "demo", "spectrum", "crosscheck"}
 
 
 def run(argv: Sequence[str] | None = None) -> int:

@@ -141,3 +141,18 @@ def container_bits(beam_path: str, ctrl_path: str, params_kwargs: dict, n_sample
     res = simulate_fmu(str(fmu), stop_time=n_samples * p.Ts, output_interval=p.Ts,
                        output=["y", "b"])
     return {"y": res["y"].tolist(), "b": res["b"].tolist(), "time": res["time"].tolist()}
+
+
+def replay_crosscheck(folder: str, model: str, outputs: list[str]):
+    """Run one FMU alone with fmpy from its _in.csv and the step of its _ref.opt."""
+    from pathlib import Path
+
+    from fmpy import simulate_fmu
+    from fmpy.util import read_csv
+
+    folder = Path(folder)
+    opt = dict(line.split(",") for line in (folder / f"{model}_ref.opt").read_text().split())
+    res = simulate_fmu(str(folder / f"{model}.fmu"), start_time=float(opt["StartTime"]),
+                       stop_time=float(opt["StopTime"]), output_interval=float(opt["StepSize"]),
+                       input=read_csv(folder / f"{model}_in.csv"), output=outputs)
+    return {name: res[name].tolist() for name in ["time", *outputs]}

@@ -109,3 +109,32 @@ def test_fmpy_container_fmu_gives_the_same_bitstream(fmu_dirs, tmp_path, name):
     assert len(r["b"]) == N + 1
     assert np.count_nonzero(np.array(r["b"]) != ref) == 0
     assert np.count_nonzero(np.where(np.array(r["y"]) >= 0, 1, -1) != ref) == 0
+
+
+def test_crosscheck_reference_files_replay_with_fmpy(tmp_path):
+    from fmpy.util import read_csv
+
+    from pdo_fmu.crosscheck import BEAM_REF, CONTROLLER_REF
+
+    r = subprocess.run([sys.executable, "-m", "pdo_fmu.cli", "crosscheck", "--out",
+                        str(tmp_path), "--steps", "600", "--json"], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    import json
+
+    folders = json.loads(r.stdout.strip().splitlines()[-1])
+    for model, outputs in (("ModalBeam", BEAM_REF), ("PulseController", CONTROLLER_REF)):
+        folder = Path(folders[model])
+        for suffix in (".fmu", "_in.csv", "_ref.csv", "_ref.opt"):
+            assert (folder / f"{model}{suffix}").is_file()
+        assert (folder / "ReadMe.txt").read_text().startswith(model)
+        ref = read_csv(folder / f"{model}_ref.csv")
+        assert len(ref.dtype.names) <= 11  # time + at most 10 key variables
+        got = run_isolated("crosstool_cases:replay_crosscheck", str(folder), model,
+                           list(outputs))
+        assert len(got["time"]) == len(ref) == 601
+        for name in outputs:  # to round-off (fmpy interpolates the input table)
+            diff = np.max(np.abs(np.array(got[name]) - ref[name]))
+            assert diff <= 1e-12 * np.max(np.abs(ref[name])), (model, name, diff)
+        if model == "PulseController":
+            assert np.array_equal(got["b"], ref["b"])  # the bits exactly
