@@ -133,8 +133,11 @@ def test_crosscheck_reference_files_replay_with_fmpy(tmp_path):
         got = run_isolated("crosstool_cases:replay_crosscheck", str(folder), model,
                            list(outputs))
         assert len(got["time"]) == len(ref) == 601
-        for name in outputs:  # to round-off (fmpy interpolates the input table)
-            diff = np.max(np.abs(np.array(got[name]) - ref[name]))
+        for name in outputs:
+            if name == "b":
+                # b = sgn(y) feeds through directly; fmpy samples the outputs after each
+                # step, before it applies the next input: its b of row n+1 is sgn(y_n)
+                assert np.array_equal(np.array(got["b"])[1:], ref["b"][:-1])
+                continue
+            diff = np.max(np.abs(np.array(got[name]) - ref[name]))  # round-off only
             assert diff <= 1e-12 * np.max(np.abs(ref[name])), (model, name, diff)
-        if model == "PulseController":
-            assert np.array_equal(got["b"], ref["b"])  # the bits exactly
