@@ -1,0 +1,163 @@
+"""The Modelica package models/PDO, checked with rumoca (compiler and simulator).
+
+References: the closed-form map (pdo_fmu.pdo_map) and the FMU co-simulation
+(pdo_fmu.master, in a child process) for the closed loops; the beam core stepped in
+Python and the ModalBeam FMU for the open-loop beam; pdo_fmu.modes for the functions.
+"""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from isolated import run_isolated
+
+from pdo_fmu import PDOParams, iterate_map
+from pdo_fmu.beam import BeamModel
+from pdo_fmu.modes import cantilever_roots, mode_shapes
+
+rumoca = pytest.importorskip("rumoca")
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+FILES = sorted(MODELS.rglob("*.mo"))
+SIM = dict(solver="rk-like", rtol=1e-9, atol=1e-12)
+N = 400  # samples compared (the issue asks for at least 300)
+
+# example → the same loop as PDOParams (closed loops) or None (open loop)
+EXAMPLES = {
+    "PaperFig4": dict(n_modes=2, gamma=0.005, f1=0.19, x0=[0.0, 0.0]),
+    "PaperFig5": dict(n_modes=2, gamma=0.005, f1=0.024, x0=[0.0, 0.0]),
+    "OffTipThreeModes": dict(n_modes=3, gamma=0.005, f1=0.11, xi_s=0.7, xi_a=0.45, L=1,
+                             sigma=-1, b_pre=1, x0=[1e-3, -2e-4, 1e-4]),
+    "OpenLoopBeam": None,
+}
+
+
+def class_name(path: Path) -> str:
+    rel = path.relative_to(MODELS).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "package":
+        parts.pop()
+    return ".".join(parts)
+
+
+def test_every_file_is_valid_modelica():
+    assert len(FILES) >= 15
+    for path in FILES:
+        assert rumoca.validate(str(path)) == [], path
+
+
+@pytest.mark.parametrize("path", [f for f in FILES if "Functions" not in f.parts
+                                  and f.stem != "package" and "Interfaces" not in f.parts],
+                         ids=lambda p: class_name(p))
+def test_every_model_loads_in_a_fresh_session(path):
+    # rumoca 0.10.2: a second load in one session fails, so each load gets its own
+    model = rumoca.Session(roots=[str(MODELS)]).load(str(path), model=class_name(path))
+    assert model.structure().is_balanced
+
+
+def test_package_conventions():
+    for path in FILES:
+        text = path.read_text()
+        first = text.lstrip().splitlines()[0]
+        parent = class_name(path).rpartition(".")[0]
+        assert first == (f"within {parent};" if parent else "within;"), (path, first)
+        assert "Documentation(info=" in text, path
+        for decl in re.findall(r"\bparameter\b[^;]*;", text, flags=re.S):
+            assert '"' in decl, (path, decl)  # every parameter has a description string
+        name = path.stem if path.stem != "package" else path.parent.name
+        header = re.search(rf"(model|package|function|connector) {name}\b(.*)", text)
+        assert header and '"' in header.group(2), (path, "class description string")
+    for folder in [MODELS / "PDO", *[p for p in (MODELS / "PDO").iterdir() if p.is_dir()]]:
+        order = (folder / "package.order").read_text().split()
+        present = sorted([p.stem for p in folder.glob("*.mo") if p.stem != "package"]
+                         + [p.name for p in folder.iterdir() if p.is_dir()])
+        assert sorted(order) == present, folder
+    for name in EXAMPLES:
+        text = (MODELS / "PDO" / "Examples" / f"{name}.mo").read_text()
+        assert re.search(r"experiment\(StopTime = [0-9.e+-]+, Interval = [0-9.e+-]+\)", text)
+
+
+def test_functions_agree_with_the_python_core():
+    source = """
+model FunctionCheck "evaluates the package functions"
+  parameter Real Omega[5] = PDO.Functions.cantileverRoots(5) "roots";
+  parameter Real psi[5] = PDO.Functions.modeShapes(0.37, 5) "shapes at 0.37";
+  parameter Real psiTip[5] = PDO.Functions.modeShapes(1.0, 5) "shapes at the tip";
+  parameter Real Ts = PDO.Functions.samplingPeriod(0.19, 0.005) "sampling period";
+  Real z(start = 0, fixed = true) "clock";
+  Real w[16] "copies of the parameters";
+equation
+  der(z) = 1;
+  w = cat(1, Omega, psi, psiTip, {Ts});
+end FunctionCheck;
+"""
+    model = rumoca.Session(roots=[str(MODELS)]).loads(source, model="FunctionCheck")
+    data = model.simulate(t=(0.0, 1.0), dt=0.5).to_dict()["data"]
+    w = np.array([np.asarray(data[f"w[{k}]"])[-1] for k in range(1, 17)])
+    assert np.allclose(w[:5], cantilever_roots(5), rtol=1e-14)
+    assert np.allclose(w[5:10], mode_shapes(0.37, 5), rtol=1e-12, atol=1e-13)
+    assert np.allclose(w[10:15], [2, -2, 2, -2, 2], atol=1e-12)
+    assert w[15] == pytest.approx(PDOParams(f1=0.19).Ts, rel=1e-15)
+
+
+def simulate(name: str, ts: float):
+    path = MODELS / "PDO" / "Examples" / f"{name}.mo"
+    model = rumoca.Session(roots=[str(MODELS)]).load(str(path), model=f"PDO.Examples.{name}")
+    res = model.simulate(t=(0.0, N * ts), dt=ts, config=rumoca.SimConfig(**SIM)).to_dict()
+    t = np.asarray(res["time"])
+    data = {k: np.asarray(v) for k, v in res["data"].items()}
+    # one row per instant, after its event (rumoca reports both sides of an event)
+    rows = [int(np.flatnonzero(np.abs(t - n * ts) <= 1e-9 * ts)[-1]) for n in range(N + 1)]
+    return {k: v[rows] for k, v in data.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n, kw in EXAMPLES.items() if kw is not None])
+def test_closed_loop_examples_match_the_map_and_the_fmus(name, fmu_dirs):
+    p = PDOParams(**EXAMPLES[name])
+    mo = simulate(name, p.Ts)
+    traj = iterate_map(p, N)
+    assert np.array_equal(mo["controller.impulse"], traj.impulse)  # the same pulses
+    x = np.column_stack([mo[f"beam.x[{i + 1}]"] for i in range(p.n_modes)])
+    assert np.max(np.abs(x - traj.x)) <= 1e-6 * np.max(np.abs(traj.x))
+    assert np.array_equal(mo["controller.b"], traj.bits)  # the bitstream
+    built = fmu_dirs(p.n_modes)
+    cosim = run_isolated("pdo_fmu.master:cosimulate", p, N, str(built.beam),
+                         str(built.controller))
+    assert np.array_equal(mo["controller.impulse"], cosim.impulse)
+    assert np.max(np.abs(x - cosim.x)) <= 1e-6 * np.max(np.abs(cosim.x))
+
+
+def open_loop_fmu(beam_path, impulses, ts):
+    """The ModalBeam FMU driven by the same impulse train (child process)."""
+    from pdo_fmu.master import LoadedFMU
+
+    xs = []
+    with LoadedFMU(beam_path) as beam:
+        beam.initialize({"x0[1]": 0.0, "xi_a": 0.8})
+        vx = [beam.vr["x[1]"], beam.vr["x[2]"]]
+        for n, j in enumerate(impulses):
+            xs.append(beam.fmu.getReal(vx))
+            beam.fmu.setReal([beam.vr["impulse"]], [float(j)])
+            beam.fmu.doStep(n * ts, ts)
+    return np.array(xs)
+
+
+@pytest.mark.slow
+def test_open_loop_example_matches_the_beam_core_and_the_fmu(fmu_dirs):
+    ts = 0.33953365357471865
+    mo = simulate("OpenLoopBeam", ts)
+    pattern = [1e-3, 1e-3, -1e-3, 0.0, -1e-3]
+    impulses = [0.0] + [pattern[(n - 1) % 5] for n in range(1, N + 1)]
+    assert np.array_equal(mo["J"], impulses)
+    core = BeamModel(2, 0.005, 1.0, 0.8, [0.0, 0.0], [0.0, 0.0])
+    ref = []
+    for j in impulses:
+        ref.append(list(core.x))
+        core.step(j, ts)
+    ref = np.array(ref)
+    x = np.column_stack([mo["beam.x[1]"], mo["beam.x[2]"]])
+    assert np.max(np.abs(x - ref)) <= 1e-6 * np.max(np.abs(ref))
+    fmu = run_isolated("test_models:open_loop_fmu", str(fmu_dirs(2).beam), impulses, ts)
+    assert np.max(np.abs(x - fmu)) <= 1e-6 * np.max(np.abs(fmu))
