@@ -20,6 +20,15 @@ __all__ = ["plot_limit_cycles_and_profile", "plot_sweep", "plot_spectrum", "plot
 _COLORS = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
 
 
+def _save(fig, path: str | Path) -> Path:  # noqa: ANN001 - a matplotlib Figure
+    """Write ``fig`` as a PNG (creating the folder) and close it."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
 def plot_limit_cycles_and_profile(
     x: NDArray[np.float64],
     v: NDArray[np.float64],
@@ -95,11 +104,7 @@ def plot_limit_cycles_and_profile(
         ax.set_title(f"(b{j + 1}) profile at sample n = N−{len(xs) - 1 - k}", fontsize=10)
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def plot_sweep(result, path: str | Path, title: str) -> Path:  # noqa: ANN001 - SweepResult
@@ -146,11 +151,7 @@ def plot_sweep(result, path: str | Path, title: str) -> Path:  # noqa: ANN001 - 
     ax2.set_title("(b) steady-state amplitudes, first start")
     ax2.legend(loc="lower right", fontsize=8)
     fig.suptitle(title)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def plot_spectrum(freq, power, mode_aliases, sample_ratios, path: str | Path, title: str) -> Path:  # noqa: ANN001
@@ -166,11 +167,7 @@ def plot_spectrum(freq, power, mode_aliases, sample_ratios, path: str | Path, ti
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="upper right", title="sample ratio -> alias in 0..1/2")
     ax.set_title(title)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def plot_tip_motion(t, u_tip, impulse, path: str | Path, title: str) -> Path:  # noqa: ANN001
@@ -187,11 +184,7 @@ def plot_tip_motion(t, u_tip, impulse, path: str | Path, title: str) -> Path:  #
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")
     ax.set_title(title)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def animate_profile(t, x, path: str | Path, title: str, fps: int = 20) -> Path:  # noqa: ANN001
