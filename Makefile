@@ -20,7 +20,7 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/pdo-fmu build --out build
 	$(BIN)/pdo-fmu verify --fmu-dir build --steps 10000
-	$(BIN)/pdo-fmu demo --out out
+	$(BIN)/pdo-fmu demo --out out --fmu-dir build
 
 test: $(STAMP)
 	$(BIN)/ruff check pdo_fmu tests bench fmu_src

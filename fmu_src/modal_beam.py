@@ -123,11 +123,11 @@ class ModalBeam(Fmi2Slave):
         self.impulse = self.params.check_input("impulse", value)
 
     def set_real(self, vrs, values):
-        self.params.check_types(self.vars, vrs, Real, "fmi2SetReal")
+        self.params.check_types(self.vars, vrs, values, Real, "fmi2SetReal")
         super().set_real(vrs, values)
 
     def set_integer(self, vrs, values):
-        self.params.check_types(self.vars, vrs, Integer, "fmi2SetInteger")
+        self.params.check_types(self.vars, vrs, values, Integer, "fmi2SetInteger")
         super().set_integer(vrs, values)
 
     def to_xml(self, model_options=None):

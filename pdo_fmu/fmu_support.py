@@ -55,8 +55,8 @@ class ParameterStore:
             self.failure = message
         return ValueError(message)
 
-    def check_types(self, variables: dict[int, Any], vrs: list[int], kind: type,
-                    function: str) -> None:
+    def check_types(self, variables: dict[int, Any], vrs: list[int], values: list[Any],
+                    kind: type, function: str) -> None:
         """Refuse value references that are unknown or of another type than ``function`` sets."""
         ok = self._typed.get(kind)
         if ok is None:
@@ -64,15 +64,17 @@ class ParameterStore:
                 vr for vr, var in variables.items() if isinstance(var, kind))
         if ok.issuperset(vrs):
             return
-        for vr in vrs:
+        for vr, value in zip(vrs, values):  # noqa: B905 - the C layer passes equal lengths
             var = variables.get(vr)
             if var is None:
-                raise self._fail(f"value reference {vr} is invalid: allowed 0 … "
-                                 f"{len(variables) - 1}")
+                raise self._fail(f"value reference {vr} (value {value!r}) is invalid: allowed "
+                                 f"0 … {len(variables) - 1}")
             if not isinstance(var, kind):
+                other = "fmi2SetInteger" if function == "fmi2SetReal" else "fmi2SetReal"
                 raise self._fail(
-                    f"{var.name} (value reference {vr}) is of type {type(var).__name__}: "
-                    f"it cannot be set with {function}")
+                    f"{var.name} = {value!r} set with {function} is refused: {var.name} "
+                    f"(value reference {vr}) is of type {type(var).__name__}, allowed only "
+                    f"with {other}")
 
     def getter(self, name: str, index: int | None = None) -> Callable[[], Any]:
         if index is None:

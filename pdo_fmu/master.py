@@ -94,20 +94,20 @@ class LoadedFMU:
         if not self.path.is_file():
             raise ValueError(f"fmu = {str(path)!r} is invalid: allowed an existing .fmu file")
         self._tmp = tempfile.TemporaryDirectory(prefix="pdo_fmu_")
-        self.md = read_model_description(str(self.path))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.instance_name = instance_name or (
-            f"{self.md.coSimulation.modelIdentifier}_{next(_INSTANCE_COUNTER)}")
-        unzipped = extract(str(self.path), self._tmp.name)
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipped,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName=self.instance_name)
         self._instantiated = False
         self._initialized = False
         try:
+            self.md = read_model_description(str(self.path))
+            self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+            self.instance_name = instance_name or (
+                f"{self.md.coSimulation.modelIdentifier}_{next(_INSTANCE_COUNTER)}")
+            unzipped = extract(str(self.path), self._tmp.name)
+            self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipped,
+                                 modelIdentifier=self.md.coSimulation.modelIdentifier,
+                                 instanceName=self.instance_name)
             self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
             self._instantiated = True
-        except Exception:
+        except BaseException:
             self.close()
             raise
 
@@ -133,23 +133,38 @@ class LoadedFMU:
         self._initialized = True
 
     def close(self) -> None:
-        """Terminate (if initialised) and free the instance; remove the extracted files."""
+        """Terminate (if initialised) and free the instance; remove the extracted files.
+
+        A terminate that fails (the instance may already be in an error state, where
+        FMI 2.0 allows only fmi2FreeInstance) does not keep the instance from being
+        freed and raises nothing.
+        """
+        from fmpy.fmi1 import FMICallException
+
         try:
             if self._instantiated:
-                try:
-                    if self._initialized:
+                if self._initialized:
+                    try:
                         self.fmu.terminate()
-                finally:
-                    self.fmu.freeInstance()
+                    except FMICallException:
+                        pass  # an instance in error: free it all the same
+                self.fmu.freeInstance()
         finally:
             self._instantiated = False
+            self._initialized = False
             self._tmp.cleanup()
 
     def __enter__(self) -> LoadedFMU:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        if exc_type is None:
+            self.close()
+            return
+        try:  # an error is in flight: cleanup problems must not replace it
+            self.close()
+        except Exception:  # noqa: BLE001
+            pass
 
 
 def beam_parameters(p: PDOParams) -> dict[str, float | int]:
@@ -188,10 +203,21 @@ class CoSimResult:
     energy_injected: Array
     energy_dissipated: Array
     messages: list[tuple[str, int, str, str]] = field(default_factory=list)
+    record_every: int = 1
 
     def samples(self) -> slice:
-        """Rows at the sampling instants τₙ (every k-th row)."""
-        return slice(None, None, self.substeps)
+        """Rows at the sampling instants τₙ (every k/r-th row for r = ``record_every``).
+
+        Raises
+        ------
+        ValueError
+            If the recorded rows do not contain every sampling instant.
+        """
+        if self.substeps % self.record_every:
+            raise ValueError(
+                f"record_every = {self.record_every} is invalid for sample rows: allowed a "
+                f"divisor of substeps = {self.substeps}")
+        return slice(None, None, self.substeps // self.record_every)
 
     def to_csv(self, path: str | Path) -> Path:
         """Write every recorded row (17 significant digits, round-trips doubles)."""
@@ -293,4 +319,4 @@ def cosimulate(
                 cf.doStep(t, h)
         messages = [(inst.instance_name, *msg) for inst in (beam, ctrl) for msg in inst.messages()]
     return CoSimResult(params=params, substeps=k, b=rec_b, x=rec_x, xdot=rec_xd, v=rec_v,
-                       messages=messages, **rec)
+                       messages=messages, record_every=every, **rec)

@@ -128,8 +128,10 @@ def _damped_frequency(omega0: Array, gamma: Array) -> Array:
     a = 0.5 * gamma
     disc = (omega0 - a) * (omega0 + a)
     if np.any(disc <= 0.0):
+        rho = np.max(np.broadcast_to(a / omega0, disc.shape))
         raise ValueError(
-            "map coordinates need an under-damped mode: allowed rho = gamma/(2*Omega_i^2) < 1"
+            f"rho = {float(rho)!r} (gamma/(2*Omega_i^2)) is invalid for map coordinates: "
+            "allowed rho < 1 (an under-damped mode)"
         )
     return np.sqrt(disc)
 

@@ -26,6 +26,8 @@ __all__ = ["PDOParams", "PaperApproximations", "MAX_DELAY", "DEFAULT_F1"]
 
 #: Largest extra loop delay L accepted.
 MAX_DELAY = 1000
+#: Largest sampling period accepted (so f₁ ≤ ω_d,₁·10⁶/(2π) ≈ 5.6·10⁵).
+TS_MAX = 1e6
 #: Sample ratio of the paper's Fig. 4, used when neither f1 nor Ts is given.
 DEFAULT_F1 = 0.19
 
@@ -49,7 +51,7 @@ def check_position(name: str, value: object) -> float:
 
 def check_Ts(value: object) -> float:
     """Sampling period 0 < Ts ≤ 10⁶."""
-    return check_real("Ts", value, 0.0, 1e6, lo_open=True)
+    return check_real("Ts", value, 0.0, TS_MAX, lo_open=True)
 
 
 def check_L(value: object) -> int:
@@ -98,10 +100,11 @@ class PDOParams:
         Dimensionless damping γ of eq. (3), 0 ≤ γ < 2Ω₁² ≈ 7.032 (every mode
         under-damped, ρᵢ < 1, which the map of eq. (13) needs).
     f1 : float, optional
-        Sample ratio of mode 1, f₁ = ω_d,₁Ts/(2π) > 0 (cycles of mode 1 per
-        sample). Give either ``f1`` or ``Ts``; with neither, f₁ = 0.19.
+        Sample ratio of mode 1, f₁ = ω_d,₁Ts/(2π) (cycles of mode 1 per sample),
+        0 < f₁ ≤ ω_d,₁·10⁶/(2π) ≈ 5.6·10⁵ (the largest Ts). Give either ``f1``
+        or ``Ts``; with neither, f₁ = 0.19.
     Ts : float, optional
-        Sampling period in τ, Ts > 0.
+        Sampling period in τ, 0 < Ts ≤ 10⁶.
     L : int
         Extra loop delay, 0 ≤ L ≤ 1000: the pulse at τₙ uses b₍ₙ₋L₋₁₎ (L + 1
         samples of delay in total, Fig. 1).
@@ -167,7 +170,8 @@ class PDOParams:
             set_(self, "f1", omega_d1 * ts / (2.0 * math.pi))
         else:
             f1 = DEFAULT_F1 if self.f1 is None else self.f1
-            f1 = check_real("f1", f1, 0.0, 1e6, lo_open=True)
+            # f1 ≤ ω_d,1·Ts_max/(2π): the sampling period stays within check_Ts's range
+            f1 = check_real("f1", f1, 0.0, omega_d1 * TS_MAX / (2.0 * math.pi), lo_open=True)
             set_(self, "f1", f1)
             set_(self, "Ts", 2.0 * math.pi * f1 / omega_d1)
         set_(self, "L", check_L(self.L))

@@ -131,7 +131,8 @@ def check_real_vector(
         raise _fail(name, values, f"a sequence of {length} finite real numbers") from None
     if len(items) != length:
         raise ValueError(
-            f"{name} has {len(items)} elements: allowed exactly {length} (one per mode)"
+            f"{name} = {items!r} has {len(items)} elements: allowed exactly {length} "
+            "(one per mode)"
         )
     return tuple(
         check_real(f"{name}[{k + 1}]", v, -limit, limit) for k, v in enumerate(items)

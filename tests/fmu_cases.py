@@ -123,6 +123,9 @@ def bad_input(case, beam_path, ctrl_path):
         elif action[0] == "setReal_on_integer":
             fmu.initialize({})
             attempt("set", lambda: fmu.fmu.setReal([fmu.vr[action[1]]], [1.0]))
+        elif action[0] == "setInteger_on_real":
+            fmu.initialize({})
+            attempt("set", lambda: fmu.fmu.setInteger([fmu.vr[action[1]]], [1]))
         elif action[0] == "after_init":
             fmu.initialize({})
             attempt("set", lambda: fmu.set({action[1]: action[2]}))
@@ -175,6 +178,33 @@ def long_run(beam_path, ctrl_path, n, checkpoints):
                 peak_energy = max(peak_energy, bf.getReal(e_vrs)[0])
         e1 = beam.fmu.getReal(e_vrs)
     return {"rss_kb": rss, "e0": e0, "e1": e1, "peak_energy": peak_energy}
+
+
+def bundled_controller_runs(ctrl_path):
+    """Step the controller FMU with fmpy alone while `import pdo_fmu` is blocked."""
+    import tempfile
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(ctrl_path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(ctrl_path, tmp),
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="c")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["Ts"]], [1.0])
+        fmu.exitInitializationMode()
+        for n, y in enumerate([1.0, -1.0, -2.0]):
+            fmu.setReal([vr["y"]], [y])
+            out.append((fmu.getReal([vr["impulse"]])[0], fmu.getInteger([vr["b"]])[0]))
+            fmu.doStep(float(n), 1.0)
+        fmu.terminate()
+        fmu.freeInstance()
+    return out
 
 
 def bundled_beam_runs(beam_path):

@@ -51,7 +51,7 @@ def test_state_round_trip():
 
 @pytest.mark.parametrize(("kw", "text"), [({"gamma": -1.0}, "gamma = -1.0"),
                                           ({"xi_s": 2.0}, "xi_s = 2.0"),
-                                          ({"x0": [1.0]}, "x0 has 1 elements")])
+                                          ({"x0": [1.0]}, r"x0 = \[1.0\] has 1 elements")])
 def test_bad_parameters(kw, text):
     args = dict(n_modes=2, gamma=0.005, xi_s=1.0, xi_a=1.0, x0=[0, 0], xdot0=[0, 0]) | kw
     with pytest.raises(ValueError, match=text):

@@ -43,11 +43,23 @@ def test_the_dominant_mode_is_the_strongest_line(f1, x0, mode):
     assert f[np.argmax(power)] == pytest.approx(alias(p.f)[mode - 1], abs=2 * f[1])
 
 
+def naive_period(bits, pmax):
+    """Independent reference: the shortest p with the text of the bits shifted by p equal."""
+    text = "".join("+" if b > 0 else "-" for b in bits)
+    return next((p for p in range(1, pmax + 1) if text[p:] == text[:-p]), None)
+
+
 def test_papers_limit_cycles_are_periodic_in_the_bits():
     bits = iterate_map(PDOParams(f1=0.19), 150_000).bits[-30000:]
     period = bit_period(bits)
-    assert period is not None
-    assert np.array_equal(bits[period:2 * period], bits[:period])
+    assert period is not None and period == naive_period(bits, 15000)
+    # a P-periodic sequence has its spectral lines at multiples of 1/P only; with a
+    # segment of 16P the lines fall on bins, and the Hann window spreads each over ±1 bin
+    segment = 16 * period
+    f, power = spectrum(bits, segment=segment)
+    strong = f[power > 1e-3 * power.max()]
+    off = np.abs(strong * period - np.round(strong * period))
+    assert strong.size > 3 and np.all(off <= 1.01 * period / segment)
 
 
 def test_spectrum_command(tmp_path):
@@ -56,7 +68,7 @@ def test_spectrum_command(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout.strip().splitlines()[-1])
-    assert s["n_bits"] == 16384 and s["period"] == bit_period(
+    assert s["n_bits"] == 16384 and s["period"] == naive_period(
         iterate_map(PDOParams(f1=0.19), 60000).bits[-16384:], 8192)
     assert s["peak_frequencies"][0] == pytest.approx(0.19, abs=1e-3)
     assert (tmp_path / "spectrum.png").stat().st_size > 10_000

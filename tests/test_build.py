@@ -98,6 +98,13 @@ def test_the_fmu_runs_without_pdo_fmu_installed(fmu_dirs):
     assert y == pytest.approx(2 * x1 - 2 * x2, rel=1e-12)  # y = Σ ψᵢ(1)xᵢ, ψᵢ(1) = ±2
 
 
+def test_the_controller_runs_without_pdo_fmu_installed(fmu_dirs):
+    rows = run_isolated("fmu_cases:bundled_controller_runs", str(fmu_dirs(2).controller),
+                        block_pdo_fmu=True)
+    # J₀ = 0; then J₁ = −σF₀·b₀ = −1e−3 (b₀ = +1); b follows the sign of the input
+    assert rows == [(0.0, 1), (-1e-3, -1), (1e-3, -1)]
+
+
 def test_ssp_holds_the_loop_and_the_paper_case(fmu_dirs):
     built = fmu_dirs(2)
     with zipfile.ZipFile(built.ssp) as z:

@@ -38,7 +38,7 @@ def test_map_json_summary_is_the_last_line_and_matches_the_api(tmp_path):
         (["--gamma", "nan"], "gamma = nan is invalid: allowed 0 <= gamma < 7.03"),
         (["--modes", "0"], "n_modes = 0 is invalid: allowed 1 <= n_modes <= 100"),
         (["--xi-a", "1.2"], "xi_a = 1.2 is invalid: allowed 0 < xi_a <= 1"),
-        (["--x0", "1e-3"], "x0 has 1 elements: allowed exactly 2"),
+        (["--x0", "1e-3"], "x0 = [0.001] has 1 elements: allowed exactly 2"),
         (["--b-pre", "3"], "b_pre = 3 is invalid: allowed one of -1, 0, +1"),
         (["--steps", "-5"], "n_steps = -5 is invalid"),
         (["--x0", "a,b"], "argument --x0: 'a,b' is not a comma-separated list"),

@@ -40,8 +40,10 @@ def test_nanosecond_rounded_steps_count_sampling_instants():
     # libcosim steps in whole nanoseconds of an assumed 1 s time unit: h differs from Ts
     p = PDOParams(f1=0.19)
     h_ns = round(p.Ts * 1e9) * 1e-9
-    bits, _ = loop(p, 2000, 1, h_of=lambda j: h_ns)
-    assert np.array_equal(bits[:200], iterate_map(p, 2000).bits[:200])
+    assert h_ns != p.Ts
+    bits, _ = loop(p, 2000, 1, h_of=lambda j: h_ns)  # controller's Ts stays p.Ts
+    # the reference: the map sampled at exactly the step the engine takes
+    assert np.array_equal(bits, iterate_map(p.replace(Ts=h_ns), 2000).bits)
 
 
 def test_impulse_sequence_and_delay_line():

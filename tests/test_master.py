@@ -101,3 +101,16 @@ def test_an_error_frees_instances_and_files_and_the_next_run_works(fmu_dirs):
     assert "n_modes = 3 is invalid" in r["raised"]
     assert r["leaked"] == []
     assert r["mismatches"] == 0
+
+
+def test_record_every_keeps_the_sampling_rows(fmu_dirs):
+    from pdo_fmu import PDOParams, iterate_map
+
+    built = fmu_dirs(2)
+    r = run_isolated("pdo_fmu.master:cosimulate", PDOParams(), 60, str(built.beam),
+                     str(built.controller), kwargs={"substeps": 4, "record_every": 2})
+    assert len(r.t) == 121 and np.array_equal(r.b[r.samples()], iterate_map(PDOParams(), 60).bits)
+    odd = run_isolated("pdo_fmu.master:cosimulate", PDOParams(), 10, str(built.beam),
+                       str(built.controller), kwargs={"substeps": 4, "record_every": 3})
+    with pytest.raises(ValueError, match="record_every = 3 is invalid for sample rows"):
+        odd.samples()

@@ -85,20 +85,23 @@ model FunctionCheck "evaluates the package functions"
   parameter Real psi[5] = PDO.Functions.modeShapes(0.37, 5) "shapes at 0.37";
   parameter Real psiTip[5] = PDO.Functions.modeShapes(1.0, 5) "shapes at the tip";
   parameter Real Ts = PDO.Functions.samplingPeriod(0.19, 0.005) "sampling period";
+  parameter Real psi30[30] = PDO.Functions.modeShapes(0.95, 30) "30 modes near the tip";
   Real z(start = 0, fixed = true) "clock";
-  Real w[16] "copies of the parameters";
+  Real w[46] "copies of the parameters";
 equation
   der(z) = 1;
-  w = cat(1, Omega, psi, psiTip, {Ts});
+  w = cat(1, Omega, psi, psiTip, {Ts}, psi30);
 end FunctionCheck;
 """
     model = rumoca.Session(roots=[str(MODELS)]).loads(source, model="FunctionCheck")
     data = model.simulate(t=(0.0, 1.0), dt=0.5).to_dict()["data"]
-    w = np.array([np.asarray(data[f"w[{k}]"])[-1] for k in range(1, 17)])
+    w = np.array([np.asarray(data[f"w[{k}]"])[-1] for k in range(1, 47)])
     assert np.allclose(w[:5], cantilever_roots(5), rtol=1e-14)
     assert np.allclose(w[5:10], mode_shapes(0.37, 5), rtol=1e-12, atol=1e-13)
     assert np.allclose(w[10:15], [2, -2, 2, -2, 2], atol=1e-12)
     assert w[15] == pytest.approx(PDOParams(f1=0.19).Ts, rel=1e-15)
+    # the stable form: the printed eq. (5) would have lost every digit by mode 30
+    assert np.allclose(w[16:], mode_shapes(0.95, 30), rtol=0, atol=1e-10)
 
 
 def simulate(name: str, ts: float):

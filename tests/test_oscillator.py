@@ -119,7 +119,7 @@ def test_free_motion_is_a_contracting_rotation_in_map_coordinates():
 
 
 def test_map_coordinates_refuse_non_oscillating_modes():
-    with pytest.raises(ValueError, match="rho = gamma/"):
+    with pytest.raises(ValueError, match=r"rho = 1\.0 .* is invalid .* allowed rho < 1"):
         to_map_coordinates(0.1, 0.0, 2.0, 4.0)
 
 

@@ -86,7 +86,18 @@ def test_increment_of_eq_14():
 def test_summary_is_plain_json():
     import json
 
-    json.dumps(PDOParams(n_modes=3).summary())
+    back = json.loads(json.dumps(PDOParams(n_modes=3, f1=0.3).summary()))
+    assert back["f"][0] == pytest.approx(0.3) and len(back["zeta"]) == 3
+
+
+def test_the_largest_f1_still_gives_a_valid_sampling_period():
+    from pdo_fmu.controller import PulseControllerModel
+
+    p = PDOParams(f1=F1_MAX * (1 - 1e-12))
+    assert p.Ts <= 1e6
+    PulseControllerModel(p.Ts, 0, 1, 1e-3, 0)  # the controller FMU's check accepts it
+    with pytest.raises(ValueError, match=r"f1 = 1000000.0 is invalid: allowed 0 < f1 <= 559"):
+        PDOParams(f1=1e6)
 
 
 def test_replace_keeps_other_fields():
@@ -162,9 +173,11 @@ def test_every_valid_combination_gives_finite_constants(
 
 # The documented ranges (PDOParams docstring), written out independently of the code.
 GAMMA_MAX = 2 * 1.8751040687119611**2
+# f₁ ≤ ω_d,₁·Ts_max/(2π) with Ts_max = 1e6 at the default γ = 0.005 (≈ 5.596e5)
+F1_MAX = math.sqrt(1.8751040687119611**4 - 0.0025**2) * 1e6 / (2 * math.pi)
 DOCUMENTED = {
     "gamma": lambda v: 0 <= v < GAMMA_MAX,
-    "f1": lambda v: 0 < v <= 1e6,
+    "f1": lambda v: 0 < v <= F1_MAX * (1 - 1e-15),
     "F0": lambda v: 0 < v <= 1e100,
     "xi_s": lambda v: 0 < v <= 1,
     "xi_a": lambda v: 0 < v <= 1,
@@ -187,7 +200,7 @@ def test_reals_outside_the_documented_range_raise_naming_the_parameter(name, val
 # values drawn inside each documented range (bounds included where the range includes them)
 INSIDE = {
     "gamma": st.floats(0.0, GAMMA_MAX, exclude_max=True),
-    "f1": st.floats(0.0, 1e6, exclude_min=True),
+    "f1": st.floats(0.0, F1_MAX * (1 - 1e-15), exclude_min=True),
     "F0": st.floats(0.0, 1e100, exclude_min=True),
     "xi_s": st.floats(0.0, 1.0, exclude_min=True),
     "xi_a": st.floats(0.0, 1.0, exclude_min=True),

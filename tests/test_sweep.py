@@ -9,7 +9,6 @@ import pytest
 
 from pdo_fmu import PDOParams, iterate_map
 from pdo_fmu.analysis import steady_amplitude
-from pdo_fmu.energy import growth_indicator
 from pdo_fmu.sweep import STATES, sweep
 
 REST, SMALL = [0.0, 0.0], [1e-3, 0.0]
@@ -43,8 +42,10 @@ def test_dominance_and_bistability_of_the_paper_cases(paper_sweep):
 
 def test_gains_are_the_energy_rule(paper_sweep):
     res, _ = paper_sweep
-    expected = [growth_indicator(PDOParams(f1=float(f))) for f in res.f1]
-    assert np.allclose(res.growth, expected, rtol=1e-14)
+    # by hand at the tip (ψᵢ(1)² = 4), L = 0, σ = +1: 4·sin(2πfᵢ) with fᵢ = ω_d,ᵢTs/(2π)
+    for j, f in enumerate(res.f1):
+        p = PDOParams(f1=float(f))
+        assert np.allclose(res.growth[j], 4 * np.sin(2 * np.pi * p.f), rtol=1e-12)
 
 
 def test_decay_times_covered(paper_sweep):
@@ -83,7 +84,7 @@ def test_bad_arguments():
         sweep([0.1, -0.1], PDOParams(), [REST])
     with pytest.raises(ValueError, match=r"starts = \[\] is invalid"):
         sweep([0.1], PDOParams(), [])
-    with pytest.raises(ValueError, match=r"x0 has 3 elements"):
+    with pytest.raises(ValueError, match=r"x0 = \[0, 0, 0\] has 3 elements"):
         sweep([0.1], PDOParams(), [[0, 0, 0]])
 
 

@@ -38,6 +38,12 @@ def test_silicon_cantilever_matches_the_hand_calculation():
     assert p.f1 == pytest.approx(68788.5 / 1e6 * math.sqrt(1 - p.rho[0] ** 2), rel=1e-5)
 
 
+def test_damping_coefficient_by_hand():
+    # c = 1e−6 N·s/m²: γ = c l²/√(ρA·EI) = 1e−6 × 4e−8 / √(9.32e−8 × 2.25333e−12)
+    #   = 4e−14 / 4.58270e−10 = 8.72849e−5
+    assert PhysicalBeam(**SI, damping=1e-6).gamma == pytest.approx(8.72849e-5, rel=1e-5)
+
+
 def test_damping_coefficient_and_q_factor_agree():
     # ρ₁ = γ/(2Ω₁²) = 1/(2Q₁): give c for Q₁ = 500 and get the same γ back
     q = PhysicalBeam(**SI, q_factor=500.0)

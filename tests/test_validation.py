@@ -34,7 +34,7 @@ def test_vectors_name_the_one_based_element():
     assert check_real_vector("x0", [1, 2.5], 2) == (1.0, 2.5)
     with pytest.raises(ValueError, match=r"^x0\[2\] = nan is invalid"):
         check_real_vector("x0", [1.0, float("nan")], 2)
-    with pytest.raises(ValueError, match=r"x0 has 3 elements: allowed exactly 2"):
+    with pytest.raises(ValueError, match=r"x0 = \[1, 2, 3\] has 3 elements: allowed exactly 2"):
         check_real_vector("x0", [1, 2, 3], 2)
     with pytest.raises(ValueError, match="x0 = 5 is invalid"):
         check_real_vector("x0", 5, 2)
