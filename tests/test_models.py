@@ -76,6 +76,20 @@ def test_package_conventions():
     for name in EXAMPLES:
         text = (MODELS / "PDO" / "Examples" / f"{name}.mo").read_text()
         assert re.search(r"experiment\(StopTime = [0-9.e+-]+, Interval = [0-9.e+-]+\)", text)
+        # component instances are lowerCamel
+        for inst in re.findall(r"^\s*PDO\.\w+ (\w+)\(", text, flags=re.M):
+            assert inst[0].islower(), (name, inst)
+    # UpperCamel classes, lowerCamel functions; the components cite the paper's equations
+    for path in FILES:
+        text = path.read_text()
+        kind, name = re.search(r"^(model|package|function|connector) (\w+)", text,
+                               flags=re.M).groups()
+        assert name[0].islower() if kind == "function" else name[0].isupper(), (path, name)
+        if kind in ("model", "function") and "Examples" not in path.parts:
+            assert re.search(r"eq\. \(\d+\)", text), (path, "no equation cited")
+    for component in ("ModalBeam", "PulseController"):
+        doc = (MODELS / "PDO" / f"{component}.mo").read_text()
+        assert "imensionless" in doc or "eq. (3)" in doc, component  # normalisation stated
 
 
 def test_functions_agree_with_the_python_core():
