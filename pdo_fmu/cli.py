@@ -135,6 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("build", help="build ModalBeam.fmu, PulseController.fmu and PDO.ssp")
     b.add_argument("--modes", type=int, default=2, help="number of beam modes M (default 2)")
     b.add_argument("--out", type=Path, default=Path("build"), help="output folder (build)")
+    b.add_argument("--native", action="store_true",
+                   help="self-contained FMUs compiled from C (no Python in the host)")
     b.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     for name, text in (("simulate", "co-simulate the FMUs with fmpy"),
                        ("verify", "co-simulation vs closed-form map (exit 1 on disagreement)")):
@@ -223,12 +225,16 @@ def _cmd_map(args: argparse.Namespace) -> dict[str, object]:
 
 
 def _cmd_build(args: argparse.Namespace) -> dict[str, object]:
-    from .build import build_fmus
+    if args.native:
+        from .native_build import build_native_fmus as build_fmus
+    else:
+        from .build import build_fmus
 
     built = build_fmus(args.out, args.modes)
     for path in (built.beam, built.controller, built.ssp):
         print(f"wrote {path}")
-    return {"command": "build", "n_modes": built.n_modes, "beam": str(built.beam),
+    return {"command": "build", "native": bool(args.native), "n_modes": built.n_modes,
+            "beam": str(built.beam),
             "controller": str(built.controller), "ssp": str(built.ssp)}
 
 

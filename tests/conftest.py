@@ -10,16 +10,41 @@ settings.register_profile("pdo_fmu", derandomize=True, deadline=None)
 settings.load_profile("pdo_fmu")
 
 
-@pytest.fixture(scope="session")
-def fmu_dirs(tmp_path_factory):
-    """Build the FMUs for M = 1, 2, 3, 5 (lazily, once per session)."""
+def _builder(tmp_path_factory, native: bool):
     from pdo_fmu.build import build_fmus
+    from pdo_fmu.native_build import build_native_fmus
 
+    build = build_native_fmus if native else build_fmus
     cache: dict[int, object] = {}
 
     def get(n_modes: int):
         if n_modes not in cache:
-            cache[n_modes] = build_fmus(tmp_path_factory.mktemp(f"fmu_m{n_modes}"), n_modes)
+            tag = "native" if native else "py"
+            cache[n_modes] = build(tmp_path_factory.mktemp(f"fmu_{tag}_m{n_modes}"), n_modes)
         return cache[n_modes]
 
     return get
+
+
+@pytest.fixture(scope="session")
+def python_fmus(tmp_path_factory):
+    """pythonfmu builds for M = 1, 2, 3, 5 (lazily, once per session)."""
+    return _builder(tmp_path_factory, native=False)
+
+
+@pytest.fixture(scope="session")
+def native_fmus(tmp_path_factory):
+    """Native (C) builds, same interface (lazily, once per session)."""
+    return _builder(tmp_path_factory, native=True)
+
+
+@pytest.fixture(scope="session", params=["pythonfmu", "native"])
+def backend(request):
+    """The FMU backend a test runs with: every FMU test runs for both."""
+    return request.param
+
+
+@pytest.fixture(scope="session")
+def fmu_dirs(backend, python_fmus, native_fmus):
+    """FMUs of the current backend, by number of modes."""
+    return native_fmus if backend == "native" else python_fmus

@@ -67,8 +67,11 @@ def state_round_trips(beam_path, ctrl_path, params_kwargs, k):
         beam.fmu.setFMUstate(sb)
         ctrl.fmu.setFMUstate(sc)
         restored = _loop(beam, ctrl, 300, h, start)
-    return {"first": first, "again": again, "restored": restored,
-            "state_json": json.loads(blob_c.decode())}
+    try:  # pythonfmu's states are JSON; the native runtime's are binary
+        state_json = json.loads(blob_c.decode())
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        state_json = None
+    return {"first": first, "again": again, "restored": restored, "state_json": state_json}
 
 
 def several_instances(beam_path, ctrl_path, kwargs_list, n):

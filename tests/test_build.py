@@ -76,7 +76,8 @@ def test_builds_are_byte_identical(tmp_path):
         assert x.read_bytes() == y.read_bytes(), x.name
 
 
-def test_module_names_differ_per_configuration(fmu_dirs):
+def test_module_names_differ_per_configuration(python_fmus):
+    fmu_dirs = python_fmus  # pythonfmu only: a native FMU has no Python modules
     def slave_module(path):
         with zipfile.ZipFile(path) as z:
             return z.read("resources/slavemodule.txt").decode(), sorted(

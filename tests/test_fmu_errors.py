@@ -59,8 +59,10 @@ CASES = {
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_bad_input_gives_an_error_status_and_a_clear_message(fmu_dirs, name):
+def test_bad_input_gives_an_error_status_and_a_clear_message(fmu_dirs, backend, name):
     target, action, call, status, text = CASES[name]
+    if backend == "native" and status == 4:
+        status = 3  # the C runtime can answer fmi2Error where pythonfmu 0.7 gives fmi2Fatal
     built = fmu_dirs(2)
     report = run_isolated("fmu_cases:bad_input", (target, action), str(built.beam),
                           str(built.controller))
@@ -73,7 +75,7 @@ def test_bad_input_gives_an_error_status_and_a_clear_message(fmu_dirs, name):
     # error status, after a refused (discarded) step a valid step may proceed
     later_step, later_get = report["errors"][-2:]
     assert later_step[0] == "later doStep"
-    if status == 4:
+    if status >= 3:
         assert later_step[1] is not None and later_step[1] >= 2
     assert later_get == ("later getReal", None)
 

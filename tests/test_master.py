@@ -36,13 +36,14 @@ def test_cosimulation_agrees_with_the_closed_form_map(fmu_dirs, n_modes):
 
 
 @pytest.mark.parametrize("k", [1, 4])
-def test_fmu_state_round_trips_reproduce_the_following_steps(fmu_dirs, k):
+def test_fmu_state_round_trips_reproduce_the_following_steps(fmu_dirs, backend, k):
     built = fmu_dirs(2)
     r = run_isolated("fmu_cases:state_round_trips", str(built.beam), str(built.controller),
                      dict(f1=0.19, L=3, b_pre=1), k)
     assert r["first"] == r["again"]  # get/set state: bit for bit
     assert r["first"] == r["restored"]  # serialise/deserialise into fresh instances
-    assert len(r["state_json"]["model"]["delay"]) == 4  # the delay line is in the state
+    if backend == "pythonfmu":  # the delay line is in the (JSON) state
+        assert len(r["state_json"]["model"]["delay"]) == 4
     assert len({row[0] for row in r["first"]}) == 2
 
 
