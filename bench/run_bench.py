@@ -85,6 +85,9 @@ def main() -> None:
                            str(cosim_steps)], capture_output=True, text=True, check=True)
     results["cosim"] = json.loads(proc.stdout.strip().splitlines()[-1])
     results["cosim"]["target_ratio"] = 1.5
+    proc = subprocess.run([sys.executable, str(Path(__file__).with_name("native_bench.py")),
+                           str(cosim_steps)], capture_output=True, text=True, check=True)
+    results["native"] = json.loads(proc.stdout.strip().splitlines()[-1])
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
@@ -98,6 +101,12 @@ def main() -> None:
     print(f"co-simulation (fmpy, M=2, {c['steps']} steps): {c['ours_us_per_step']:.1f} us/step; "
           f"trivial pythonfmu pair {c['trivial_us_per_step']:.1f} us/step; ratio "
           f"{c['ratio']:.2f} (target <= 1.5)")
+    nb = results["native"]
+    print(f"native vs pythonfmu, us/step: fmpy master {nb['native_master_us']:.1f} vs "
+          f"{nb['pythonfmu_master_us']:.1f}; lean fmpy loop {nb['native_lean_fmpy_us']:.1f} vs "
+          f"{nb['pythonfmu_lean_fmpy_us']:.1f} (target 10); libcosim "
+          f"{nb['native_libcosim_us']:.1f} vs {nb['pythonfmu_libcosim_us']:.1f}; C host "
+          f"{nb['native_c_host_us']:.3f} (target 0.1)")
     print(f"written to {args.out}")
 
 

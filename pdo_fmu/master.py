@@ -20,7 +20,7 @@ import csv
 import itertools
 import tempfile
 from collections import defaultdict
-from ctypes import byref
+from ctypes import byref, c_double, c_int
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -167,6 +167,27 @@ class LoadedFMU:
             pass
 
 
+def _vrs(*refs: int):
+    from fmpy.fmi2 import fmi2ValueReference
+
+    return (fmi2ValueReference * len(refs))(*refs)
+
+
+def raw_functions(fmu: LoadedFMU) -> tuple[dict[str, object], object]:
+    """fmpy's raw ctypes FMI functions of an instance, and its component pointer.
+
+    For hot loops: fmpy's list-based getters allocate on every call; the raw
+    functions take preallocated ctypes arrays. Callers check the returned status.
+    """
+    return fmu.fmu._functions, fmu.fmu.component  # noqa: SLF001 - fmpy's ctypes table
+
+
+def _failed(where: str, *statuses: int):
+    from fmpy.fmi1 import FMICallException
+
+    return FMICallException(function=where, status=max(statuses))
+
+
 def beam_parameters(p: PDOParams) -> dict[str, float | int]:
     """ModalBeam parameter values for a PDOParams (DESIGN §2 names)."""
     values: dict[str, float | int] = {"gamma": p.gamma, "xi_s": p.xi_s, "xi_a": p.xi_a}
@@ -289,34 +310,52 @@ def cosimulate(
         beam.initialize(beam_parameters(params))
         ctrl.initialize(controller_parameters(params))
         bvr, cvr = beam.vr, ctrl.vr
-        vr_y, vr_imp = [bvr["y"]], [bvr["impulse"]]
-        vr_cy, vr_cimp, vr_b = [cvr["y"]], [cvr["impulse"]], [cvr["b"]]
-        vr_rec = ([bvr[f"x[{i + 1}]"] for i in range(m)] + [bvr[f"xdot[{i + 1}]"]
-                  for i in range(m)] + [bvr[f"v[{i + 1}]"] for i in range(m)]
-                  + [bvr["u_tip"], bvr["energy"], bvr["energy_injected"],
-                     bvr["energy_dissipated"]])
-        bf, cf = beam.fmu, ctrl.fmu
+        names = ([f"x[{i + 1}]" for i in range(m)] + [f"xdot[{i + 1}]" for i in range(m)]
+                 + [f"v[{i + 1}]" for i in range(m)]
+                 + ["u_tip", "energy", "energy_injected", "energy_dissipated"])
+        # The loop calls the FMI functions directly with preallocated ctypes arrays
+        # (fmpy's list-based getters allocate on every call), checking every status.
+        (bfun, bc), (cfun, cc) = raw_functions(beam), raw_functions(ctrl)
+        bgr, bsr, bds = bfun["fmi2GetReal"], bfun["fmi2SetReal"], bfun["fmi2DoStep"]
+        cgr, csr, cgi, cds = (cfun["fmi2GetReal"], cfun["fmi2SetReal"], cfun["fmi2GetInteger"],
+                              cfun["fmi2DoStep"])
+        vr_y, vr_imp = _vrs(bvr["y"]), _vrs(bvr["impulse"])
+        vr_cy, vr_cimp, vr_b = _vrs(cvr["y"]), _vrs(cvr["impulse"]), _vrs(cvr["b"])
+        vr_rec = _vrs(*(bvr[n] for n in names))
+        n_names = len(names)
+        y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int * 1)()
+        vals = (c_double * n_names)()
+        vals_np = np.ctypeslib.as_array(vals)
+        rec_all = np.empty((n_rec, n_names))
         row = 0
         for j in range(total + 1):
-            y = bf.getReal(vr_y)
-            cf.setReal(vr_cy, y)
-            b = cf.getInteger(vr_b)[0]
-            imp = cf.getReal(vr_cimp)
-            bf.setReal(vr_imp, imp)
+            s1 = bgr(bc, vr_y, 1, y)
+            s2 = csr(cc, vr_cy, 1, y)
+            s3 = cgi(cc, vr_b, 1, bit)
+            s4 = cgr(cc, vr_cimp, 1, imp)
+            s5 = bsr(bc, vr_imp, 1, imp)
+            if s1 | s2 | s3 | s4 | s5 > 1:  # a status above fmi2Warning
+                raise _failed(f"the exchange at communication point {j}", s1, s2, s3, s4, s5)
             if j % every == 0:
-                vals = bf.getReal(vr_rec)
+                if bgr(bc, vr_rec, n_names, vals) > 1:
+                    raise _failed(f"fmi2GetReal (record, point {j})", 3)
                 rec["t"][row] = j * h
                 rec["y"][row] = y[0]
-                rec_b[row] = b
+                rec_b[row] = bit[0]
                 rec["impulse"][row] = imp[0]
-                rec_x[row], rec_xd[row], rec_v[row] = vals[:m], vals[m:2 * m], vals[2 * m:3 * m]
-                (rec["u_tip"][row], rec["energy"][row], rec["energy_injected"][row],
-                 rec["energy_dissipated"][row]) = vals[3 * m:]
+                rec_all[row] = vals_np
                 row += 1
             if j < total:
                 t = j * h
-                bf.doStep(t, h)
-                cf.doStep(t, h)
+                s1 = bds(bc, t, h, 1)
+                s2 = cds(cc, t, h, 1)
+                if s1 | s2 > 1:
+                    raise _failed(f"fmi2DoStep at t = {t!r}", s1, s2)
+        rec_x[:] = rec_all[:, :m]
+        rec_xd[:] = rec_all[:, m:2 * m]
+        rec_v[:] = rec_all[:, 2 * m:3 * m]
+        for col, name in enumerate(("u_tip", "energy", "energy_injected", "energy_dissipated")):
+            rec[name][:] = rec_all[:, 3 * m + col]
         messages = [(inst.instance_name, *msg) for inst in (beam, ctrl) for msg in inst.messages()]
     return CoSimResult(params=params, substeps=k, b=rec_b, x=rec_x, xdot=rec_xd, v=rec_v,
                        messages=messages, record_every=every, **rec)

@@ -6,31 +6,39 @@ import time
 
 
 def lean_loop(beam_path: str, ctrl_path: str, n: int, ts: float):
-    """The closed loop with fmpy, in the order of DESIGN §3, exchanging only y and the
-    impulse (as tests/c_host/pdo_host.c does); returns the same summary as the C host."""
-    from pdo_fmu.master import LoadedFMU
+    """The closed loop with fmpy, in the order of DESIGN §3, exchanging only y, b and the
+    impulse (as tests/c_host/pdo_host.c does), on fmpy's raw ctypes functions with
+    preallocated arrays; returns the C host's summary."""
+    from ctypes import c_double, c_int
+
+    from pdo_fmu.master import LoadedFMU, _vrs, raw_functions
 
     with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
         beam.initialize({})
         ctrl.initialize({})
-        bf, cf = beam.fmu, ctrl.fmu
-        vy, vi = [beam.vr["y"]], [beam.vr["impulse"]]
-        cy, ci, cb = [ctrl.vr["y"]], [ctrl.vr["impulse"]], [ctrl.vr["b"]]
+        (bf, bc), (cf, cc) = raw_functions(beam), raw_functions(ctrl)
+        bgr, bsr, bds = bf["fmi2GetReal"], bf["fmi2SetReal"], bf["fmi2DoStep"]
+        cgr, csr, cgi, cds = cf["fmi2GetReal"], cf["fmi2SetReal"], cf["fmi2GetInteger"], cf[
+            "fmi2DoStep"]
+        vy, vi = _vrs(beam.vr["y"]), _vrs(beam.vr["impulse"])
+        cy, ci, cb = _vrs(ctrl.vr["y"]), _vrs(ctrl.vr["impulse"]), _vrs(ctrl.vr["b"])
+        y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int * 1)()
         ones, h = 0, 1469598103934665603
         t0 = time.perf_counter()
         for j in range(n + 1):
-            y = bf.getReal(vy)
-            cf.setReal(cy, y)
-            b = cf.getInteger(cb)[0]
-            bf.setReal(vi, cf.getReal(ci))
-            ones += b > 0
-            h = ((h ^ (1 if b > 0 else 0)) * 1099511628211) % 2**64
+            st = (bgr(bc, vy, 1, y) | csr(cc, cy, 1, y) | cgi(cc, cb, 1, bit)
+                  | cgr(cc, ci, 1, imp) | bsr(bc, vi, 1, imp))
+            up = bit[0] > 0
+            ones += up
+            h = ((h ^ up) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
             if j < n:
-                bf.doStep(j * ts, ts)
-                cf.doStep(j * ts, ts)
+                t = j * ts
+                st |= bds(bc, t, ts, 1) | cds(cc, t, ts, 1)
+            if st > 1:
+                raise RuntimeError(f"an FMI call failed at step {j} (status {st})")
         us = (time.perf_counter() - t0) / n * 1e6
-        x1, x2 = bf.getReal([beam.vr["x[1]"], beam.vr["x[2]"]])
-    return {"ones": ones, "hash": h, "x1": x1.hex(), "x2": x2.hex(), "us_per_step": us}
+        x1, x2 = beam.fmu.getReal([beam.vr["x[1]"], beam.vr["x[2]"]])
+    return {"ones": int(ones), "hash": h, "x1": x1.hex(), "x2": x2.hex(), "us_per_step": us}
 
 
 def cosim_both(py_beam, py_ctrl, nat_beam, nat_ctrl, kwargs: dict, n: int, k: int):

@@ -17,3 +17,4 @@ def test_bench_quick_writes_results(tmp_path):
     assert res["quick"] is True
     assert res["batch"]["mode_steps_per_s"] > 0 and res["f1_sweep"]["seconds"] > 0
     assert res["cosim"]["ours_us_per_step"] > 0 and res["cosim"]["trivial_us_per_step"] > 0
+    assert res["native"]["native_c_host_us"] > 0 and res["native"]["native_libcosim_us"] > 0

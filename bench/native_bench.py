@@ -1,0 +1,72 @@
+"""µs per closed-loop step, native vs pythonfmu FMUs: fmpy (our master and a lean loop),
+libcosim, and the C host of tests/c_host (run by run_bench.py; ends with os._exit)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+
+
+def libcosim_us(ssp: Path, ts: float, n: int) -> float:
+    from libcosimpy.CosimExecution import CosimExecution
+
+    ex = CosimExecution.from_ssp_file(str(ssp), step_size=round(ts * 1e9))
+    ex.step(10)
+    t0 = time.perf_counter()
+    ex.step(n)
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def main() -> None:
+    import fmpy
+    from native_cases import lean_loop
+
+    from pdo_fmu import PDOParams
+    from pdo_fmu.build import build_fmus
+    from pdo_fmu.master import cosimulate
+    from pdo_fmu.native_build import build_native_fmus
+
+    n = int(sys.argv[1])
+    p = PDOParams()
+    out: dict[str, object] = {"steps": n}
+    with tempfile.TemporaryDirectory() as tmp:
+        builds = {"pythonfmu": build_fmus(Path(tmp) / "py", 2),
+                  "native": build_native_fmus(Path(tmp) / "nat", 2)}
+        for name, b in builds.items():
+            t0 = time.perf_counter()
+            cosimulate(p, n, b.beam, b.controller)
+            out[f"{name}_master_us"] = (time.perf_counter() - t0) / n * 1e6
+            out[f"{name}_lean_fmpy_us"] = lean_loop(str(b.beam), str(b.controller), n,
+                                                    p.Ts)["us_per_step"]
+            out[f"{name}_libcosim_us"] = libcosim_us(b.ssp, p.Ts, n)
+        host = Path(tmp) / "pdo_host"
+        subprocess.run(["gcc", "-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L",
+                        f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-o", str(host),
+                        str(HERE.parent / "tests" / "c_host" / "pdo_host.c"), "-ldl"], check=True)
+        dirs = []
+        for fmu in (builds["native"].beam, builds["native"].controller):
+            d = Path(tmp) / fmu.stem
+            with zipfile.ZipFile(fmu) as z:
+                z.extractall(d)
+            dirs.append(str(d))
+        r = subprocess.run([str(host), *dirs, str(max(n, 1_000_000)), repr(p.Ts)],
+                           capture_output=True, text=True, env={}, check=True)
+        out["native_c_host_us"] = float(dict(line.split() for line in
+                                             r.stdout.splitlines())["us_per_step"])
+    out["targets"] = {"native_lean_fmpy_us": 10.0, "native_c_host_us": 0.1}
+    print(json.dumps(out))
+    sys.stdout.flush()
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    main()
