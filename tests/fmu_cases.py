@@ -183,22 +183,27 @@ def long_run(beam_path, ctrl_path, n, checkpoints):
     return {"rss_kb": rss, "e0": e0, "e1": e1, "peak_energy": peak_energy}
 
 
+def _bare_instance(path, tmp, name):
+    """An FMU instantiated with fmpy alone (no pdo_fmu), set up and in initialisation mode."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, tmp),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+
 def bundled_controller_runs(ctrl_path):
     """Step the controller FMU with fmpy alone while `import pdo_fmu` is blocked."""
     import tempfile
 
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    md = read_model_description(ctrl_path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
     out = []
     with tempfile.TemporaryDirectory() as tmp:
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(ctrl_path, tmp),
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="c")
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
+        fmu, vr = _bare_instance(ctrl_path, tmp, "c")
         fmu.setReal([vr["Ts"]], [1.0])
         fmu.exitInitializationMode()
         for n, y in enumerate([1.0, -1.0, -2.0]):
@@ -214,17 +219,8 @@ def bundled_beam_runs(beam_path):
     """Step the beam FMU with fmpy alone while `import pdo_fmu` is blocked."""
     import tempfile
 
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    md = read_model_description(beam_path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
     with tempfile.TemporaryDirectory() as tmp:
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(beam_path, tmp),
-                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="b")
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
+        fmu, vr = _bare_instance(beam_path, tmp, "b")
         fmu.exitInitializationMode()
         fmu.setReal([vr["impulse"]], [1e-3])
         fmu.doStep(0.0, 0.3)
