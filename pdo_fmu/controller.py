@@ -97,7 +97,7 @@ class PulseControllerModel:
     def step(self, h: float) -> None:
         """Advance by h (checked with :meth:`check_step` first)."""
         if self.phase == 0.0:  # at a sampling instant: sample b_n
-            self.delay.append(1 if self.y >= 0.0 else -1)
+            self.delay.append(quantise(self.y))
         phase = self.phase + h
         if abs(phase - self.Ts) <= STEP_TOLERANCE * self.Ts:
             self.n += 1
