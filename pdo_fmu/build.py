@@ -33,7 +33,8 @@ from .modes import MAX_MODES
 from .params import PDOParams
 from .validation import check_int
 
-__all__ = ["BuiltFMUs", "build_fmus", "write_ssp", "CORE_MODULES"]
+__all__ = ["BuiltFMUs", "build_fmus", "write_ssp", "CORE_MODULES", "beam_parameters",
+           "controller_parameters"]
 
 #: Modules of pdo_fmu bundled into the FMUs (numpy is all they import).
 CORE_MODULES = ("validation", "modes", "oscillator", "params", "beam", "controller",
@@ -159,6 +160,19 @@ def build_fmus(out: str | Path = "build", n_modes: int = 2) -> BuiltFMUs:
     return BuiltFMUs(beam=beam, controller=controller, ssp=ssp, n_modes=m)
 
 
+def beam_parameters(p: PDOParams) -> dict[str, float | int]:
+    """ModalBeam parameter values for a PDOParams (the names of DESIGN §2)."""
+    values: dict[str, float | int] = {"gamma": p.gamma, "xi_s": p.xi_s, "xi_a": p.xi_a}
+    values |= {f"x0[{i + 1}]": v for i, v in enumerate(p.x0)}
+    values |= {f"xdot0[{i + 1}]": v for i, v in enumerate(p.xdot0)}
+    return values
+
+
+def controller_parameters(p: PDOParams) -> dict[str, float | int]:
+    """PulseController parameter values for a PDOParams (the names of DESIGN §2)."""
+    return {"Ts": p.Ts, "L": p.L, "sigma": p.sigma, "F0": p.F0, "b_pre": p.b_pre}
+
+
 # --------------------------------------------------------------------- SSP
 _SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 _SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -197,11 +211,8 @@ def write_ssp(path: Path, beam: Path, controller: Path, p: PDOParams,
     with σ = +1), written with ``repr`` so that every double round-trips; the
     DefaultExperiment covers ``n_samples`` sampling periods.
     """
-    beam_values: dict[str, float | int] = {"gamma": p.gamma, "xi_s": p.xi_s, "xi_a": p.xi_a}
-    beam_values |= {f"x0[{i + 1}]": v for i, v in enumerate(p.x0)}
-    beam_values |= {f"xdot0[{i + 1}]": v for i, v in enumerate(p.xdot0)}
-    ctrl_values: dict[str, float | int] = {"Ts": p.Ts, "L": p.L, "sigma": p.sigma, "F0": p.F0,
-                                           "b_pre": p.b_pre}
+    beam_values = beam_parameters(p)
+    ctrl_values = controller_parameters(p)
     root = Element("ssd:SystemStructureDescription", {
         "xmlns:ssc": _SSC, "xmlns:ssd": _SSD, "xmlns:ssv": _SSV, "version": "1.0",
         "name": "PDO"})

@@ -195,24 +195,10 @@ def _cmd_map(args: argparse.Namespace) -> dict[str, object]:
 
     p = _params(args)
     traj = iterate_map(p, args.steps)
-    amp = steady_amplitude(traj.x)
-    window = max(1, len(traj.bits) // 4)
-    summary = {
-        "command": "map",
-        "params": p.summary(),
-        "n_steps": args.steps,
-        "amplitudes": amp.tolist(),
-        "dominant_mode": dominant_mode(amp),
-        "loop_state": loop_state(amp, p.zeta, traj.bits[-window:]),
-        "bits_last_64": bit_string(traj.bits[-64:]),
-    }
-    summary |= _si_block(args, p, amp)
     print(f"Ts = {p.Ts:.6g}, f = {np.array2string(p.f, precision=5)}, "
           f"alpha = {p.alpha[0]:.8f}, zeta = {np.array2string(p.zeta, precision=4)}")
-    print(f"amplitudes (half peak-to-peak, last quarter): "
-          f"{np.array2string(amp, precision=5)}; dominant mode {summary['dominant_mode']}; "
-          f"{summary['loop_state']}")
-    print(f"last bits: {summary['bits_last_64']}")
+    summary = _loop_summary(args, p, traj.x, traj.bits, {"command": "map",
+                                                         "n_steps": args.steps})
     if args.csv:
         cols = [traj.t, traj.y, traj.bits, traj.impulse, *traj.x.T, *traj.v.T]
         names = ["t", "y", "b", "impulse"] + [f"x{i + 1}" for i in range(p.n_modes)] + [
@@ -253,20 +239,18 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
     return built.beam, built.controller
 
 
-def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,  # noqa: ANN001
-                   extra: dict[str, object]) -> dict[str, object]:
-    s = cosim.samples()
-    amp = steady_amplitude(cosim.x[s])
-    window = max(1, len(cosim.b[s]) // 4)
+def _loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray, bits: np.ndarray,
+                  extra: dict[str, object]) -> dict[str, object]:
+    """Amplitudes, dominant mode, loop state and last bits of a run, printed and returned."""
+    amp = steady_amplitude(x)
+    window = max(1, len(bits) // 4)
     summary = {
+        **extra,
         "params": p.summary(),
-        "n_samples": len(cosim.b[s]) - 1,
-        "substeps": cosim.substeps,
         "amplitudes": amp.tolist(),
         "dominant_mode": dominant_mode(amp),
-        "loop_state": loop_state(amp, p.zeta, cosim.b[s][-window:]),
-        "bits_last_64": bit_string(cosim.b[s][-64:]),
-        **extra,
+        "loop_state": loop_state(amp, p.zeta, bits[-window:]),
+        "bits_last_64": bit_string(bits[-64:]),
     }
     summary |= _si_block(args, p, amp)
     print(f"amplitudes (half peak-to-peak, last quarter): "
@@ -274,6 +258,13 @@ def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,  # noqa: ANN00
           f"{summary['loop_state']}")
     print(f"last bits: {summary['bits_last_64']}")
     return summary
+
+
+def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,  # noqa: ANN001
+                   extra: dict[str, object]) -> dict[str, object]:
+    s = cosim.samples()
+    return _loop_summary(args, p, cosim.x[s], cosim.b[s],
+                         {"n_samples": len(cosim.b[s]) - 1, "substeps": cosim.substeps, **extra})
 
 
 def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:

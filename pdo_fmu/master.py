@@ -27,10 +27,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from .build import beam_parameters, controller_parameters
 from .params import PDOParams
 from .validation import check_int
 
-__all__ = ["CoSimResult", "LoadedFMU", "cosimulate", "fmu_messages", "clear_messages"]
+__all__ = ["CoSimResult", "LoadedFMU", "cosimulate", "fmu_messages", "clear_messages",
+           "beam_parameters", "controller_parameters"]
 
 Array = NDArray[np.float64]
 
@@ -188,19 +190,6 @@ def _failed(where: str, *statuses: int):
     return FMICallException(function=where, status=max(statuses))
 
 
-def beam_parameters(p: PDOParams) -> dict[str, float | int]:
-    """ModalBeam parameter values for a PDOParams (DESIGN §2 names)."""
-    values: dict[str, float | int] = {"gamma": p.gamma, "xi_s": p.xi_s, "xi_a": p.xi_a}
-    values |= {f"x0[{i + 1}]": v for i, v in enumerate(p.x0)}
-    values |= {f"xdot0[{i + 1}]": v for i, v in enumerate(p.xdot0)}
-    return values
-
-
-def controller_parameters(p: PDOParams) -> dict[str, float | int]:
-    """PulseController parameter values for a PDOParams."""
-    return {"Ts": p.Ts, "L": p.L, "sigma": p.sigma, "F0": p.F0, "b_pre": p.b_pre}
-
-
 @dataclass
 class CoSimResult:
     """The recorded co-simulation, one row per communication point tⱼ = j·Ts/k.
@@ -297,10 +286,8 @@ def cosimulate(
     total = n * k
     n_rec = total // every + 1
     m = params.n_modes
-    rec = {name: np.empty(n_rec) for name in
-           ("t", "y", "impulse", "u_tip", "energy", "energy_injected", "energy_dissipated")}
+    rec_y, rec_imp = np.empty(n_rec), np.empty(n_rec)
     rec_b = np.empty(n_rec, dtype=np.int8)
-    rec_x, rec_xd, rec_v = (np.empty((n_rec, m)) for _ in range(3))
     with LoadedFMU(beam_fmu) as beam, LoadedFMU(controller_fmu) as ctrl:
         n_fmu = beam.fmu.getInteger([beam.vr["n_modes"]])[0]
         if n_fmu != m:
@@ -339,10 +326,9 @@ def cosimulate(
             if j % every == 0:
                 if bgr(bc, vr_rec, n_names, vals) > 1:
                     raise _failed(f"fmi2GetReal (record, point {j})", 3)
-                rec["t"][row] = j * h
-                rec["y"][row] = y[0]
+                rec_y[row] = y[0]
                 rec_b[row] = bit[0]
-                rec["impulse"][row] = imp[0]
+                rec_imp[row] = imp[0]
                 rec_all[row] = vals_np
                 row += 1
             if j < total:
@@ -351,11 +337,9 @@ def cosimulate(
                 s2 = cds(cc, t, h, 1)
                 if s1 | s2 > 1:
                     raise _failed(f"fmi2DoStep at t = {t!r}", s1, s2)
-        rec_x[:] = rec_all[:, :m]
-        rec_xd[:] = rec_all[:, m:2 * m]
-        rec_v[:] = rec_all[:, 2 * m:3 * m]
-        for col, name in enumerate(("u_tip", "energy", "energy_injected", "energy_dissipated")):
-            rec[name][:] = rec_all[:, 3 * m + col]
         messages = [(inst.instance_name, *msg) for inst in (beam, ctrl) for msg in inst.messages()]
-    return CoSimResult(params=params, substeps=k, b=rec_b, x=rec_x, xdot=rec_xd, v=rec_v,
-                       messages=messages, record_every=every, **rec)
+    col = {name: rec_all[:, 3 * m + i].copy() for i, name in enumerate(names[3 * m:])}
+    return CoSimResult(params=params, substeps=k, t=np.arange(n_rec) * every * h, y=rec_y,
+                       b=rec_b, impulse=rec_imp, x=rec_all[:, :m].copy(),
+                       xdot=rec_all[:, m:2 * m].copy(), v=rec_all[:, 2 * m:3 * m].copy(),
+                       messages=messages, record_every=every, **col)
