@@ -20,8 +20,8 @@ def main() -> None:
     from pythonfmu import FmuBuilder
 
     from pdo_fmu import PDOParams
-    from pdo_fmu.build import build_fmus
-    from pdo_fmu.master import cosimulate
+    from pdo_fmu.fmi.build import build_fmus
+    from pdo_fmu.fmi.master import cosimulate
 
     steps = int(sys.argv[1])
     p = PDOParams(f1=0.19)

@@ -31,9 +31,9 @@ def main() -> None:
     from native_cases import lean_loop
 
     from pdo_fmu import PDOParams
-    from pdo_fmu.build import build_fmus
-    from pdo_fmu.master import cosimulate
-    from pdo_fmu.native_build import build_native_fmus
+    from pdo_fmu.fmi.build import build_fmus
+    from pdo_fmu.fmi.master import cosimulate
+    from pdo_fmu.fmi.native_build import build_native_fmus
 
     n = int(sys.argv[1])
     p = PDOParams()

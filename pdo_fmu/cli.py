@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import bit_string, dominant_mode, loop_state, steady_amplitude
-from .params import PDOParams
-from .validation import check_int, check_real
+from .core.validation import check_int, check_real
+from .physics.params import PDOParams
+from .studies.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 
 __all__ = ["main", "build_parser"]
 
@@ -76,7 +76,7 @@ _SI = ("length", "width", "thickness", "E", "density", "c", "Q", "fs", "impulse"
 
 
 def _physical_beam(args: argparse.Namespace):  # noqa: ANN202 - PhysicalBeam or None
-    from .units import PhysicalBeam
+    from .physics.units import PhysicalBeam
 
     if all(getattr(args, k, None) is None for k in _SI):
         return None
@@ -191,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_map(args: argparse.Namespace) -> dict[str, object]:
-    from .pdo_map import iterate_map
+    from .physics.pdo_map import iterate_map
 
     p = _params(args)
     traj = iterate_map(p, args.steps)
@@ -212,9 +212,9 @@ def _cmd_map(args: argparse.Namespace) -> dict[str, object]:
 
 def _cmd_build(args: argparse.Namespace) -> dict[str, object]:
     if args.native:
-        from .native_build import build_native_fmus as build_fmus
+        from .fmi.native_build import build_native_fmus as build_fmus
     else:
-        from .build import build_fmus
+        from .fmi.build import build_fmus
 
     built = build_fmus(args.out, args.modes)
     for path in (built.beam, built.controller, built.ssp):
@@ -233,7 +233,7 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
                                  f"folder with ModalBeam.fmu and PulseController.fmu "
                                  f"(pdo-fmu build --out DIR); {path.name} is missing")
         return beam, ctrl
-    from .build import build_fmus
+    from .fmi.build import build_fmus
 
     built = build_fmus(tmp, args.modes)
     return built.beam, built.controller
@@ -268,7 +268,7 @@ def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,  # noqa: ANN00
 
 
 def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
-    from .master import cosimulate
+    from .fmi.master import cosimulate
 
     p = _params(args)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
@@ -279,7 +279,7 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
         cosim.to_csv(args.csv)
         print(f"trajectory (outputs before each pulse) written to {args.csv}")
     if args.plot or args.gif:
-        from .figures import animate_profile, plot_tip_motion
+        from .studies.figures import animate_profile, plot_tip_motion
 
         rows = min(len(cosim.t), check_int("--plot-samples", args.plot_samples, 1, 10**6)
                    * cosim.substeps + 1)
@@ -299,8 +299,8 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
 
 
 def _cmd_crosscheck(args: argparse.Namespace) -> dict[str, object]:
-    from .build import build_fmus
-    from .crosscheck import write_crosscheck
+    from .fmi.build import build_fmus
+    from .fmi.crosscheck import write_crosscheck
 
     n = check_int("--steps", args.steps, 1, 10**7)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
@@ -312,18 +312,18 @@ def _cmd_crosscheck(args: argparse.Namespace) -> dict[str, object]:
 
 
 def _cmd_spectrum(args: argparse.Namespace) -> dict[str, object]:
-    from .bitstream import alias, bit_period, spectrum
-    from .figures import plot_spectrum
+    from .studies.bitstream import alias, bit_period, spectrum
+    from .studies.figures import plot_spectrum
 
     p = _params(args)
     tail = check_int("--tail", args.tail, 16, 10**8)
     if args.source == "map":
-        from .pdo_map import iterate_map
+        from .physics.pdo_map import iterate_map
 
         bits = iterate_map(p, args.steps).bits
     else:
-        from .build import build_fmus
-        from .master import cosimulate
+        from .fmi.build import build_fmus
+        from .fmi.master import cosimulate
 
         with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
             built = build_fmus(tmp, p.n_modes)
@@ -355,7 +355,7 @@ def _cmd_spectrum(args: argparse.Namespace) -> dict[str, object]:
 
 
 def _cmd_verify(args: argparse.Namespace) -> dict[str, object]:
-    from .verify import verify
+    from .fmi.verify import verify
 
     p = _params(args)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
@@ -376,8 +376,8 @@ def _cmd_sweep(args: argparse.Namespace) -> dict[str, object]:
 
     from tqdm import tqdm
 
-    from .figures import plot_sweep
-    from .sweep import sweep
+    from .studies.figures import plot_sweep
+    from .studies.sweep import sweep
 
     base = _params(args)
     lo = check_real("--f1-min", args.f1_min, 0.0, 1e6, lo_open=True)
@@ -412,7 +412,7 @@ def _cmd_sweep(args: argparse.Namespace) -> dict[str, object]:
 
 
 def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
-    from .demo import run_demo
+    from .studies.demo import run_demo
 
     scale = check_real("--scale", args.scale, 0.0, 100.0, lo_open=True)
     summary = run_demo(args.out, scale, args.fmu_dir)
@@ -451,7 +451,7 @@ def run(argv: Sequence[str] | None = None) -> int:
     except Exception as err:  # an FMU call failed: report it with the FMU's log
         if args.command not in _LOADS_FMUS:
             raise
-        from .master import fmu_messages
+        from .fmi.master import fmu_messages
 
         print(f"pdo-fmu {args.command}: FMU error: {err}", file=sys.stderr)
         for status, _category, message in fmu_messages():

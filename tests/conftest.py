@@ -11,8 +11,8 @@ settings.load_profile("pdo_fmu")
 
 
 def _builder(tmp_path_factory, native: bool):
-    from pdo_fmu.build import build_fmus
-    from pdo_fmu.native_build import build_native_fmus
+    from pdo_fmu.fmi.build import build_fmus
+    from pdo_fmu.fmi.native_build import build_native_fmus
 
     build = build_native_fmus if native else build_fmus
     cache: dict[int, object] = {}

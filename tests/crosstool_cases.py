@@ -57,7 +57,7 @@ def fmpy_ssp_bits(ssp_path: str, n_samples: int):
 def master_bits(kwargs: dict, n_samples: int, beam: str, ctrl: str):
     """Our own fmpy master, for comparison."""
     from pdo_fmu import PDOParams
-    from pdo_fmu.master import cosimulate
+    from pdo_fmu.fmi.master import cosimulate
 
     return cosimulate(PDOParams(**kwargs), n_samples, beam, ctrl).b.tolist()
 

@@ -10,7 +10,7 @@ import resource
 def verify_cases(cases, beam, ctrl):
     """Verification dicts for a list of (PDOParams kwargs, n_samples, substeps)."""
     from pdo_fmu import PDOParams
-    from pdo_fmu.verify import verify
+    from pdo_fmu.fmi.verify import verify
 
     out = []
     for kwargs, n, k in cases:
@@ -40,7 +40,7 @@ def _loop(beam, ctrl, n, h, start=0):
 def state_round_trips(beam_path, ctrl_path, params_kwargs, k):
     """get/set and serialise/deserialise FMU state: the following steps must repeat exactly."""
     from pdo_fmu import PDOParams
-    from pdo_fmu.master import LoadedFMU, beam_parameters, controller_parameters
+    from pdo_fmu.fmi.master import LoadedFMU, beam_parameters, controller_parameters
 
     p = PDOParams(**params_kwargs)
     h = p.Ts / k
@@ -79,7 +79,7 @@ def several_instances(beam_path, ctrl_path, kwargs_list, n):
     import numpy as np
 
     from pdo_fmu import PDOParams, iterate_map
-    from pdo_fmu.master import LoadedFMU, beam_parameters, controller_parameters
+    from pdo_fmu.fmi.master import LoadedFMU, beam_parameters, controller_parameters
 
     params = [PDOParams(**kw) for kw in kwargs_list]
     loops = []
@@ -105,7 +105,7 @@ def bad_input(case, beam_path, ctrl_path):
     """Provoke one bad input; report the status, the log and whether later calls stay safe."""
     from fmpy.fmi1 import FMICallException
 
-    from pdo_fmu.master import LoadedFMU
+    from pdo_fmu.fmi.master import LoadedFMU
 
     report = {"errors": [], "messages": []}
 
@@ -152,7 +152,7 @@ def bad_input(case, beam_path, ctrl_path):
 def long_run(beam_path, ctrl_path, n, checkpoints):
     """n closed-loop steps; RSS (kB) at the checkpoints; energy balance at the end."""
     from pdo_fmu import PDOParams
-    from pdo_fmu.master import LoadedFMU, beam_parameters, controller_parameters
+    from pdo_fmu.fmi.master import LoadedFMU, beam_parameters, controller_parameters
 
     def rss_kb():
         with open(f"/proc/{os.getpid()}/statm") as fh:
@@ -237,7 +237,7 @@ def error_then_run(beam_path, ctrl_path):
     import numpy as np
 
     from pdo_fmu import PDOParams, iterate_map
-    from pdo_fmu.master import cosimulate
+    from pdo_fmu.fmi.master import cosimulate
 
     def extracted():
         return sorted(p for p in os.listdir(tf.gettempdir()) if p.startswith("pdo_fmu_"))

@@ -11,7 +11,7 @@ def lean_loop(beam_path: str, ctrl_path: str, n: int, ts: float):
     preallocated arrays; returns the C host's summary."""
     from ctypes import c_double, c_int
 
-    from pdo_fmu.master import LoadedFMU, _vrs, raw_functions
+    from pdo_fmu.fmi.master import LoadedFMU, _vrs, raw_functions
 
     with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
         beam.initialize({})
@@ -44,7 +44,7 @@ def lean_loop(beam_path: str, ctrl_path: str, n: int, ts: float):
 def cosim_both(py_beam, py_ctrl, nat_beam, nat_ctrl, kwargs: dict, n: int, k: int):
     """The same loop through both backends with our master."""
     from pdo_fmu import PDOParams
-    from pdo_fmu.master import cosimulate
+    from pdo_fmu.fmi.master import cosimulate
 
     p = PDOParams(**kwargs)
     a = cosimulate(p, n, py_beam, py_ctrl, substeps=k)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from pdo_fmu.modes import cantilever_roots, mode_shapes
+from pdo_fmu.core.modes import cantilever_roots, mode_shapes
 
 
 def _constants(p):

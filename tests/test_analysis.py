@@ -1,10 +1,10 @@
-"""Trajectory read-outs (pdo_fmu.analysis) and the deflection of eq. (4)."""
+"""Trajectory read-outs (pdo_fmu.studies.analysis) and the deflection of eq. (4)."""
 
 import numpy as np
 import pytest
 
-from pdo_fmu.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
-from pdo_fmu.modes import deflection
+from pdo_fmu.core.modes import deflection
+from pdo_fmu.studies.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 
 
 def test_amplitude_is_half_peak_to_peak_of_the_tail():

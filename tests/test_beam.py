@@ -1,12 +1,12 @@
-"""The beam core (pdo_fmu.beam) that the ModalBeam FMU adapts, without any FMU."""
+"""The beam core (pdo_fmu.core.beam) that the ModalBeam FMU adapts, without any FMU."""
 
 import numpy as np
 import pytest
 
 from pdo_fmu import PDOParams
-from pdo_fmu.beam import BeamModel
-from pdo_fmu.modes import mode_shapes
-from pdo_fmu.oscillator import propagate
+from pdo_fmu.core.beam import BeamModel
+from pdo_fmu.core.modes import mode_shapes
+from pdo_fmu.core.oscillator import propagate
 
 
 def test_step_is_kick_then_exact_free_motion():

@@ -1,4 +1,4 @@
-"""Bitstream analysis (pdo_fmu.bitstream): spectrum, aliases, limit-cycle period."""
+"""Bitstream analysis (pdo_fmu.studies.bitstream): spectrum, aliases, limit-cycle period."""
 
 import json
 import subprocess
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pdo_fmu import PDOParams, iterate_map
-from pdo_fmu.bitstream import alias, bit_period, spectrum
+from pdo_fmu.studies.bitstream import alias, bit_period, spectrum
 
 
 def test_alias_folds_into_half_a_cycle():

@@ -1,11 +1,11 @@
-"""The controller core (pdo_fmu.controller), and beam + controller stepped like the master."""
+"""The controller core (pdo_fmu.core.controller), and beam + controller stepped like the master."""
 
 import numpy as np
 import pytest
 
 from pdo_fmu import PDOParams, iterate_map
-from pdo_fmu.beam import BeamModel
-from pdo_fmu.controller import PulseControllerModel, quantise
+from pdo_fmu.core.beam import BeamModel
+from pdo_fmu.core.controller import PulseControllerModel, quantise
 
 
 def loop(p, n, k=1, h_of=None):

@@ -1,7 +1,7 @@
 """Our FMUs in other tools: libcosim and fmpy's SSP runner on PDO.ssp, fmutool's checks.
 
 Each run happens in a child process (tests/isolated.py). Expected bitstreams come
-from our own fmpy master (pdo_fmu.master), itself verified against the map.
+from our own fmpy master (pdo_fmu.fmi.master), itself verified against the map.
 """
 
 import shutil
@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from isolated import run_isolated
 
-from pdo_fmu.build import write_ssp
-from pdo_fmu.demo import paper_params
+from pdo_fmu.fmi.ssp import write_ssp
+from pdo_fmu.studies.demo import paper_params
 
 N = 2000
 CASES = {"fig4": dict(f1=0.19, x0=[1e-3, 0.0]), "fig5": dict(f1=0.024, x0=[0.0, 0.0])}
@@ -114,7 +114,7 @@ def test_fmpy_container_fmu_gives_the_same_bitstream(fmu_dirs, tmp_path, name):
 def test_crosscheck_reference_files_replay_with_fmpy(tmp_path):
     from fmpy.util import read_csv
 
-    from pdo_fmu.crosscheck import BEAM_REF, CONTROLLER_REF
+    from pdo_fmu.fmi.crosscheck import BEAM_REF, CONTROLLER_REF
 
     r = subprocess.run([sys.executable, "-m", "pdo_fmu.cli", "crosscheck", "--out",
                         str(tmp_path), "--steps", "600", "--json"], capture_output=True,

@@ -1,17 +1,17 @@
-"""Energy per pulse and the loop-sign rule (pdo_fmu.energy) against simulated onset."""
+"""Energy per pulse and the loop-sign rule (pdo_fmu.physics.energy) against simulated onset."""
 
 import numpy as np
 import pytest
 
 from pdo_fmu import PDOParams, iterate_map_batch
-from pdo_fmu.energy import (
+from pdo_fmu.core.oscillator import kick, modal_energy
+from pdo_fmu.physics.energy import (
     growth_indicator,
     loop_phase,
     mode_grows,
     predicted_radius,
     pulse_energy,
 )
-from pdo_fmu.oscillator import kick, modal_energy
 
 
 def test_pulse_energy_is_the_energy_difference_across_the_kick():

@@ -1,4 +1,4 @@
-"""The fmpy master (pdo_fmu.master) and verification against the map (pdo_fmu.verify).
+"""The fmpy master (pdo_fmu.fmi.master) and verification against the map (pdo_fmu.fmi.verify).
 
 Everything that loads FMUs runs in child processes (tests/isolated.py).
 """
@@ -80,7 +80,7 @@ def test_master_refuses_a_mode_count_the_fmu_was_not_built_for(fmu_dirs):
 
     built = fmu_dirs(2)
     with pytest.raises(Exception, match=r"n_modes = 3 is invalid for ModalBeam.fmu"):
-        run_isolated("pdo_fmu.master:cosimulate", PDOParams(n_modes=3), 10, str(built.beam),
+        run_isolated("pdo_fmu.fmi.master:cosimulate", PDOParams(n_modes=3), 10, str(built.beam),
                      str(built.controller))
 
 
@@ -88,7 +88,7 @@ def test_cosim_result_csv_round_trips(fmu_dirs, tmp_path):
     from pdo_fmu import PDOParams
 
     built = fmu_dirs(2)
-    r = run_isolated("pdo_fmu.master:cosimulate", PDOParams(), 50, str(built.beam),
+    r = run_isolated("pdo_fmu.fmi.master:cosimulate", PDOParams(), 50, str(built.beam),
                      str(built.controller), kwargs={"substeps": 2})
     path = r.to_csv(tmp_path / "c.csv")
     data = np.genfromtxt(path, delimiter=",", names=True, deletechars="")
@@ -108,10 +108,10 @@ def test_record_every_keeps_the_sampling_rows(fmu_dirs):
     from pdo_fmu import PDOParams, iterate_map
 
     built = fmu_dirs(2)
-    r = run_isolated("pdo_fmu.master:cosimulate", PDOParams(), 60, str(built.beam),
+    r = run_isolated("pdo_fmu.fmi.master:cosimulate", PDOParams(), 60, str(built.beam),
                      str(built.controller), kwargs={"substeps": 4, "record_every": 2})
     assert len(r.t) == 121 and np.array_equal(r.b[r.samples()], iterate_map(PDOParams(), 60).bits)
-    odd = run_isolated("pdo_fmu.master:cosimulate", PDOParams(), 10, str(built.beam),
+    odd = run_isolated("pdo_fmu.fmi.master:cosimulate", PDOParams(), 10, str(built.beam),
                        str(built.controller), kwargs={"substeps": 4, "record_every": 3})
     with pytest.raises(ValueError, match="record_every = 3 is invalid for sample rows"):
         odd.samples()

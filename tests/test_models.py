@@ -1,8 +1,8 @@
 """The Modelica package models/PDO, checked with rumoca (compiler and simulator).
 
-References: the closed-form map (pdo_fmu.pdo_map) and the FMU co-simulation
-(pdo_fmu.master, in a child process) for the closed loops; the beam core stepped in
-Python and the ModalBeam FMU for the open-loop beam; pdo_fmu.modes for the functions.
+References: the closed-form map (pdo_fmu.physics.pdo_map) and the FMU co-simulation
+(pdo_fmu.fmi.master, in a child process) for the closed loops; the beam core stepped in
+Python and the ModalBeam FMU for the open-loop beam; pdo_fmu.core.modes for the functions.
 """
 
 import re
@@ -13,8 +13,8 @@ import pytest
 from isolated import run_isolated
 
 from pdo_fmu import PDOParams, iterate_map
-from pdo_fmu.beam import BeamModel
-from pdo_fmu.modes import cantilever_roots, mode_shapes
+from pdo_fmu.core.beam import BeamModel
+from pdo_fmu.core.modes import cantilever_roots, mode_shapes
 
 rumoca = pytest.importorskip("rumoca")
 
@@ -140,7 +140,7 @@ def test_closed_loop_examples_match_the_map_and_the_fmus(name, fmu_dirs):
     assert np.max(np.abs(x - traj.x)) <= 1e-6 * np.max(np.abs(traj.x))
     assert np.array_equal(mo["controller.b"], traj.bits)  # the bitstream
     built = fmu_dirs(p.n_modes)
-    cosim = run_isolated("pdo_fmu.master:cosimulate", p, N, str(built.beam),
+    cosim = run_isolated("pdo_fmu.fmi.master:cosimulate", p, N, str(built.beam),
                          str(built.controller))
     assert np.array_equal(mo["controller.impulse"], cosim.impulse)
     assert np.max(np.abs(x - cosim.x)) <= 1e-6 * np.max(np.abs(cosim.x))
@@ -148,7 +148,7 @@ def test_closed_loop_examples_match_the_map_and_the_fmus(name, fmu_dirs):
 
 def open_loop_fmu(beam_path, impulses, ts):
     """The ModalBeam FMU driven by the same impulse train (child process)."""
-    from pdo_fmu.master import LoadedFMU
+    from pdo_fmu.fmi.master import LoadedFMU
 
     xs = []
     with LoadedFMU(beam_path) as beam:

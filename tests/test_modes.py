@@ -1,9 +1,9 @@
-"""Cantilever modes (pdo_fmu.modes), eq. (5) of the paper."""
+"""Cantilever modes (pdo_fmu.core.modes), eq. (5) of the paper."""
 
 import numpy as np
 import pytest
 
-from pdo_fmu.modes import MAX_MODES, cantilever_roots, frequency_ratio, mode_shapes
+from pdo_fmu.core.modes import MAX_MODES, cantilever_roots, frequency_ratio, mode_shapes
 
 # Published roots of cos Ω cosh Ω = −1 (issue #2; the classical table of the
 # clamped-free beam, e.g. Blevins, "Formulas for natural frequency and mode shape").

@@ -1,4 +1,4 @@
-"""Native (C) FMUs (pdo_fmu.native_build): same interface and results as the pythonfmu
+"""Native (C) FMUs (pdo_fmu.fmi.native_build): same interface and results as the pythonfmu
 build, no Python in the host. The shared FMU tests (validate, verification, state, several
 instances, bad inputs, libcosim/SSP) run for both backends through the `backend` fixture;
 this file holds what is specific to the native build.
@@ -63,7 +63,7 @@ def test_binaries_need_no_python_and_an_old_glibc(native_fmus, tmp_path):
 
 
 def test_native_builds_are_byte_identical(tmp_path):
-    from pdo_fmu.native_build import build_native_fmus
+    from pdo_fmu.fmi.native_build import build_native_fmus
 
     a, b = build_native_fmus(tmp_path / "a", 2), build_native_fmus(tmp_path / "b", 2)
     assert a.beam.read_bytes() == b.beam.read_bytes()
@@ -89,7 +89,7 @@ def test_rebuild_from_sources_with_fmpy_compile(native_fmus, python_fmus, tmp_pa
         with zipfile.ZipFile(copy) as z:
             assert f"binaries/linux64/{fmu.stem}.so" in z.namelist()  # rebuilt by fmpy
         fmus.append(str(copy))
-    result = run_isolated("pdo_fmu.verify:verify", PDOParams(), 2000, *fmus)[0]
+    result = run_isolated("pdo_fmu.fmi.verify:verify", PDOParams(), 2000, *fmus)[0]
     assert result.ok and result.bit_mismatches == 0
 
 

@@ -1,4 +1,4 @@
-"""Exact damped oscillator between pulses (pdo_fmu.oscillator), eq. (6)."""
+"""Exact damped oscillator between pulses (pdo_fmu.core.oscillator), eq. (6)."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 
-from pdo_fmu.oscillator import (
+from pdo_fmu.core.oscillator import (
     free_response_coefficients,
     from_map_coordinates,
     kick,
@@ -129,7 +129,7 @@ def test_kick_adds_the_projected_impulse():
 
 @pytest.mark.parametrize(("gamma", "h"), [(0.005, 0.34), (0.3, 4.0), (2.0, 0.05), (0.0, 1.0)])
 def test_closed_form_dissipation_matches_quadrature(gamma, h):
-    from pdo_fmu.oscillator import dissipated_energy
+    from pdo_fmu.core.oscillator import dissipated_energy
 
     omega0 = 3.516
     ref, _ = quad(lambda t: propagate(0.2, -0.7, t, omega0, gamma)[1] ** 2, 0, h,

@@ -1,4 +1,4 @@
-"""Parameter object and derived constants (pdo_fmu.params), eqs. (11)–(16)."""
+"""Parameter object and derived constants (pdo_fmu.physics.params), eqs. (11)–(16)."""
 
 import math
 
@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from pdo_fmu import PDOParams
-from pdo_fmu.modes import cantilever_roots
+from pdo_fmu.core.modes import cantilever_roots
 
 OMEGA1_SQ = 1.87510407**2  # published Ω₁ (see test_modes)
 
@@ -91,7 +91,7 @@ def test_summary_is_plain_json():
 
 
 def test_the_largest_f1_still_gives_a_valid_sampling_period():
-    from pdo_fmu.controller import PulseControllerModel
+    from pdo_fmu.core.controller import PulseControllerModel
 
     p = PDOParams(f1=F1_MAX * (1 - 1e-12))
     assert p.Ts <= 1e6

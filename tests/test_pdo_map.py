@@ -1,4 +1,4 @@
-"""The closed-form map of eq. (13) (pdo_fmu.pdo_map) against independent time-domain methods."""
+"""The closed-form map of eq. (13) (physics.pdo_map) against independent time-domain methods."""
 
 import numpy as np
 import pytest
@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 from reference import duhamel_pdo, ivp_pdo
 
 from pdo_fmu import PDOParams, iterate_map, iterate_map_batch
-from pdo_fmu.oscillator import to_map_coordinates
-from pdo_fmu.pdo_map import sgn
+from pdo_fmu.core.oscillator import to_map_coordinates
+from pdo_fmu.physics.pdo_map import sgn
 
 # Cases of issue #2: M = 2 and 3, L = 0 and ≥ 1, σ = ±1, off-tip ξs/ξa, b_pre ≠ 0.
 # σ = −1 cases use L ≥ 1 and an f₁ where that sign oscillates (energy rule, test_energy),

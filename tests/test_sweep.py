@@ -1,4 +1,4 @@
-"""Mode-dominance sweeps (pdo_fmu.sweep) and the sweep command."""
+"""Mode-dominance sweeps (pdo_fmu.studies.sweep) and the sweep command."""
 
 import json
 import subprocess
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from pdo_fmu import PDOParams, iterate_map
-from pdo_fmu.analysis import steady_amplitude
-from pdo_fmu.sweep import STATES, sweep
+from pdo_fmu.studies.analysis import steady_amplitude
+from pdo_fmu.studies.sweep import STATES, sweep
 
 REST, SMALL = [0.0, 0.0], [1e-3, 0.0]
 

@@ -1,4 +1,4 @@
-"""SI ↔ dimensionless conversion (pdo_fmu.units), eq. (3), against a hand calculation.
+"""SI ↔ dimensionless conversion (pdo_fmu.physics.units), eq. (3), against a hand calculation.
 
 Silicon cantilever: l = 200 µm, b = 20 µm, h = 2 µm, E = 169 GPa, ρ = 2330 kg/m³,
 Q₁ = 1000, sampled at fs = 1 MHz, pulses of 10 µN for 0.1 µs (P = 1e−12 N·s).
@@ -18,7 +18,7 @@ import sys
 
 import pytest
 
-from pdo_fmu.units import PhysicalBeam
+from pdo_fmu.physics.units import PhysicalBeam
 
 SI = dict(length=200e-6, width=20e-6, thickness=2e-6, youngs_modulus=169e9, density=2330.0)
 

@@ -1,9 +1,9 @@
-"""Shared parameter checks (pdo_fmu.validation): messages name parameter, value, range."""
+"""Shared parameter checks (pdo_fmu.core.validation): messages name parameter, value, range."""
 
 import numpy as np
 import pytest
 
-from pdo_fmu.validation import check_choice, check_int, check_real, check_real_vector
+from pdo_fmu.core.validation import check_choice, check_int, check_real, check_real_vector
 
 
 def test_real_bounds_and_message():
@@ -31,10 +31,10 @@ def test_choices():
 
 
 def test_vectors_name_the_one_based_element():
-    assert check_real_vector("x0", [1, 2.5], 2) == (1.0, 2.5)
+    assert check_real_vector("x0", [1, 2.5], 2, 1e150) == (1.0, 2.5)
     with pytest.raises(ValueError, match=r"^x0\[2\] = nan is invalid"):
-        check_real_vector("x0", [1.0, float("nan")], 2)
+        check_real_vector("x0", [1.0, float("nan")], 2, 1e150)
     with pytest.raises(ValueError, match=r"x0 = \[1, 2, 3\] has 3 elements: allowed exactly 2"):
-        check_real_vector("x0", [1, 2, 3], 2)
+        check_real_vector("x0", [1, 2, 3], 2, 1e150)
     with pytest.raises(ValueError, match="x0 = 5 is invalid"):
-        check_real_vector("x0", 5, 2)
+        check_real_vector("x0", 5, 2, 1e150)

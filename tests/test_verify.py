@@ -1,10 +1,10 @@
-"""The comparison of pdo_fmu.verify, on synthetic co-simulation records (no FMU needed)."""
+"""The comparison of pdo_fmu.fmi.verify, on synthetic co-simulation records (no FMU needed)."""
 
 import numpy as np
 
 from pdo_fmu import PDOParams, iterate_map
-from pdo_fmu.master import CoSimResult
-from pdo_fmu.verify import compare
+from pdo_fmu.fmi.master import CoSimResult
+from pdo_fmu.fmi.verify import compare
 
 
 def fake_cosim(traj, k=1):

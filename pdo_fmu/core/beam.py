@@ -17,15 +17,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .modes import MAX_MODES, cantilever_roots, mode_shapes
+from .limits import PROFILE_POINTS, STATE_LIMIT, check, check_gamma, check_position
+from .modes import cantilever_roots, mode_shapes
 from .oscillator import dissipation_form, free_response_coefficients
-from .params import check_gamma, check_position
-from .validation import check_int, check_real, check_real_vector
+from .validation import check_real, check_real_vector
 
 __all__ = ["BeamModel", "PROFILE_POINTS"]
 
-#: ξ of the profile outputs u[1] … u[11] (DESIGN §2).
-PROFILE_POINTS = tuple(k / 10 for k in range(11))
 _CACHE_SIZE = 8
 
 
@@ -58,13 +56,13 @@ class BeamModel:
         x0: Sequence[float],
         xdot0: Sequence[float],
     ) -> None:
-        m = check_int("n_modes", n_modes, 1, MAX_MODES)
+        m = int(check("n_modes", n_modes))
         self.n_modes = m
         self.gamma = check_gamma(gamma)
         self.xi_s = check_position("xi_s", xi_s)
         self.xi_a = check_position("xi_a", xi_a)
-        self.x = list(check_real_vector("x0", x0, m))
-        self.xdot = list(check_real_vector("xdot0", xdot0, m))
+        self.x = list(check_real_vector("x0", x0, m, STATE_LIMIT))
+        self.xdot = list(check_real_vector("xdot0", xdot0, m, STATE_LIMIT))
         omega = cantilever_roots(m)
         self._omega0_arr = omega**2
         self.omega0 = self._omega0_arr.tolist()
@@ -167,7 +165,7 @@ class BeamModel:
 
     def set_state(self, state: dict[str, object]) -> None:
         """Restore a state from :meth:`get_state`."""
-        self.x = list(check_real_vector("x", state["x"], self.n_modes))  # type: ignore[arg-type]
-        self.xdot = list(check_real_vector("xdot", state["xdot"], self.n_modes))  # type: ignore[arg-type]
+        self.x = list(check_real_vector("x", state["x"], self.n_modes, STATE_LIMIT))  # type: ignore[arg-type]
+        self.xdot = list(check_real_vector("xdot", state["xdot"], self.n_modes, STATE_LIMIT))  # type: ignore[arg-type]
         self.energy_injected = check_real("energy_injected", state["energy_injected"])
         self.energy_dissipated = check_real("energy_dissipated", state["energy_dissipated"])

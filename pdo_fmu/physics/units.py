@@ -24,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .modes import cantilever_roots
+from ..core.modes import cantilever_roots
+from ..core.validation import check_real
 from .params import PDOParams
-from .validation import check_real
 
 __all__ = ["PhysicalBeam"]
 

@@ -18,12 +18,10 @@ from __future__ import annotations
 
 from collections import deque
 
-from .params import check_b_pre, check_F0, check_L, check_sigma, check_Ts
+from .limits import STEP_TOLERANCE, check_b_pre, check_F0, check_L, check_sigma, check_Ts
 
 __all__ = ["PulseControllerModel", "STEP_TOLERANCE", "quantise"]
 
-#: Relative tolerance on Ts when counting sampling instants from step sizes.
-STEP_TOLERANCE = 1e-6
 
 
 def quantise(y: float) -> int:

@@ -12,7 +12,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .validation import check_real
+from ..core.validation import check_real
 
 __all__ = ["steady_amplitude", "dominant_mode", "loop_state", "bit_string"]
 

@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from ..core.validation import check_int, check_real
+from ..physics.energy import growth_indicator
+from ..physics.params import PDOParams
+from ..physics.pdo_map import iterate_map_batch
 from .analysis import loop_state
-from .energy import growth_indicator
-from .params import PDOParams
-from .pdo_map import iterate_map_batch
-from .validation import check_int, check_real
 
 __all__ = ["SweepResult", "sweep", "STATES"]
 

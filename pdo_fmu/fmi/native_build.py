@@ -25,10 +25,11 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from . import __version__
-from .build import _NAMESPACE, _digest, _normalise_zip, build_fmus, write_ssp
-from .modes import cantilever_roots
-from .params import PDOParams
+from .. import __version__
+from ..core.modes import cantilever_roots
+from ..physics.params import PDOParams
+from .build import _NAMESPACE, _digest, _normalise_zip, build_fmus
+from .ssp import write_ssp
 
 __all__ = ["build_native_fmus", "CFLAGS"]
 
@@ -44,7 +45,7 @@ _CTRL_VRS = {"VR_TS": "Ts", "VR_L": "L", "VR_SIGMA": "sigma", "VR_F0": "F0",
 
 
 def _runtime() -> str:
-    return (importlib.resources.files("pdo_fmu") / "native" / "pdo_fmi2.c").read_text()
+    return (importlib.resources.files("pdo_fmu.fmi") / "native" / "pdo_fmi2.c").read_text()
 
 
 def _headers() -> Path:

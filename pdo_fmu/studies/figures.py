@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-from .modes import mode_shapes  # noqa: E402
+from ..core.modes import mode_shapes  # noqa: E402
 
 __all__ = ["plot_limit_cycles_and_profile", "plot_sweep", "plot_spectrum", "plot_tip_motion",
            "animate_profile"]

@@ -1,4 +1,4 @@
-"""Parameter checks shared by the Python API, the CLI and (later) the FMU adapters.
+"""Parameter checks shared by the Python API, the CLI and the FMU slaves.
 
 Every check raises :class:`ValueError` whose message names the parameter, the
 rejected value and the allowed range, e.g.::
@@ -113,7 +113,7 @@ def check_choice(name: str, value: object, choices: Sequence[int]) -> int:
 
 
 def check_real_vector(
-    name: str, values: Iterable[object], length: int, limit: float = 1e150
+    name: str, values: Iterable[object], length: int, limit: float
 ) -> tuple[float, ...]:
     """Return ``values`` as a tuple of ``length`` finite floats with ``|v| <= limit``.
 

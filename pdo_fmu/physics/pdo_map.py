@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..core.validation import check_int
 from .params import PDOParams
-from .validation import check_int
 
 __all__ = ["MapTrajectory", "BatchResult", "iterate_map", "iterate_map_batch", "sgn"]
 

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..fmi.verify import compare
+from ..physics.params import PDOParams
+from ..physics.pdo_map import iterate_map, iterate_map_batch
 from .analysis import dominant_mode, loop_state, steady_amplitude
 from .figures import plot_limit_cycles_and_profile
-from .params import PDOParams
-from .pdo_map import iterate_map, iterate_map_batch
-from .verify import compare
 
 __all__ = ["PAPER_CASES", "paper_params", "run_demo"]
 
@@ -59,8 +59,8 @@ def run_demo(out: str | Path = "out", scale: float = 1.0,
         quarter), dominant mode, loop state, the verification against the map and
         the figure path; plus the map's verdict from x₀ = (1e−3, 0).
     """
-    from .build import build_fmus
-    from .master import cosimulate
+    from ..fmi.build import build_fmus
+    from ..fmi.master import cosimulate
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .build import beam_parameters, controller_parameters
-from .params import PDOParams
-from .validation import check_int
+from ..core.validation import check_int
+from ..physics.params import PDOParams
+from .interface import beam_parameters, controller_parameters
 
 __all__ = ["CoSimResult", "LoadedFMU", "cosimulate", "fmu_messages", "clear_messages",
            "beam_parameters", "controller_parameters"]

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..physics.params import PDOParams
+from ..physics.pdo_map import MapTrajectory, iterate_map
 from .master import CoSimResult, cosimulate
-from .params import PDOParams
-from .pdo_map import MapTrajectory, iterate_map
 
 __all__ = ["Verification", "compare", "verify", "TOLERANCE"]
 

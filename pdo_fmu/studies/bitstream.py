@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .validation import check_int
+from ..core.validation import check_int
 
 __all__ = ["spectrum", "alias", "bit_period"]
 

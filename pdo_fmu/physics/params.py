@@ -11,67 +11,36 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .modes import MAX_MODES, cantilever_roots, mode_shapes
-from .oscillator import to_map_coordinates
-from .validation import check_choice, check_int, check_real, check_real_vector
+from ..core.limits import (
+    DEFAULTS,
+    STATE_LIMIT,
+    TS_MAX,
+    check,
+    check_b_pre,
+    check_F0,
+    check_gamma,
+    check_L,
+    check_position,
+    check_sigma,
+    check_Ts,
+    default_x0,
+    default_xdot0,
+    omega_d1,
+)
+from ..core.modes import cantilever_roots, mode_shapes
+from ..core.oscillator import to_map_coordinates
+from ..core.validation import check_real, check_real_vector
 
-__all__ = ["PDOParams", "PaperApproximations", "MAX_DELAY", "DEFAULT_F1"]
-
-#: Largest extra loop delay L accepted.
-MAX_DELAY = 1000
-#: Largest sampling period accepted (so f₁ ≤ ω_d,₁·10⁶/(2π) ≈ 5.6·10⁵).
-TS_MAX = 1e6
-#: Sample ratio of the paper's Fig. 4, used when neither f1 nor Ts is given.
-DEFAULT_F1 = 0.19
+__all__ = ["PDOParams", "PaperApproximations"]
 
 Array = NDArray[np.float64]
-
-
-def gamma_limit() -> float:
-    """Largest damping (exclusive) with every mode under-damped: 2Ω₁² ≈ 7.032."""
-    return 2.0 * float(cantilever_roots(1)[0] ** 2)
-
-
-def check_gamma(value: object) -> float:
-    """γ with 0 ≤ γ < 2Ω₁² (every mode under-damped, ρᵢ < 1)."""
-    return check_real("gamma", value, 0.0, gamma_limit(), hi_open=True)
-
-
-def check_position(name: str, value: object) -> float:
-    """A sensing or actuation point 0 < ξ ≤ 1."""
-    return check_real(name, value, 0.0, 1.0, lo_open=True)
-
-
-def check_Ts(value: object) -> float:
-    """Sampling period 0 < Ts ≤ 10⁶."""
-    return check_real("Ts", value, 0.0, TS_MAX, lo_open=True)
-
-
-def check_L(value: object) -> int:
-    """Extra loop delay 0 ≤ L ≤ MAX_DELAY."""
-    return check_int("L", value, 0, MAX_DELAY)
-
-
-def check_sigma(value: object) -> int:
-    """Loop sign σ ∈ {−1, +1}."""
-    return check_choice("sigma", value, (-1, 1))
-
-
-def check_F0(value: object) -> float:
-    """Pulse strength 0 < F₀ ≤ 10¹⁰⁰."""
-    return check_real("F0", value, 0.0, 1e100, lo_open=True)
-
-
-def check_b_pre(value: object) -> int:
-    """Pre-history bit b_pre ∈ {−1, 0, +1}."""
-    return check_choice("b_pre", value, (-1, 0, 1))
 
 
 class PaperApproximations(NamedTuple):
@@ -136,29 +105,25 @@ class PDOParams:
     (0.339534, [0.19, 1.1907])
     """
 
-    n_modes: int = 2
-    gamma: float = 0.005
+    n_modes: int = int(DEFAULTS["n_modes"])
+    gamma: float = float(DEFAULTS["gamma"])
     f1: float | None = None
     Ts: float | None = None
-    L: int = 0
-    sigma: int = 1
-    F0: float = 1e-3
-    xi_s: float = 1.0
-    xi_a: float = 1.0
+    L: int = int(DEFAULTS["L"])
+    sigma: int = int(DEFAULTS["sigma"])
+    F0: float = float(DEFAULTS["F0"])
+    xi_s: float = float(DEFAULTS["xi_s"])
+    xi_a: float = float(DEFAULTS["xi_a"])
     x0: Sequence[float] | None = None
     xdot0: Sequence[float] | None = None
-    b_pre: int = 0
-    _omega_d1: float = field(init=False, repr=False, compare=False)
+    b_pre: int = int(DEFAULTS["b_pre"])
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        m = check_int("n_modes", self.n_modes, 1, MAX_MODES)
+        m = int(check("n_modes", self.n_modes))
         set_(self, "n_modes", m)
-        omega1_sq = float(cantilever_roots(1)[0] ** 2)
         set_(self, "gamma", check_gamma(self.gamma))
-        a = 0.5 * self.gamma
-        omega_d1 = math.sqrt((omega1_sq - a) * (omega1_sq + a))
-        set_(self, "_omega_d1", omega_d1)
+        wd1 = omega_d1(self.gamma)
         if self.f1 is not None and self.Ts is not None:
             raise ValueError(
                 f"f1 = {self.f1!r} and Ts = {self.Ts!r} both given: allowed one of them "
@@ -167,22 +132,23 @@ class PDOParams:
         if self.Ts is not None:
             ts = check_Ts(self.Ts)
             set_(self, "Ts", ts)
-            set_(self, "f1", omega_d1 * ts / (2.0 * math.pi))
+            set_(self, "f1", wd1 * ts / (2.0 * math.pi))
         else:
-            f1 = DEFAULT_F1 if self.f1 is None else self.f1
+            f1 = DEFAULTS["f1"] if self.f1 is None else self.f1
             # f1 ≤ ω_d,1·Ts_max/(2π): the sampling period stays within check_Ts's range
-            f1 = check_real("f1", f1, 0.0, omega_d1 * TS_MAX / (2.0 * math.pi), lo_open=True)
+            f1 = check_real("f1", f1, 0.0, wd1 * TS_MAX / (2.0 * math.pi), lo_open=True)
             set_(self, "f1", f1)
-            set_(self, "Ts", 2.0 * math.pi * f1 / omega_d1)
+            set_(self, "Ts", 2.0 * math.pi * f1 / wd1)
         set_(self, "L", check_L(self.L))
         set_(self, "sigma", check_sigma(self.sigma))
         set_(self, "F0", check_F0(self.F0))
         set_(self, "xi_s", check_position("xi_s", self.xi_s))
         set_(self, "xi_a", check_position("xi_a", self.xi_a))
-        x0 = (1e-3,) + (0.0,) * (m - 1) if self.x0 is None else self.x0
-        xdot0 = (0.0,) * m if self.xdot0 is None else self.xdot0
-        set_(self, "x0", check_real_vector("x0", _as_sequence("x0", x0), m))
-        set_(self, "xdot0", check_real_vector("xdot0", _as_sequence("xdot0", xdot0), m))
+        x0 = default_x0(m) if self.x0 is None else self.x0
+        xdot0 = default_xdot0(m) if self.xdot0 is None else self.xdot0
+        set_(self, "x0", check_real_vector("x0", _as_sequence("x0", x0), m, STATE_LIMIT))
+        set_(self, "xdot0",
+             check_real_vector("xdot0", _as_sequence("xdot0", xdot0), m, STATE_LIMIT))
         set_(self, "b_pre", check_b_pre(self.b_pre))
 
     # ----------------------------------------------------------------- modes

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from .. import __version__
+from ..physics.params import PDOParams
 from .master import CoSimResult, cosimulate
-from .params import PDOParams
 
 __all__ = ["write_crosscheck", "BEAM_REF", "CONTROLLER_REF"]
 

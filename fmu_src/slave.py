@@ -1,0 +1,145 @@
+"""The shared pythonfmu slave base of both FMUs: variables registered from the interface table.
+
+``pdo-fmu build`` bundles this file into each FMU's copy of the physics core
+(``_pdo_core_<hash>/slave.py``), next to the modules it imports relatively;
+it is not importable from the source tree. A model's slave (``modal_beam.py``,
+``pulse_controller.py``) only names its table entry, builds its core model and
+steps it.
+
+Error policy (pythonfmu 0.7, docs/design.md §2): a bad parameter value is
+refused at fmi2ExitInitializationMode, a change of a fixed parameter after it
+and a non-finite input at the set call — by raising ``ValueError``, which
+pythonfmu turns into fmi2Fatal; the message is logged first through the
+importer's callback. Every instance stays referenced in a module-level list,
+because pythonfmu 0.7 drops its references to a slave after an exception but
+keeps using them. Steps that cannot be taken make doStep return False
+(fmi2Discard) with a logged message.
+"""
+
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+from . import interface, slave_support
+
+_LIVE = []
+_TYPES = {"Real": Real, "Integer": Integer}
+
+
+class TableSlave(Fmi2Slave):
+    """A pythonfmu slave whose variables come from ``interface.TABLE[MODEL]``.
+
+    Subclasses set ``MODEL``, ``N_MODES`` and ``GUID`` (the build configuration),
+    ``OUTPUTS`` (output name → function of (model, 0-based index) where the
+    model attribute of that name does not give it), and implement
+    :meth:`build_model` and :meth:`do_step`.
+    """
+
+    MODEL = ""
+    N_MODES = 1
+    GUID = None
+    OUTPUTS = {}
+    author = "pdo-fmu"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        _LIVE.append(self)
+        if self.GUID is not None:
+            self.guid = self.GUID
+        self.modelName = self.MODEL
+        self.time = 0.0
+        table = interface.expand(self.MODEL, self.N_MODES)
+        defaults = {}
+        for var in table:
+            if var.row.causality == "parameter":
+                if var.index is None:
+                    defaults[var.base] = var.start
+                else:
+                    defaults.setdefault(var.base, []).append(var.start)
+        self.inputs = {var.name: var.start for var in table if var.row.causality == "input"}
+        self.params = slave_support.ParameterStore(
+            defaults, self.build_model, lambda msg: self.log(msg, Fmi2Status.error))
+        self.model = self.build_model(self.params.values)
+        for var in table:
+            self.register_variable(self._variable(var))
+
+    # ------------------------------------------------------------ interface
+    def _variable(self, var):
+        row = var.row
+        kind = _TYPES[row.type]
+        common = dict(description=var.description,
+                      causality=getattr(Fmi2Causality, row.causality),
+                      variability=getattr(Fmi2Variability, row.variability))
+        if row.initial is not None:
+            common["initial"] = getattr(Fmi2Initial, row.initial)
+        if row.causality == "parameter":
+            return kind(var.name, **common, getter=self.params.getter(var.base, var.index),
+                        setter=self.params.setter(var.base, var.index))
+        if row.causality == "calculatedParameter":
+            return kind(var.name, **common, getter=lambda: self.N_MODES)
+        if row.causality == "input":
+            name = var.name
+            return kind(name, **common, start=var.start, getter=lambda: self.inputs[name],
+                        setter=lambda value: self._set_input(name, value))
+        return kind(var.name, **common, getter=self._output_getter(var.base, var.index))
+
+    def _output_getter(self, name, index):
+        special = self.OUTPUTS.get(name)
+        if special is not None:
+            return lambda: special(self.model, index)
+        if index is None:
+            return lambda: getattr(self.model, name)
+        return lambda: getattr(self.model, name)[index]
+
+    def _set_input(self, name, value):
+        self.inputs[name] = self.params.check_input(name, value)
+        self.apply_input(name, self.inputs[name])
+
+    def apply_input(self, name, value):
+        """Hand an input to the model as soon as it is set (direct feedthrough); default: none."""
+
+    def set_real(self, vrs, values):
+        self.params.check_types(self.vars, vrs, values, Real, "fmi2SetReal")
+        super().set_real(vrs, values)
+
+    def set_integer(self, vrs, values):
+        self.params.check_types(self.vars, vrs, values, Integer, "fmi2SetInteger")
+        super().set_integer(vrs, values)
+
+    def to_xml(self, model_options=None):
+        root = super().to_xml(model_options or {})
+        starts = {v.name: float(v.getter()) for v in self.vars.values()
+                  if isinstance(v, Real) and v.start is not None}
+        feedthrough = {row.name: list(row.depends_on) for row in interface.TABLE[self.MODEL]
+                       if row.depends_on}
+        return slave_support.finish_model_description(root, starts, feedthrough)
+
+    # ------------------------------------------------------------ lifecycle
+    def build_model(self, values):
+        raise NotImplementedError
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.time = float(start_time)
+
+    def exit_initialization_mode(self):
+        self.model = self.params.freeze()
+        for name, value in self.inputs.items():
+            self.apply_input(name, value)
+
+    def step_problem(self, step_size):
+        """Why doStep cannot proceed (logged), or None."""
+        problem = self.params.step_problem(step_size)
+        if problem is not None:
+            self.log(problem, Fmi2Status.error)
+        return problem
+
+    # ---------------------------------------------------------------- state
+    def _get_fmu_state(self):
+        return {"params": self.params.get_state(), "model": self.model.get_state(),
+                "inputs": dict(self.inputs), "time": self.time}
+
+    def _set_fmu_state(self, state):
+        self.params.set_state(state["params"])
+        self.model = self.build_model(self.params.values)
+        self.model.set_state(state["model"])
+        self.inputs = {k: float(v) for k, v in state["inputs"].items()}
+        self.time = float(state["time"])

@@ -1,0 +1,194 @@
+"""The interface table of the two FMUs: every variable, written once.
+
+For each FMU (``ModalBeam``, ``PulseController``) the table lists every
+variable's name, type, causality, variability, start value (for parameters and
+inputs; outputs start at the value of the default model), unit, description,
+limits (a key of :data:`pdo_fmu.core.limits.LIMITS`) and array shape (one per
+mode, or one per profile point). Everything else is generated from it: the
+pythonfmu registration of the slaves, the native FMUs' ``config.h``, the SSP
+connectors and parameter bindings, the README variable tables and the CLI
+defaults. The value reference of an expanded variable is its position in
+:func:`expand` (the order of the table, arrays element by element).
+
+The table lives in the core because the pythonfmu FMUs register their
+variables from it at run time (it is bundled with the physics); the
+generators that only run at build time are in :mod:`pdo_fmu.fmi.interface`.
+Names, semantics and the calling sequence: docs/design.md §2–3.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .limits import (
+    DEFAULTS,
+    LIMITS,
+    PROFILE_POINTS,
+    Limit,
+    default_Ts,
+    default_x0,
+    default_xdot0,
+)
+
+__all__ = ["Variable", "ScalarVariable", "MODELS", "TABLE", "expand", "model_description"]
+
+#: Model name → one-sentence description (the modelDescription's ``description``).
+MODELS: dict[str, str] = {
+    "ModalBeam": (
+        "Clamped-free MEMS cantilever, M modal oscillators (eq. (6)) with delta-kick input: "
+        "at the start of every doStep the input impulse J changes each modal velocity by "
+        "psi_i(xi_a)*J, then the exact free motion follows. Outputs are taken before the "
+        "impulse of the communication point. Dimensionless units of eq. (3)."
+    ),
+    "PulseController": (
+        "Pulsed Digital Oscillator controller: 1-bit quantiser b = sgn(y) (sgn(0) = +1) and a "
+        "delay line of L+1 samples; at sampling instant n the impulse output is "
+        "J_n = -sigma*F0*b_(n-L-1) (J_0 = 0, bits before the start = b_pre), 0 between "
+        "instants. Communication steps Ts/k. Dimensionless units of eq. (3)."
+    ),
+}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One row of the interface table (an array row stands for all its elements).
+
+    ``start`` is a number for scalars, a function of M for per-mode arrays, and
+    ``None`` where the start is the value of the default model (outputs) or
+    fixed at build time (``n_modes``). ``description`` may contain ``{i}``
+    (1-based element) and ``{xi}`` (profile point).
+    """
+
+    name: str
+    type: str  #: "Real" or "Integer"
+    causality: str  #: parameter, calculatedParameter, input, output
+    variability: str  #: fixed, continuous, discrete
+    description: str
+    shape: str = "scalar"  #: "scalar", "modes" (M elements) or "profile" (11 points)
+    start: float | int | Callable[[int], tuple[float, ...]] | None = None
+    limit: str | None = None  #: key of LIMITS checked at initialisation
+    unit: str = "1"
+    depends_on: tuple[str, ...] = ()  #: inputs with direct feedthrough (outputs only)
+
+    @property
+    def initial(self) -> str | None:
+        """FMI 2.0 ``initial`` (exact for parameters and outputs, calculated for n_modes)."""
+        if self.causality == "input":
+            return None
+        return "calculated" if self.causality == "calculatedParameter" else "exact"
+
+
+@dataclass(frozen=True)
+class ScalarVariable:
+    """One FMI variable: a table row, or one element of an array row."""
+
+    name: str  #: FMI name, ``x0[2]`` for element 2 of x0
+    base: str  #: table row name, ``x0``
+    index: int | None  #: 0-based element, None for scalars
+    value_reference: int
+    row: Variable
+    description: str
+    start: float | int | None
+
+    @property
+    def limit(self) -> Limit | None:
+        return LIMITS[self.row.limit] if self.row.limit else None
+
+
+def _real(name: str, causality: str, description: str, **kw: object) -> Variable:
+    variability = "fixed" if "arameter" in causality else "continuous"
+    return Variable(name, "Real", causality, variability, description, **kw)  # type: ignore[arg-type]
+
+
+_PARAM = "parameter"
+_OUT = "output"
+
+#: The interface of every FMU, in value-reference order.
+TABLE: dict[str, tuple[Variable, ...]] = {
+    "ModalBeam": (
+        _real("gamma", _PARAM, "damping gamma of eq. (3), 0 <= gamma < 2*Omega_1^2 "
+              "(dimensionless)", start=DEFAULTS["gamma"], limit="gamma"),
+        _real("xi_s", _PARAM, "sensing point xi_s on the beam, 0 < xi_s <= 1 (1 = tip; "
+              "dimensionless)", start=DEFAULTS["xi_s"], limit="xi_s"),
+        _real("xi_a", _PARAM, "actuation point xi_a on the beam, 0 < xi_a <= 1 (1 = tip; "
+              "dimensionless)", start=DEFAULTS["xi_a"], limit="xi_a"),
+        _real("x0", _PARAM, "initial position of mode {i} (at the start time, after the "
+              "absent pulse there)", shape="modes", start=default_x0, limit="x0"),
+        _real("xdot0", _PARAM, "initial velocity of mode {i}", shape="modes",
+              start=default_xdot0, limit="xdot0"),
+        Variable("n_modes", "Integer", "calculatedParameter", "fixed",
+                 "number of beam modes M, fixed when the FMU was built"),
+        _real("impulse", "input", "pulse impulse J applied at the start of the next doStep "
+              "(velocity jump psi_i(xi_a)*J; 0 between sampling instants)", start=0.0),
+        _real("y", _OUT, "sensed deflection u(xi_s) = sum psi_i(xi_s) x_i"),
+        _real("u_tip", _OUT, "tip deflection u(1)"),
+        _real("x", _OUT, "modal position x_{i}", shape="modes"),
+        _real("xdot", _OUT, "modal velocity dx_{i}/dtau before the impulse of this "
+              "communication point", shape="modes"),
+        _real("v", _OUT, "map velocity v_{i} of eq. (13) (-(rho x + xdot/Omega^2)/"
+              "sqrt(1-rho^2)), before the impulse", shape="modes"),
+        _real("energy", _OUT, "stored energy sum 1/2 (xdot_i^2 + Omega_i^4 x_i^2)"),
+        _real("energy_injected", _OUT, "energy injected by all pulses so far (exact, "
+              "psi_a J xdot + (psi_a J)^2/2 per mode and pulse)"),
+        _real("energy_dissipated", _OUT, "energy dissipated by damping so far (closed-form "
+              "gamma * integral of xdot^2)"),
+        _real("u", _OUT, "beam deflection u(xi = {xi:.1f})", shape="profile"),
+    ),
+    "PulseController": (
+        _real("Ts", _PARAM, "sampling period Ts (dimensionless time of eq. (3)), "
+              "0 < Ts <= 1e6", start=default_Ts(), limit="Ts"),
+        Variable("L", "Integer", _PARAM, "fixed", "extra loop delay in samples, "
+                 "0 <= L <= 1000 (L+1 in total)", start=DEFAULTS["L"], limit="L"),
+        Variable("sigma", "Integer", _PARAM, "fixed", "loop sign sigma of eq. (8), -1 or +1",
+                 start=DEFAULTS["sigma"], limit="sigma"),
+        _real("F0", _PARAM, "pulse strength F0 of eq. (8) (impulse per pulse), 0 < F0",
+              start=DEFAULTS["F0"], limit="F0"),
+        Variable("b_pre", "Integer", _PARAM, "fixed", "bits before the start, b_-L ... b_-1: "
+                 "-1, 0 (no pulse) or 1", start=DEFAULTS["b_pre"], limit="b_pre"),
+        _real("y", "input", "sensed deflection u(xi_s), sampled at each sampling instant",
+              start=0.0),
+        _real("impulse", _OUT, "impulse J_n at a sampling instant, 0 at other "
+              "communication points (no direct feedthrough)"),
+        Variable("b", "Integer", _OUT, "discrete", "bit sgn(y) of the current input (+1 for "
+                 "y >= 0): the PDO bitstream", depends_on=("y",)),
+    ),
+}
+
+
+def _size(row: Variable, n_modes: int) -> int | None:
+    return {"scalar": None, "modes": n_modes, "profile": len(PROFILE_POINTS)}[row.shape]
+
+
+def expand(model: str, n_modes: int = int(DEFAULTS["n_modes"])) -> list[ScalarVariable]:
+    """The FMI variables of ``model`` for M = ``n_modes``, in value-reference order.
+
+    Raises
+    ------
+    ValueError
+        For an unknown model name.
+    """
+    if model not in TABLE:
+        raise ValueError(f"model = {model!r} is invalid: allowed one of {', '.join(TABLE)}")
+    out: list[ScalarVariable] = []
+    for row in TABLE[model]:
+        size = _size(row, n_modes)
+        starts = row.start(n_modes) if callable(row.start) else None
+        if row.name == "n_modes":
+            starts = None
+        for k in range(1 if size is None else size):
+            index = None if size is None else k
+            name = row.name if index is None else f"{row.name}[{k + 1}]"
+            xi = PROFILE_POINTS[k] if row.shape == "profile" else 0.0
+            start = starts[k] if starts is not None else (
+                None if callable(row.start) else row.start)
+            if row.name == "n_modes":
+                start = n_modes
+            out.append(ScalarVariable(name, row.name, index, len(out), row,
+                                      row.description.format(i=k + 1, xi=xi), start))
+    return out
+
+
+def model_description(model: str) -> str:
+    """The one-sentence description of ``model``."""
+    return MODELS[model]

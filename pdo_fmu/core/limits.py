@@ -1,0 +1,158 @@
+"""Every default and every limit of the PDO loop, written once (docs/model.md).
+
+The Python API (:class:`~pdo_fmu.physics.params.PDOParams`), the beam and
+controller cores, the FMU interface table (:mod:`pdo_fmu.core.interface`), the
+native FMUs' generated ``config.h``, the CLI and the Modelica package all take
+their defaults and ranges from here; tests check that they agree.
+
+Each ``check_*`` function raises :class:`ValueError` naming the parameter, its
+value and the allowed range (:mod:`pdo_fmu.core.validation`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .modes import MAX_MODES, cantilever_roots
+from .validation import check_choice, check_int, check_real
+
+__all__ = [
+    "DEFAULTS", "Limit", "LIMITS", "MAX_MODES", "MAX_DELAY", "TS_MAX", "F0_MAX",
+    "STATE_LIMIT", "DEFAULT_F1", "PROFILE_POINTS", "STEP_TOLERANCE", "gamma_limit",
+    "default_Ts", "default_x0", "default_xdot0", "check", "check_gamma", "check_position",
+    "check_Ts", "check_L", "check_sigma", "check_F0", "check_b_pre",
+]
+
+#: Largest extra loop delay L accepted.
+MAX_DELAY = 1000
+#: Largest sampling period accepted (so f₁ ≤ ω_d,₁·10⁶/(2π) ≈ 5.6·10⁵).
+TS_MAX = 1e6
+#: Largest pulse strength accepted (keeps F₀² and the energy finite).
+F0_MAX = 1e100
+#: Largest magnitude of an initial modal position or velocity.
+STATE_LIMIT = 1e150
+#: Sample ratio of the paper's Fig. 4, used when neither f1 nor Ts is given.
+DEFAULT_F1 = 0.19
+#: ξ of the profile outputs u[1] … u[11] of the ModalBeam FMU.
+PROFILE_POINTS = tuple(k / 10 for k in range(11))
+#: Relative tolerance on Ts when counting sampling instants from step sizes
+#: (engines such as libcosim step in whole nanoseconds).
+STEP_TOLERANCE = 1e-6
+
+#: Scalar defaults of the loop (dimensionless, eq. (3)); x0/xdot0 per mode below.
+DEFAULTS: dict[str, float | int] = {
+    "n_modes": 2,
+    "gamma": 0.005,
+    "f1": DEFAULT_F1,
+    "L": 0,
+    "sigma": 1,
+    "F0": 1e-3,
+    "xi_s": 1.0,
+    "xi_a": 1.0,
+    "b_pre": 0,
+}
+
+
+def gamma_limit() -> float:
+    """Largest damping (exclusive) with every mode under-damped: 2Ω₁² ≈ 7.032 (eq. (14))."""
+    return 2.0 * float(cantilever_roots(1)[0] ** 2)
+
+
+def omega_d1(gamma: float) -> float:
+    """Damped angular frequency of mode 1, ω_d,₁ = Ω₁²√(1 − ρ₁²) (eq. (14))."""
+    w2 = float(cantilever_roots(1)[0] ** 2)
+    a = 0.5 * gamma
+    return math.sqrt((w2 - a) * (w2 + a))
+
+
+def default_Ts() -> float:
+    """Ts = 2π f₁/ω_d,₁ for the default f₁ and γ (the paper's Fig. 4 case)."""
+    return 2.0 * math.pi * DEFAULT_F1 / omega_d1(float(DEFAULTS["gamma"]))
+
+
+def default_x0(n_modes: int) -> tuple[float, ...]:
+    """Default modal start positions (1e−3, 0, …): mode 1 slightly deflected."""
+    return (1e-3,) + (0.0,) * (n_modes - 1)
+
+
+def default_xdot0(n_modes: int) -> tuple[float, ...]:
+    """Default modal start velocities: at rest."""
+    return (0.0,) * n_modes
+
+
+@dataclass(frozen=True)
+class Limit:
+    """The allowed values of one parameter: a real/integer range or a set of choices."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[int, ...] | None = None
+    integer: bool = False
+
+    def check(self, name: str, value: object) -> float | int:
+        """``value`` checked against this limit (ValueError naming name, value and range)."""
+        if self.choices is not None:
+            return check_choice(name, value, self.choices)
+        if self.integer:
+            return check_int(name, value, self.lo, self.hi)  # type: ignore[arg-type]
+        return check_real(name, value, self.lo, self.hi, lo_open=self.lo_open,
+                          hi_open=self.hi_open)
+
+
+#: The allowed range of every checked parameter (per-mode ones apply to each element).
+LIMITS: dict[str, Limit] = {
+    "n_modes": Limit(1, MAX_MODES, integer=True),
+    "gamma": Limit(0.0, gamma_limit(), hi_open=True),
+    "Ts": Limit(0.0, TS_MAX, lo_open=True),
+    "L": Limit(0, MAX_DELAY, integer=True),
+    "sigma": Limit(choices=(-1, 1)),
+    "F0": Limit(0.0, F0_MAX, lo_open=True),
+    "xi_s": Limit(0.0, 1.0, lo_open=True),
+    "xi_a": Limit(0.0, 1.0, lo_open=True),
+    "b_pre": Limit(choices=(-1, 0, 1)),
+    "x0": Limit(-STATE_LIMIT, STATE_LIMIT),
+    "xdot0": Limit(-STATE_LIMIT, STATE_LIMIT),
+}
+
+
+def check(name: str, value: object) -> float | int:
+    """``value`` checked against ``LIMITS[name]``."""
+    return LIMITS[name].check(name, value)
+
+
+def check_gamma(value: object) -> float:
+    """γ with 0 ≤ γ < 2Ω₁² (every mode under-damped, ρᵢ < 1)."""
+    return float(check("gamma", value))
+
+
+def check_position(name: str, value: object) -> float:
+    """A sensing or actuation point 0 < ξ ≤ 1 (1 = tip)."""
+    return float(LIMITS["xi_s"].check(name, value))
+
+
+def check_Ts(value: object) -> float:
+    """Sampling period 0 < Ts ≤ 10⁶."""
+    return float(check("Ts", value))
+
+
+def check_L(value: object) -> int:
+    """Extra loop delay 0 ≤ L ≤ MAX_DELAY."""
+    return int(check("L", value))
+
+
+def check_sigma(value: object) -> int:
+    """Loop sign σ ∈ {−1, +1}."""
+    return int(check("sigma", value))
+
+
+def check_F0(value: object) -> float:
+    """Pulse strength 0 < F₀ ≤ 10¹⁰⁰."""
+    return float(check("F0", value))
+
+
+def check_b_pre(value: object) -> int:
+    """Pre-history bit b_pre ∈ {−1, 0, +1}."""
+    return int(check("b_pre", value))

@@ -1,0 +1,82 @@
+"""The closed loop as an SSP 1.0 archive (``PDO.ssp``): both FMUs, both connections, parameters.
+
+Connectors and parameter bindings come from the interface table
+(:mod:`pdo_fmu.fmi.interface`); ``tests/test_ssp.py`` validates the
+SystemStructure.ssd against the SSP 1.0 schema.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, tostring
+
+from ..physics.params import PDOParams
+from .interface import connectors, parameter_values
+
+__all__ = ["write_ssp", "ZIP_DATE"]
+
+#: Time stamp of every archive entry (reproducible bytes).
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+_SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+_SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+_SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+_COMPONENTS = (("beam", "ModalBeam"), ("controller", "PulseController"))
+
+
+def _parameter_set(parent: Element, name: str, values: dict[str, float | int]) -> None:
+    binding = SubElement(parent, "ssd:ParameterBinding")
+    pv = SubElement(binding, "ssd:ParameterValues")
+    ps = SubElement(pv, "ssv:ParameterSet", version="1.0", name=name)
+    params = SubElement(ps, "ssv:Parameters")
+    for key, value in values.items():
+        p = SubElement(params, "ssv:Parameter", name=key)
+        if isinstance(value, int):
+            SubElement(p, "ssv:Integer", value=str(value))
+        else:
+            SubElement(p, "ssv:Real", value=repr(float(value)))
+
+
+def _component(elements: Element, name: str, model: str, p: PDOParams) -> None:
+    comp = SubElement(elements, "ssd:Component", name=name,
+                      type="application/x-fmu-sharedlibrary", source=f"resources/{model}.fmu")
+    cons = SubElement(comp, "ssd:Connectors")
+    for cname, kind, typ in connectors(model, p.n_modes):
+        c = SubElement(cons, "ssd:Connector", name=cname, kind=kind)
+        SubElement(c, f"ssc:{typ}")
+    _parameter_set(SubElement(comp, "ssd:ParameterBindings"), name, parameter_values(model, p))
+
+
+def write_ssp(path: Path, beam: Path, controller: Path, p: PDOParams,
+              n_samples: int = 10_000) -> Path:
+    """Write the closed loop of ``beam`` and ``controller`` as an SSP 1.0 archive.
+
+    The ParameterValues bind the case ``p`` (default: the paper's Fig. 4 case
+    with σ = +1), written with ``repr`` so that every double round-trips; the
+    DefaultExperiment covers ``n_samples`` sampling periods.
+    """
+    root = Element("ssd:SystemStructureDescription", {
+        "xmlns:ssc": _SSC, "xmlns:ssd": _SSD, "xmlns:ssv": _SSV, "version": "1.0",
+        "name": "PDO"})
+    system = SubElement(root, "ssd:System", name="PDO",
+                        description="Pulsed Digital Oscillator: MEMS cantilever in a 1-bit loop")
+    elements = SubElement(system, "ssd:Elements")
+    for name, model in _COMPONENTS:
+        _component(elements, name, model, p)
+    conns = SubElement(system, "ssd:Connections")
+    SubElement(conns, "ssd:Connection", startElement="beam", startConnector="y",
+               endElement="controller", endConnector="y")
+    SubElement(conns, "ssd:Connection", startElement="controller", startConnector="impulse",
+               endElement="beam", endConnector="impulse")
+    SubElement(root, "ssd:DefaultExperiment", startTime="0.0",
+               stopTime=repr(n_samples * p.Ts))
+    xml = b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in (("SystemStructure.ssd", xml),
+                           ("resources/ModalBeam.fmu", beam.read_bytes()),
+                           ("resources/PulseController.fmu", controller.read_bytes())):
+            info = zipfile.ZipInfo(name, ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, data)
+    return path
