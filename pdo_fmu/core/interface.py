@@ -93,6 +93,7 @@ class ScalarVariable:
 
     @property
     def limit(self) -> Limit | None:
+        """The allowed values (checked at initialisation), or None."""
         return LIMITS[self.row.limit] if self.row.limit else None
 
 
@@ -107,12 +108,12 @@ _OUT = "output"
 #: The interface of every FMU, in value-reference order.
 TABLE: dict[str, tuple[Variable, ...]] = {
     "ModalBeam": (
-        _real("gamma", _PARAM, "damping gamma of eq. (3), 0 <= gamma < 2*Omega_1^2 "
-              "(dimensionless)", start=DEFAULTS["gamma"], limit="gamma"),
-        _real("xi_s", _PARAM, "sensing point xi_s on the beam, 0 < xi_s <= 1 (1 = tip; "
-              "dimensionless)", start=DEFAULTS["xi_s"], limit="xi_s"),
-        _real("xi_a", _PARAM, "actuation point xi_a on the beam, 0 < xi_a <= 1 (1 = tip; "
-              "dimensionless)", start=DEFAULTS["xi_a"], limit="xi_a"),
+        _real("gamma", _PARAM, "damping gamma of eq. (3), below 2*Omega_1^2 (every mode "
+              "under-damped)", start=DEFAULTS["gamma"], limit="gamma"),
+        _real("xi_s", _PARAM, "sensing point xi_s on the beam (1 = tip)",
+              start=DEFAULTS["xi_s"], limit="xi_s"),
+        _real("xi_a", _PARAM, "actuation point xi_a on the beam (1 = tip)",
+              start=DEFAULTS["xi_a"], limit="xi_a"),
         _real("x0", _PARAM, "initial position of mode {i} (at the start time, after the "
               "absent pulse there)", shape="modes", start=default_x0, limit="x0"),
         _real("xdot0", _PARAM, "initial velocity of mode {i}", shape="modes",
@@ -136,16 +137,15 @@ TABLE: dict[str, tuple[Variable, ...]] = {
         _real("u", _OUT, "beam deflection u(xi = {xi:.1f})", shape="profile"),
     ),
     "PulseController": (
-        _real("Ts", _PARAM, "sampling period Ts (dimensionless time of eq. (3)), "
-              "0 < Ts <= 1e6", start=default_Ts(), limit="Ts"),
-        Variable("L", "Integer", _PARAM, "fixed", "extra loop delay in samples, "
-                 "0 <= L <= 1000 (L+1 in total)", start=DEFAULTS["L"], limit="L"),
-        Variable("sigma", "Integer", _PARAM, "fixed", "loop sign sigma of eq. (8), -1 or +1",
+        _real("Ts", _PARAM, "sampling period Ts (time of eq. (3))", start=default_Ts(), limit="Ts"),
+        Variable("L", "Integer", _PARAM, "fixed", "extra loop delay in samples (L+1 in total)",
+                 start=DEFAULTS["L"], limit="L"),
+        Variable("sigma", "Integer", _PARAM, "fixed", "loop sign sigma of eq. (8)",
                  start=DEFAULTS["sigma"], limit="sigma"),
-        _real("F0", _PARAM, "pulse strength F0 of eq. (8) (impulse per pulse), 0 < F0",
+        _real("F0", _PARAM, "pulse strength F0 of eq. (8) (impulse per pulse)",
               start=DEFAULTS["F0"], limit="F0"),
-        Variable("b_pre", "Integer", _PARAM, "fixed", "bits before the start, b_-L ... b_-1: "
-                 "-1, 0 (no pulse) or 1", start=DEFAULTS["b_pre"], limit="b_pre"),
+        Variable("b_pre", "Integer", _PARAM, "fixed", "bits before the start, b_-L ... b_-1 "
+                 "(0 = no pulse)", start=DEFAULTS["b_pre"], limit="b_pre"),
         _real("y", "input", "sensed deflection u(xi_s), sampled at each sampling instant",
               start=0.0),
         _real("impulse", _OUT, "impulse J_n at a sampling instant, 0 at other "
@@ -174,18 +174,16 @@ def expand(model: str, n_modes: int = int(DEFAULTS["n_modes"])) -> list[ScalarVa
     for row in TABLE[model]:
         size = _size(row, n_modes)
         starts = row.start(n_modes) if callable(row.start) else None
-        if row.name == "n_modes":
-            starts = None
         for k in range(1 if size is None else size):
             index = None if size is None else k
             name = row.name if index is None else f"{row.name}[{k + 1}]"
             xi = PROFILE_POINTS[k] if row.shape == "profile" else 0.0
             start = starts[k] if starts is not None else (
                 None if callable(row.start) else row.start)
-            if row.name == "n_modes":
-                start = n_modes
-            out.append(ScalarVariable(name, row.name, index, len(out), row,
-                                      row.description.format(i=k + 1, xi=xi), start))
+            text = row.description.format(i=k + 1, xi=xi)
+            if row.limit:
+                text += f"; allowed {LIMITS[row.limit].describe(name)}"
+            out.append(ScalarVariable(name, row.name, index, len(out), row, text, start))
     return out
 
 

@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 
 from .modes import MAX_MODES, cantilever_roots
-from .validation import check_choice, check_int, check_real
+from .validation import check_choice, check_int, check_real, range_text
 
 __all__ = [
     "DEFAULTS", "Limit", "LIMITS", "MAX_MODES", "MAX_DELAY", "TS_MAX", "F0_MAX",
@@ -91,6 +91,12 @@ class Limit:
     hi_open: bool = False
     choices: tuple[int, ...] | None = None
     integer: bool = False
+
+    def describe(self, name: str) -> str:
+        """The allowed values as the error messages give them (``0 < xi_s <= 1``)."""
+        if self.choices is not None:
+            return "one of " + ", ".join(f"{c:+d}" if c else "0" for c in self.choices)
+        return range_text(name, self.lo, self.hi, self.lo_open, self.hi_open)
 
     def check(self, name: str, value: object) -> float | int:
         """``value`` checked against this limit (ValueError naming name, value and range)."""

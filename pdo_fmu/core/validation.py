@@ -16,6 +16,7 @@ import numbers
 from collections.abc import Iterable, Sequence
 
 __all__ = [
+    "range_text",
     "check_real",
     "check_int",
     "check_choice",
@@ -27,7 +28,8 @@ def _fail(name: str, value: object, allowed: str) -> ValueError:
     return ValueError(f"{name} = {value!r} is invalid: allowed {allowed}")
 
 
-def _range_text(name: str, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+def range_text(name: str, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+    """``lo <= name < hi`` as the error messages write it (``%g`` numbers)."""
     parts = []
     if lo is not None:
         parts.append(f"{lo:g} {'<' if lo_open else '<='} ")
@@ -64,7 +66,7 @@ def check_real(
     ValueError
         If ``value`` is not a real number, is NaN/inf or lies outside the bounds.
     """
-    allowed = _range_text(name, lo, hi, lo_open, hi_open) + " (a finite real number)"
+    allowed = range_text(name, lo, hi, lo_open, hi_open) + " (a finite real number)"
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise _fail(name, value, allowed)
     x = float(value)
@@ -88,7 +90,7 @@ def check_int(name: str, value: object, lo: int | None = None, hi: int | None = 
     ValueError
         If ``value`` is not an integer or lies outside the bounds.
     """
-    allowed = _range_text(name, lo, hi, False, False) + " (an integer)"
+    allowed = range_text(name, lo, hi, False, False) + " (an integer)"
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise _fail(name, value, allowed)
     n = int(value)
