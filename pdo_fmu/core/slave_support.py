@@ -1,9 +1,9 @@
-"""Book-keeping shared by the two FMU slaves (fmu_src/): parameters, errors, XML.
+"""Book-keeping of the pythonfmu slaves (fmu_src/slave.py): parameters, errors, XML.
 
 Bundled into the FMUs with the physics core; it does not import pythonfmu
 (the slaves pass their own logging callback in).
 
-Error policy (pythonfmu 0.7, DESIGN.md §2): a bad parameter value is refused at
+Error policy (pythonfmu 0.7, docs/design.md §2): a bad parameter value is refused at
 fmi2ExitInitializationMode, a change of a fixed parameter after it and a
 non-finite input at the set call — by raising ``ValueError``, which pythonfmu
 turns into fmi2Fatal; the message is logged first through the importer's
@@ -145,6 +145,16 @@ _CAPABILITIES = {
 }
 
 
+def _child(root: Element, tag: str) -> Element:
+    """The element ``tag`` of pythonfmu's modelDescription (an error names it if missing)."""
+    node = root.find(tag)
+    if node is None:
+        raise RuntimeError(f"modelDescription from pythonfmu has no <{tag}>: allowed a "
+                           "pythonfmu 0.7 model description (CoSimulation, ModelVariables, "
+                           "ModelStructure)")
+    return node
+
+
 def finish_model_description(
     root: Element, real_starts: dict[str, float], feedthrough: dict[str, list[str]]
 ) -> Element:
@@ -158,19 +168,16 @@ def finish_model_description(
     InitialUnknowns.
     """
     root.attrib.pop("generationDateAndTime", None)
-    cosim = root.find("CoSimulation")
-    assert cosim is not None
+    cosim = _child(root, "CoSimulation")
     for key, value in _CAPABILITIES.items():
         cosim.set(key, value)
-    variables = root.find("ModelVariables")
-    assert variables is not None
+    variables = _child(root, "ModelVariables")
     index = {sv.get("name"): k + 1 for k, sv in enumerate(variables)}
     for sv in variables:
         real = sv.find("Real")
         if real is not None and sv.get("name") in real_starts:
             real.set("start", repr(real_starts[sv.get("name")]))
-    structure = root.find("ModelStructure")
-    assert structure is not None
+    structure = _child(root, "ModelStructure")
     for child in list(structure):
         structure.remove(child)
     outputs = SubElement(structure, "Outputs")
