@@ -1,13 +1,13 @@
 within PDO.Functions;
 function cantileverRoots "Spatial frequencies Omega_i: roots of cos(Omega)*cosh(Omega) = -1"
   input Integer M(min = 1) "Number of modes";
-  output Real Omega[M] "Roots Omega_1 ... Omega_M (dimensionless)";
+  output Real Omega[M](each unit = "1") "Roots Omega_1 ... Omega_M (dimensionless)";
 protected
-  Real lo "Lower end of the bracket";
-  Real hi "Upper end of the bracket";
-  Real mid "Midpoint";
-  Real glo "Characteristic function at lo";
-  Real gmid "Characteristic function at mid";
+  Real lo(unit = "1") "Lower end of the bracket";
+  Real hi(unit = "1") "Upper end of the bracket";
+  Real mid(unit = "1") "Midpoint";
+  Real glo(unit = "1") "Characteristic function at lo";
+  Real gmid(unit = "1") "Characteristic function at mid";
 algorithm
   for i in 1:M loop
     lo := (i - 1)*3.141592653589793;

@@ -1,14 +1,14 @@
 within PDO.Functions;
 function modeShapes "Mode shapes psi_i(xi) of the clamped-free beam, numerically stable form"
-  input Real xi(min = 0, max = 1) "Axial position (0 = clamp, 1 = tip)";
+  input Real xi(min = 0, max = 1, unit = "1") "Axial position (0 = clamp, 1 = tip)";
   input Integer M(min = 1) "Number of modes";
-  output Real psi[M] "psi_1(xi) ... psi_M(xi), normalised to unit square integral";
+  output Real psi[M](each unit = "1") "psi_1(xi) ... psi_M(xi), normalised to unit square integral";
 protected
-  Real Omega[M] = cantileverRoots(M) "Spatial frequencies";
-  Real e1 "exp(-Omega)";
-  Real d "1 - exp(-2 Omega) + 2 exp(-Omega) sin(Omega)";
-  Real nu "Coefficient nu_i of eq. (5)";
-  Real kappa "sin(Omega) - cos(Omega) - exp(-Omega)";
+  Real Omega[M](each unit = "1") = cantileverRoots(M) "Spatial frequencies";
+  Real e1(unit = "1") "exp(-Omega)";
+  Real d(unit = "1") "1 - exp(-2 Omega) + 2 exp(-Omega) sin(Omega)";
+  Real nu(unit = "1") "Coefficient nu_i of eq. (5)";
+  Real kappa(unit = "1") "sin(Omega) - cos(Omega) - exp(-Omega)";
 algorithm
   for i in 1:M loop
     e1 := exp(-Omega[i]);
