@@ -10,7 +10,7 @@ def libcosim_bits(ssp_path: str, n_samples: int, ts: float):
     sgn of the beam's y at every communication point and the controller's b.
 
     libcosim counts time in whole nanoseconds of the model's time unit, so its
-    step is round(Ts·1e9)·1e−9, not Ts (the controller tolerates that, DESIGN §2).
+    step is round(Ts·1e9)·1e−9, not Ts (the controller tolerates that, docs/design.md §2).
     Its fixed-step algorithm transfers outputs to inputs after each step, so the
     controller's b output read after step n is the bit of its input at step n − 1.
     """

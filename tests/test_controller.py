@@ -9,7 +9,7 @@ from pdo_fmu.core.controller import PulseControllerModel, quantise
 
 
 def loop(p, n, k=1, h_of=None):
-    """DESIGN §3 order, in pure Python: the FMUs' physics without the FMI layer."""
+    """docs/design.md §3 order, in pure Python: the FMUs' physics without the FMI layer."""
     beam = BeamModel(p.n_modes, p.gamma, p.xi_s, p.xi_a, p.x0, p.xdot0)
     ctrl = PulseControllerModel(p.Ts, p.L, p.sigma, p.F0, p.b_pre)
     bits, xs = [], []

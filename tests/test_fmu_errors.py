@@ -4,7 +4,7 @@ allowed range, and a host process that survives with later calls still safe.
 Each case runs in its own child process (tests/isolated.py): a crash is a failure
 of that case, not a dead test run. fmpy raises for statuses above fmi2Warning;
 pythonfmu 0.7 reports a refused set or initialisation as fmi2Fatal (4) and a
-refused step as fmi2Discard (2) (DESIGN.md §2).
+refused step as fmi2Discard (2) (docs/design.md §2).
 """
 
 import math

@@ -21,7 +21,7 @@ def test_defaults_are_the_papers_fig4_case_with_design_initial_state():
 
 
 def test_sampling_period_follows_from_f1_with_the_damped_frequency():
-    # DESIGN §1: f₁ = ω_d,₁Ts/(2π), ω_d,₁ = Ω₁²√(1−ρ₁²), ρ₁ = γ/(2Ω₁²)
+    # docs/design.md §1: f₁ = ω_d,₁Ts/(2π), ω_d,₁ = Ω₁²√(1−ρ₁²), ρ₁ = γ/(2Ω₁²)
     gamma, f1 = 0.005, 0.19
     rho1 = gamma / (2 * OMEGA1_SQ)
     ts = 2 * math.pi * f1 / (OMEGA1_SQ * math.sqrt(1 - rho1**2))

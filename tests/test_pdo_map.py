@@ -57,7 +57,7 @@ def test_map_matches_numerical_ode_integration(case, n):
 
 def test_quantiser_treats_zero_as_positive():
     assert sgn(np.array([0.0, -0.0, 1e-300, -1e-300])).tolist() == [1, 1, 1, -1]
-    # a beam at rest (y = 0) fires: b₀ = +1, so J₁ = −σF₀ (DESIGN §1)
+    # a beam at rest (y = 0) fires: b₀ = +1, so J₁ = −σF₀ (docs/design.md §1)
     traj = iterate_map(PDOParams(x0=[0.0, 0.0], sigma=1, F0=2e-3), 3)
     assert traj.bits[0] == 1
     assert traj.impulse.tolist()[:2] == [0.0, -2e-3]

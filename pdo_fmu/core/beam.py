@@ -1,4 +1,4 @@
-"""The modal beam with delta-kick input, as stepped by the ``ModalBeam`` FMU (DESIGN §2).
+"""The modal beam with delta-kick input, as stepped by the ``ModalBeam`` FMU (docs/design.md §2).
 
 State: modal positions xᵢ and velocities ẋᵢ (eq. (6)). One step of length h:
 apply the current impulse J as a velocity jump ẋᵢ += ψᵢ(ξa)J (eqs. (7)–(8)),

@@ -1,6 +1,6 @@
 """The PDO controller: 1-bit quantiser and delay line, as stepped by ``PulseController``.
 
-Semantics (DESIGN.md §1–2): at a sampling instant τₙ the controller outputs the
+Semantics (docs/design.md §1–2): at a sampling instant τₙ the controller outputs the
 impulse Jₙ = −σF₀b₍ₙ₋L₋₁₎ (J₀ = 0: the initial state is post-pulse; the bits
 before the start are ``b_pre``) and, when the step from τₙ begins, samples
 bₙ = sgn(y) with sgn(0) = +1 into its delay line of L + 1 bits. Between sampling
@@ -25,7 +25,7 @@ __all__ = ["PulseControllerModel", "STEP_TOLERANCE", "quantise"]
 
 
 def quantise(y: float) -> int:
-    """sgn(y) with sgn(0) = +1 (eq. (10), DESIGN §1); −0.0 counts as 0."""
+    """sgn(y) with sgn(0) = +1 (eq. (10), docs/design.md §1); −0.0 counts as 0."""
     return 1 if y >= 0.0 else -1
 
 

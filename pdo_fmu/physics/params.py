@@ -1,6 +1,6 @@
 """Validated parameters of the PDO loop and the derived map constants, eq. (14).
 
-Conventions (DESIGN.md §1): dimensionless time τ of eq. (3); the sample ratio
+Conventions (docs/design.md §1): dimensionless time τ of eq. (3); the sample ratio
 of mode i is fᵢ = ω_d,ᵢ Ts / (2π) with ω_d,ᵢ = Ωᵢ²√(1 − ρᵢ²); given f₁ the
 sampling period is Ts = 2π f₁ / ω_d,₁. Then the contraction of eq. (14) is
 exactly αᵢ = exp(−γ Ts / 2) for every mode. The paper's "Ts = 1/fs" makes
@@ -201,7 +201,7 @@ class PDOParams:
     # ------------------------------------------------------- map constants
     @cached_property
     def f(self) -> Array:
-        """Exact sample ratios fᵢ = ω_d,ᵢ Ts/(2π) (eq. (14), DESIGN §1)."""
+        """Exact sample ratios fᵢ = ω_d,ᵢ Ts/(2π) (eq. (14), docs/design.md §1)."""
         return self.omega_d * self.Ts / (2.0 * np.pi)
 
     @cached_property

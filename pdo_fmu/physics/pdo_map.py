@@ -1,6 +1,6 @@
 """The closed-form iterated map of the PDO, eq. (13), for M modes.
 
-State and indices (DESIGN.md §1): (x, v)ₙ is the state just **after** the
+State and indices (docs/design.md §1): (x, v)ₙ is the state just **after** the
 pulse at τₙ = n·Ts; one step rotates by 2πfᵢ and contracts by αᵢ (free motion
 over Ts), then adds the pulse at τₙ₊₁, which uses the bit b₍ₙ₋L₎:
 
@@ -88,7 +88,7 @@ class BatchResult:
         Final (post-pulse) state at τ_N.
     x_max, x_min : ndarray, shape (B, M)
         Extremes of xᵢ,ₙ over the window n ≥ ``window_start``; the steady-state
-        amplitude of DESIGN §4 is ½(x_max − x_min).
+        amplitude of docs/design.md §4 is ½(x_max − x_min).
     window_start : int
         First step of that window.
     x_tail, v_tail : ndarray, shape (K, B, M)
@@ -108,7 +108,7 @@ class BatchResult:
 
     @property
     def amplitude(self) -> Array:
-        """Half peak-to-peak of xᵢ over the window, shape (B, M) (DESIGN §4)."""
+        """Half peak-to-peak of xᵢ over the window, shape (B, M) (docs/design.md §4)."""
         return 0.5 * (self.x_max - self.x_min)
 
 
