@@ -252,3 +252,40 @@ def error_then_run(beam_path, ctrl_path):
     r = cosimulate(PDOParams(), 200, beam_path, ctrl_path)
     return {"raised": raised, "leaked": sorted(set(after) - set(before)),
             "mismatches": int(np.count_nonzero(r.b != iterate_map(PDOParams(), 200).bits))}
+
+
+def load_free_cycles(beam_path, n):
+    """n load/free cycles, each instance logging one message (a refused step before
+    initialisation); what the per-instance logs of pdo_fmu.fmi.master hold meanwhile
+    and afterwards."""
+    from fmpy.fmi1 import FMICallException
+
+    from pdo_fmu.fmi import master
+
+    own, filed, live = [], [], []
+    for _ in range(n):
+        with master.LoadedFMU(beam_path) as beam:
+            try:
+                beam.fmu.doStep(0.0, 0.1)
+            except FMICallException:
+                pass
+            own.append(len(beam.messages()))
+            filed.append(master.fmu_messages(beam.instance_name) == beam.messages())
+            live.append(master.live_instances() == [beam.instance_name])
+        kept = beam.messages()  # the closed instance still has its own log
+    return {"own": own, "filed": filed, "live": live, "kept": kept,
+            "live_after": master.live_instances(), "all_after": len(master.fmu_messages()),
+            "bound": master.RECENT_MESSAGES}
+
+
+def cosim_with_controller_ts(beam_path, ctrl_path, ts):
+    """cosimulate with the controller's Ts overridden (to provoke a refused step)."""
+    from unittest import mock
+
+    from pdo_fmu import PDOParams
+    from pdo_fmu.fmi import master
+
+    p = PDOParams()
+    ctrl_params = {**master.controller_parameters(p), "Ts": ts}
+    with mock.patch.object(master, "controller_parameters", lambda _p: ctrl_params):
+        return master.cosimulate(p, 10, beam_path, ctrl_path)

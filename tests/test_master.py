@@ -115,3 +115,56 @@ def test_record_every_keeps_the_sampling_rows(fmu_dirs):
                        str(built.controller), kwargs={"substeps": 4, "record_every": 3})
     with pytest.raises(ValueError, match="record_every = 3 is invalid for sample rows"):
         odd.samples()
+
+
+def test_a_thousand_load_free_cycles_leave_the_log_registry_empty(fmu_dirs):
+    built = fmu_dirs(2)
+    r = run_isolated("fmu_cases:load_free_cycles", str(built.beam), 1000)
+    assert r["own"] == [1] * 1000  # each live instance has its own log, filed by its name
+    assert all(r["filed"]) and all(r["live"])
+    assert "not initialised" in r["kept"][0][2]  # and keeps it after it was freed
+    assert r["live_after"] == []  # nothing registered once the instances are freed
+    assert r["all_after"] == r["bound"] < 1000  # freed instances' messages: a bounded list
+
+
+@pytest.mark.parametrize("swap", ["both", "beam", "controller"])
+def test_swapped_fmu_files_are_refused_naming_the_file_and_the_model(fmu_dirs, swap):
+    from pdo_fmu import PDOParams
+
+    built = fmu_dirs(2)
+    beam, ctrl = str(built.beam), str(built.controller)
+    if swap == "both":
+        beam, ctrl = ctrl, beam
+        expected = (rf"beam_fmu = '{beam}' is invalid: allowed a ModalBeam FMU "
+                    r"\(it is a PulseController FMU\)")
+    elif swap == "beam":
+        beam = ctrl
+        expected = "beam_fmu = .* allowed a ModalBeam FMU .it is a PulseController FMU."
+    else:
+        ctrl = beam
+        expected = (rf"controller_fmu = '{ctrl}' is invalid: allowed a PulseController FMU "
+                    r"\(it is a ModalBeam FMU\)")
+    with pytest.raises(Exception, match=expected):
+        run_isolated("pdo_fmu.fmi.master:cosimulate", PDOParams(), 10, beam, ctrl)
+
+
+def test_a_file_that_is_not_an_fmu_is_refused(tmp_path):
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    bad = tmp_path / "ModalBeam.fmu"
+    bad.write_text("not a zip")
+    with pytest.raises(ValueError, match=r"beam_fmu = '.*ModalBeam.fmu' is invalid: allowed an "
+                                         r"FMU file"):
+        LoadedFMU(bad, model="ModalBeam", argument="beam_fmu")
+
+
+def test_a_failing_fmi_call_in_the_loop_names_the_communication_point(fmu_dirs):
+    from pdo_fmu import PDOParams
+
+    built = fmu_dirs(2)
+    # Ts of the controller below the beam's step: the controller refuses the step
+    # that jumps across its next sampling instant (fmi2Discard), at the first doStep
+    with pytest.raises(Exception, match=r"fmi2DoStep at communication point 0 \(t = 0.0\) "
+                                        r"failed with status 2"):
+        run_isolated("fmu_cases:cosim_with_controller_ts", str(built.beam),
+                     str(built.controller), 0.1)

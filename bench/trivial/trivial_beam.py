@@ -10,7 +10,7 @@ class TrivialBeam(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.modelName = "TrivialBeam"
+        self.modelName = "ModalBeam"  # a stand-in: the master checks the model name
         self.values = {}
         par = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                    initial=Fmi2Initial.exact)

@@ -8,7 +8,7 @@ class TrivialController(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.modelName = "TrivialController"
+        self.modelName = "PulseController"  # a stand-in: the master checks the model name
         self.values = {"Ts": 0.3, "F0": 1e-3, "y": 0.0, "impulse": 0.0, "L": 0, "sigma": 1,
                        "b_pre": 0, "b": 1}
         par = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,

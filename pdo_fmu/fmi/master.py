@@ -1,15 +1,27 @@
 """The co-simulation master on fmpy: ModalBeam + PulseController in a closed loop.
 
-Each communication point tⱼ (DESIGN.md §3): read beam ``y``; set controller
+Each communication point tⱼ (docs/design.md §3): read beam ``y``; set controller
 ``y``; read controller ``b`` and ``impulse``; set beam ``impulse``; record;
 doStep both by h = Ts/k. The last point is recorded without a step.
 
-Logging: fmpy routes FMU log messages through one C proxy per process, so this
-module keeps a single callback structure alive for the whole process and files
-the messages by instance name (:func:`fmu_messages`).
+fmpy API: only fmpy's public ``FMU2Slave`` interface is used — the high-level
+methods (``instantiate``, ``setupExperiment``, ``getInteger``, ``doStep``, …)
+and, in the hot loop, the bound FMI 2.0 functions ``fmi2GetReal(component, vr,
+nvr, value)`` etc. with preallocated ctypes arrays. Those check every returned
+status and raise :class:`fmpy.fmi1.FMICallException` above fmi2Warning; the loop
+adds the communication point to the error.
+
+Logging (per instance): fmpy routes FMU log messages through one C proxy per
+process, so a single callback structure stays alive for the whole process. It
+files each message under its instance name, but only for a live
+:class:`LoadedFMU` (registered from instantiation until it is freed); the
+instance owns its list (:meth:`LoadedFMU.messages`). When an instance is freed,
+or a message names no live instance, the messages go to a bounded list of the
+last :data:`RECENT_MESSAGES` (so an error report after the instances are closed
+still shows why), and nothing grows with the number of instances.
 
 Process exit: a process that loaded a pythonfmu 0.7 FMU can abort at exit
-(DESIGN.md §2). Callers that must report an exit status (the CLI, tests)
+(docs/design.md §2). Callers that must report an exit status (the CLI, tests)
 end such a process with ``os._exit`` after flushing, or run the master in a
 child process.
 """
@@ -19,7 +31,8 @@ from __future__ import annotations
 import csv
 import itertools
 import tempfile
-from collections import defaultdict
+from collections import deque
+from collections.abc import Callable
 from ctypes import byref, c_double, c_int
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,13 +45,34 @@ from ..physics.params import PDOParams
 from .interface import beam_parameters, controller_parameters
 
 __all__ = ["CoSimResult", "LoadedFMU", "cosimulate", "fmu_messages", "clear_messages",
-           "beam_parameters", "controller_parameters"]
+           "beam_parameters", "controller_parameters", "RECENT_MESSAGES"]
 
 Array = NDArray[np.float64]
+Message = tuple[int, str, str]
 
-_MESSAGES: dict[str, list[tuple[int, str, str]]] = defaultdict(list)
+#: How many messages of freed (or unknown) instances are kept, newest last.
+RECENT_MESSAGES = 200
+
+_LIVE: dict[str, list[Message]] = {}  # instance name → the log owned by that live instance
+_RECENT: deque[tuple[str, int, str, str]] = deque(maxlen=RECENT_MESSAGES)
 _CALLBACKS = None
 _INSTANCE_COUNTER = itertools.count(1)
+
+
+def _decode(raw: bytes | None) -> str:
+    return (raw or b"").decode("utf-8", "replace")
+
+
+def _log(_env: object, instance: bytes | None, status: int, category: bytes | None,
+         message: bytes | None) -> None:
+    """The process-wide fmi2CallbackLogger (after fmpy's C proxy has formatted the text)."""
+    name = _decode(instance)
+    msg = (int(status), _decode(category), _decode(message))
+    log = _LIVE.get(name)
+    if log is not None:
+        log.append(msg)
+    else:  # an instance we do not (or no longer) hold: keep it bounded
+        _RECENT.append((name, *msg))
 
 
 def _callbacks():
@@ -55,13 +89,8 @@ def _callbacks():
         )
         from fmpy.logging import addLoggerProxy
 
-        def log(_env, instance, status, category, message):  # noqa: ANN001
-            name = instance.decode("utf-8", "replace") if instance else "?"
-            _MESSAGES[name].append((int(status), (category or b"").decode("utf-8", "replace"),
-                                    (message or b"").decode("utf-8", "replace")))
-
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(log)
+        cb.logger = fmi2CallbackLoggerTYPE(_log)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(cb))
@@ -69,16 +98,38 @@ def _callbacks():
     return _CALLBACKS
 
 
-def fmu_messages(instance: str | None = None) -> list[tuple[int, str, str]]:
-    """Logged (status, category, message) of one instance, or of all instances."""
+def fmu_messages(instance: str | None = None) -> list[Message]:
+    """Logged (status, category, message): of one instance, or of all.
+
+    A live instance's own log, else (freed or unknown instances) what the bounded
+    list of the last :data:`RECENT_MESSAGES` still holds; for ``instance=None``
+    the recent messages first, then those of the live instances.
+    """
     if instance is not None:
-        return list(_MESSAGES.get(instance, []))
-    return [m for msgs in _MESSAGES.values() for m in msgs]
+        if instance in _LIVE:
+            return list(_LIVE[instance])
+        return [m[1:] for m in _RECENT if m[0] == instance]
+    return [m[1:] for m in _RECENT] + [m for log in _LIVE.values() for m in log]
 
 
 def clear_messages() -> None:
-    """Forget the messages logged so far."""
-    _MESSAGES.clear()
+    """Forget the messages logged so far (of live instances, and the recent list)."""
+    for log in _LIVE.values():
+        log.clear()
+    _RECENT.clear()
+
+
+def live_instances() -> list[str]:
+    """Names of the instances whose messages are filed now (those not yet freed)."""
+    return list(_LIVE)
+
+
+def _model_names(md: object) -> set[str]:
+    names = {getattr(md, "modelName", None)}
+    cs = getattr(md, "coSimulation", None)
+    if cs is not None:
+        names.add(cs.modelIdentifier)
+    return {n for n in names if n}
 
 
 class LoadedFMU:
@@ -86,36 +137,74 @@ class LoadedFMU:
 
     Use as a context manager: the instance is terminated and freed and the
     extracted files are removed on exit, also after an error.
+
+    Parameters
+    ----------
+    path : path
+        The ``.fmu`` file.
+    instance_name : str, optional
+        Must not be the name of another live instance (default: model identifier
+        and a process-wide counter).
+    model : str, optional
+        The model the file must hold (modelName and CoSimulation modelIdentifier,
+        e.g. ``"ModalBeam"``); checked before anything is extracted.
+    argument : str
+        The name of the file in error messages (e.g. ``"beam_fmu"``).
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, not an FMU, not a co-simulation FMU, not the
+        expected model, or the instance name is taken.
     """
 
-    def __init__(self, path: str | Path, instance_name: str | None = None) -> None:
+    def __init__(self, path: str | Path, instance_name: str | None = None, *,
+                 model: str | None = None, argument: str = "fmu") -> None:
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
         self.path = Path(path)
-        if not self.path.is_file():
-            raise ValueError(f"fmu = {str(path)!r} is invalid: allowed an existing .fmu file")
-        self._tmp = tempfile.TemporaryDirectory(prefix="pdo_fmu_")
+        self._log: list[Message] = []
+        self._registered = False
         self._instantiated = False
         self._initialized = False
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        bad = f"{argument} = {str(path)!r} is invalid: allowed"
+        if not self.path.is_file():
+            raise ValueError(f"{bad} an existing .fmu file")
         try:
             self.md = read_model_description(str(self.path))
-            self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-            self.instance_name = instance_name or (
-                f"{self.md.coSimulation.modelIdentifier}_{next(_INSTANCE_COUNTER)}")
+        except Exception as err:  # fmpy raises several kinds for a bad file
+            raise ValueError(f"{bad} an FMU file ({err})") from err
+        found = _model_names(self.md)
+        wanted = f"a {model} FMU" if model else "a co-simulation FMU"
+        if self.md.coSimulation is None:
+            raise ValueError(f"{bad} {wanted} (it has no CoSimulation interface)")
+        if model is not None and found != {model}:
+            raise ValueError(f"{bad} {wanted} (it is a {' / '.join(sorted(found))} FMU)")
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.instance_name = instance_name or (
+            f"{self.md.coSimulation.modelIdentifier}_{next(_INSTANCE_COUNTER)}")
+        if self.instance_name in _LIVE:
+            raise ValueError(f"instance_name = {self.instance_name!r} is invalid: allowed a "
+                             "name no live instance has")
+        self._tmp = tempfile.TemporaryDirectory(prefix="pdo_fmu_")
+        try:
             unzipped = extract(str(self.path), self._tmp.name)
             self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipped,
                                  modelIdentifier=self.md.coSimulation.modelIdentifier,
                                  instanceName=self.instance_name)
+            _LIVE[self.instance_name] = self._log  # before instantiate: it may log
+            self._registered = True
             self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
             self._instantiated = True
         except BaseException:
             self.close()
             raise
 
-    def messages(self) -> list[tuple[int, str, str]]:
-        """What this instance logged."""
-        return fmu_messages(self.instance_name)
+    def messages(self) -> list[Message]:
+        """What this instance logged (kept after :meth:`close`, freed with the object)."""
+        return list(self._log)
 
     def set(self, values: dict[str, float | int]) -> None:
         """Set Real and Integer variables by name."""
@@ -139,7 +228,9 @@ class LoadedFMU:
 
         A terminate that fails (the instance may already be in an error state, where
         FMI 2.0 allows only fmi2FreeInstance) does not keep the instance from being
-        freed and raises nothing.
+        freed and raises nothing. Afterwards the instance is no longer registered:
+        its messages stay in :meth:`messages`, and a copy goes to the bounded
+        recent list of :func:`fmu_messages`.
         """
         from fmpy.fmi1 import FMICallException
 
@@ -154,7 +245,12 @@ class LoadedFMU:
         finally:
             self._instantiated = False
             self._initialized = False
-            self._tmp.cleanup()
+            if self._registered:
+                _LIVE.pop(self.instance_name, None)
+                _RECENT.extend((self.instance_name, *m) for m in self._log)
+                self._registered = False
+            if self._tmp is not None:
+                self._tmp.cleanup()
 
     def __enter__(self) -> LoadedFMU:
         return self
@@ -165,7 +261,7 @@ class LoadedFMU:
             return
         try:  # an error is in flight: cleanup problems must not replace it
             self.close()
-        except Exception:  # noqa: BLE001
+        except Exception:
             pass
 
 
@@ -175,19 +271,20 @@ def _vrs(*refs: int):
     return (fmi2ValueReference * len(refs))(*refs)
 
 
-def raw_functions(fmu: LoadedFMU) -> tuple[dict[str, object], object]:
-    """fmpy's raw ctypes FMI functions of an instance, and its component pointer.
+#: The FMI 2.0 functions the master loop calls.
+LOOP_FUNCTIONS = ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2DoStep")
 
-    For hot loops: fmpy's list-based getters allocate on every call; the raw
-    functions take preallocated ctypes arrays. Callers check the returned status.
+
+def raw_functions(fmu: LoadedFMU) -> tuple[dict[str, Callable[..., int]], object]:
+    """The bound FMI 2.0 functions of an instance (fmpy's public ``FMU2Slave`` API) and its
+    component pointer, for hot loops with preallocated ctypes arrays.
+
+    ``f["fmi2GetReal"](component, vr, nvr, values)`` calls the FMU's function;
+    fmpy checks its status and raises :class:`fmpy.fmi1.FMICallException` above
+    fmi2Warning, else returns it (fmpy's list-based ``getReal`` etc. allocate on
+    every call, these do not).
     """
-    return fmu.fmu._functions, fmu.fmu.component  # noqa: SLF001 - fmpy's ctypes table
-
-
-def _failed(where: str, *statuses: int):
-    from fmpy.fmi1 import FMICallException
-
-    return FMICallException(function=where, status=max(statuses))
+    return {name: getattr(fmu.fmu, name) for name in LOOP_FUNCTIONS}, fmu.fmu.component
 
 
 @dataclass
@@ -279,6 +376,8 @@ def cosimulate(
     fmpy.fmi1.FMICallException
         When an FMU call returns an error status (the log says why).
     """
+    from fmpy.fmi1 import FMICallException
+
     n = check_int("n_samples", n_samples, 0, 10**9)
     k = check_int("substeps", substeps, 1, 10**6)
     every = check_int("record_every", record_every, 1, 10**9)
@@ -286,9 +385,15 @@ def cosimulate(
     total = n * k
     n_rec = total // every + 1
     m = params.n_modes
-    rec_y, rec_imp = np.empty(n_rec), np.empty(n_rec)
+    rec_imp = np.empty(n_rec)
     rec_b = np.empty(n_rec, dtype=np.int8)
-    with LoadedFMU(beam_fmu) as beam, LoadedFMU(controller_fmu) as ctrl:
+    names = (["y"] + [f"x[{i + 1}]" for i in range(m)] + [f"xdot[{i + 1}]" for i in range(m)]
+             + [f"v[{i + 1}]" for i in range(m)]
+             + ["u_tip", "energy", "energy_injected", "energy_dissipated"])
+    n_names = len(names)
+    rec_all = np.empty((n_rec, n_names))
+    with LoadedFMU(beam_fmu, model="ModalBeam", argument="beam_fmu") as beam, \
+            LoadedFMU(controller_fmu, model="PulseController", argument="controller_fmu") as ctrl:
         n_fmu = beam.fmu.getInteger([beam.vr["n_modes"]])[0]
         if n_fmu != m:
             raise ValueError(
@@ -297,49 +402,50 @@ def cosimulate(
         beam.initialize(beam_parameters(params))
         ctrl.initialize(controller_parameters(params))
         bvr, cvr = beam.vr, ctrl.vr
-        names = ([f"x[{i + 1}]" for i in range(m)] + [f"xdot[{i + 1}]" for i in range(m)]
-                 + [f"v[{i + 1}]" for i in range(m)]
-                 + ["u_tip", "energy", "energy_injected", "energy_dissipated"])
-        # The loop calls the FMI functions directly with preallocated ctypes arrays
-        # (fmpy's list-based getters allocate on every call), checking every status.
-        (bfun, bc), (cfun, cc) = raw_functions(beam), raw_functions(ctrl)
-        bgr, bsr, bds = bfun["fmi2GetReal"], bfun["fmi2SetReal"], bfun["fmi2DoStep"]
-        cgr, csr, cgi, cds = (cfun["fmi2GetReal"], cfun["fmi2SetReal"], cfun["fmi2GetInteger"],
-                              cfun["fmi2DoStep"])
+        # fmpy's bound FMI functions on preallocated ctypes arrays (its list-based getters
+        # allocate on every call); fmpy checks every status and raises FMICallException.
+        (bf, bc), (cf, cc) = raw_functions(beam), raw_functions(ctrl)
+        bgr, bsr, bds = bf["fmi2GetReal"], bf["fmi2SetReal"], bf["fmi2DoStep"]
+        cgr, csr, cgi, cds = (cf["fmi2GetReal"], cf["fmi2SetReal"], cf["fmi2GetInteger"],
+                              cf["fmi2DoStep"])
         vr_y, vr_imp = _vrs(bvr["y"]), _vrs(bvr["impulse"])
         vr_cy, vr_cimp, vr_b = _vrs(cvr["y"]), _vrs(cvr["impulse"]), _vrs(cvr["b"])
-        vr_rec = _vrs(*(bvr[n] for n in names))
-        n_names = len(names)
-        y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int * 1)()
+        vr_rec = _vrs(*(bvr[n] for n in names))  # y first: one call reads y and the record
         vals = (c_double * n_names)()
         vals_np = np.ctypeslib.as_array(vals)
-        rec_all = np.empty((n_rec, n_names))
+        y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int * 1)()
         row = 0
-        for j in range(total + 1):
-            s1 = bgr(bc, vr_y, 1, y)
-            s2 = csr(cc, vr_cy, 1, y)
-            s3 = cgi(cc, vr_b, 1, bit)
-            s4 = cgr(cc, vr_cimp, 1, imp)
-            s5 = bsr(bc, vr_imp, 1, imp)
-            if s1 | s2 | s3 | s4 | s5 > 1:  # a status above fmi2Warning
-                raise _failed(f"the exchange at communication point {j}", s1, s2, s3, s4, s5)
-            if j % every == 0:
-                if bgr(bc, vr_rec, n_names, vals) > 1:
-                    raise _failed(f"fmi2GetReal (record, point {j})", 3)
-                rec_y[row] = y[0]
-                rec_b[row] = bit[0]
-                rec_imp[row] = imp[0]
-                rec_all[row] = vals_np
-                row += 1
-            if j < total:
-                t = j * h
-                s1 = bds(bc, t, h, 1)
-                s2 = cds(cc, t, h, 1)
-                if s1 | s2 > 1:
-                    raise _failed(f"fmi2DoStep at t = {t!r}", s1, s2)
+        j = 0
+        try:
+            for j in range(total + 1):
+                if j % every == 0:
+                    bgr(bc, vr_rec, n_names, vals)
+                    csr(cc, vr_cy, 1, vals)  # vals[0] is y
+                    cgi(cc, vr_b, 1, bit)
+                    cgr(cc, vr_cimp, 1, imp)
+                    bsr(bc, vr_imp, 1, imp)
+                    rec_all[row] = vals_np
+                    rec_b[row] = bit[0]
+                    rec_imp[row] = imp[0]
+                    row += 1
+                else:
+                    bgr(bc, vr_y, 1, y)
+                    csr(cc, vr_cy, 1, y)
+                    cgi(cc, vr_b, 1, bit)
+                    cgr(cc, vr_cimp, 1, imp)
+                    bsr(bc, vr_imp, 1, imp)
+                if j < total:
+                    t = j * h
+                    bds(bc, t, h, 1)
+                    cds(cc, t, h, 1)
+        except FMICallException as err:  # say where in the loop it failed
+            raise FMICallException(
+                function=f"{err.function} at communication point {j} (t = {j * h!r})",
+                status=err.status) from err
         messages = [(inst.instance_name, *msg) for inst in (beam, ctrl) for msg in inst.messages()]
-    col = {name: rec_all[:, 3 * m + i].copy() for i, name in enumerate(names[3 * m:])}
-    return CoSimResult(params=params, substeps=k, t=np.arange(n_rec) * every * h, y=rec_y,
-                       b=rec_b, impulse=rec_imp, x=rec_all[:, :m].copy(),
-                       xdot=rec_all[:, m:2 * m].copy(), v=rec_all[:, 2 * m:3 * m].copy(),
-                       messages=messages, record_every=every, **col)
+    col = {name: rec_all[:, 1 + 3 * m + i].copy() for i, name in enumerate(names[1 + 3 * m:])}
+    return CoSimResult(params=params, substeps=k, t=np.arange(n_rec) * every * h,
+                       y=rec_all[:, 0].copy(), b=rec_b, impulse=rec_imp,
+                       x=rec_all[:, 1:1 + m].copy(), xdot=rec_all[:, 1 + m:1 + 2 * m].copy(),
+                       v=rec_all[:, 1 + 2 * m:1 + 3 * m].copy(), messages=messages,
+                       record_every=every, **col)
