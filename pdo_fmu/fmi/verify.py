@@ -1,4 +1,4 @@
-"""Verification of the FMU co-simulation against the closed-form map (DESIGN.md §3).
+"""Verification of the FMU co-simulation against the closed-form map (docs/design.md §3).
 
 Compared at the sampling instants τₙ: the bits (must be identical), the impulses,
 the positions (relative to their largest magnitude) and the velocities after
@@ -60,12 +60,17 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def compare(cosim: CoSimResult, traj: MapTrajectory, tol: float = TOLERANCE) -> Verification:
-    """Compare a co-simulation with the map trajectory of the same parameters."""
+    """Compare a co-simulation with the map trajectory of the same parameters.
+
+    The rows at the sampling instants τₙ are every (k/r)-th recorded row (k =
+    ``substeps``, r = ``record_every``, :meth:`CoSimResult.samples`); every other
+    recorded row lies between two instants and must carry no impulse.
+    """
     s = cosim.samples()
     bits, x, v, imp = cosim.b[s], cosim.x[s], cosim.v[s], cosim.impulse[s]
     n = min(len(bits), len(traj.bits))
     wrong = np.flatnonzero(bits[:n] != traj.bits[:n])
-    between = np.delete(cosim.impulse, np.arange(0, len(cosim.impulse), cosim.substeps))
+    between = np.delete(cosim.impulse, np.arange(0, len(cosim.impulse), s.step))
     imp_bad = int(np.count_nonzero(imp[:n] != traj.impulse[:n]) + np.count_nonzero(between))
     dx = _rel(x[:n], traj.x[:n])
     dv = _rel(v[:n], traj.v_pre()[:n])
@@ -77,7 +82,13 @@ def compare(cosim: CoSimResult, traj: MapTrajectory, tol: float = TOLERANCE) -> 
 
 
 def verify(params: PDOParams, n_samples: int, beam_fmu: str | Path, controller_fmu: str | Path,
-           *, substeps: int = 1, tol: float = TOLERANCE) -> tuple[Verification, CoSimResult]:
-    """Co-simulate with the FMUs and compare with :func:`~pdo_fmu.pdo_map.iterate_map`."""
-    cosim = cosimulate(params, n_samples, beam_fmu, controller_fmu, substeps=substeps)
+           *, substeps: int = 1, record_every: int = 1,
+           tol: float = TOLERANCE) -> tuple[Verification, CoSimResult]:
+    """Co-simulate with the FMUs and compare with :func:`~pdo_fmu.pdo_map.iterate_map`.
+
+    ``substeps`` and ``record_every`` as for :func:`~pdo_fmu.fmi.master.cosimulate`
+    (``record_every`` must divide ``substeps``: the sampling rows are compared).
+    """
+    cosim = cosimulate(params, n_samples, beam_fmu, controller_fmu, substeps=substeps,
+                       record_every=record_every)
     return compare(cosim, iterate_map(params, n_samples), tol), cosim
