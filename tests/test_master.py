@@ -159,8 +159,6 @@ def test_a_file_that_is_not_an_fmu_is_refused(tmp_path):
 
 
 def test_a_failing_fmi_call_in_the_loop_names_the_communication_point(fmu_dirs):
-    from pdo_fmu import PDOParams
-
     built = fmu_dirs(2)
     # Ts of the controller below the beam's step: the controller refuses the step
     # that jumps across its next sampling instant (fmi2Discard), at the first doStep
