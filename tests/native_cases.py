@@ -7,16 +7,16 @@ import time
 
 def lean_loop(beam_path: str, ctrl_path: str, n: int, ts: float):
     """The closed loop with fmpy, in the order of DESIGN §3, exchanging only y, b and the
-    impulse (as tests/c_host/pdo_host.c does), on fmpy's raw ctypes functions with
+    impulse (as tests/c_host/pdo_host.c does), on fmpy's bound FMI functions with
     preallocated arrays; returns the C host's summary."""
     from ctypes import c_double, c_int
 
-    from pdo_fmu.fmi.master import LoadedFMU, _vrs, raw_functions
+    from pdo_fmu.fmi.master import LoadedFMU, _vrs, fmi_calls
 
     with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
         beam.initialize({})
         ctrl.initialize({})
-        (bf, bc), (cf, cc) = raw_functions(beam), raw_functions(ctrl)
+        (bf, bc), (cf, cc) = fmi_calls(beam), fmi_calls(ctrl)
         bgr, bsr, bds = bf["fmi2GetReal"], bf["fmi2SetReal"], bf["fmi2DoStep"]
         cgr, csr, cgi, cds = cf["fmi2GetReal"], cf["fmi2SetReal"], cf["fmi2GetInteger"], cf[
             "fmi2DoStep"]

@@ -271,11 +271,11 @@ def _vrs(*refs: int):
     return (fmi2ValueReference * len(refs))(*refs)
 
 
-#: The FMI 2.0 functions the master loop calls.
-LOOP_FUNCTIONS = ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2DoStep")
+# The FMI 2.0 functions the master loop calls.
+_LOOP_CALLS = ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2DoStep")
 
 
-def raw_functions(fmu: LoadedFMU) -> tuple[dict[str, Callable[..., int]], object]:
+def fmi_calls(fmu: LoadedFMU) -> tuple[dict[str, Callable[..., int]], object]:
     """The bound FMI 2.0 functions of an instance (fmpy's public ``FMU2Slave`` API) and its
     component pointer, for hot loops with preallocated ctypes arrays.
 
@@ -284,7 +284,7 @@ def raw_functions(fmu: LoadedFMU) -> tuple[dict[str, Callable[..., int]], object
     fmi2Warning, else returns it (fmpy's list-based ``getReal`` etc. allocate on
     every call, these do not).
     """
-    return {name: getattr(fmu.fmu, name) for name in LOOP_FUNCTIONS}, fmu.fmu.component
+    return {name: getattr(fmu.fmu, name) for name in _LOOP_CALLS}, fmu.fmu.component
 
 
 @dataclass
@@ -404,7 +404,7 @@ def cosimulate(
         bvr, cvr = beam.vr, ctrl.vr
         # fmpy's bound FMI functions on preallocated ctypes arrays (its list-based getters
         # allocate on every call); fmpy checks every status and raises FMICallException.
-        (bf, bc), (cf, cc) = raw_functions(beam), raw_functions(ctrl)
+        (bf, bc), (cf, cc) = fmi_calls(beam), fmi_calls(ctrl)
         bgr, bsr, bds = bf["fmi2GetReal"], bf["fmi2SetReal"], bf["fmi2DoStep"]
         cgr, csr, cgi, cds = (cf["fmi2GetReal"], cf["fmi2SetReal"], cf["fmi2GetInteger"],
                               cf["fmi2DoStep"])
