@@ -26,6 +26,15 @@ def test_loop_state_and_dominant_mode():
     assert loop_state([0.5, 0.01], [1e-3, 1e-4], bits) == "oscillating"
     assert loop_state([2e-3, 1e-4], [1e-3, 1e-4], bits) == "chattering"
     assert dominant_mode([0.1, 0.3, 0.2]) == 2
+    assert dominant_mode([0.1, 0.3, 0.2], "oscillating") == 2
+
+
+@pytest.mark.parametrize("state", ["latched", "chattering"])
+def test_a_loop_that_does_not_oscillate_has_no_dominant_mode(state):
+    # a latched loop's amplitudes are 0 (argmax would say "mode 1"), a chattering
+    # loop's are ζ-level wiggles: neither is a mode winning (docs/design.md §4)
+    assert dominant_mode([0.0, 0.0], state) is None
+    assert dominant_mode([2e-3, 1e-4], state) is None
 
 
 def test_bad_tail_is_refused():

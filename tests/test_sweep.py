@@ -1,5 +1,6 @@
 """Mode-dominance sweeps (pdo_fmu.studies.sweep) and the sweep command."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -67,6 +68,13 @@ def test_the_loop_state_follows_the_energy_rule_for_the_other_sign():
     assert (res.growth[:2] < 0).all() and res.growth[2, 1] > 0 > res.growth[2, 0]
     assert res.state[0, 0] != 0 and res.state[0, 1] != 0
     assert STATES[res.state[0, 2]] == "oscillating" and res.dominant[0, 2] == 2
+    # the two quiet points have no dominant mode, and the summary counts states first
+    assert res.dominant[0, :2].tolist() == [0, 0]
+    summary = res.summary()
+    assert summary["states_first_start"]["oscillating"] == 1
+    assert sum(summary["states_first_start"].values()) == 3
+    assert summary["dominant_counts_oscillating_first_start"] == {"mode_1": 0, "mode_2": 1}
+    assert "dominant_counts_first_start" not in summary  # the old key counted quiet points
 
 
 def test_outputs(paper_sweep, tmp_path):
@@ -77,6 +85,14 @@ def test_outputs(paper_sweep, tmp_path):
     res.to_csv(rows)
     lines = rows.read_text().splitlines()
     assert len(lines) == 1 + 6 and lines[0].startswith("start,x0,f1,A1,A2,A2_over_A1")
+
+
+def test_csv_has_no_dominant_mode_where_the_loop_is_quiet(tmp_path):
+    res = sweep([0.024, 0.3], PDOParams(sigma=-1), [SMALL], 60_000)
+    rows = list(csv.DictReader(res.to_csv(tmp_path / "q.csv").read_text().splitlines()))
+    assert [r["loop_state"] for r in rows][1] == "oscillating"
+    assert rows[0]["loop_state"] != "oscillating" and rows[0]["dominant_mode"] == "-"
+    assert rows[1]["dominant_mode"] == "2"
 
 
 def test_bad_arguments():

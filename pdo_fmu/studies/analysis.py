@@ -1,6 +1,6 @@
 """Reading trajectories: steady-state amplitudes, the dominant mode, the loop's state.
 
-Amplitude convention (DESIGN.md §4): half the peak-to-peak of xᵢ over the last
+Amplitude convention (docs/design.md §4): half the peak-to-peak of xᵢ over the last
 part of the run — not √(x² + v²), which would count a latched, constant state
 as an amplitude.
 """
@@ -45,8 +45,26 @@ def steady_amplitude(x: ArrayLike, tail: float = 0.25) -> NDArray[np.float64]:
     return 0.5 * np.ptp(x[-k:], axis=0)
 
 
-def dominant_mode(amplitudes: ArrayLike) -> int:
-    """1-based index of the mode with the largest amplitude (ties: the lower mode)."""
+def dominant_mode(amplitudes: ArrayLike, state: str | None = None) -> int | None:
+    """1-based index of the mode with the largest amplitude (ties: the lower mode).
+
+    Parameters
+    ----------
+    amplitudes : array_like, shape (M,)
+        Steady-state amplitudes (:func:`steady_amplitude`, docs/design.md §4).
+    state : str, optional
+        The loop state (:func:`loop_state`). A "dominant mode" only means
+        something for a sustained oscillation: for any other state than
+        ``"oscillating"`` the result is ``None`` (a latched loop has no
+        amplitude, a chattering one only ζ-level wiggles). Without ``state``
+        the largest amplitude is returned as is.
+
+    Returns
+    -------
+    int or None
+    """
+    if state is not None and state != "oscillating":
+        return None
     return int(np.argmax(np.asarray(amplitudes, dtype=float))) + 1
 
 

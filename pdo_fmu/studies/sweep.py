@@ -3,7 +3,7 @@
 For every f₁ of a grid and every initial condition ("start"), the closed-form
 map of eq. (13) runs long enough for several decay times 1/(1 − α) and the
 steady-state amplitude of each mode is read as half its peak-to-peak over the
-final window (DESIGN §4). The loop state tells a sustained oscillation from a
+final window (docs/design.md §4). The loop state tells a sustained oscillation from a
 latched (constant bits) or chattering (ζ-level) loop. The PDO can be bistable:
 which mode wins may depend on the start, so a sweep over several starts marks
 the f₁ where they disagree. The linear gain bands of the energy rule
@@ -20,16 +20,32 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from ..core.limits import default_x0
 from ..core.validation import check_int, check_real
 from ..physics.energy import growth_indicator
 from ..physics.params import PDOParams
 from ..physics.pdo_map import iterate_map_batch
 from .analysis import loop_state
 
-__all__ = ["SweepResult", "sweep", "STATES"]
+__all__ = ["SweepResult", "sweep", "STATES", "DEFAULT_STEPS", "DEFAULT_F1_MIN", "DEFAULT_F1_MAX",
+           "DEFAULT_POINTS", "default_starts"]
 
 #: loop states, coded 0, 1, 2 in the arrays
 STATES = ("oscillating", "latched", "chattering")
+#: samples per run: several decay times 1/(1−α) for f₁ ≳ 0.02 at γ = 0.005
+DEFAULT_STEPS = 200_000
+#: the f₁ grid of ``pdo-fmu sweep`` (inside the band 0 < f₁ < ½ of mode 1)
+DEFAULT_F1_MIN, DEFAULT_F1_MAX, DEFAULT_POINTS = 0.001, 0.499, 500
+
+
+def default_starts(n_modes: int) -> list[tuple[float, ...]]:
+    """The two default starts: at rest and the default start ``default_x0`` (1e−3, 0, …).
+
+    The PDO can be bistable (the paper's f₁ = 0.024 case): from rest the
+    quantiser's sgn(0) = +1 fires the first pulse, from (1e−3, 0, …) mode 1
+    has a head start.
+    """
+    return [(0.0,) * n_modes, tuple(default_x0(n_modes))]
 
 
 @dataclass(frozen=True)
@@ -44,7 +60,8 @@ class SweepResult:
     amplitude : ndarray, shape (S, P, M)
         Half peak-to-peak of xᵢ over the final window.
     dominant : ndarray of int, shape (S, P)
-        1-based dominant mode.
+        1-based dominant mode where the loop oscillates, 0 elsewhere (a latched
+        or chattering loop has no dominant mode, docs/design.md §4).
     state : ndarray of int, shape (S, P)
         Index into :data:`STATES`.
     growth : ndarray, shape (P, M)
@@ -71,7 +88,10 @@ class SweepResult:
             self.state == self.state[0], axis=0)
 
     def to_csv(self, path: str | Path) -> Path:
-        """One row per (start, f₁): amplitudes, ratio A₂/A₁, dominant mode, state, gains."""
+        """One row per (start, f₁): amplitudes, ratio A₂/A₁, dominant mode, state, gains.
+
+        The dominant mode is "-" where the loop does not oscillate.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         m = self.amplitude.shape[2]
@@ -86,7 +106,7 @@ class SweepResult:
                     ratio = a[1] / a[0] if m > 1 and a[0] > 0 else float("nan")
                     w.writerow([s + 1, ";".join(repr(v) for v in x0), repr(float(f)),
                                 *(repr(float(v)) for v in a), repr(float(ratio)),
-                                int(self.dominant[s, j]), STATES[self.state[s, j]],
+                                int(self.dominant[s, j]) or "-", STATES[self.state[s, j]],
                                 int(self.agree[j]), *(repr(float(g)) for g in self.growth[j])])
         return path
 
@@ -109,14 +129,20 @@ class SweepResult:
         return self.n_steps * -np.expm1(-0.5 * self.base.gamma * ts)
 
     def summary(self) -> dict[str, object]:
-        counts = {f"mode_{i + 1}": int(np.count_nonzero(self.dominant[0] == i + 1))
+        """Counts per loop state, then per dominant mode among the oscillating points.
+
+        Both for the first start; ``dominant_counts_oscillating_first_start``
+        sums to ``states_first_start["oscillating"]``.
+        """
+        oscillating = self.state[0] == STATES.index("oscillating")
+        counts = {f"mode_{i + 1}": int(np.count_nonzero(oscillating & (self.dominant[0] == i + 1)))
                   for i in range(self.amplitude.shape[2])}
         return {
             "points": len(self.f1), "starts": [list(s) for s in self.starts],
             "n_steps": self.n_steps, "window": self.window,
-            "dominant_counts_first_start": counts,
             "states_first_start": {name: int(np.count_nonzero(self.state[0] == k))
                                    for k, name in enumerate(STATES)},
+            "dominant_counts_oscillating_first_start": counts,
             "disagreeing_points": int(np.count_nonzero(~self.agree)),
             "disagreeing_f1": self.f1[~self.agree].tolist()[:50],
             "min_decay_times": float(self.decay_times.min()),
@@ -128,7 +154,7 @@ def sweep(
     f1: Sequence[float] | NDArray[np.float64],
     base: PDOParams,
     starts: Sequence[Sequence[float]],
-    n_steps: int = 200_000,
+    n_steps: int = DEFAULT_STEPS,
     *,
     window: int | None = None,
     progress: Callable[[int], None] | None = None,
@@ -144,8 +170,8 @@ def sweep(
     starts : sequence of sequence of float
         Initial modal positions, one per start (M values each; velocities 0).
     n_steps : int
-        Samples per run (default 200,000: several decay times 1/(1−α) for
-        f₁ ≳ 0.02 at γ = 0.005).
+        Samples per run (default :data:`DEFAULT_STEPS`: several decay times
+        1/(1−α) for f₁ ≳ 0.02 at γ = 0.005).
     window : int, optional
         Final window for the amplitudes (default: the last quarter).
     progress : callable, optional
@@ -163,10 +189,11 @@ def sweep(
     res = iterate_map_batch(params, n, window=win, bits_last=win, progress=progress)
     s, p, m = len(starts), f1s.size, base.n_modes
     amp = res.amplitude.reshape(s, p, m)
-    dominant = np.argmax(amp, axis=2) + 1
     codes = {name: k for k, name in enumerate(STATES)}
     state = np.array([codes[loop_state(res.amplitude[k], params[k].zeta, res.bits_tail[:, k])]
                       for k in range(len(params))]).reshape(s, p)
+    # a dominant mode only where the loop oscillates (0 = none, docs/design.md §4)
+    dominant = np.where(state == codes["oscillating"], np.argmax(amp, axis=2) + 1, 0)
     growth = np.array([growth_indicator(q) for q in params[:p]])
     return SweepResult(f1=f1s, starts=[tuple(float(v) for v in x0) for x0 in starts],
                        amplitude=amp, dominant=dominant, state=state, growth=growth,
