@@ -289,3 +289,39 @@ def cosim_with_controller_ts(beam_path, ctrl_path, ts):
     ctrl_params = {**master.controller_parameters(p), "Ts": ts}
     with mock.patch.object(master, "controller_parameters", lambda _p: ctrl_params):
         return master.cosimulate(p, 10, beam_path, ctrl_path)
+
+
+def crosscheck_and_replay(out, beam_path, ctrl_path, n, params_kwargs):
+    """write_crosscheck for the given loop, then each FMU run alone with fmpy from its
+    _in.csv, the step of its _ref.opt and the parameter values its ReadMe lists."""
+    import re
+    from pathlib import Path
+
+    from fmpy import simulate_fmu
+    from fmpy.util import read_csv
+
+    from pdo_fmu import PDOParams
+    from pdo_fmu.fmi.crosscheck import write_crosscheck
+
+    folders = write_crosscheck(out, beam_path, ctrl_path, n, PDOParams(**params_kwargs))
+    out_ = {}
+    for model, folder in folders.items():
+        folder = Path(folder)
+        readme = (folder / "ReadMe.txt").read_text()
+        listed = re.search(r"before initialisation: (.*); the others", readme)
+        starts = {}
+        for item in (listed.group(1).split(", ") if listed else []):
+            name, value = item.split(" = ")
+            starts[name] = int(value) if re.fullmatch(r"-?\d+", value) else float(value)
+        opt = dict(line.split(",") for line in (folder / f"{model}_ref.opt").read_text().split())
+        ref = read_csv(folder / f"{model}_ref.csv")
+        outputs = [n_ for n_ in ref.dtype.names if n_ != "time"]
+        res = simulate_fmu(str(folder / f"{model}.fmu"), start_time=float(opt["StartTime"]),
+                           stop_time=float(opt["StopTime"]),
+                           output_interval=float(opt["StepSize"]),
+                           input=read_csv(folder / f"{model}_in.csv"), output=outputs,
+                           start_values=starts)
+        out_[model] = {"readme": readme, "starts": starts, "ref_names": list(ref.dtype.names),
+                       "ref": {k: ref[k].tolist() for k in ref.dtype.names},
+                       "got": {k: res[k].tolist() for k in ["time", *outputs]}}
+    return out_

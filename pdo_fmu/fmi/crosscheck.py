@@ -3,15 +3,18 @@
 For each FMU, in ``<out>/fmus/2.0/cs/linux64/pdo-fmu/<version>/<Model>/``:
 the FMU itself, ``<Model>_in.csv`` (its inputs over time), ``<Model>_ref.csv``
 (≤ 10 key variables), ``<Model>_ref.opt`` (start, stop, step, tolerance) and
-a ``ReadMe.txt``. The inputs come from the closed loop run by our master (the
-paper's Fig. 4 case): the beam's impulse train, the controller's sensed signal.
-Each FMU run alone from its ``_in.csv`` with the step of ``_ref.opt`` reproduces
-its ``_ref.csv`` (the communication points are the sampling instants; an input
+a ``ReadMe.txt`` stating the parameters of the run. The inputs come from the
+closed loop run by our master (by default the paper's Fig. 4 case): the beam's
+impulse train, the controller's sensed signal. Each FMU run alone from its
+``_in.csv`` with the step of ``_ref.opt`` (and the parameter values the ReadMe
+lists, where they differ from the FMU's start values) reproduces its
+``_ref.csv`` (the communication points are the sampling instants; an input
 applies at the start of the step from its time).
 """
 
 from __future__ import annotations
 
+import math
 import shutil
 from pathlib import Path
 
@@ -19,12 +22,36 @@ import numpy as np
 
 from .. import __version__
 from ..physics.params import PDOParams
+from .interface import beam_parameters, controller_parameters
 from .master import CoSimResult, cosimulate
 
-__all__ = ["write_crosscheck", "BEAM_REF", "CONTROLLER_REF"]
+__all__ = ["write_crosscheck", "beam_ref", "is_fig4_case", "BEAM_REF", "CONTROLLER_REF",
+           "FIG4_CASE"]
 
-BEAM_REF = ("y", "u_tip", "x[1]", "x[2]", "v[1]", "v[2]", "energy")
+#: The paper's Fig. 4 case: γ = 0.005 and f₁ = 0.19 (the caption) for the two-mode
+#: cantilever sensed and actuated at the tip, loop sign σ = +1 and no extra delay
+#: (as :func:`pdo_fmu.studies.demo.paper_params`).
+FIG4_CASE: dict[str, float | int] = dict(n_modes=2, gamma=0.005, f1=0.19, xi_s=1.0,
+                                         xi_a=1.0, sigma=1, L=0)
+
 CONTROLLER_REF = ("impulse", "b")
+
+
+def beam_ref(n_modes: int) -> tuple[str, ...]:
+    """ModalBeam's reference variables: y, u_tip, x[i] and v[i] of the first min(M, 2)
+    modes (modal coordinates, eq. (3)), energy."""
+    modes = range(1, min(n_modes, 2) + 1)
+    return ("y", "u_tip", *(f"x[{i}]" for i in modes), *(f"v[{i}]" for i in modes), "energy")
+
+
+#: The reference variables of the default (M = 2) run.
+BEAM_REF = beam_ref(2)
+
+
+def is_fig4_case(p: PDOParams) -> bool:
+    """Whether ``p`` is the paper's Fig. 4 case (:data:`FIG4_CASE`; f₁ to 1e-12)."""
+    return all(math.isclose(getattr(p, name), value, rel_tol=1e-12, abs_tol=0.0)
+               for name, value in FIG4_CASE.items())
 
 
 def _write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
@@ -36,15 +63,44 @@ def _write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def _readme(model: str, p: PDOParams, n: int, inputs: str, outputs: tuple[str, ...]) -> str:
+def _fmu_info(fmu: str | Path) -> tuple[str, dict[str, float]]:
+    """How the FMU was generated, and its parameters' start values (modelDescription.xml)."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu))
+    tool = md.generationTool or "an unnamed tool"
+    if tool.lower().startswith("pythonfmu"):
+        tool += " (needs Python 3 with numpy on the host)"
+    return tool, {v.name: float(v.start) for v in md.modelVariables
+                  if v.causality == "parameter" and v.start is not None}
+
+
+def _case_text(p: PDOParams) -> str:
+    values = (f"M = {p.n_modes}, gamma = {p.gamma!r}, f1 = {p.f1!r} (Ts = {p.Ts!r}), "
+              f"xi_s = {p.xi_s!r}, xi_a = {p.xi_a!r}, sigma = {p.sigma:+d}, L = {p.L}, "
+              f"F0 = {p.F0!r}, x0 = {list(p.x0)}, xdot0 = {list(p.xdot0)}, b_pre = {p.b_pre}")
+    if is_fig4_case(p):
+        return f"the paper's Fig. 4 case ({values})"
+    return f"the parameters {values}"
+
+
+def _parameter_text(values: dict[str, float | int], starts: dict[str, float]) -> str:
+    changed = {k: v for k, v in values.items() if starts.get(k) != float(v)}
+    if not changed:
+        return "The FMU's parameters keep their start values in this run."
+    return ("Set these parameters (they differ from the FMU's start values) before "
+            "initialisation: " + ", ".join(f"{k} = {v!r}" for k, v in changed.items())
+            + "; the others keep their start values.")
+
+
+def _readme(model: str, p: PDOParams, n: int, inputs: str, outputs: tuple[str, ...],
+            tool: str, parameters: str) -> str:
     return (
-        f"{model} (pdo-fmu {__version__}), FMI 2.0 co-simulation, linux64, built with "
-        "pythonfmu 0.7 (needs Python 3 with numpy on the host).\n\n"
-        f"Reference run: the closed loop of ModalBeam and PulseController for the paper's "
-        f"Fig. 4 case (gamma = {p.gamma}, f1 = {p.f1}, Ts = {p.Ts!r}, xi_s = xi_a = 1, "
-        f"sigma = {p.sigma:+d}, L = {p.L}, F0 = {p.F0}, x0 = {list(p.x0)}), {n} sampling "
-        f"periods, simulated with the pdo-fmu master on fmpy. The FMU's parameters keep "
-        f"their start values (this case).\n\n"
+        f"{model} (pdo-fmu {__version__}), FMI 2.0 co-simulation, linux64, generated by "
+        f"{tool}.\n\n"
+        f"Reference run: the closed loop of ModalBeam and PulseController for "
+        f"{_case_text(p)}, {n} sampling periods, simulated with the pdo-fmu master on "
+        f"fmpy. {parameters}\n\n"
         f"{model}_in.csv holds the input {inputs} at every sampling instant; run the FMU alone "
         f"with the step of {model}_ref.opt, applying each input at the start of the step "
         f"from its time. {model}_ref.csv holds {', '.join(outputs)} at the communication "
@@ -54,19 +110,36 @@ def _readme(model: str, p: PDOParams, n: int, inputs: str, outputs: tuple[str, .
 
 def write_crosscheck(out: str | Path, beam_fmu: str | Path, controller_fmu: str | Path,
                      n_samples: int = 2000, params: PDOParams | None = None) -> dict[str, Path]:
-    """Write the cross-check folders of both FMUs; return model name → folder."""
+    """Write the cross-check folders of both FMUs; return model name → folder.
+
+    Parameters
+    ----------
+    out : path
+        Root of the cross-check tree.
+    beam_fmu, controller_fmu : path
+        The FMUs (the beam built for ``params.n_modes`` modes).
+    n_samples : int
+        Sampling periods of the reference run.
+    params : PDOParams, optional
+        The loop (default :class:`PDOParams` (), the paper's Fig. 4 case); the
+        ReadMe states it, and the parameter values that differ from the FMU's
+        start values.
+    """
     p = params or PDOParams()
     cosim: CoSimResult = cosimulate(p, n_samples, beam_fmu, controller_fmu)
     root = Path(out) / "fmus" / "2.0" / "cs" / "linux64" / "pdo-fmu" / __version__
     folders = {}
     opt = (f"StartTime,0.0\nStopTime,{float(cosim.t[-1])!r}\nStepSize,{p.Ts!r}\n"
            "RelTol,1e-12\n")
-    cols = {"y": cosim.y, "u_tip": cosim.u_tip, "x[1]": cosim.x[:, 0], "x[2]": cosim.x[:, 1],
-            "v[1]": cosim.v[:, 0], "v[2]": cosim.v[:, 1], "energy": cosim.energy}
-    for model, fmu, inputs, outputs in (
-        ("ModalBeam", beam_fmu, {"impulse": cosim.impulse}, {k: cols[k] for k in BEAM_REF}),
+    cols = {"y": cosim.y, "u_tip": cosim.u_tip, "energy": cosim.energy}
+    for i in range(min(p.n_modes, 2)):
+        cols[f"x[{i + 1}]"] = cosim.x[:, i]
+        cols[f"v[{i + 1}]"] = cosim.v[:, i]
+    for model, fmu, inputs, outputs, values in (
+        ("ModalBeam", beam_fmu, {"impulse": cosim.impulse},
+         {k: cols[k] for k in beam_ref(p.n_modes)}, beam_parameters(p)),
         ("PulseController", controller_fmu, {"y": cosim.y},
-         {"impulse": cosim.impulse, "b": cosim.b}),
+         {"impulse": cosim.impulse, "b": cosim.b}, controller_parameters(p)),
     ):
         folder = root / model
         folder.mkdir(parents=True, exist_ok=True)
@@ -74,7 +147,9 @@ def write_crosscheck(out: str | Path, beam_fmu: str | Path, controller_fmu: str 
         _write_csv(folder / f"{model}_in.csv", {"time": cosim.t, **inputs})
         _write_csv(folder / f"{model}_ref.csv", {"time": cosim.t, **outputs})
         (folder / f"{model}_ref.opt").write_text(opt)
+        tool, starts = _fmu_info(fmu)
         (folder / "ReadMe.txt").write_text(
-            _readme(model, p, n_samples, ", ".join(inputs), tuple(outputs)))
+            _readme(model, p, n_samples, ", ".join(inputs), tuple(outputs), tool,
+                    _parameter_text(values, starts)))
         folders[model] = folder
     return folders
