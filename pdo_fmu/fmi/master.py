@@ -394,7 +394,8 @@ def cosimulate(
     rec_all = np.empty((n_rec, n_names))
     with LoadedFMU(beam_fmu, model="ModalBeam", argument="beam_fmu") as beam, \
             LoadedFMU(controller_fmu, model="PulseController", argument="controller_fmu") as ctrl:
-        n_fmu = beam.fmu.getInteger([beam.vr["n_modes"]])[0]
+        # from the modelDescription: FMI 2.0 allows no fmi2GetInteger before initialisation
+        n_fmu = sum(1 for v in beam.md.modelVariables if v.name.startswith("x0["))
         if n_fmu != m:
             raise ValueError(
                 f"n_modes = {m} is invalid for {beam.path.name}: allowed {n_fmu} (the beam FMU "
