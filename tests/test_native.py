@@ -15,6 +15,7 @@ import pytest
 from isolated import run_isolated
 
 HERE = Path(__file__).resolve().parent
+NATIVE = HERE.parent / "pdo_fmu" / "fmi" / "native"  # the vendored FMI 2.0 headers: include/
 
 CASES = [(dict(f1=0.19), 1), (dict(n_modes=3, f1=0.27, L=2, sigma=-1, xi_s=0.9, xi_a=0.75,
                                    b_pre=-1), 4), (dict(f1=0.024, x0=[0.0, 0.0]), 1)]
@@ -101,14 +102,12 @@ def sys_python() -> str:
 
 @pytest.mark.slow
 def test_a_c_host_without_python_matches_fmpy(native_fmus, tmp_path):
-    import fmpy
-
     from pdo_fmu import PDOParams
 
     built = native_fmus(2)
     host = tmp_path / "pdo_host"
     subprocess.run(["gcc", "-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L", "-Wall", "-Werror",
-                    f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-o", str(host),
+                    f"-I{NATIVE / 'include'}", "-o", str(host),
                     str(HERE / "c_host" / "pdo_host.c"), "-ldl"], check=True)
     # the host assumes the value references of the M = 2 layout: check them
     with zipfile.ZipFile(built.beam) as z:

@@ -1,22 +1,40 @@
 """Native FMUs (``pdo-fmu build --native``): the same two FMUs compiled from C.
 
-The physics constants come from the Python core and are written bit-exactly
-(``float.hex``) into a generated ``pdo_config.h`` beside the hand-written runtime
-``pdo_fmu/native/pdo_fmi2.c``; the interface (names, value references, flags,
-ModelStructure) is the modelDescription of the pythonfmu build, so both
-variants are interchangeable. Where ξs/ξa are parameters the runtime evaluates
-the stable closed form of the mode shapes (pdo_fmu.modes) from those Ωᵢ.
+Everything model-specific that the C runtime and the modelDescription need is
+generated here from the interface table (:func:`pdo_fmu.core.interface.expand`)
+and the limits (:mod:`pdo_fmu.core.limits`), the same sources the pythonfmu
+build registers its variables from, so both builds have the same interface
+(docs/design.md §2) without one being built to learn the other:
 
-Build: gcc with fmpy's FMI 2 headers, ``-std=c99 -O2 -fPIC -shared
--fvisibility=hidden -ffp-contract=off`` (no -ffast-math), ``-lm``; the libm
-symbols that glibc 2.29 re-versioned are bound to their old versions, so the
-binaries load on older Linux. The FMU carries ``sources/`` and
-``<SourceFiles>`` (one wrapper file per model), so ``fmpy compile`` can rebuild it.
+- ``config.h`` per model: value references (``#define VR_<NAME> n``, array rows
+  by their first element), the variable descriptors (type, causality, parameter
+  slot, input start) and the parameter descriptors (start, limit: bounds, open
+  ends, choices) the generic glue loops over, M and the roots Ωᵢ and the
+  profile points as bit-exact hex floats (``float.hex``), the GUID, the default
+  Ts, STEP_TOLERANCE and MAX_DELAY;
+- ``modelDescription.xml``: the variables with value references, causality,
+  variability, initial and start (Real starts with ``repr``; output starts are
+  the outputs of the default model of the Python core), the capability flags,
+  ModelStructure (outputs with ``depends_on``, n_modes as initial unknown),
+  LogCategories and SourceFiles.
+
+The C sources are in ``pdo_fmu/fmi/native/``: ``fmi2_glue.c`` (generic FMI 2.0
+glue: state machine, logging, parameters, FMU states), ``model.h`` (the model
+contract), ``modal_beam.c`` and ``pulse_controller.c`` (model code only),
+``quantise.h``, and the FMI 2.0 headers of Reference-FMUs v0.0.39 in
+``include/``. All of them, with ``config.h``, go into the FMU's ``sources/``,
+so ``fmpy compile`` can rebuild it.
+
+Build: ``gcc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -ffp-contract=off``
+(no -ffast-math), ``-lm``; with ``-DPDO_PIN_GLIBC`` the libm symbols that glibc
+2.29 re-versioned are bound to their old versions, so the binaries load on
+older Linux.
 """
 
 from __future__ import annotations
 
 import importlib.resources
+import re
 import shutil
 import subprocess
 import tempfile
@@ -26,96 +44,288 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from .. import __version__
+from ..core.interface import MODELS, ScalarVariable, expand
+from ..core.limits import (
+    DEFAULTS,
+    LIMITS,
+    MAX_DELAY,
+    PROFILE_POINTS,
+    STEP_TOLERANCE,
+    check,
+    default_Ts,
+)
 from ..core.modes import cantilever_roots
 from ..physics.params import PDOParams
-from .build import _NAMESPACE, _digest, _normalise_zip, build_fmus
+from .build import _NAMESPACE, _digest, _normalise_zip
 from .ssp import write_ssp
 
-__all__ = ["build_native_fmus", "CFLAGS"]
+__all__ = ["build_native_fmus", "CFLAGS", "config_header", "model_description_xml",
+           "default_outputs", "MODEL_SOURCES"]
 
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off"]
 
-_BEAM_VRS = {"VR_GAMMA": "gamma", "VR_XI_S": "xi_s", "VR_XI_A": "xi_a", "VR_X0": "x0[1]",
-             "VR_XDOT0": "xdot0[1]", "VR_N_MODES": "n_modes", "VR_IMPULSE": "impulse",
-             "VR_Y": "y", "VR_U_TIP": "u_tip", "VR_X": "x[1]", "VR_XDOT": "xdot[1]",
-             "VR_V": "v[1]", "VR_ENERGY": "energy", "VR_E_INJ": "energy_injected",
-             "VR_E_DIS": "energy_dissipated", "VR_U": "u[1]"}
-_CTRL_VRS = {"VR_TS": "Ts", "VR_L": "L", "VR_SIGMA": "sigma", "VR_F0": "F0",
-             "VR_B_PRE": "b_pre", "VR_CY": "y", "VR_CIMPULSE": "impulse", "VR_B": "b"}
+#: The C file of each model (compiled together with fmi2_glue.c).
+MODEL_SOURCES = {"ModalBeam": "modal_beam.c", "PulseController": "pulse_controller.c"}
+
+_GLUE = "fmi2_glue.c"
+_HEADERS = ("model.h", "quantise.h")
+_FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+_CAUSALITY = {"parameter": "CAUSALITY_PARAMETER", "calculatedParameter": "CAUSALITY_CALCULATED",
+              "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT"}
+
+_CAPABILITIES = {
+    "needsExecutionTool": "false",
+    "canHandleVariableCommunicationStepSize": "true",
+    "canInterpolateInputs": "false",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+}
+
+_LOG_CATEGORIES = (
+    ("logStatusWarning", "Log messages with fmi2Warning status."),
+    ("logStatusDiscard", "Log messages with fmi2Discard status."),
+    ("logStatusError", "Log messages with fmi2Error status."),
+    ("logStatusFatal", "Log messages with fmi2Fatal status."),
+    ("logAll", "Log all messages."),
+)
 
 
-def _runtime() -> str:
-    return (importlib.resources.files("pdo_fmu.fmi") / "native" / "pdo_fmi2.c").read_text()
+def _native() -> importlib.resources.abc.Traversable:
+    return importlib.resources.files("pdo_fmu.fmi") / "native"
 
 
-def _headers() -> Path:
-    import fmpy
+def _runtime_sources(model: str) -> dict[str, str]:
+    """File name → text of the hand-written C sources an FMU of ``model`` carries."""
+    native = _native()
+    files = {name: (native / name).read_text() for name in (_GLUE, MODEL_SOURCES[model], *_HEADERS)}
+    for name in _FMI_HEADERS:
+        files[name] = (native / "include" / name).read_text()
+    files["LICENSE-fmi2-headers.txt"] = (native / "include" / "LICENSE.txt").read_text()
+    return files
 
-    return Path(fmpy.__file__).parent / "c-code"
+
+def _c_name(name: str) -> str:
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise ValueError(f"variable name = {name!r} is invalid: allowed a C identifier")
+    return name.upper()
 
 
-def _value_references(md: ET.Element, wanted: dict[str, str], n_modes: int) -> dict[str, int]:
-    vr = {sv.get("name"): int(sv.get("valueReference")) for sv in md.find("ModelVariables")}
-    out = {key: vr[name] for key, name in wanted.items()}
-    # arrays must be contiguous in the value references (the runtime indexes them)
-    for name, size in (("x0", n_modes), ("xdot0", n_modes), ("x", n_modes), ("xdot", n_modes),
-                       ("v", n_modes), ("u", 11)):
-        if f"{name}[1]" in vr:
-            refs = [vr[f"{name}[{k + 1}]"] for k in range(size)]
-            if refs != list(range(refs[0], refs[0] + size)):
-                raise RuntimeError(f"value references of {name}[] are not contiguous: {refs}")
+def _hex(value: float) -> str:
+    return float(value).hex()
+
+
+def _c_string(text: str) -> str:
+    if not re.fullmatch(r"[A-Za-z0-9_\[\]. :-]*", text):
+        raise ValueError(f"text = {text!r} is invalid: allowed plain ASCII for a C string")
+    return f'"{text}"'
+
+
+def _parameter_desc(var: ScalarVariable) -> str:
+    limit = LIMITS[var.row.limit] if var.row.limit else None
+    kind = "TYPE_REAL" if var.row.type == "Real" else "TYPE_INTEGER"
+    lo = hi = 0.0
+    has_lo = has_hi = lo_open = hi_open = 0
+    choices: tuple[int, ...] = ()
+    if limit is not None:
+        if limit.choices is not None:
+            choices = limit.choices
+        if limit.lo is not None:
+            has_lo, lo, lo_open = 1, float(limit.lo), int(limit.lo_open)
+        if limit.hi is not None:
+            has_hi, hi, hi_open = 1, float(limit.hi), int(limit.hi_open)
+    if len(choices) > 4:
+        raise ValueError(f"choices of {var.name} = {choices!r} are invalid: allowed at most 4")
+    padded = ", ".join(str(c) for c in (choices + (0,) * (4 - len(choices))))
+    return (f"    {{{_c_string(var.name)}, {var.value_reference}u, {kind}, {_hex(var.start)}, "
+            f"{has_lo}, {has_hi}, {lo_open}, {hi_open}, {_hex(lo)}, {_hex(hi)}, "
+            f"{len(choices)}, {{{padded}}}}},")
+
+
+def config_header(model: str, n_modes: int, guid: str | None = None) -> str:
+    """The generated ``config.h`` of ``model`` (for M = ``n_modes``).
+
+    Without ``guid`` the GUID line is a placeholder: the GUID is a hash of this
+    text and the runtime sources (:func:`_one`).
+    """
+    table = expand(model, n_modes)
+    rows = {var.row.name: var.row for var in table}
+    params = [var for var in table if var.row.causality == "parameter"]
+    slot = {var.value_reference: k for k, var in enumerate(params)}
+    out = [f"/* config.h of {model}: generated by pdo_fmu.fmi.native_build (pdo-fmu "
+           f"{__version__}) from the interface table pdo_fmu.core.interface and "
+           "pdo_fmu.core.limits; do not edit (docs/design.md §2) */",
+           "#ifndef PDO_CONFIG_H", "#define PDO_CONFIG_H", "",
+           f"#define MODEL_NAME {_c_string(model)}",
+           f'#define MODEL_GUID "{guid or "(guid)"}"', "",
+           "/* constants of pdo_fmu.core.limits (bit-exact hex floats) */",
+           f"#define MAX_DELAY {MAX_DELAY}",
+           f"#define STEP_TOLERANCE {_hex(STEP_TOLERANCE)} /* {STEP_TOLERANCE!r} */",
+           f"#define TS_DEFAULT {_hex(default_Ts())} /* {default_Ts()!r}, f1 = "
+           f"{DEFAULTS['f1']!r} */"]
+    if any(row.shape == "modes" for row in rows.values()):
+        omega = ", ".join(_hex(w) for w in cantilever_roots(n_modes))
+        out += [f"#define N_MODES {n_modes}",
+                f"static const double OMEGA[N_MODES] = {{{omega}}}; /* roots Omega_i, eq. (5) */"]
+    if any(row.shape == "profile" for row in rows.values()):
+        points = ", ".join(_hex(x) for x in PROFILE_POINTS)
+        out += [f"#define N_PROFILE {len(PROFILE_POINTS)}",
+                f"static const double PROFILE_XI[N_PROFILE] = {{{points}}}; /* xi of u[k] */"]
+    out += ["", "/* value references: the position in pdo_fmu.core.interface.expand; an "
+            "array row by its first element (element k at VR_<ROW> + k - 1) */"]
+    for var in table:
+        if var.index in (None, 0):
+            what = var.name if var.index is None else f"{var.name} ... (row {var.base})"
+            out.append(f"#define VR_{_c_name(var.base)} {var.value_reference}u /* {what} */")
+    out += ["", "/* parameter slots: index into PARAMETERS and par[] */"]
+    for k, var in enumerate(params):
+        if var.index in (None, 0):
+            out.append(f"#define P_{_c_name(var.base)} {k}")
+    out += [f"#define N_PARAMETERS {len(params)}", "",
+            "/* every parameter element with its start and limit (pdo_fmu.core.limits.LIMITS):"
+            "\n * name, vr, type, start, has_lo, has_hi, lo_open, hi_open, lo, hi, n_choices, "
+            "choices */",
+            "static const ParameterDesc PARAMETERS[N_PARAMETERS] = {"]
+    out += [_parameter_desc(var) for var in params]
+    out += ["};", "", f"#define N_VARIABLES {len(table)}",
+            "/* every variable by value reference: name, type, causality, parameter slot, "
+            "input start */",
+            "static const VariableDesc VARIABLES[N_VARIABLES] = {"]
+    for var in table:
+        kind = "TYPE_REAL" if var.row.type == "Real" else "TYPE_INTEGER"
+        start = var.start if var.row.causality == "input" else 0.0
+        out.append(f"    {{{_c_string(var.name)}, {kind}, {_CAUSALITY[var.row.causality]}, "
+                   f"{slot.get(var.value_reference, -1)}, {_hex(start)}}},")
+    out += ["};", "", "#endif"]
+    return "\n".join(out) + "\n"
+
+
+def default_outputs(model: str, n_modes: int) -> dict[str, float | int]:
+    """Output values of the default model of the Python core, by FMI name (the output starts).
+
+    The models are built from the table's parameter starts and stepped
+    nowhere: the values at the start time (docs/design.md §4).
+    """
+    from ..core.beam import BeamModel
+    from ..core.controller import PulseControllerModel
+
+    table = expand(model, n_modes)
+    values: dict[str, list | float | int] = {}
+    for var in table:
+        if var.row.causality == "parameter":
+            if var.index is None:
+                values[var.base] = var.start  # type: ignore[assignment]
+            else:
+                values.setdefault(var.base, []).append(var.start)  # type: ignore[union-attr]
+    if model == "ModalBeam":
+        core = BeamModel(n_modes, values["gamma"], values["xi_s"], values["xi_a"],
+                         values["x0"], values["xdot0"])
+        special = {"v": lambda i: core.v(i),
+                   "u": lambda k: core.deflection_at(core.psi_profile[k])}
+    else:
+        core = PulseControllerModel(values["Ts"], values["L"], values["sigma"], values["F0"],
+                                    values["b_pre"])
+        for var in table:
+            if var.row.causality == "input":
+                setattr(core, var.base, var.start)
+        special = {}
+    out: dict[str, float | int] = {}
+    for var in table:
+        if var.row.causality != "output":
+            continue
+        if var.base in special:
+            value = special[var.base](var.index)
+        else:
+            value = getattr(core, var.base)
+            if var.index is not None:
+                value = value[var.index]
+        out[var.name] = float(value) if var.row.type == "Real" else int(value)
     return out
 
 
-def _config(model: str, guid: str, vrs: dict[str, int], n_modes: int) -> str:
-    lines = [f"/* generated by pdo_fmu.native_build (pdo-fmu {__version__}) for {model} */",
-             "#ifndef PDO_CONFIG_H", "#define PDO_CONFIG_H", f'#define PDO_GUID "{guid}"']
-    if model == "ModalBeam":
-        omega = ", ".join(float(w).hex() for w in cantilever_roots(n_modes))
-        lines += [f"#define PDO_M {n_modes}",
-                  f"static const double PDO_OMEGA[PDO_M] = {{{omega}}}; /* roots, eq. (5) */"]
-    else:
-        lines.append(f"#define PDO_TS_DEFAULT {PDOParams().Ts.hex()} /* f1 = 0.19 */")
-    lines += [f"#define {k} {v}u" for k, v in vrs.items()]
-    lines.append("#endif")
-    return "\n".join(lines) + "\n"
+def _start_text(var: ScalarVariable, outputs: dict[str, float | int]) -> str | None:
+    if var.row.causality == "calculatedParameter":
+        return None
+    value = outputs[var.name] if var.row.causality == "output" else var.start
+    if value is None:
+        return None
+    return repr(float(value)) if var.row.type == "Real" else str(int(value))
 
 
-def _one(model: str, pyfmu: Path, n_modes: int, out: Path) -> Path:
-    runtime = _runtime()
-    with zipfile.ZipFile(pyfmu) as z:
-        md = ET.fromstring(z.read("modelDescription.xml"))
-    wanted = _BEAM_VRS if model == "ModalBeam" else _CTRL_VRS
-    vrs = _value_references(md, wanted, n_modes)
-    guid = str(uuid.uuid5(_NAMESPACE, f"native:{model}:{n_modes}:" + _digest(runtime)))
-    config = _config(model, guid, vrs, n_modes)
-    define = "PDO_BEAM" if model == "ModalBeam" else "PDO_CONTROLLER"
-    wrapper = (f"/* {model}: the pdo-fmu native runtime compiled for this model */\n"
-               f"#define {define}\n#include \"pdo_fmi2.c\"\n")
-    md.set("guid", guid)
-    md.set("generationTool", f"pdo-fmu {__version__} (native C runtime)")
-    cosim = md.find("CoSimulation")
-    cosim.set("needsExecutionTool", "false")
-    for old in cosim.findall("SourceFiles"):
-        cosim.remove(old)
-    ET.SubElement(ET.SubElement(cosim, "SourceFiles"), "File", name=f"{model}.c")
+def model_description_xml(model: str, n_modes: int, guid: str) -> bytes:
+    """The native FMU's modelDescription.xml, generated from the interface table."""
+    table = expand(model, n_modes)
+    outputs = default_outputs(model, n_modes)
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": model, "guid": guid,
+        "generationTool": f"pdo-fmu {__version__} (native C runtime)",
+        "variableNamingConvention": "structured", "description": MODELS[model],
+        "author": "pdo-fmu"})
+    cosim = ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": model, **_CAPABILITIES,
+        "canNotUseMemoryManagementFunctions": "true"})
+    files = ET.SubElement(cosim, "SourceFiles")
+    for name in (_GLUE, MODEL_SOURCES[model]):
+        ET.SubElement(files, "File", name=name)
+    cats = ET.SubElement(root, "LogCategories")
+    for name, text in _LOG_CATEGORIES:
+        ET.SubElement(cats, "Category", name=name, description=text)
+    variables = ET.SubElement(root, "ModelVariables")
+    for var in table:
+        attrib = {"name": var.name, "valueReference": str(var.value_reference),
+                  "description": var.description, "causality": var.row.causality,
+                  "variability": var.row.variability}
+        if var.row.initial is not None:
+            attrib["initial"] = var.row.initial
+        sv = ET.SubElement(variables, "ScalarVariable", attrib)
+        start = _start_text(var, outputs)
+        ET.SubElement(sv, var.row.type, {} if start is None else {"start": start})
+    index = {var.name: var.value_reference + 1 for var in table}
+    structure = ET.SubElement(root, "ModelStructure")
+    out_el = ET.SubElement(structure, "Outputs")
+    for var in table:
+        if var.row.causality == "output":
+            deps = list(var.row.depends_on)
+            attrib = {"index": str(index[var.name]),
+                      "dependencies": " ".join(str(index[d]) for d in deps)}
+            if deps:
+                attrib["dependenciesKind"] = " ".join("dependent" for _ in deps)
+            ET.SubElement(out_el, "Unknown", attrib)
+    calculated = [var for var in table if var.row.causality == "calculatedParameter"]
+    if calculated:
+        initial = ET.SubElement(structure, "InitialUnknowns")
+        for var in calculated:
+            ET.SubElement(initial, "Unknown", {"index": str(index[var.name]), "dependencies": ""})
+    ET.indent(root, space="\t")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root) + b"\n"
+
+
+def _guid(model: str, n_modes: int) -> str:
+    sources = _runtime_sources(model)
+    body = config_header(model, n_modes)
+    return str(uuid.uuid5(_NAMESPACE, f"native:{model}:" + _digest(
+        body, *(f"{name}\0{text}" for name, text in sorted(sources.items())))))
+
+
+def _one(model: str, n_modes: int, out: Path) -> Path:
+    guid = _guid(model, n_modes)
+    sources = _runtime_sources(model)
+    sources["config.h"] = config_header(model, n_modes, guid)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_native_") as tmp:
         src = Path(tmp) / "sources"
         src.mkdir()
-        (src / "pdo_fmi2.c").write_text(runtime)
-        (src / "pdo_config.h").write_text(config)
-        (src / f"{model}.c").write_text(wrapper)
+        for name, text in sources.items():
+            (src / name).write_text(text)
         lib = Path(tmp) / f"{model}.so"
-        cmd = ["gcc", *CFLAGS, "-Wall", "-Wextra", "-DPDO_PIN_GLIBC", f"-I{_headers()}",
-               f"-I{src}", "-o", str(lib),
-               str(src / f"{model}.c"), "-lm"]
+        cmd = ["gcc", *CFLAGS, "-Wall", "-Wextra", "-DPDO_PIN_GLIBC", f"-I{src}", "-o", str(lib),
+               str(src / _GLUE), str(src / MODEL_SOURCES[model]), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            raise RuntimeError(f"gcc failed for {model}:\n{proc.stderr}")
+        if proc.returncode != 0 or proc.stderr.strip():
+            raise RuntimeError(f"gcc failed (or warned) for {model}:\n{proc.stderr}")
         dest = out / f"{model}.fmu"
         with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml",
-                       b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(md))
+            z.writestr("modelDescription.xml", model_description_xml(model, n_modes, guid))
             z.write(lib, f"binaries/linux64/{model}.so")
             for f in sorted(src.iterdir()):
                 z.write(f, f"sources/{f.name}")
@@ -124,16 +334,28 @@ def _one(model: str, pyfmu: Path, n_modes: int, out: Path) -> Path:
 
 
 def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2):
-    """Build native ``ModalBeam.fmu``, ``PulseController.fmu`` and ``PDO.ssp`` into ``out``."""
+    """Build native ``ModalBeam.fmu``, ``PulseController.fmu`` and ``PDO.ssp`` into ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder (created if missing).
+    n_modes : int
+        Number of beam modes M fixed in the ModalBeam FMU (1 … 100).
+
+    Raises
+    ------
+    RuntimeError
+        Without gcc on PATH, or when gcc fails or warns.
+    """
     from .build import BuiltFMUs
 
+    m = int(check("n_modes", n_modes))
     if shutil.which("gcc") is None:
         raise RuntimeError("gcc = None: allowed a C compiler on PATH (gcc) for --native")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="pdo_fmu_iface_") as tmp:
-        py = build_fmus(tmp, n_modes)  # the interface: the pythonfmu modelDescription
-        beam = _one("ModalBeam", py.beam, py.n_modes, out)
-        ctrl = _one("PulseController", py.controller, py.n_modes, out)
-    ssp = write_ssp(out / "PDO.ssp", beam, ctrl, PDOParams(n_modes=n_modes))
-    return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=py.n_modes)
+    beam = _one("ModalBeam", m, out)
+    ctrl = _one("PulseController", m, out)
+    ssp = write_ssp(out / "PDO.ssp", beam, ctrl, PDOParams(n_modes=m))
+    return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=m)

@@ -1,0 +1,168 @@
+/*
+ * ModalBeam: the clamped-free cantilever as M modal oscillators (eq. (6)) with
+ * a delta-kick input, model code only (the FMI glue is fmi2_glue.c, the
+ * contract model.h). M, the roots Omega_i (bit-exact hex floats), the profile
+ * points and the value references come from the generated config.h.
+ *
+ * Per doStep of size h (docs/design.md §3): the impulse J kicks every modal
+ * velocity by psi_i(xi_a) J (energy gain exact), then the exact damped free
+ * motion over h follows, as a 2x2 propagator per mode with the dissipated
+ * energy as a quadratic form of the state at the start of the step
+ * (pdo_fmu.core.oscillator.dissipation_form); both are cached for the last h.
+ * Units: dimensionless time and deflection of eq. (3), docs/design.md §1.
+ * The arithmetic is that of pdo_fmu.core.beam term by term, so results agree
+ * with the pythonfmu build to rounding (tests/test_native.py).
+ */
+#include <math.h>
+
+#include "model.h"
+
+#if defined(PDO_PIN_GLIBC) && defined(__x86_64__) && defined(__GLIBC__)
+/* keep the glibc requirement low: these got new symbol versions in glibc 2.29
+ * (pdo-fmu's own build links -lm and defines PDO_PIN_GLIBC; a rebuild from
+ * sources/ with another tool, e.g. fmpy compile, simply takes the default versions) */
+__asm__(".symver exp,exp@GLIBC_2.2.5");
+__asm__(".symver log,log@GLIBC_2.2.5");
+__asm__(".symver pow,pow@GLIBC_2.2.5");
+#endif
+
+struct ModelData {
+    double gamma;
+    double impulse;                                   /* input J */
+    double x[N_MODES], xdot[N_MODES];                 /* modal state */
+    double e_inj, e_dis;
+    double omega0[N_MODES], wd[N_MODES];              /* Omega_i^2, damped angular frequency */
+    double psi_s[N_MODES], psi_a[N_MODES], psi_tip[N_MODES];
+    double psi_u[N_PROFILE][N_MODES];
+    double h_cached;                                  /* h of phi and q, -1 = none */
+    double phi[N_MODES][4], q[N_MODES][3];
+};
+
+const size_t MODEL_DATA_SIZE = sizeof(ModelData);
+
+/* psi_i(xi), the stable closed form of pdo_fmu.core.modes (eq. (4)-(5)) */
+static void mode_shapes(double xi, double *psi) {
+    for (int i = 0; i < N_MODES; i++) {
+        double w = OMEGA[i], e1 = exp(-w);
+        double d = 1.0 - e1 * e1 + 2.0 * e1 * sin(w);
+        double nu = (1.0 + e1 * e1 + 2.0 * e1 * cos(w)) / d;
+        double kappa = sin(w) - cos(w) - e1;
+        double t = w * xi;
+        psi[i] = exp(-t) - cos(t) + nu * sin(t)
+                 + kappa * (exp(w * (xi - 1.0)) - exp(-w * (xi + 1.0))) / d;
+    }
+}
+
+/* the 2x2 propagator phi and the dissipation form q over h, for every mode */
+static void coefficients(ModelData *m, double h) {
+    double a = 0.5 * m->gamma, decay = exp(-a * h);
+    for (int i = 0; i < N_MODES; i++) {
+        double w0 = m->omega0[i], wd = m->wd[i];
+        double cs = decay * cos(wd * h), sn = decay * sin(wd * h) / wd;
+        m->phi[i][0] = cs + a * sn;
+        m->phi[i][1] = sn;
+        m->phi[i][2] = -(w0 * w0) * sn;
+        m->phi[i][3] = cs - a * sn;
+        /* dissipation form (pdo_fmu.core.oscillator.dissipation_form) */
+        double i0 = a > 0.0 ? -expm1(-2.0 * a * h) / (2.0 * a) : h;
+        double em = expm1(-2.0 * a * h);
+        /* growth = em*e^{2i wd h} + 2i sin(wd h) e^{i wd h}; ic_is = growth/(-2a + 2i wd) */
+        double gr = em * cos(2.0 * wd * h) - 2.0 * sin(wd * h) * sin(wd * h);
+        double gi = em * sin(2.0 * wd * h) + 2.0 * sin(wd * h) * cos(wd * h);
+        double cr = -2.0 * a, ci = 2.0 * wd, den = cr * cr + ci * ci;
+        double i_c = (gr * cr + gi * ci) / den, i_s = (gi * cr - gr * ci) / den;
+        double bx = -w0 * w0 / wd, bv = -a / wd;
+        m->q[i][0] = m->gamma * 0.5 * bx * bx * (i0 - i_c);
+        m->q[i][1] = m->gamma * (bx * bv * (i0 - i_c) + bx * i_s);
+        m->q[i][2] = m->gamma * (0.5 * (1.0 + bv * bv) * i0 + 0.5 * (1.0 - bv * bv) * i_c + bv * i_s);
+    }
+    m->h_cached = h;
+}
+
+static double dot(const double *p, const double *x) {
+    double u = 0.0;
+    for (int i = 0; i < N_MODES; i++) u += p[i] * x[i];
+    return u;
+}
+
+void model_build(ModelData *m, const double *par) {
+    m->gamma = par[P_GAMMA];
+    double a = 0.5 * m->gamma;
+    for (int i = 0; i < N_MODES; i++) {
+        m->omega0[i] = OMEGA[i] * OMEGA[i];
+        m->wd[i] = sqrt((m->omega0[i] - a) * (m->omega0[i] + a));
+        m->x[i] = par[P_X0 + i];
+        m->xdot[i] = par[P_XDOT0 + i];
+    }
+    mode_shapes(par[P_XI_S], m->psi_s);
+    mode_shapes(par[P_XI_A], m->psi_a);
+    mode_shapes(1.0, m->psi_tip);
+    for (int k = 0; k < N_PROFILE; k++) mode_shapes(PROFILE_XI[k], m->psi_u[k]);
+    m->e_inj = m->e_dis = 0.0;
+    m->h_cached = -1.0;
+}
+
+int model_get_real(const ModelData *m, fmi2ValueReference vr, double *v) {
+    if (vr == VR_IMPULSE) *v = m->impulse;
+    else if (vr == VR_Y) *v = dot(m->psi_s, m->x);
+    else if (vr == VR_U_TIP) *v = dot(m->psi_tip, m->x);
+    else if (vr >= VR_X && vr < VR_X + N_MODES) *v = m->x[vr - VR_X];
+    else if (vr >= VR_XDOT && vr < VR_XDOT + N_MODES) *v = m->xdot[vr - VR_XDOT];
+    else if (vr >= VR_V && vr < VR_V + N_MODES) {
+        /* map velocity of eq. (13) */
+        unsigned i = vr - VR_V;
+        *v = -(0.5 * m->gamma * m->x[i] + m->xdot[i]) / m->wd[i];
+    } else if (vr == VR_ENERGY) {
+        double e = 0.0;
+        for (int i = 0; i < N_MODES; i++) {
+            double wx = m->omega0[i] * m->x[i];
+            e += 0.5 * (m->xdot[i] * m->xdot[i] + wx * wx);
+        }
+        *v = e;
+    } else if (vr == VR_ENERGY_INJECTED) *v = m->e_inj;
+    else if (vr == VR_ENERGY_DISSIPATED) *v = m->e_dis;
+    else if (vr >= VR_U && vr < VR_U + N_PROFILE) *v = dot(m->psi_u[vr - VR_U], m->x);
+    else return -1;
+    return 0;
+}
+
+int model_get_integer(const ModelData *m, fmi2ValueReference vr, int *v) {
+    (void)m;
+    if (vr != VR_N_MODES) return -1;
+    *v = N_MODES;
+    return 0;
+}
+
+int model_set_real(ModelData *m, fmi2ValueReference vr, double v) {
+    if (vr != VR_IMPULSE) return -1;
+    m->impulse = v;
+    return 0;
+}
+
+int model_set_integer(ModelData *m, fmi2ValueReference vr, int v) {
+    (void)m; (void)vr; (void)v;
+    return -1;
+}
+
+int model_do_step(ModelData *m, double h, char *why, size_t n) {
+    (void)why; (void)n;
+    if (m->impulse != 0.0) { /* the kick: xdot_i += psi_i(xi_a) J */
+        double gain = 0.0;
+        for (int i = 0; i < N_MODES; i++) {
+            double dv = m->psi_a[i] * m->impulse;
+            gain += dv * m->xdot[i] + 0.5 * dv * dv;
+            m->xdot[i] += dv;
+        }
+        m->e_inj += gain;
+    }
+    if (h != m->h_cached) coefficients(m, h);
+    double lost = 0.0;
+    for (int i = 0; i < N_MODES; i++) {
+        double xi = m->x[i], vi = m->xdot[i];
+        lost += (m->q[i][0] * xi + m->q[i][1] * vi) * xi + m->q[i][2] * vi * vi;
+        m->x[i] = m->phi[i][0] * xi + m->phi[i][1] * vi;
+        m->xdot[i] = m->phi[i][2] * xi + m->phi[i][3] * vi;
+    }
+    m->e_dis += lost;
+    return 0;
+}

@@ -1,0 +1,81 @@
+/*
+ * pdo-fmu native runtime: the model contract (docs/design.md §2).
+ *
+ * The generic FMI 2.0 glue (fmi2_glue.c) owns everything the standard defines:
+ * the instance, the call-order state machine, logging, the parameters (their
+ * values, the checks at fmi2ExitInitializationMode, the refusals of fixed ones
+ * after it and of a wrong-type set), the FMU states and their serialisation,
+ * time and the status queries. A model (modal_beam.c, pulse_controller.c)
+ * provides only its physics through the functions below; its generated
+ * config.h (pdo_fmu.fmi.native_build, from the interface table
+ * pdo_fmu.core.interface and pdo_fmu.core.limits) provides the value
+ * references, the variable and parameter descriptors and the constants.
+ *
+ * Rules for a model:
+ *  - ModelData is plain data (no pointers): the glue copies it byte-wise for
+ *    fmi2GetFMUstate and (de)serialisation.
+ *  - Parameters reach the model only through model_build(par), which the glue
+ *    calls with the start values (instantiate, reset) and with the checked
+ *    values (fmi2ExitInitializationMode); par[P_<NAME>] in config.h order,
+ *    Integer parameters as exact doubles. model_build leaves the inputs alone.
+ *  - model_get_* / model_set_* see only non-parameter variables (calculated
+ *    parameters, inputs, outputs) and return 0, or -1 for a value reference
+ *    they do not know; the glue has already checked type and causality, and
+ *    that a Real input is finite.
+ *  - model_do_step advances by h > 0 (finite, checked by the glue); it returns
+ *    0, or 1 with a message in why (the step is refused: fmi2Discard).
+ */
+#ifndef PDO_MODEL_H
+#define PDO_MODEL_H
+
+#include <stddef.h>
+
+#include "fmi2Functions.h"
+
+/* ---- descriptor types filled in by the generated config.h ---- */
+enum { TYPE_REAL = 0, TYPE_INTEGER = 1 };
+enum { CAUSALITY_PARAMETER = 0, CAUSALITY_CALCULATED = 1, CAUSALITY_INPUT = 2, CAUSALITY_OUTPUT = 3 };
+
+/* one FMI variable, indexed by value reference */
+typedef struct {
+    const char *name;   /* FMI name, e.g. "x0[2]" */
+    int type;           /* TYPE_REAL, TYPE_INTEGER */
+    int causality;      /* CAUSALITY_* */
+    int parameter;      /* index into PARAMETERS (and par[]) for parameters, else -1 */
+    double start;       /* start value of inputs (set at instantiate and reset) */
+} VariableDesc;
+
+/* one parameter element, with its limit from pdo_fmu.core.limits.LIMITS */
+typedef struct {
+    const char *name;   /* FMI name, e.g. "x0[2]" (the name in messages) */
+    fmi2ValueReference vr;
+    int type;           /* TYPE_REAL, TYPE_INTEGER */
+    double start;
+    int has_lo, has_hi, lo_open, hi_open;
+    double lo, hi;
+    int n_choices;      /* > 0: allowed values are choices[0 .. n_choices-1] */
+    int choices[4];
+} ParameterDesc;
+
+#include "config.h"
+
+typedef struct ModelData ModelData;
+
+/* sizeof(ModelData): the glue allocates and copies the model's data */
+extern const size_t MODEL_DATA_SIZE;
+
+/* derived quantities and the initial state from the parameter values par[] */
+void model_build(ModelData *m, const double *par);
+
+int model_get_real(const ModelData *m, fmi2ValueReference vr, double *value);
+int model_get_integer(const ModelData *m, fmi2ValueReference vr, int *value);
+int model_set_real(ModelData *m, fmi2ValueReference vr, double value);
+int model_set_integer(ModelData *m, fmi2ValueReference vr, int value);
+
+int model_do_step(ModelData *m, double h, char *why, size_t n);
+
+/* shared with the glue: a double as Python's repr writes it (0.0, 1e-05, nan) */
+const char *pdo_repr(char *buf, size_t n, double v);
+#define PDO_REPR(v) pdo_repr((char[40]){0}, 40, (v))
+
+#endif

@@ -1,0 +1,85 @@
+/*
+ * PulseController: the PDO's 1-bit quantiser and delay line, model code only
+ * (the FMI glue is fmi2_glue.c, the contract model.h; value references,
+ * MAX_DELAY and STEP_TOLERANCE come from the generated config.h).
+ *
+ * At sampling instant n (every Ts, counted from the step sizes with relative
+ * tolerance STEP_TOLERANCE) the bit b_n = sgn(y) is sampled into a ring of
+ * L+1 bits and the impulse output is J_n = -sigma F0 b_(n-L-1) (eq. (8);
+ * J_0 = 0, bits before the start = b_pre), 0 between instants; the bit output
+ * b = sgn(y) answers the current input at once (direct feedthrough).
+ * docs/design.md §1 (sgn(0) = +1) and §3 (communication steps Ts/k).
+ */
+#include <math.h>
+#include <stdio.h>
+
+#include "model.h"
+#include "quantise.h"
+
+struct ModelData {
+    double Ts, F0;
+    int L, sigma;
+    double y;                   /* input */
+    int delay[MAX_DELAY + 1];   /* ring of L+1 bits: oldest at head */
+    int head;
+    long n;                     /* sampling instants passed */
+    double phase;               /* time since the last sampling instant */
+};
+
+const size_t MODEL_DATA_SIZE = sizeof(ModelData);
+
+void model_build(ModelData *m, const double *par) {
+    m->Ts = par[P_TS];
+    m->F0 = par[P_F0];
+    m->L = (int)par[P_L];
+    m->sigma = (int)par[P_SIGMA];
+    int b_pre = (int)par[P_B_PRE];
+    for (int k = 0; k <= m->L && k <= MAX_DELAY; k++) m->delay[k] = b_pre;
+    m->head = 0; m->n = 0; m->phase = 0.0;
+}
+
+static double impulse_now(const ModelData *m) {
+    if (m->phase != 0.0 || m->n == 0) return 0.0;
+    return -m->sigma * m->F0 * m->delay[m->head];
+}
+
+int model_get_real(const ModelData *m, fmi2ValueReference vr, double *v) {
+    if (vr == VR_Y) *v = m->y;
+    else if (vr == VR_IMPULSE) *v = impulse_now(m);
+    else return -1;
+    return 0;
+}
+
+int model_get_integer(const ModelData *m, fmi2ValueReference vr, int *v) {
+    if (vr != VR_B) return -1;
+    *v = quantise(m->y);
+    return 0;
+}
+
+int model_set_real(ModelData *m, fmi2ValueReference vr, double v) {
+    if (vr != VR_Y) return -1;
+    m->y = v;
+    return 0;
+}
+
+int model_set_integer(ModelData *m, fmi2ValueReference vr, int v) {
+    (void)m; (void)vr; (void)v;
+    return -1;
+}
+
+int model_do_step(ModelData *m, double h, char *why, size_t n) {
+    if (m->phase + h > m->Ts * (1.0 + STEP_TOLERANCE)) {
+        snprintf(why, n, "step size h = %s from t = %s after sampling instant %ld jumps across "
+                 "the next sampling instant: allowed h <= %s (communication steps Ts/k, Ts = %s)",
+                 PDO_REPR(h), PDO_REPR(m->phase), m->n, PDO_REPR(m->Ts - m->phase), PDO_REPR(m->Ts));
+        return 1;
+    }
+    if (m->phase == 0.0) { /* sample b_n, drop b_(n-L-1) */
+        m->delay[m->head] = quantise(m->y);
+        m->head = (m->head + 1) % (m->L + 1);
+    }
+    double phase = m->phase + h;
+    if (fabs(phase - m->Ts) <= STEP_TOLERANCE * m->Ts) { m->n += 1; m->phase = 0.0; }
+    else m->phase = phase;
+    return 0;
+}
