@@ -63,6 +63,8 @@ def test_bad_input_gives_an_error_status_and_a_clear_message(fmu_dirs, backend, 
     target, action, call, status, text = CASES[name]
     if backend == "native" and status == 4:
         status = 3  # the C runtime can answer fmi2Error where pythonfmu 0.7 gives fmi2Fatal
+    if backend == "native" and name == "step_before_init":
+        status = 3  # its FMI 2.0 state machine refuses a call out of order with fmi2Error
     built = fmu_dirs(2)
     report = run_isolated("fmu_cases:bad_input", (target, action), str(built.beam),
                           str(built.controller))
