@@ -1,7 +1,10 @@
 """µs per closed-loop co-simulation step: our FMUs vs a do-nothing pair (run by run_bench.py).
 
-Runs in its own process and ends with os._exit (pythonfmu 0.7 exit-time abort);
-prints one JSON line.
+Both pairs run through the same master (pdo_fmu.fmi.master.cosimulate, which
+records every output), interleaved — ours, trivial, ours, … — so that both see
+the same load on a shared machine; each figure is the best of ``repeat`` runs
+and includes loading and instantiating the FMUs. Runs in its own process and
+ends with os._exit (pythonfmu 0.7 exit-time abort); prints one JSON line.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ def main() -> None:
     from pdo_fmu.fmi.master import cosimulate
 
     steps = int(sys.argv[1])
+    repeat = int(sys.argv[2]) if len(sys.argv) > 2 else 5
     p = PDOParams(f1=0.19)
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -32,17 +36,19 @@ def main() -> None:
         for name in ("trivial_beam", "trivial_controller"):
             trivial[name] = FmuBuilder.build_FMU(HERE / "trivial" / f"{name}.py",
                                                  dest=Path(tmp) / "trivial")
-        for label, beam, ctrl in (("ours", built.beam, built.controller),
-                                  ("trivial", trivial["trivial_beam"],
-                                   trivial["trivial_controller"])):
-            best = float("inf")
-            for _ in range(3):
+        pairs = {"ours": (built.beam, built.controller),
+                 "trivial": (trivial["trivial_beam"], trivial["trivial_controller"])}
+        best = dict.fromkeys(pairs, float("inf"))
+        for _ in range(repeat):
+            for label, (beam, ctrl) in pairs.items():
                 t0 = time.perf_counter()
                 cosimulate(p, steps, beam, ctrl)
-                best = min(best, time.perf_counter() - t0)
-            out[f"{label}_us_per_step"] = best / steps * 1e6
+                best[label] = min(best[label], time.perf_counter() - t0)
+        for label, seconds in best.items():
+            out[f"{label}_us_per_step"] = seconds / steps * 1e6
     out["ratio"] = out["ours_us_per_step"] / out["trivial_us_per_step"]
     out["steps"] = steps
+    out["repeat"] = repeat
     print(json.dumps(out))
     sys.stdout.flush()
     os._exit(0)

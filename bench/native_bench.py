@@ -1,5 +1,8 @@
 """µs per closed-loop step, native vs pythonfmu FMUs: fmpy (our master and a lean loop),
-libcosim, and the C host of tests/c_host (run by run_bench.py; ends with os._exit)."""
+libcosim, and the C host of tests/c_host (run by run_bench.py; ends with os._exit).
+
+The fmpy figures are the best of ``repeat`` runs, the two backends interleaved;
+the master's include loading and instantiating the FMUs."""
 
 from __future__ import annotations
 
@@ -36,17 +39,23 @@ def main() -> None:
     from pdo_fmu.fmi.native_build import build_native_fmus
 
     n = int(sys.argv[1])
+    repeat = int(sys.argv[2]) if len(sys.argv) > 2 else 3
     p = PDOParams()
     out: dict[str, object] = {"steps": n}
     with tempfile.TemporaryDirectory() as tmp:
         builds = {"pythonfmu": build_fmus(Path(tmp) / "py", 2),
                   "native": build_native_fmus(Path(tmp) / "nat", 2)}
+        best: dict[str, float] = {}
+        for _ in range(repeat):
+            for name, b in builds.items():
+                t0 = time.perf_counter()
+                cosimulate(p, n, b.beam, b.controller)
+                master = (time.perf_counter() - t0) / n * 1e6
+                lean = lean_loop(str(b.beam), str(b.controller), n, p.Ts)["us_per_step"]
+                for key, us in ((f"{name}_master_us", master), (f"{name}_lean_fmpy_us", lean)):
+                    best[key] = min(us, best.get(key, float("inf")))
+        out.update(best)
         for name, b in builds.items():
-            t0 = time.perf_counter()
-            cosimulate(p, n, b.beam, b.controller)
-            out[f"{name}_master_us"] = (time.perf_counter() - t0) / n * 1e6
-            out[f"{name}_lean_fmpy_us"] = lean_loop(str(b.beam), str(b.controller), n,
-                                                    p.Ts)["us_per_step"]
             out[f"{name}_libcosim_us"] = libcosim_us(b.ssp, p.Ts, n)
         host = Path(tmp) / "pdo_host"
         subprocess.run(["gcc", "-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L",
@@ -62,7 +71,9 @@ def main() -> None:
                            capture_output=True, text=True, env={}, check=True)
         out["native_c_host_us"] = float(dict(line.split() for line in
                                              r.stdout.splitlines())["us_per_step"])
-    out["targets"] = {"native_lean_fmpy_us": 10.0, "native_c_host_us": 0.1}
+    out["repeat"] = repeat
+    out["targets"] = {"native_master_us": 10.0, "native_lean_fmpy_us": 10.0,
+                      "native_c_host_us": 0.1}
     print(json.dumps(out))
     sys.stdout.flush()
     os._exit(0)

@@ -1,8 +1,17 @@
-"""Benchmarks of the closed-form map (``make bench``): figures into bench/results.json.
+"""Benchmarks (``make bench``): figures into bench/results.json and bench/results.md.
+
+The closed-form map (single trajectory, batch, f₁ sweep) and the closed-loop
+co-simulation through fmpy (pythonfmu and native FMUs, the master and a lean
+loop, libcosim, the C host). Every ratio is to a reference measured in the same
+run: our pythonfmu pair to a do-nothing pythonfmu pair with the same variables
+(bench/trivial/), the native pair to the pythonfmu pair.
 
 Measured, never asserted: the test suite only checks that this script runs
-(``--quick``). Targets of issue #2 on the 2-core machine: batch ≥ 5e7
-mode-steps/s, the 500-point × 200,000-step f₁ sweep ≤ 10 s.
+(``--quick``); ``targets`` in the results says which targets this run met.
+Targets on the 2-core machine: batch ≥ 5e7 mode-steps/s, the 500-point ×
+200,000-step f₁ sweep ≤ 10 s, pythonfmu pair ≤ 1.5 × the do-nothing pair,
+native pair ≤ 10 µs/step in fmpy (our master and the lean loop), ≤ 0.1 µs/step
+in the C host.
 """
 
 from __future__ import annotations
@@ -28,6 +37,87 @@ def best_of(fn, repeat: int) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def targets(r: dict) -> list[dict[str, object]]:
+    """The targets with this run's figures; ``met`` says whether each holds."""
+    c, n, b, w = r["cosim"], r["native"], r["batch"], r["f1_sweep"]
+    rows = [
+        (f"batch map, {b['sets']} sets x {b['steps']} steps, M = 2, one process",
+         b["mode_steps_per_s"], ">=", 5e7, "mode-steps/s"),
+        (f"f1 sweep, {w['points']} points x {w['steps']} steps, one process",
+         w["seconds"], "<=", 10.0, "s"),
+        ("pythonfmu pair / do-nothing pythonfmu pair, our fmpy master",
+         c["ratio"], "<=", 1.5, "x"),
+        ("native pair, our fmpy master", n["native_master_us"], "<=", 10.0, "us/step"),
+        ("native pair, lean fmpy loop", n["native_lean_fmpy_us"], "<=", 10.0, "us/step"),
+        ("native pair, C host", n["native_c_host_us"], "<=", 0.1, "us/step"),
+    ]
+    return [{"what": what, "measured": value, "relation": rel, "target": target,
+             "unit": unit, "met": bool(value >= target if rel == ">=" else value <= target)}
+            for what, value, rel, target, unit in rows]
+
+
+def markdown(r: dict) -> str:
+    """bench/results.md: the figures of one run as tables."""
+    m, c, n = r["machine"], r["cosim"], r["native"]
+    s, b, w = r["single_trajectory"], r["batch"], r["f1_sweep"]
+    lines = [
+        "# Benchmark results (`make bench`)",
+        "",
+        f"Measured {r['date']} on {m['cpus']} CPUs ({m['processor']}), Python {m['python']}, "
+        f"numpy {m['numpy']}; written by bench/run_bench.py with bench/results.json.",
+    ]
+    if r["quick"]:
+        lines += ["", "**Quick run (tiny sizes): the figures only show that the script runs.**"]
+    lines += [
+        "",
+        "## Targets",
+        "",
+        "| benchmark | measured | target | met |",
+        "| --- | --- | --- | --- |",
+    ]
+    for t in r["targets"]:
+        lines.append(f"| {t['what']} | {t['measured']:.3g} {t['unit']} | {t['relation']} "
+                     f"{t['target']:g} {t['unit']} | {'yes' if t['met'] else '**no**'} |")
+    lines += [
+        "",
+        "## Closed-form map",
+        "",
+        "| benchmark | result |",
+        "| --- | --- |",
+        f"| single trajectory, M = 2, {s['steps']} steps | {s['steps_per_s']:.3g} steps/s |",
+        f"| batch, {b['sets']} sets x {b['steps']} steps, M = 2 | "
+        f"{b['mode_steps_per_s']:.3g} mode-steps/s (2 workers: "
+        f"{b['mode_steps_per_s_2_workers']:.3g}) |",
+        f"| f1 sweep, {w['points']} points x {w['steps']} steps | {w['seconds']:.2f} s "
+        f"(2 workers: {w['seconds_2_workers']:.2f} s) |",
+        "",
+        f"## Closed-loop co-simulation, M = 2, {c['steps']} steps (us/step)",
+        "",
+        "Ratios are to references measured in the same run; fmpy figures are the best of "
+        "interleaved runs and include loading the FMUs.",
+        "",
+        "| loop | pythonfmu FMUs | native FMUs | native / pythonfmu |",
+        "| --- | --- | --- | --- |",
+        f"| our fmpy master (records every output) | {n['pythonfmu_master_us']:.1f} | "
+        f"{n['native_master_us']:.1f} | {n['ratio_master_native_to_pythonfmu']:.2f} |",
+        f"| lean fmpy loop (exchange only) | {n['pythonfmu_lean_fmpy_us']:.1f} | "
+        f"{n['native_lean_fmpy_us']:.1f} | {n['ratio_lean_native_to_pythonfmu']:.2f} |",
+        f"| libcosim (PDO.ssp) | {n['pythonfmu_libcosim_us']:.1f} | "
+        f"{n['native_libcosim_us']:.1f} | "
+        f"{n['native_libcosim_us'] / n['pythonfmu_libcosim_us']:.2f} |",
+        f"| C host (tests/c_host) | — | {n['native_c_host_us']:.3f} | — |",
+        "",
+        "| our fmpy master | us/step |",
+        "| --- | --- |",
+        f"| our pythonfmu pair | {c['ours_us_per_step']:.1f} |",
+        f"| do-nothing pythonfmu pair, same variables (bench/trivial/) | "
+        f"{c['trivial_us_per_step']:.1f} |",
+        f"| ratio ours / do-nothing | {c['ratio']:.2f} (target <= 1.5) |",
+        "",
+    ]
+    return "\n".join(lines)
 
 
 def main() -> None:
@@ -82,15 +172,23 @@ def main() -> None:
     # closed-loop co-simulation through fmpy (its own process: pythonfmu exit-time abort)
     cosim_steps = 500 if q else 20_000
     proc = subprocess.run([sys.executable, str(Path(__file__).with_name("cosim_bench.py")),
-                           str(cosim_steps)], capture_output=True, text=True, check=True)
+                           str(cosim_steps), str(repeat)], capture_output=True, text=True,
+                          check=True)
     results["cosim"] = json.loads(proc.stdout.strip().splitlines()[-1])
     results["cosim"]["target_ratio"] = 1.5
     proc = subprocess.run([sys.executable, str(Path(__file__).with_name("native_bench.py")),
-                           str(cosim_steps)], capture_output=True, text=True, check=True)
-    results["native"] = json.loads(proc.stdout.strip().splitlines()[-1])
+                           str(cosim_steps), str(1 if q else 3)], capture_output=True,
+                          text=True, check=True)
+    nat = results["native"] = json.loads(proc.stdout.strip().splitlines()[-1])
+    nat["ratio_master_native_to_pythonfmu"] = nat["native_master_us"] / nat["pythonfmu_master_us"]
+    nat["ratio_lean_native_to_pythonfmu"] = (nat["native_lean_fmpy_us"]
+                                             / nat["pythonfmu_lean_fmpy_us"])
+    results["targets"] = targets(results)
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
+    md = args.out.with_suffix(".md")
+    md.write_text(markdown(results))
     s, b, w = results["single_trajectory"], results["batch"], results["f1_sweep"]
     print(f"single trajectory (M=2): {s['steps_per_s']:.3g} steps/s")
     print(f"batch ({batch_sets} sets, M=2): {b['mode_steps_per_s']:.3g} mode-steps/s in one "
@@ -107,7 +205,10 @@ def main() -> None:
           f"{nb['pythonfmu_lean_fmpy_us']:.1f} (target 10); libcosim "
           f"{nb['native_libcosim_us']:.1f} vs {nb['pythonfmu_libcosim_us']:.1f}; C host "
           f"{nb['native_c_host_us']:.3f} (target 0.1)")
-    print(f"written to {args.out}")
+    for t in results["targets"]:
+        print(f"  target {t['what']}: {t['measured']:.3g} {t['unit']} "
+              f"({t['relation']} {t['target']:g}): {'met' if t['met'] else 'NOT met'}")
+    print(f"written to {args.out} and {md}")
 
 
 if __name__ == "__main__":

@@ -16,5 +16,21 @@ def test_bench_quick_writes_results(tmp_path):
     res = json.loads(out.read_text())
     assert res["quick"] is True
     assert res["batch"]["mode_steps_per_s"] > 0 and res["f1_sweep"]["seconds"] > 0
-    assert res["cosim"]["ours_us_per_step"] > 0 and res["cosim"]["trivial_us_per_step"] > 0
-    assert res["native"]["native_c_host_us"] > 0 and res["native"]["native_libcosim_us"] > 0
+    c, n = res["cosim"], res["native"]
+    assert c["ours_us_per_step"] > 0 and c["trivial_us_per_step"] > 0
+    assert c["ratio"] == c["ours_us_per_step"] / c["trivial_us_per_step"]  # same run
+    assert n["native_c_host_us"] > 0 and n["native_libcosim_us"] > 0
+    assert n["ratio_master_native_to_pythonfmu"] == (n["native_master_us"]
+                                                     / n["pythonfmu_master_us"])
+    targets = {t["what"]: t for t in res["targets"]}
+    assert len(targets) == 6
+    ratio = targets["pythonfmu pair / do-nothing pythonfmu pair, our fmpy master"]
+    assert ratio["measured"] == c["ratio"] and ratio["target"] == 1.5
+    assert ratio["met"] == (c["ratio"] <= 1.5)
+    native = targets["native pair, our fmpy master"]
+    assert native["measured"] == n["native_master_us"] and native["target"] == 10.0
+    md = (tmp_path / "results.md").read_text()  # the human-readable copy
+    assert md.startswith("# Benchmark results") and "Quick run" in md
+    assert f"| ratio ours / do-nothing | {c['ratio']:.2f}" in md
+    for t in res["targets"]:
+        assert f"| {t['what']} | {t['measured']:.3g} {t['unit']} |" in md
