@@ -2,33 +2,94 @@
 
 Sub-commands: ``map`` (the closed-form map of eq. (13)), ``build`` (the two
 FMUs and PDO.ssp), ``simulate`` (FMU co-simulation), ``verify`` (co-simulation
-against the map; exit 1 on disagreement) and ``demo`` (the paper's two cases).
-``--json`` prints a machine-readable summary as the last line of output.
-Invalid parameters exit with status 2 and a message naming the parameter, its
-value and the allowed range.
+against the map; exit 1 on disagreement), ``sweep`` (mode dominance over f₁),
+``spectrum`` (the bitstream), ``crosscheck`` and ``demo`` (the paper's two
+cases). ``--json`` prints a machine-readable summary as the last line of output.
+``pdo-fmu`` alone prints the list of commands (exit 2), ``--version`` the
+version; a mistyped command or option gets the closest one suggested.
+
+Defaults: every loop default shown in ``--help`` comes from
+:data:`pdo_fmu.core.limits.DEFAULTS` (and ``default_x0``); counts (``--steps``,
+``--points``, ``--tail`` …) accept integer-valued floats such as ``1e5``.
+
+Exit status and messages:
+
+* 0 — done; 1 — verification disagreement, an FMU error or an internal error;
+  2 — bad input (a message naming the parameter, its value and the allowed
+  range), including an output path that cannot be written (checked before the
+  work starts; missing parent folders of ``--csv``/``--plot``/``--gif`` are not
+  created, ``--out`` folders are).
+* ``FMU error``: fmpy's ``FMICallException`` or an error raised while fmpy
+  loads an FMU; printed with the FMU's own log lines.
+* ``internal error``: any other exception — a bug in pdo-fmu. One line with
+  the exception, and a hint to report it; the traceback is printed only when
+  the environment variable ``PDO_FMU_DEBUG`` is set (to anything but ``0``).
 
 Commands that load FMUs end their process with ``os._exit`` after flushing
 their output: a process that loaded a pythonfmu 0.7 FMU can abort at exit
-(DESIGN.md §2), which must not change the exit status.
+(docs/design.md §2), which must not change the exit status.
 """
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
+import math
 import os
+import re
 import sys
 import tempfile
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from . import __version__
+from .core.limits import DEFAULTS, default_x0
 from .core.validation import check_int, check_real
 from .physics.params import PDOParams
 from .studies.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
+from .studies.sweep import DEFAULT_F1_MAX, DEFAULT_F1_MIN, DEFAULT_POINTS, default_starts
+from .studies.sweep import DEFAULT_STEPS as SWEEP_STEPS
 
 __all__ = ["main", "build_parser"]
+
+
+#: samples of map/simulate/verify, spectrum and crosscheck when --steps is not given
+MAP_STEPS, SPECTRUM_STEPS, CROSSCHECK_STEPS = 10_000, 100_000, 2000
+#: environment variable that makes internal errors print their traceback
+DEBUG_ENV = "PDO_FMU_DEBUG"
+
+
+def _count(text: str) -> int:
+    """A count given as an integer or an integer-valued float ('1e5' -> 100000)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value != int(value):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is invalid: allowed a whole number (e.g. 100000 or 1e5)")
+    return int(value)
+
+
+def _csv_numbers(values: Sequence[float]) -> str:
+    return ",".join(f"{v:g}" for v in values)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a "did you mean" for mistyped choices (commands, --source …)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if m:
+            choices = [c.strip().strip("'\"") for c in m.group(2).split(",")]
+            close = difflib.get_close_matches(m.group(1), choices, n=1, cutoff=0.5)
+            if close:
+                message += f"; did you mean '{close[0]}'?"
+        super().error(message)
 
 
 def _floats(text: str) -> list[float]:
@@ -40,22 +101,45 @@ def _floats(text: str) -> list[float]:
         ) from None
 
 
-def _add_loop_options(p: argparse.ArgumentParser) -> None:
+def _add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = False) -> None:
+    """The loop options; every default from ``DEFAULTS`` (core/limits.py, docs/design.md §1)."""
     g = p.add_argument_group("loop parameters (dimensionless, eq. (3))")
     rate = g.add_mutually_exclusive_group()
-    rate.add_argument("--f1", type=float, help="sample ratio of mode 1 (default 0.19)")
-    rate.add_argument("--Ts", type=float, help="sampling period in τ (instead of --f1)")
-    g.add_argument("--gamma", type=float, help="damping γ (default 0.005)")
-    g.add_argument("--modes", type=int, default=2, help="number of modes M (default 2)")
-    g.add_argument("--L", type=int, default=0, help="extra loop delay L (default 0)")
-    g.add_argument("--sigma", type=int, default=1, help="loop sign σ = ±1 (default +1)")
-    g.add_argument("--F0", type=float, help="pulse strength F0 (default 1e-3)")
-    g.add_argument("--xi-s", type=float, default=1.0, help="sensing point ξs (default 1)")
-    g.add_argument("--xi-a", type=float, default=1.0, help="actuation point ξa (default 1)")
-    g.add_argument("--x0", type=_floats, help="modal initial positions, comma-separated")
-    g.add_argument("--xdot0", type=_floats, help="modal initial velocities, comma-separated")
-    g.add_argument("--b-pre", type=int, default=0, help="bits before the start: -1, 0, 1")
-    g.add_argument("--steps", type=int, default=10_000, help="number of samples (default 1e4)")
+    if sweep:
+        no = " (refused by sweep: it varies f1 over --f1-min ... --f1-max)"
+        rate.add_argument("--f1", type=float, help="sample ratio of mode 1" + no)
+        rate.add_argument("--Ts", type=float, help="sampling period in τ" + no)
+    else:
+        rate.add_argument("--f1", type=float,
+                          help=f"sample ratio of mode 1 (default {DEFAULTS['f1']})")
+        rate.add_argument("--Ts", type=float, help="sampling period in τ (instead of --f1)")
+    g.add_argument("--gamma", type=float, help=f"damping γ (default {DEFAULTS['gamma']})")
+    g.add_argument("--modes", type=_count, default=DEFAULTS["n_modes"],
+                   help="number of modes M (default %(default)s)")
+    g.add_argument("--L", type=_count, default=DEFAULTS["L"],
+                   help="extra loop delay L (default %(default)s)")
+    g.add_argument("--sigma", type=int, default=DEFAULTS["sigma"],
+                   help=f"loop sign σ = ±1 (default {DEFAULTS['sigma']:+d})")
+    g.add_argument("--F0", type=float, help=f"pulse strength F0 (default {DEFAULTS['F0']})")
+    g.add_argument("--xi-s", type=float, default=DEFAULTS["xi_s"],
+                   help="sensing point ξs (default %(default)s)")
+    g.add_argument("--xi-a", type=float, default=DEFAULTS["xi_a"],
+                   help="actuation point ξa (default %(default)s)")
+    if sweep:
+        g.add_argument("--x0", type=_floats,
+                       help="initial modal positions of one more start (like --start)")
+        g.add_argument("--xdot0", type=_floats,
+                       help="refused by sweep: every start begins with zero velocities")
+    else:
+        g.add_argument("--x0", type=_floats,
+                       help="modal initial positions, comma-separated (default "
+                       f"{_csv_numbers(default_x0(3))},...: mode 1 slightly deflected)")
+        g.add_argument("--xdot0", type=_floats,
+                       help="modal initial velocities, comma-separated (default: at rest)")
+    g.add_argument("--b-pre", type=int, default=DEFAULTS["b_pre"],
+                   help="bits before the start: -1, 0, 1 (default %(default)s)")
+    g.add_argument("--steps", type=_count, default=steps,
+                   help="number of samples (default %(default)s)")
     si = p.add_argument_group(
         "physical beam in SI units (instead of --gamma, --f1/--Ts, --F0; eq. (3))")
     si.add_argument("--length", type=float, help="beam length l (m)")
@@ -102,8 +186,8 @@ def _params(args: argparse.Namespace) -> PDOParams:
     if beam is not None:
         return beam.pdo_params(args.fs, impulse=args.impulse, force=args.force,
                                pulse_duration=args.pulse_duration, **loop)
-    return PDOParams(gamma=0.005 if args.gamma is None else args.gamma, f1=args.f1,
-                     Ts=args.Ts, F0=1e-3 if args.F0 is None else args.F0, **loop)
+    return PDOParams(gamma=DEFAULTS["gamma"] if args.gamma is None else args.gamma, f1=args.f1,
+                     Ts=args.Ts, F0=DEFAULTS["F0"] if args.F0 is None else args.F0, **loop)
 
 
 def _si_block(args: argparse.Namespace, p: PDOParams, amp: np.ndarray) -> dict[str, object]:
@@ -122,69 +206,89 @@ def _si_block(args: argparse.Namespace, p: PDOParams, amp: np.ndarray) -> dict[s
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pdo-fmu",
         description="MEMS cantilever in a Pulsed Digital Oscillator: closed-form map, "
         "FMUs and figures.",
+        epilog="pdo-fmu COMMAND --help shows the options of one command.",
     )
+    parser.add_argument("--version", action="version", version=f"pdo-fmu {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser.commands = sub.choices  # type: ignore[attr-defined]  # for "did you mean"
     m = sub.add_parser("map", help="iterate the closed-form map, eq. (13)")
-    _add_loop_options(m)
-    m.add_argument("--csv", type=Path, help="write the trajectory to this CSV file")
+    _add_loop_options(m, MAP_STEPS)
+    m.add_argument("--csv", type=Path,
+                   help="write the trajectory to this CSV file (folder must exist)")
     m.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     b = sub.add_parser("build", help="build ModalBeam.fmu, PulseController.fmu and PDO.ssp")
-    b.add_argument("--modes", type=int, default=2, help="number of beam modes M (default 2)")
-    b.add_argument("--out", type=Path, default=Path("build"), help="output folder (build)")
+    b.add_argument("--modes", type=_count, default=DEFAULTS["n_modes"],
+                   help="number of beam modes M (default %(default)s)")
+    b.add_argument("--out", type=Path, default=Path("build"),
+                   help="output folder (default %(default)s)")
     b.add_argument("--native", action="store_true",
                    help="self-contained FMUs compiled from C (no Python in the host)")
     b.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     for name, text in (("simulate", "co-simulate the FMUs with fmpy"),
                        ("verify", "co-simulation vs closed-form map (exit 1 on disagreement)")):
         c = sub.add_parser(name, help=text)
-        _add_loop_options(c)
-        c.add_argument("--substeps", type=int, default=1,
-                       help="communication steps per sampling period k (step Ts/k)")
+        _add_loop_options(c, MAP_STEPS)
+        c.add_argument("--substeps", type=_count, default=1,
+                       help="communication steps per sampling period k (step Ts/k; "
+                       "default %(default)s)")
         c.add_argument("--fmu-dir", type=Path,
                        help="use the FMUs in this folder (default: build them afresh)")
-        c.add_argument("--csv", type=Path, help="write the recorded trajectory to this CSV")
+        c.add_argument("--csv", type=Path,
+                       help="write the recorded trajectory to this CSV (folder must exist)")
         c.add_argument("--json", action="store_true", help="print a JSON summary as last line")
         if name == "simulate":
             c.add_argument("--plot", type=Path,
                            help="PNG of u_tip(tau) over the last --plot-samples, pulses marked")
-            c.add_argument("--plot-samples", type=int, default=12,
-                           help="sampling periods shown by --plot and --gif (default 12)")
-            c.add_argument("--gif", type=Path, help="animated GIF of the beam profile")
+            c.add_argument("--plot-samples", type=_count, default=12,
+                           help="sampling periods shown by --plot and --gif (default "
+                           "%(default)s)")
+            c.add_argument("--gif", type=Path,
+                           help="animated GIF of the beam profile, one frame per "
+                           "communication step of the last --plot-samples")
         if name == "verify":
             c.add_argument("--tol", type=float, default=1e-9,
-                           help="largest accepted relative state deviation (default 1e-9)")
+                           help="largest accepted relative state deviation (default "
+                           "%(default)s)")
     w = sub.add_parser("sweep", help="mode dominance over f1, from the batch map")
-    _add_loop_options(w)
-    w.set_defaults(steps=200_000)
-    w.add_argument("--f1-min", type=float, default=0.001, help="smallest f1 (default 0.001)")
-    w.add_argument("--f1-max", type=float, default=0.499, help="largest f1 (default 0.499)")
-    w.add_argument("--points", type=int, default=500, help="number of f1 values (default 500)")
+    _add_loop_options(w, SWEEP_STEPS, sweep=True)
+    w.add_argument("--f1-min", type=float, default=DEFAULT_F1_MIN,
+                   help="smallest f1 (default %(default)s)")
+    w.add_argument("--f1-max", type=float, default=DEFAULT_F1_MAX,
+                   help="largest f1 (default %(default)s)")
+    w.add_argument("--points", type=_count, default=DEFAULT_POINTS,
+                   help="number of f1 values (default %(default)s)")
     w.add_argument("--start", type=_floats, action="append", dest="starts",
-                   help="initial modal positions of one start (repeatable; default: rest and "
-                   "1e-3,0,...)")
-    w.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
+                   help="initial modal positions of one start, velocities 0 (repeatable; "
+                   "--x0 adds one more; default without either: rest and "
+                   f"{_csv_numbers(default_starts(3)[1])},...)")
+    w.add_argument("--out", type=Path, default=Path("out"),
+                   help="output folder (default %(default)s)")
     w.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     cc = sub.add_parser("crosscheck", help="FMI cross-check reference files for both FMUs")
-    cc.add_argument("--out", type=Path, default=Path("crosscheck"), help="output folder")
-    cc.add_argument("--steps", type=int, default=2000, help="sampling periods (default 2000)")
+    cc.add_argument("--out", type=Path, default=Path("crosscheck"),
+                    help="output folder (default %(default)s)")
+    cc.add_argument("--steps", type=_count, default=CROSSCHECK_STEPS,
+                    help="sampling periods (default %(default)s)")
     cc.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     sp = sub.add_parser("spectrum", help="bitstream spectrum and limit-cycle period")
-    _add_loop_options(sp)
-    sp.set_defaults(steps=100_000)
-    sp.add_argument("--tail", type=int, default=32_768,
-                    help="analyse the last TAIL bits (default 32768; the steady state)")
+    _add_loop_options(sp, SPECTRUM_STEPS)
+    sp.add_argument("--tail", type=_count, default=32_768,
+                    help="analyse the last TAIL bits (default %(default)s; the steady state)")
     sp.add_argument("--source", choices=("map", "fmu"), default="map",
                     help="bits from the closed-form map (default) or the FMU co-simulation")
-    sp.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
+    sp.add_argument("--out", type=Path, default=Path("out"),
+                    help="output folder (default %(default)s)")
     sp.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     d = sub.add_parser("demo", help="the paper's two cases (Figs. 4, 5), figures into --out")
-    d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out)")
+    d.add_argument("--out", type=Path, default=Path("out"),
+                   help="output folder (default %(default)s)")
     d.add_argument("--scale", type=float, default=1.0,
-                   help="factor on the samples per case (default 1: 40,000 and 120,000)")
+                   help="factor on the samples per case (default %(default)s = the counts of "
+                   "studies.demo.PAPER_CASES)")
     d.add_argument("--fmu-dir", type=Path, help="use the FMUs in this folder (default: build)")
     d.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     return parser
@@ -203,7 +307,6 @@ def _cmd_map(args: argparse.Namespace) -> dict[str, object]:
         cols = [traj.t, traj.y, traj.bits, traj.impulse, *traj.x.T, *traj.v.T]
         names = ["t", "y", "b", "impulse"] + [f"x{i + 1}" for i in range(p.n_modes)] + [
             f"v{i + 1}" for i in range(p.n_modes)]
-        args.csv.parent.mkdir(parents=True, exist_ok=True)
         np.savetxt(args.csv, np.column_stack(cols), delimiter=",", header=",".join(names),
                    comments="", fmt="%.17g")
         print(f"trajectory (post-pulse states) written to {args.csv}")
@@ -241,21 +344,26 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
 
 def _loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray, bits: np.ndarray,
                   extra: dict[str, object]) -> dict[str, object]:
-    """Amplitudes, dominant mode, loop state and last bits of a run, printed and returned."""
+    """Loop state, amplitudes, dominant mode and last bits of a run, printed and returned.
+
+    The loop state comes first: a latched or chattering loop has no dominant
+    mode (``None`` in the JSON, "-" in the text; docs/design.md §4).
+    """
     amp = steady_amplitude(x)
     window = max(1, len(bits) // 4)
+    state = loop_state(amp, p.zeta, bits[-window:])
     summary = {
         **extra,
         "params": p.summary(),
+        "loop_state": state,
         "amplitudes": amp.tolist(),
-        "dominant_mode": dominant_mode(amp),
-        "loop_state": loop_state(amp, p.zeta, bits[-window:]),
+        "dominant_mode": dominant_mode(amp, state),
         "bits_last_64": bit_string(bits[-64:]),
     }
     summary |= _si_block(args, p, amp)
-    print(f"amplitudes (half peak-to-peak, last quarter): "
-          f"{np.array2string(amp, precision=5)}; dominant mode {summary['dominant_mode']}; "
-          f"{summary['loop_state']}")
+    dom = summary["dominant_mode"]
+    print(f"loop {state}; amplitudes (half peak-to-peak, last quarter): "
+          f"{np.array2string(amp, precision=5)}; dominant mode {'-' if dom is None else dom}")
     print(f"last bits: {summary['bits_last_64']}")
     return summary
 
@@ -279,21 +387,25 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
         cosim.to_csv(args.csv)
         print(f"trajectory (outputs before each pulse) written to {args.csv}")
     if args.plot or args.gif:
-        from .studies.figures import animate_profile, plot_tip_motion
+        from .studies.figures import animate_profile, case_label, plot_tip_motion
 
         rows = min(len(cosim.t), check_int("--plot-samples", args.plot_samples, 1, 10**6)
                    * cosim.substeps + 1)
         tail = slice(len(cosim.t) - rows, None)
-        what = (f"f1 = {p.f1:.4g}, sigma = {p.sigma:+d}, L = {p.L}, communication step "
-                f"Ts/{cosim.substeps}")
+        what = f"{case_label(p)}, step Ts/{cosim.substeps}"
         if args.plot:
             summary["plot"] = str(plot_tip_motion(cosim.t[tail], cosim.u_tip[tail],
                                                   cosim.impulse[tail], args.plot,
                                                   f"tip motion between pulses: {what}"))
             print(f"plot: {args.plot}")
         if args.gif:
-            summary["gif"] = str(animate_profile(cosim.t[tail], cosim.x[tail], args.gif,
-                                                 f"beam profile: {what}"))
+            from tqdm import tqdm
+
+            with tqdm(total=rows, unit="frame", desc="gif", disable=None,
+                      file=sys.stderr) as bar:
+                summary["gif"] = str(animate_profile(
+                    cosim.t[tail], cosim.x[tail], args.gif, f"beam profile: {what}",
+                    progress=lambda done, _total: bar.update(done - bar.n)))
             print(f"animation: {args.gif}")
     return summary
 
@@ -313,7 +425,7 @@ def _cmd_crosscheck(args: argparse.Namespace) -> dict[str, object]:
 
 def _cmd_spectrum(args: argparse.Namespace) -> dict[str, object]:
     from .studies.bitstream import alias, bit_period, spectrum
-    from .studies.figures import plot_spectrum
+    from .studies.figures import case_label, plot_spectrum
 
     p = _params(args)
     tail = check_int("--tail", args.tail, 16, 10**8)
@@ -340,9 +452,12 @@ def _cmd_spectrum(args: argparse.Namespace) -> dict[str, object]:
         if len(peaks) == 5:
             break
     at_modes = [float(power[int(np.argmin(np.abs(freq - a)))]) for a in aliases]
+    x0 = _csv_numbers(p.x0)
     png = plot_spectrum(freq, power, aliases, p.f, args.out / "spectrum.png",
-                        f"bitstream of the last {len(bits)} samples ({args.source}); "
-                        f"period {period if period else 'none found'}")
+                        f"{case_label(p)}, x0 = ({x0}):\n"
+                        f"last {len(bits)} of {args.steps} bits "
+                        f"({'closed-form map' if args.source == 'map' else 'FMU co-simulation'})"
+                        f"; period {period if period else 'none found'}")
     summary = {"command": "spectrum", "params": p.summary(), "source": args.source,
                "n_bits": int(len(bits)), "period": period, "peak_frequencies": peaks,
                "mode_aliases": aliases.tolist(), "power_at_mode_aliases": at_modes,
@@ -376,15 +491,23 @@ def _cmd_sweep(args: argparse.Namespace) -> dict[str, object]:
 
     from tqdm import tqdm
 
-    from .studies.figures import plot_sweep
+    from .studies.figures import case_label, plot_sweep
     from .studies.sweep import sweep
 
+    for opt in ("f1", "Ts"):  # the sweep sets f1 itself: refuse rather than ignore
+        if getattr(args, opt) is not None:
+            raise ValueError(f"--{opt} = {getattr(args, opt)!r} is invalid with sweep: allowed "
+                             "only --f1-min, --f1-max and --points (the sweep varies f1)")
+    if args.xdot0 is not None:
+        raise ValueError(f"--xdot0 = {_csv_numbers(args.xdot0)!r} is invalid with sweep: "
+                         "allowed only starts at zero velocity (--start or --x0 positions)")
     base = _params(args)
     lo = check_real("--f1-min", args.f1_min, 0.0, 1e6, lo_open=True)
     hi = check_real("--f1-max", args.f1_max, lo, 1e6)
     points = check_int("--points", args.points, 1, 100_000)
     m = base.n_modes
-    starts = args.starts or [[0.0] * m, [1e-3] + [0.0] * (m - 1)]
+    starts = ([args.x0] if args.x0 is not None else []) + (args.starts or [])
+    starts = starts or default_starts(m)
     f1 = np.linspace(lo, hi, points)
     t0 = time.perf_counter()
     with tqdm(total=args.steps, unit="step", desc=f"sweep {points} x {len(starts)} sets",
@@ -395,14 +518,16 @@ def _cmd_sweep(args: argparse.Namespace) -> dict[str, object]:
     csv_path = result.to_csv(args.out / "sweep.csv")
     npz_path = result.to_npz(args.out / "sweep.npz")
     png = plot_sweep(result, args.out / "sweep.png",
-                     f"M = {m}, γ = {base.gamma}, L = {base.L}, σ = {base.sigma:+d}, "
-                     f"ξs = {base.xi_s}, ξa = {base.xi_a}: {points} values of f₁, "
+                     f"{case_label(base, with_f1=False)}: {points} values of f₁, "
                      f"{args.steps} samples each (closed-form map)")
     summary = {"command": "sweep", "params": base.summary(), "seconds": seconds,
                **result.summary(), "csv": str(csv_path), "npz": str(npz_path),
                "figure": str(png)}
-    print(f"{points} x {len(starts)} runs of {args.steps} samples in {seconds:.1f} s; "
-          f"dominant mode counts (first start): {summary['dominant_counts_first_start']}; "
+    states = ", ".join(f"{k} {v}" for k, v in summary["states_first_start"].items())
+    modes = ", ".join(f"{k} {v}" for k, v in
+                      summary["dominant_counts_oscillating_first_start"].items())
+    print(f"{points} x {len(starts)} runs of {args.steps} samples in {seconds:.1f} s")
+    print(f"loop states (first start): {states}; dominant mode where it oscillates: {modes}; "
           f"starts disagree at {summary['disagreeing_points']} points")
     if summary["f1_with_fewer_than_5_decay_times"]:
         print(f"note: {summary['f1_with_fewer_than_5_decay_times']} values of f1 ran for fewer "
@@ -420,13 +545,16 @@ def _cmd_demo(args: argparse.Namespace) -> dict[str, object]:
         c = case  # type: ignore[assignment]
         amp = np.array2string(np.array(c["amplitudes"]), precision=4)
         ver = c["verification"]
+        dom = "-" if c["dominant_mode"] is None else c["dominant_mode"]
         print(f"{name}: f1 = {c['params']['f1']}, {c['n_samples']} samples through the FMUs: "
-              f"A = {amp}, dominant mode {c['dominant_mode']}, {c['loop_state']}")
+              f"loop {c['loop_state']}, A = {amp}, dominant mode {dom}")
         print(f"  vs map: bit mismatches {ver['bit_mismatches']}, max rel. deviation "
               f"x {ver['max_rel_dx']:.2e}, v {ver['max_rel_dv']:.2e}"
               f" -> {'AGREE' if ver['ok'] else 'DISAGREE'}")
         alt = c["from_x0_1e-3_map"]
-        print(f"  (from x0 = (1e-3, 0) instead: dominant mode {alt['dominant_mode']}, map)")
+        alt_dom = "-" if alt["dominant_mode"] is None else alt["dominant_mode"]
+        print(f"  (from x0 = (1e-3, 0) instead: loop {alt['loop_state']}, dominant mode "
+              f"{alt_dom}, map)")
         print(f"  figure: {c['figure']}")
     print(f"summary: {Path(args.out) / 'summary.json'}")
     ok = all(c["verification"]["ok"] for c in summary.values())  # type: ignore[index]
@@ -439,24 +567,109 @@ _COMMANDS = {"map": _cmd_map, "sweep": _cmd_sweep, "spectrum": _cmd_spectrum,
 _LOADS_FMUS = {"simulate", "verify", "demo", "spectrum", "crosscheck"}
 
 
-def run(argv: Sequence[str] | None = None) -> int:
-    """Run one command; returns its exit status (0 ok, 1 disagreement/FMU error, 2 bad input)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _suggest_options(sub: argparse.ArgumentParser, unknown: Sequence[str]) -> str:
+    """ "; did you mean '--gamma'?" for the first unknown option with a close match."""
+    known = [o for action in sub._actions for o in action.option_strings]
+    for tok in unknown:
+        if tok.startswith("-"):
+            close = difflib.get_close_matches(tok.split("=", 1)[0], known, n=1, cutoff=0.6)
+            if close:
+                return f"; did you mean '{close[0]}'?"
+    return ""
+
+
+def _probe(option: str, path: Path, folder: Path) -> None:
+    """ValueError unless a file can be created in ``folder`` (works for root too)."""
     try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a writable location; "
+                         f"cannot write into {str(folder)!r} ({err.strerror})") from None
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a writable file; "
+                         "this one is read-only")
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Refuse unwritable output paths before any work starts (exit 2).
+
+    Files (``--csv``, ``--plot``, ``--gif``) must go into an existing folder;
+    ``--out`` folders are created (with their parents) when missing.
+    """
+    for dest in ("csv", "plot", "gif"):
+        path = getattr(args, dest, None)
+        if path is None:
+            continue
+        option, folder = f"--{dest}", path.parent
+        if path.is_dir():
+            raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a file name; "
+                             "this is a folder")
+        if not folder.is_dir():
+            what = "is not a folder" if folder.exists() else "does not exist"
+            raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a file in an "
+                             f"existing folder; {str(folder)!r} {what}")
+        _probe(option, path, folder)
+    out = getattr(args, "out", None)
+    if out is not None:
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"--out = {str(out)!r} is invalid: allowed a folder; this is a file")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ValueError(f"--out = {str(out)!r} is invalid: allowed a folder that can be "
+                             f"created; {err.strerror}") from None
+        _probe("--out", out, out)
+
+
+def _is_fmu_error(err: BaseException) -> bool:
+    """fmpy's FMICallException, or an exception raised inside fmpy (loading an FMU)."""
+    try:
+        import fmpy
+        from fmpy.fmi1 import FMICallException
+    except ImportError:  # pragma: no cover - fmpy is a dependency
+        return False
+    if isinstance(err, FMICallException):
+        return True
+    root = os.path.dirname(os.path.abspath(fmpy.__file__)) + os.sep
+    return any(os.path.abspath(f.filename).startswith(root)
+               for f in traceback.extract_tb(err.__traceback__))
+
+
+def run(argv: Sequence[str] | None = None) -> int:
+    """Run one command; returns its exit status (0 ok, 1 disagreement/FMU/internal error,
+    2 bad input)."""
+    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv:  # no command: list the commands
+        parser.print_help()
+        return 2
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        sub = parser.commands[args.command]  # type: ignore[attr-defined]
+        sub.error(f"unrecognized arguments: {' '.join(unknown)}"
+                  + _suggest_options(sub, unknown))
+    try:
+        _check_outputs(args)
         summary = _COMMANDS[args.command](args)
     except ValueError as err:
         print(f"pdo-fmu {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except Exception as err:  # an FMU call failed: report it with the FMU's log
-        if args.command not in _LOADS_FMUS:
-            raise
-        from .fmi.master import fmu_messages
+    except Exception as err:
+        if _is_fmu_error(err):  # an FMU call or load failed: report it with the FMU's log
+            from .fmi.master import fmu_messages
 
-        print(f"pdo-fmu {args.command}: FMU error: {err}", file=sys.stderr)
-        for status, _category, message in fmu_messages():
-            if status >= 2:
-                print(f"  FMU log: {message}", file=sys.stderr)
+            print(f"pdo-fmu {args.command}: FMU error: {err}", file=sys.stderr)
+            for status, _category, message in fmu_messages():
+                if status >= 2:
+                    print(f"  FMU log: {message}", file=sys.stderr)
+            return 1
+        print(f"pdo-fmu {args.command}: internal error (a bug in pdo-fmu, please report it "
+              f"with the command line): {type(err).__name__}: {err}", file=sys.stderr)
+        if os.environ.get(DEBUG_ENV, "0") not in ("", "0"):
+            traceback.print_exc()
+        else:
+            print(f"  (set {DEBUG_ENV}=1 for the traceback)", file=sys.stderr)
         return 1
     if getattr(args, "json", False):
         print(json.dumps(summary))

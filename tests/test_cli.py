@@ -127,3 +127,208 @@ def test_simulate_with_substeps_draws_the_motion_between_pulses(tmp_path):
     assert png.read_bytes()[:4] == b"\x89PNG" and png.stat().st_size > 10_000
     with Image.open(gif) as im:
         assert im.n_frames == 3 * 8 + 1  # one frame per communication point shown
+
+
+# --- the CLI as a newcomer meets it -------------------------------------------------------
+
+def _subparsers():
+    from pdo_fmu.cli import build_parser
+
+    parser = build_parser()
+    return parser, parser.commands
+
+
+def test_every_default_in_the_help_is_the_default_used():
+    # "(default X)" in a help text must be what the option really defaults to; options whose
+    # argparse default is None (γ, F0, f1: they clash with a physical beam) fall back to
+    # PDOParams' defaults
+    import re
+
+    from pdo_fmu.core.limits import DEFAULTS
+
+    _, commands = _subparsers()
+    api = PDOParams()
+    checked = 0
+    for name, sub in commands.items():
+        for action in sub._actions:
+            text = action.help or ""
+            if "%(" in text:  # what argparse prints
+                text = text % dict(vars(action), prog=sub.prog)
+            m = re.search(r"\(default ([^;),:=\s]+)", text)
+            if not m or not action.option_strings:
+                continue
+            shown = m.group(1)
+            value = action.default
+            if value is None:
+                value = getattr(api, action.dest)
+            if isinstance(value, tuple):  # x0: "(default 0.001,0,0,...)" -> its first element
+                value = value[0]
+            try:
+                assert float(shown) == float(value), (name, action.dest, shown, value)
+            except ValueError:
+                assert shown == str(value), (name, action.dest, shown, value)
+            checked += 1
+    assert checked > 40
+    # the loop defaults are the ones of core/limits.py
+    args = commands["map"].parse_args([])
+    assert (args.modes, args.L, args.sigma, args.xi_s, args.xi_a, args.b_pre) == tuple(
+        DEFAULTS[k] for k in ("n_modes", "L", "sigma", "xi_s", "xi_a", "b_pre"))
+    help_map = commands["map"].format_help()
+    assert f"(default {DEFAULTS['gamma']})" in help_map
+    assert f"(default {DEFAULTS['F0']})" in help_map and f"(default {DEFAULTS['f1']})" in help_map
+
+
+@pytest.mark.parametrize(("command", "steps"), [("map", 10_000), ("sweep", 200_000),
+                                                ("spectrum", 100_000), ("crosscheck", 2000)])
+def test_steps_default_shown_is_the_one_used(command, steps):
+    _, commands = _subparsers()
+    sub = commands[command]
+    assert sub.parse_args([]).steps == steps
+    assert f"(default {steps})" in " ".join(sub.format_help().split())
+
+
+@pytest.mark.parametrize(
+    ("command", "option", "text", "value"),
+    [("map", "--steps", "1e5", 100_000), ("sweep", "--points", "2e1", 20),
+     ("spectrum", "--tail", "4.096e3", 4096), ("simulate", "--substeps", "4.0", 4),
+     ("simulate", "--plot-samples", "1e1", 10), ("map", "--modes", "3e0", 3),
+     ("build", "--modes", "3.", 3), ("crosscheck", "--steps", "2E3", 2000)],
+)
+def test_counts_accept_integer_valued_floats(command, option, text, value):
+    _, commands = _subparsers()
+    args = commands[command].parse_args([option, text])
+    assert getattr(args, option.lstrip("-").replace("-", "_")) == value
+
+
+@pytest.mark.parametrize("text", ["1.5", "abc", "inf", "nan"])
+def test_a_count_that_is_not_whole_is_refused_naming_option_and_value(text, capsys):
+    from pdo_fmu.cli import run
+
+    with pytest.raises(SystemExit) as exc:
+        run(["sweep", "--steps", text])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --steps: {text!r} is invalid: allowed a whole number" in err
+
+
+def test_sweep_refuses_f1_and_uses_x0_as_a_start(tmp_path):
+    r = run("sweep", "--f1", "0.2", "--out", str(tmp_path))
+    assert r.returncode == 2 and "--f1 = 0.2 is invalid with sweep" in r.stderr
+    r = run("sweep", "--Ts", "0.3", "--out", str(tmp_path))
+    assert r.returncode == 2 and "--Ts = 0.3 is invalid with sweep" in r.stderr
+    r = run("sweep", "--xdot0", "0,1", "--out", str(tmp_path))
+    assert r.returncode == 2 and "--xdot0 = '0,1' is invalid with sweep" in r.stderr
+    common = ("sweep", "--points", "3", "--steps", "2e3", "--out", str(tmp_path), "--json")
+    r = run(*common, "--x0", "0.01,0")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout.strip().splitlines()[-1])["starts"] == [[0.01, 0.0]]
+    r = run(*common, "--x0", "0.01,0", "--start", "0,0.02")
+    assert json.loads(r.stdout.strip().splitlines()[-1])["starts"] == [[0.01, 0.0], [0.0, 0.02]]
+    r = run(*common)  # the default starts: rest and default_x0
+    assert json.loads(r.stdout.strip().splitlines()[-1])["starts"] == [[0.0, 0.0], [1e-3, 0.0]]
+
+
+def test_no_arguments_lists_the_commands_and_version_prints_it():
+    import pdo_fmu
+
+    r = run()
+    assert r.returncode == 2
+    for name in ("map", "build", "simulate", "verify", "sweep", "spectrum", "demo"):
+        assert f"\n    {name}" in r.stdout
+    r = run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"pdo-fmu {pdo_fmu.__version__}"
+
+
+@pytest.mark.parametrize(
+    ("args", "hint"),
+    [(["simulat"], "did you mean 'simulate'?"), (["sweeep"], "did you mean 'sweep'?"),
+     (["map", "--gama", "0.1"], "did you mean '--gamma'?"),
+     (["sweep", "--f1min=0.1"], "did you mean '--f1-min'?"),
+     (["spectrum", "--source", "fmo"], "did you mean 'fmu'?")],
+)
+def test_a_typo_gets_the_closest_command_or_option(args, hint):
+    r = run(*args)
+    assert r.returncode == 2 and hint in r.stderr and "Traceback" not in r.stderr
+
+
+def test_unwritable_outputs_are_refused_before_the_work(tmp_path):
+    afile = tmp_path / "a_file"
+    afile.write_text("x")
+    cases = [
+        (["map", "--csv", "/proc/x.csv"], "--csv = '/proc/x.csv' is invalid"),
+        (["sweep", "--out", "/proc/x"], "--out = '/proc/x' is invalid"),
+        (["spectrum", "--out", str(afile)], f"--out = '{afile}' is invalid: allowed a folder"),
+        (["map", "--csv", str(afile / "x.csv")], "is not a folder"),
+        (["map", "--csv", str(tmp_path)], "allowed a file name; this is a folder"),
+        (["simulate", "--gif", "/proc/b.gif"], "--gif = '/proc/b.gif' is invalid"),
+        (["simulate", "--plot", str(tmp_path / "no" / "t.png")], "does not exist"),
+    ]
+    for args, needle in cases:
+        r = run(*args)
+        assert r.returncode == 2, (args, r.stderr)
+        assert needle in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
+    # a missing parent folder of --csv is an error, not silently created
+    r = run("map", "--steps", "10", "--csv", str(tmp_path / "new" / "t.csv"))
+    assert r.returncode == 2 and "does not exist" in r.stderr
+    assert not (tmp_path / "new").exists()
+
+
+_PATCHED = """
+import sys
+import {module} as mod
+def boom(*args, **kwargs):
+    {body}
+mod.{name} = boom
+from pdo_fmu.cli import main
+sys.exit(main({argv!r}))
+"""
+
+
+def _run_patched(module, name, body, argv, **env):
+    """Run the CLI in a child process with ``module.name`` replaced by a function doing body."""
+    import os
+
+    code = _PATCHED.format(module=module, name=name, body=body, argv=argv)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, env={**os.environ, **env})
+
+
+def test_an_unexpected_exception_is_an_internal_error_not_an_fmu_error(tmp_path):
+    (tmp_path / "ModalBeam.fmu").write_bytes(b"")
+    (tmp_path / "PulseController.fmu").write_bytes(b"")
+    fmus = ["--fmu-dir", str(tmp_path)]
+    for argv in (["map", "--steps", "10"], ["simulate", "--steps", "10", *fmus]):
+        module = "pdo_fmu.physics.pdo_map" if argv[0] == "map" else "pdo_fmu.fmi.master"
+        name = "iterate_map" if argv[0] == "map" else "cosimulate"
+        r = _run_patched(module, name, "raise ZeroDivisionError('boom')", argv)
+        assert r.returncode == 1, r.stderr
+        assert "internal error" in r.stderr and "ZeroDivisionError: boom" in r.stderr
+        assert "report it" in r.stderr and "PDO_FMU_DEBUG=1" in r.stderr
+        assert "FMU error" not in r.stderr and "Traceback" not in r.stderr
+        r = _run_patched(module, name, "raise ZeroDivisionError('boom')", argv,
+                         PDO_FMU_DEBUG="1")
+        assert r.returncode == 1 and "Traceback" in r.stderr and "internal error" in r.stderr
+
+
+def test_fmu_call_and_load_failures_are_fmu_errors(tmp_path):
+    (tmp_path / "ModalBeam.fmu").write_bytes(b"")
+    (tmp_path / "PulseController.fmu").write_bytes(b"")
+    argv = ["simulate", "--steps", "10", "--fmu-dir", str(tmp_path)]
+    for body in ("raise __import__('fmpy.fmi1').fmi1.FMICallException('fmi2DoStep', 3)",
+                 # an exception raised inside fmpy while it loads an FMU
+                 "__import__('fmpy').read_model_description('/nonexistent/x.fmu')"):
+        r = _run_patched("pdo_fmu.fmi.master", "cosimulate", body, argv)
+        assert r.returncode == 1, r.stderr
+        assert "FMU error" in r.stderr and "internal" not in r.stderr
+        assert "Traceback" not in r.stderr
+
+
+def test_a_quiet_loop_reports_its_state_and_no_dominant_mode():
+    # σ = −1 at f₁ = 0.19: both modes have negative linear gain (energy rule), no oscillation
+    r = run("map", "--sigma", "-1", "--steps", "6e4", "--json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["loop_state"] in ("latched", "chattering")
+    assert summary["dominant_mode"] is None
+    line = next(t for t in r.stdout.splitlines() if "amplitudes" in t)
+    assert line.startswith(f"loop {summary['loop_state']};") and "dominant mode -" in line

@@ -5,7 +5,7 @@
 from rest (x₀ = 0: the quantiser's sgn(0) = +1 fires the first pulse). Each
 case runs through the two FMUs with the fmpy master, is verified against the
 closed-form map, and is drawn like the paper's figures. The f₁ = 0.024 case is
-bistable; the summary also reports, from the map, where the DESIGN default start
+bistable; the summary also reports, from the map, where the default start
 x₀ = (1e−3, 0) ends up.
 """
 
@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import json
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from ..core.limits import default_x0
 from ..fmi.verify import compare
 from ..physics.params import PDOParams
 from ..physics.pdo_map import iterate_map, iterate_map_batch
@@ -32,7 +34,7 @@ PAPER_CASES = {
 }
 
 
-def paper_params(f1: float, x0: tuple[float, float] = (0.0, 0.0)) -> PDOParams:
+def paper_params(f1: float, x0: Sequence[float] = (0.0, 0.0)) -> PDOParams:
     """The paper's case at sample ratio f₁ (γ = 0.005, ξs = ξa = 1, M = 2, σ = +1, L = 0)."""
     return PDOParams(n_modes=2, gamma=0.005, f1=f1, xi_s=1.0, xi_a=1.0, sigma=1, L=0,
                      x0=list(x0))
@@ -55,9 +57,11 @@ def run_demo(out: str | Path = "out", scale: float = 1.0,
     Returns
     -------
     dict
-        Per case: parameters, amplitudes A₁, A₂ (half peak-to-peak over the last
-        quarter), dominant mode, loop state, the verification against the map and
-        the figure path; plus the map's verdict from x₀ = (1e−3, 0).
+        Per case: parameters, the loop state, amplitudes A₁, A₂ (half
+        peak-to-peak over the last quarter), the dominant mode (None unless the
+        loop oscillates), the verification against the map (bit mismatches: 0
+        means the co-simulation's bits are the map's) and the figure path; plus
+        the map's verdict from x₀ = (1e−3, 0).
     """
     from ..fmi.build import build_fmus
     from ..fmi.master import cosimulate
@@ -81,26 +85,30 @@ def run_demo(out: str | Path = "out", scale: float = 1.0,
             # the map's post-pulse velocity (eq. (13)): v⁺ = v⁻ + ζ·b, b = J/(−σF₀)
             v_post = v_pre + np.outer(imp / (-p.sigma * p.F0), p.zeta)
             amp = steady_amplitude(x)
+            state = loop_state(amp, p.zeta, cosim.b[s][-(n // 4):])
             png = plot_limit_cycles_and_profile(
                 x, v_post, out / f"{name}.png",
-                f"{name}: γ = {p.gamma}, f₁ = {p.f1}, ξs = ξa = 1, σ = +1, L = 0, from rest"
-                f" — FMU co-simulation, {n} samples (bits = map: {check.bit_mismatches == 0})")
+                f"{name}: M = 2, γ = {p.gamma}, f₁ = {p.f1}, ξs = ξa = 1, σ = +1, L = 0, "
+                f"from rest — FMU co-simulation, {n} samples")
             summary[name] = {
                 "params": p.summary(),
                 "n_samples": n,
+                "loop_state": state,
                 "amplitudes": amp.tolist(),
                 "A2_over_A1": float(amp[1] / amp[0]),
-                "dominant_mode": dominant_mode(amp),
-                "loop_state": loop_state(amp, p.zeta, cosim.b[s][-(n // 4):]),
+                "dominant_mode": dominant_mode(amp, state),
                 "verification": check.to_dict(),
                 "figure": str(png),
             }
-    # bistability (DESIGN default start), from the map: cheap and exact
-    starts = [paper_params(f1, (1e-3, 0.0)) for f1, _ in PAPER_CASES.values()]
+    # bistability (default start default_x0, docs/design.md §1), from the map: cheap and exact
+    starts = [paper_params(f1, default_x0(2)) for f1, _ in PAPER_CASES.values()]
     longest = max(n for _, n in PAPER_CASES.values())
-    res = iterate_map_batch(starts, longest, window=longest // 4)
-    for (name, _), amp in zip(PAPER_CASES.items(), res.amplitude, strict=True):
+    res = iterate_map_batch(starts, longest, window=longest // 4, bits_last=longest // 4)
+    for k, name in enumerate(PAPER_CASES):
+        amp = res.amplitude[k]
+        state = loop_state(amp, starts[k].zeta, res.bits_tail[:, k])
         summary[name]["from_x0_1e-3_map"] = {  # type: ignore[index]
-            "amplitudes": amp.tolist(), "dominant_mode": dominant_mode(amp)}
+            "loop_state": state, "amplitudes": amp.tolist(),
+            "dominant_mode": dominant_mode(amp, state)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

@@ -1,31 +1,57 @@
-"""Figures in the style of the paper's Figs. 4–5: limit cycles and the beam profile."""
+"""Figures in the style of the paper's Figs. 4–5: limit cycles, the beam profile, sweeps.
+
+Every quantity drawn is dimensionless (eq. (3): τ in units of the beam's time
+scale, deflections and modal coordinates in the normalisation of eqs. (4)–(5)),
+and the axes say so. The figures are built on :class:`matplotlib.figure.Figure`
+objects rendered by the Agg canvas: no pyplot, no global backend switch, nothing
+needs a display. PNGs are written without the "Software" metadata so that the
+same data give the same file (docs/gallery, ``make gallery``).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
 
-matplotlib.use("Agg")  # files only; no display needed
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
-
-from ..core.modes import mode_shapes  # noqa: E402
+from ..core.modes import mode_shapes
 
 __all__ = ["plot_limit_cycles_and_profile", "plot_sweep", "plot_spectrum", "plot_tip_motion",
-           "animate_profile"]
+           "animate_profile", "case_label", "TAU_LABEL"]
 
 _COLORS = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
+#: the time axis of every figure (eq. (3))
+TAU_LABEL = "τ (dimensionless, eq. (3))"
+_XI_LABEL = "ξ (0 = clamp, 1 = tip)"
+_U_LABEL = "u(ξ) (dimensionless, eq. (4))"
 
 
-def _save(fig, path: str | Path) -> Path:  # noqa: ANN001 - a matplotlib Figure
-    """Write ``fig`` as a PNG (creating the folder) and close it."""
+def case_label(p, with_f1: bool = True) -> str:  # noqa: ANN001 - a PDOParams
+    """The loop's parameters for a figure title: M, f₁, γ, L, σ, ξs, ξa (eq. (3) units).
+
+    ``with_f1=False`` leaves f₁ out (a sweep varies it).
+    """
+    f1 = f"f₁ = {p.f1:.4g}, " if with_f1 else ""
+    return (f"M = {p.n_modes}, {f1}γ = {p.gamma:g}, L = {p.L}, σ = {p.sigma:+d}, "
+            f"ξs = {p.xi_s:g}, ξa = {p.xi_a:g}")
+
+
+def _figure(**kwargs: object) -> Figure:
+    """A Figure on its own Agg canvas (independent of pyplot and of MPLBACKEND)."""
+    fig = Figure(**kwargs)  # type: ignore[arg-type]
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path: str | Path, dpi: int = 100) -> Path:
+    """Write ``fig`` as a PNG (the folder must exist or is created) with fixed metadata."""
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    fig.savefig(out, dpi=dpi, metadata={"Software": None})
     return out
 
 
@@ -64,15 +90,15 @@ def plot_limit_cycles_and_profile(
     n_modes = x.shape[1]
     shown = min(n_modes, 3)
     xs, vs = x[-tail:], v[-tail:]
-    fig = plt.figure(figsize=(3.4 * max(shown, n_instants) + 0.5, 7.4), layout="constrained")
+    fig = _figure(figsize=(3.4 * max(shown, n_instants) + 0.5, 7.4), layout="constrained")
     top = fig.add_gridspec(2, 1, height_ratios=[1.15, 1])
     row_a = top[0].subgridspec(1, shown)
     row_b = top[1].subgridspec(1, n_instants)
     for i in range(shown):
         ax = fig.add_subplot(row_a[0, i])
         ax.plot(xs[:, i], vs[:, i], ".", ms=1.5, color=_COLORS[i % 4])
-        ax.set_xlabel(rf"$x_{{{i + 1},n}}$")
-        ax.set_ylabel(rf"$v_{{{i + 1},n}}$")
+        ax.set_xlabel(rf"$x_{{{i + 1},n}}$ (dimensionless)")
+        ax.set_ylabel(rf"$v_{{{i + 1},n}}$ (dimensionless, eq. (13))")
         amp = 0.5 * np.ptp(xs[:, i])
         ax.set_title(f"(a{i + 1}) limit cycle of mode {i + 1} (A{i + 1} = {amp:.3g})")
         ax.set_aspect("equal", adjustable="datalim")
@@ -97,9 +123,9 @@ def plot_limit_cycles_and_profile(
                     label=f"mode {i + 1}")
         ax.axhline(0.0, color="0.6", lw=0.8)
         ax.set_ylim(-lim, lim)
-        ax.set_xlabel("ξ (0 = clamp, 1 = tip)")
+        ax.set_xlabel(_XI_LABEL)
         if j == 0:
-            ax.set_ylabel("u(ξ)")
+            ax.set_ylabel(_U_LABEL)
             ax.legend(loc="lower left", fontsize=8)
         ax.set_title(f"(b{j + 1}) profile at sample n = N−{len(xs) - 1 - k}", fontsize=10)
         ax.grid(alpha=0.3)
@@ -108,109 +134,167 @@ def plot_limit_cycles_and_profile(
 
 
 def plot_sweep(result, path: str | Path, title: str) -> Path:  # noqa: ANN001 - SweepResult
-    """A₂/A₁ and the amplitudes over f₁ with the energy rule's gain bands shaded.
+    """A₂/A₁ and the amplitudes over f₁, the loop states and the energy rule's gain bands.
 
     Shaded: where the linear gain of mode 1 (blue) or mode 2 (red) is positive,
-    σψᵢ(ξa)ψᵢ(ξs) sin(2πfᵢ(L+1)) > 0 (eq. (E4) of pdo_fmu.energy): only there can
-    that mode grow. Grey ticks on top mark f₁ where the starts disagree (bistable).
+    σψᵢ(ξa)ψᵢ(ξs) sin(2πfᵢ(L+1)) > 0 (eq. (E4) of pdo_fmu.physics.energy): only
+    there can that mode grow. (a) the mode ratio, drawn only where the loop
+    oscillates (a latched or chattering loop has no dominant mode,
+    docs/design.md §4); grey ticks mark f₁ where the starts disagree
+    (bistable). (b) the amplitudes of the first start and a strip with its loop
+    state at every f₁. Legends sit outside the axes, so no data is covered.
     """
+    from .sweep import STATES
+
     f1 = result.f1
     n_modes = result.amplitude.shape[2]
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True, layout="constrained")
+    fig = _figure(figsize=(12.5, 7.5), layout="constrained")
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
     for ax in (ax1, ax2):
         for i in range(min(n_modes, 2)):
             ax.fill_between(f1, 0, 1, where=result.growth[:, i] > 0, color=_COLORS[i],
                             alpha=0.10, step="mid", transform=ax.get_xaxis_transform(),
                             label=f"mode {i + 1} gain > 0 (energy rule)" if ax is ax1 else None)
         ax.grid(alpha=0.3, which="both")
+    oscillating = result.state == STATES.index("oscillating")
     if n_modes > 1:
         styles = ["-", "--", ":", "-."]
         for s, x0 in enumerate(result.starts):
             a = result.amplitude[s]
             with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = np.where(a[:, 0] > 0, a[:, 1] / a[:, 0], np.nan)
+                ratio = np.where(oscillating[s] & (a[:, 0] > 0), a[:, 1] / a[:, 0], np.nan)
             ax1.semilogy(f1, ratio, styles[s % 4], color="k" if s == 0 else f"C{s + 2}", lw=1.2,
                          label=f"start x0 = ({', '.join(f'{v:g}' for v in x0)})")
         ax1.axhline(1.0, color="0.3", lw=0.8)
-        ax1.set_ylabel("A₂ / A₁")
+        ax1.set_ylabel("A₂ / A₁ (oscillating points)")
         bad = ~result.agree
         if np.any(bad):
             ax1.plot(f1[bad], np.full(bad.sum(), 0.97), "|", color="0.35", ms=8,
                      transform=ax1.get_xaxis_transform(), label="starts disagree")
-        ax1.legend(loc="lower right", fontsize=8)
-        ax1.set_title("(a) mode ratio; above 1: mode 2 dominates")
+        ax1.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+        ax1.set_title("(a) mode ratio where the loop oscillates; above 1: mode 2 dominates")
     for i in range(n_modes):
         ax2.semilogy(f1, result.amplitude[0, :, i], color=_COLORS[i % 4], lw=1.2,
                      label=f"A{i + 1}")
-    quiet = result.state[0] != 0
-    if np.any(quiet):
-        ax2.plot(f1[quiet], np.full(quiet.sum(), 0.03), "v", color="0.4", ms=3,
-                 transform=ax2.get_xaxis_transform(), label="not oscillating")
-    ax2.set_ylabel("amplitude (half peak-to-peak)")
+    for k, (name, marker, color) in enumerate((("oscillating", "s", "tab:green"),
+                                                ("latched", "v", "0.2"),
+                                                ("chattering", "x", "tab:orange"))):
+        hit = result.state[0] == STATES.index(name)
+        if np.any(hit):
+            ax2.plot(f1[hit], np.full(hit.sum(), 0.025 + 0.035 * k), marker, color=color,
+                     ms=3, ls="none", transform=ax2.get_xaxis_transform(),
+                     label=f"loop {name} ({hit.sum()} of {len(f1)})")
+    ax2.set_ylabel("amplitude (half peak-to-peak,\ndimensionless)")
     ax2.set_xlabel("f₁ (mode-1 cycles per sample)")
-    ax2.set_title("(b) steady-state amplitudes, first start")
-    ax2.legend(loc="lower right", fontsize=8)
+    ax2.set_title("(b) steady-state amplitudes and loop state, first start")
+    ax2.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     fig.suptitle(title)
     return _save(fig, path)
 
 
-def plot_spectrum(freq, power, mode_aliases, sample_ratios, path: str | Path, title: str) -> Path:  # noqa: ANN001
-    """Power spectral density of the bitstream, the modes' (aliased) frequencies marked."""
-    fig, ax = plt.subplots(figsize=(10, 4.8), layout="constrained")
+def plot_spectrum(freq, power, mode_aliases, sample_ratios, path: str | Path,  # noqa: ANN001
+                  title: str) -> Path:
+    """Power spectral density of the bitstream, the modes' (aliased) frequencies marked.
+
+    Each mode's alias (its sample ratio fᵢ folded into 0 … ½) is marked by a
+    triangle in a row above the whole spectrum, never on a line itself.
+    """
+    freq, power = np.asarray(freq, dtype=float), np.asarray(power, dtype=float)
+    fig = _figure(figsize=(10, 4.8), layout="constrained")
+    ax = fig.add_subplot()
     ax.semilogy(freq, power, color="k", lw=0.8)
+    floor = power[power > 0].min() if np.any(power > 0) else 1.0
+    top = power.max() if power.size else 1.0
     for i, (a, f) in enumerate(zip(mode_aliases, sample_ratios, strict=True)):
-        ax.axvline(a, ls="--", color=_COLORS[i % 4], lw=1.2,
-                   label=f"mode {i + 1}: f{i + 1} = {f:.4f} -> {a:.4f}")
+        ax.plot([a], [top * 8.0], "v", color=_COLORS[i % 4], ms=9,
+                label=f"mode {i + 1}: f{i + 1} = {f:.4f} -> {a:.4f}")
+    ax.set_ylim(floor, top * 40.0)
     ax.set_xlim(0, 0.5)
     ax.set_xlabel("frequency (cycles per sample)")
     ax.set_ylabel("power spectral density of the bits")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="upper right", title="sample ratio -> alias in 0..1/2")
-    ax.set_title(title)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              title="sample ratio -> alias in 0..1/2")
+    ax.set_title(title, fontsize=10)
     return _save(fig, path)
 
 
 def plot_tip_motion(t, u_tip, impulse, path: str | Path, title: str) -> Path:  # noqa: ANN001
     """u_tip(τ) between and at the pulses (communication step Ts/k), pulses marked."""
-    fig, ax = plt.subplots(figsize=(11, 4.2), layout="constrained")
+    fig = _figure(figsize=(11, 4.2), layout="constrained")
+    ax = fig.add_subplot()
     ax.plot(t, u_tip, "-", color="tab:blue", lw=1.2, label="u_tip(τ)")
     for sign, marker, color in ((1, "^", "tab:green"), (-1, "v", "tab:red")):
         hit = np.sign(impulse) == sign
         ax.plot(t[hit], u_tip[hit], marker, color=color, ms=6, ls="none",
                 label=f"pulse J {'>' if sign > 0 else '<'} 0")
     ax.axhline(0.0, color="0.6", lw=0.8)
-    ax.set_xlabel("τ (dimensionless time)")
-    ax.set_ylabel("tip deflection u(1, τ)")
+    ax.set_xlabel(TAU_LABEL)
+    ax.set_ylabel("tip deflection u(1, τ)\n(dimensionless, eq. (4))")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(title)
     return _save(fig, path)
 
 
-def animate_profile(t, x, path: str | Path, title: str, fps: int = 20) -> Path:  # noqa: ANN001
-    """GIF of the beam profile u(ξ, τ) = Σ xᵢ(τ)ψᵢ(ξ) over the given frames."""
-    from matplotlib.animation import FuncAnimation, PillowWriter
+def animate_profile(t, x, path: str | Path, title: str, fps: int = 20,  # noqa: ANN001
+                    progress: Callable[[int, int], None] | None = None) -> Path:
+    """GIF of the beam profile u(ξ, τ) = Σ xᵢ(τ)ψᵢ(ξ) (eq. (4)), one frame per row of ``x``.
+
+    The axes are drawn once; each frame restores that background and redraws
+    only the line and the time label (blitting), ~1 ms a frame instead of a
+    full constrained-layout draw (~100 ms).
+
+    Parameters
+    ----------
+    t : ndarray, shape (F,)
+        Dimensionless times τ of the frames.
+    x : ndarray, shape (F, M)
+        Modal positions at those times.
+    path : str or Path
+        GIF file to write.
+    title : str
+        Figure title.
+    fps : int
+        Frames per second of the GIF.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each frame (a progress bar).
+    """
+    from PIL import Image
 
     xi = np.linspace(0.0, 1.0, 101)
     psi = mode_shapes(xi, x.shape[1])
-    u = x @ psi
+    u = np.asarray(x) @ psi
     lim = 1.1 * max(np.abs(u).max(), 1e-300)
-    fig, ax = plt.subplots(figsize=(6, 3.6), layout="constrained")
-    (line,) = ax.plot(xi, u[0], "k-", lw=2)
-    label = ax.text(0.02, 0.92, "", transform=ax.transAxes)
+    fig = _figure(figsize=(6, 3.6), dpi=100, layout="constrained")
+    canvas = fig.canvas
+    ax = fig.add_subplot()
+    (line,) = ax.plot(xi, u[0], "k-", lw=2, animated=True)
+    label = ax.text(0.02, 0.92, "", transform=ax.transAxes, animated=True)
     ax.set_ylim(-lim, lim)
-    ax.set_xlabel("ξ (0 = clamp, 1 = tip)")
-    ax.set_ylabel("u(ξ)")
+    ax.set_xlabel(_XI_LABEL)
+    ax.set_ylabel(_U_LABEL)
     ax.grid(alpha=0.3)
     ax.set_title(title, fontsize=9)
-
-    def frame(k: int):  # noqa: ANN202
+    canvas.draw()  # layout once; the animated artists are left out of the background
+    fig.set_layout_engine("none")
+    background = canvas.copy_from_bbox(fig.bbox)
+    frames = []
+    for k in range(len(u)):
+        canvas.restore_region(background)
         line.set_ydata(u[k])
         label.set_text(f"τ = {t[k]:.3f}")
-        return line, label
-
+        ax.draw_artist(line)
+        ax.draw_artist(label)
+        rgb = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+        if not frames:  # one palette for all frames, from the first (same colours throughout)
+            frames.append(rgb.quantize(colors=64, method=Image.Quantize.MEDIANCUT))
+        else:
+            frames.append(rgb.quantize(palette=frames[0], dither=Image.Dither.NONE))
+        if progress is not None:
+            progress(k + 1, len(u))
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    FuncAnimation(fig, frame, frames=len(t), blit=True).save(out, writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    frames[0].save(out, save_all=True, append_images=frames[1:], duration=round(1000 / fps),
+                   loop=0, optimize=False)
     return out
