@@ -92,6 +92,67 @@ def test_package_conventions():
         assert "imensionless" in doc or "eq. (3)" in doc, component  # normalisation stated
 
 
+# an example with one invalid parameter → the assert's message (docs/design.md §1)
+INVALID = [
+    ("beam(xi_s = 0)", "xi_s = 0 is invalid: allowed 0 < xi_s <= 1"),
+    ("beam(xi_a = 1.5)", "xi_a = 1.5 is invalid: allowed 0 < xi_a <= 1"),
+    ("beam(gamma = 7.5)", "gamma = 7.5 is invalid: allowed 0 <= gamma < 2*Omega_1^2"),
+    ("beam(gamma = -0.1)", "gamma = -0.1 is invalid"),
+    ("beam(x0 = {2e150, 0})", "x0[1] = 2e150 is invalid: allowed -1e150 <= x0[i] <= 1e150"),
+    ("beam(xdot0 = {0, -2e150})", "xdot0[2] = -2e150 is invalid"),
+    # (M = 101 is not run: rumoca needs minutes for 101 modes; its bounds: test_defaults)
+    ("controller(sigma = 2)", "sigma = 2 is invalid: allowed one of -1, 1"),
+    ("controller(sigma = 0)", "sigma = 0 is invalid"),
+    ("controller(F0 = 0)", "F0 = 0 is invalid: allowed 0 < F0 <= 1e100"),
+    ("controller(L = 1001)", "L = 1001 is invalid: allowed 0 <= L <= 1000"),
+    ("controller(L = -1)", None),  # a delay line of size 0: rumoca refuses it when compiling
+    ("controller(b_pre = 2)", "b_pre = 2 is invalid: allowed one of -1, 0, 1"),
+    ("controller(Ts = 2e6)", "Ts = 2e6 is invalid: allowed 0 < Ts <= 1e6"),
+    ("beam(Ts = 2e6)", "Ts = 2e6 is invalid: allowed 0 < Ts <= 1e6"),
+]
+
+
+def run_example(modification: str, example: str = "PaperFig4") -> None:
+    """Compile and briefly simulate ``example`` with one modification (a fresh session)."""
+    mod = f"({modification})" if modification else ""
+    source = f'model Modified "one parameter changed"\n  extends PDO.Examples.{example}{mod};\n' \
+             "end Modified;\n"
+    model = rumoca.Session(roots=[str(MODELS)]).loads(source, model="Modified")
+    model.simulate(t=(0.0, 2.0), dt=0.25)
+
+
+@pytest.mark.parametrize("example", [n for n, kw in EXAMPLES.items() if kw is not None])
+def test_the_unmodified_examples_pass_their_asserts(example):
+    run_example("", example)  # the baseline of test_an_invalid_parameter_stops_the_example
+    run_example("beam(xi_s = 1e-9, xi_a = 1), controller(sigma = -1, b_pre = -1, L = 1000)",
+                example)  # the edges of the ranges are allowed
+
+
+@pytest.mark.parametrize(("modification", "message"), INVALID, ids=[m for m, _ in INVALID])
+def test_an_invalid_parameter_stops_the_example(modification, message):
+    with pytest.raises((rumoca.SimulationError, rumoca.CompileError)) as err:
+        run_example(modification)
+    if message is not None:  # the assert of the component, not some later failure
+        assert err.type is rumoca.SimulationError, err.value
+        assert message in str(err.value), err.value
+
+
+def test_an_invalid_sample_ratio_stops_the_example():
+    # samplingPeriod's asserts are not reported by rumoca 0.10.2 (evaluated while
+    # compiling); f1 <= 0 still fails, as the sampling period of sample(0, Ts)
+    for f1 in ("0", "-0.1"):
+        with pytest.raises((rumoca.SimulationError, rumoca.CompileError), match="Ts|interval"):
+            run_example(f"f1 = {f1}")
+
+
+def test_every_dimensionless_real_has_unit_1():
+    for path in FILES:
+        text = re.sub(r"annotation\s*\(Documentation.*", "", path.read_text(), flags=re.S)
+        for decl in re.findall(r"^\s*(?:(?:final|discrete|input|output|parameter)\s+)*"
+                               r"(?:Real|Interfaces\.Real\w+)\s[^;]*;", text, flags=re.M):
+            assert re.search(r'\bunit = "1"', decl), (path.name, decl.strip())
+
+
 def test_functions_agree_with_the_python_core():
     source = """
 model FunctionCheck "evaluates the package functions"
