@@ -2,9 +2,11 @@
 
 Both pairs run through the same master (pdo_fmu.fmi.master.cosimulate, which
 records every output), interleaved — ours, trivial, ours, … — so that both see
-the same load on a shared machine; each figure is the best of ``repeat`` runs
-and includes loading and instantiating the FMUs. Runs in its own process and
-ends with os._exit (pythonfmu 0.7 exit-time abort); prints one JSON line.
+the same load on a shared machine. The cost per step is the best of ``repeat``
+runs of N steps less the best of ``repeat`` runs of 0 steps (loading,
+instantiating, initialising and freeing the FMUs, reported as ``*_load_ms``).
+Runs in its own process and ends with os._exit (pythonfmu 0.7 exit-time abort);
+prints one JSON line.
 """
 
 from __future__ import annotations
@@ -38,14 +40,16 @@ def main() -> None:
                                                  dest=Path(tmp) / "trivial")
         pairs = {"ours": (built.beam, built.controller),
                  "trivial": (trivial["trivial_beam"], trivial["trivial_controller"])}
-        best = dict.fromkeys(pairs, float("inf"))
+        best = {(label, n): float("inf") for label in pairs for n in (0, steps)}
         for _ in range(repeat):
             for label, (beam, ctrl) in pairs.items():
-                t0 = time.perf_counter()
-                cosimulate(p, steps, beam, ctrl)
-                best[label] = min(best[label], time.perf_counter() - t0)
-        for label, seconds in best.items():
-            out[f"{label}_us_per_step"] = seconds / steps * 1e6
+                for n in (0, steps):
+                    t0 = time.perf_counter()
+                    cosimulate(p, n, beam, ctrl)
+                    best[label, n] = min(best[label, n], time.perf_counter() - t0)
+        for label in pairs:
+            out[f"{label}_us_per_step"] = (best[label, steps] - best[label, 0]) / steps * 1e6
+            out[f"{label}_load_ms"] = best[label, 0] * 1e3
     out["ratio"] = out["ours_us_per_step"] / out["trivial_us_per_step"]
     out["steps"] = steps
     out["repeat"] = repeat

@@ -2,7 +2,8 @@
 libcosim, and the C host of tests/c_host (run by run_bench.py; ends with os._exit).
 
 The fmpy figures are the best of ``repeat`` runs, the two backends interleaved;
-the master's include loading and instantiating the FMUs."""
+the master's cost per step is that of N steps less that of 0 steps (loading,
+instantiating and freeing the FMUs), as in cosim_bench.py."""
 
 from __future__ import annotations
 
@@ -48,13 +49,18 @@ def main() -> None:
         best: dict[str, float] = {}
         for _ in range(repeat):
             for name, b in builds.items():
-                t0 = time.perf_counter()
-                cosimulate(p, n, b.beam, b.controller)
-                master = (time.perf_counter() - t0) / n * 1e6
+                for steps in (0, n):
+                    t0 = time.perf_counter()
+                    cosimulate(p, steps, b.beam, b.controller)
+                    key = f"{name}_master_s_{steps}"
+                    best[key] = min(time.perf_counter() - t0, best.get(key, float("inf")))
                 lean = lean_loop(str(b.beam), str(b.controller), n, p.Ts)["us_per_step"]
-                for key, us in ((f"{name}_master_us", master), (f"{name}_lean_fmpy_us", lean)):
-                    best[key] = min(us, best.get(key, float("inf")))
-        out.update(best)
+                key = f"{name}_lean_fmpy_us"
+                best[key] = min(lean, best.get(key, float("inf")))
+        for name in builds:
+            out[f"{name}_master_us"] = (best[f"{name}_master_s_{n}"]
+                                        - best[f"{name}_master_s_0"]) / n * 1e6
+            out[f"{name}_lean_fmpy_us"] = best[f"{name}_lean_fmpy_us"]
         for name, b in builds.items():
             out[f"{name}_libcosim_us"] = libcosim_us(b.ssp, p.Ts, n)
         host = Path(tmp) / "pdo_host"

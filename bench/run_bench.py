@@ -96,7 +96,8 @@ def markdown(r: dict) -> str:
         f"## Closed-loop co-simulation, M = 2, {c['steps']} steps (us/step)",
         "",
         "Ratios are to references measured in the same run; fmpy figures are the best of "
-        "interleaved runs and include loading the FMUs.",
+        "interleaved runs; the master's exclude loading the FMUs (a run of N steps less a "
+        "run of 0 steps).",
         "",
         "| loop | pythonfmu FMUs | native FMUs | native / pythonfmu |",
         "| --- | --- | --- | --- |",
@@ -115,6 +116,9 @@ def markdown(r: dict) -> str:
         f"| do-nothing pythonfmu pair, same variables (bench/trivial/) | "
         f"{c['trivial_us_per_step']:.1f} |",
         f"| ratio ours / do-nothing | {c['ratio']:.2f} (target <= 1.5) |",
+        "",
+        f"Loading, initialising and freeing a pair: ours {c['ours_load_ms']:.0f} ms, "
+        f"do-nothing {c['trivial_load_ms']:.0f} ms.",
         "",
     ]
     return "\n".join(lines)
