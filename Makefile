@@ -7,7 +7,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench lint clean venv
+.PHONY: demo test bench lint clean venv gallery
 
 venv: $(STAMP)
 
@@ -28,6 +28,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_bench.py --out bench/results.json
+
+gallery: $(STAMP)
+	$(BIN)/python docs/gallery/make_gallery.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check pdo_fmu tests bench fmu_src

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.transforms import Bbox
 
 from pdo_fmu import PDOParams, iterate_map
@@ -84,7 +85,7 @@ def test_sweep_legends_do_not_cover_the_data(drawn, tmp_path):
     res = sweep(np.linspace(0.01, 0.45, 12), PDOParams(sigma=-1), [[0, 0], [1e-3, 0]], 20_000)
     figures.plot_sweep(res, tmp_path / "w.png", "case")
     (fig,) = drawn
-    renderer = fig.canvas.get_renderer()
+    renderer = FigureCanvasAgg(fig).get_renderer()
     fig.draw(renderer)
     for ax in fig.axes:
         legend = ax.get_legend()

@@ -1,0 +1,80 @@
+"""Regenerate the README's gallery (``make gallery``): every PNG here, from the CLI.
+
+Each figure is made by the ``pdo-fmu`` command listed in :data:`FIGURES` (the
+same commands the README shows), run in a child process (commands that load
+pythonfmu FMUs end with ``os._exit``, docs/design.md §2), with the FMUs built
+once into a temporary folder. The figures are deterministic (Agg, no
+"Software" metadata, docs/design.md §4), so ``tests/test_gallery.py`` can
+check that the committed images are what this script produces.
+
+Usage::
+
+    python docs/gallery/make_gallery.py [--out DIR]     # default: this folder
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+#: gallery file -> (pdo-fmu arguments, the file the command writes); {tmp} is a scratch
+#: folder, {fmus} the folder with the FMUs built by the first step
+FIGURES: dict[str, tuple[list[str], str]] = {
+    "fig4.png": (["demo", "--out", "{tmp}/demo", "--fmu-dir", "{fmus}"], "demo/fig4.png"),
+    "fig5.png": (["demo", "--out", "{tmp}/demo", "--fmu-dir", "{fmus}"], "demo/fig5.png"),
+    "sweep.png": (["sweep", "--out", "{tmp}/sweep"], "sweep/sweep.png"),
+    "spectrum_fig5.png": (["spectrum", "--f1", "0.024", "--x0", "0,0", "--steps", "150000",
+                           "--out", "{tmp}/spectrum"], "spectrum/spectrum.png"),
+    "tip_motion.png": (["simulate", "--fmu-dir", "{fmus}", "--substeps", "16", "--steps", "20000",
+                        "--plot", "{tmp}/tip_motion.png"], "tip_motion.png"),
+}
+
+
+def _pdo_fmu(args: list[str]) -> None:
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "pdo_fmu.cli", *args], check=True,
+                   stdout=subprocess.DEVNULL)
+    print(f"  pdo-fmu {' '.join(args)}  ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
+
+
+def make_gallery(out: str | Path = HERE, only: list[str] | None = None) -> list[Path]:
+    """Run the commands of :data:`FIGURES` and copy their PNGs into ``out``; the paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = list(FIGURES) if only is None else only
+    written = []
+    with tempfile.TemporaryDirectory(prefix="pdo_fmu_gallery_") as tmp:
+        fmus = Path(tmp) / "fmus"
+        _pdo_fmu(["build", "--out", str(fmus)])
+        done: set[tuple[str, ...]] = set()
+        for name in names:
+            argv, made = FIGURES[name]
+            argv = [a.format(tmp=tmp, fmus=fmus) for a in argv]
+            if tuple(argv) not in done:  # the demo makes two figures at once
+                _pdo_fmu(argv)
+                done.add(tuple(argv))
+            target = out / name
+            shutil.copyfile(Path(tmp) / made, target)
+            written.append(target)
+    return written
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", type=Path, default=HERE, help="folder (default: docs/gallery)")
+    parser.add_argument("names", nargs="*", choices=[*FIGURES, []], metavar="NAME",
+                        help=f"only these figures (default all: {', '.join(FIGURES)})")
+    args = parser.parse_args()
+    for path in make_gallery(args.out, args.names or None):
+        print(path)
+
+
+if __name__ == "__main__":
+    main()
