@@ -50,3 +50,242 @@ def cosim_both(py_beam, py_ctrl, nat_beam, nat_ctrl, kwargs: dict, n: int, k: in
     a = cosimulate(p, n, py_beam, py_ctrl, substeps=k)
     b = cosimulate(p, n, nat_beam, nat_ctrl, substeps=k)
     return a, b
+
+
+# ---------------------------------------------------------------- tests/test_native_glue.py
+def _attempt(fmu, label, fn, log):
+    """Call fn; record (label, status or None) and the instance's new log lines."""
+    from fmpy.fmi1 import FMICallException
+
+    before = len(fmu.messages())
+    try:
+        value = fn()
+        status = None
+    except FMICallException as err:
+        value, status = None, err.status
+    shown = value if isinstance(value, (bool, int, float, str, list, type(None))) else repr(value)
+    log.append((label, status, [m[2] for m in fmu.messages()[before:]], shown))
+    return value
+
+
+def call_sequence(path: str, steps: list[tuple]):
+    """Run FMI calls by name on one instance (fmpy's FMU2Slave); for each call: its status
+    (None = fmi2OK), the lines it logged and its value. Afterwards fmi2Reset and a normal
+    initialise + doStep + getReal must still work (the instance never breaks)."""
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    log: list[tuple] = []
+    with LoadedFMU(path) as fmu:
+        vr = fmu.vr
+        f = fmu.fmu
+        for step in steps:
+            name, *args = step
+            if name in ("setReal", "setInteger", "getReal", "getInteger"):
+                args = [[vr[a] for a in args[0]], *args[1:]]
+            _attempt(fmu, name, lambda name=name, args=args: getattr(f, name)(*args), log)
+        _attempt(fmu, "reset", f.reset, log)
+        _attempt(fmu, "init", lambda: fmu.initialize({}), log)
+        _attempt(fmu, "doStep", lambda: f.doStep(0.0, 0.1), log)
+        first = next(iter(vr))
+        _attempt(fmu, "getReal", lambda: f.getReal([vr[first]]), log)
+    return log
+
+
+def _step_size(fmu) -> float:
+    """A communication step that fits the controller's sampling grid: Ts/4 (0.1 for the beam)."""
+    return fmu.fmu.getReal([fmu.vr["Ts"]])[0] / 4 if "Ts" in fmu.vr else 0.1
+
+
+def state_bytes(path: str, n_steps: int = 5) -> bytes:
+    """A serialised FMU state after n_steps doSteps (default parameters)."""
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    with LoadedFMU(path) as fmu:
+        fmu.initialize({})
+        h = _step_size(fmu)
+        for j in range(n_steps):
+            fmu.fmu.doStep(j * h, h)
+        state = fmu.fmu.getFMUstate()
+        blob = fmu.fmu.serializeFMUstate(state)
+        fmu.fmu.freeFMUstate(state)
+    return blob
+
+
+def deserialise_into(path: str, blob: bytes):
+    """Deserialise ``blob`` into an initialised instance of ``path``: status, log, and whether
+    fmi2SetFMUstate with a state taken before still recovers the instance (doStep works)."""
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    log: list[tuple] = []
+    with LoadedFMU(path) as fmu:
+        fmu.initialize({})
+        h = _step_size(fmu)
+        good = fmu.fmu.getFMUstate()
+        state = _attempt(fmu, "deSerializeFMUstate", lambda: fmu.fmu.deSerializeFMUstate(blob),
+                         log)
+        if state is not None and log[-1][1] is None:
+            _attempt(fmu, "setFMUstate", lambda: fmu.fmu.setFMUstate(state), log)
+            _attempt(fmu, "doStep", lambda: fmu.fmu.doStep(0.0, h), log)
+            fmu.fmu.freeFMUstate(state)
+        _attempt(fmu, "setFMUstate(good)", lambda: fmu.fmu.setFMUstate(good), log)
+        _attempt(fmu, "doStep(good)", lambda: fmu.fmu.doStep(0.0, h), log)
+        fmu.fmu.freeFMUstate(good)
+    return log
+
+
+def status_queries(path: str, t0: float, h: float, n: int):
+    """The FMI 2.0 status queries after n doSteps of h from start time t0."""
+    from fmpy.fmi2 import (
+        fmi2DoStepStatus,
+        fmi2LastSuccessfulTime,
+        fmi2PendingStatus,
+        fmi2Terminated,
+    )
+
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    log: list[tuple] = []
+    with LoadedFMU(path) as fmu:
+        f = fmu.fmu
+        fmu.initialize({}, start_time=t0)
+        for j in range(n):
+            f.doStep(t0 + j * h, h)
+        _attempt(fmu, "getStatus(DoStepStatus)", lambda: f.getStatus(fmi2DoStepStatus), log)
+        _attempt(fmu, "getRealStatus(LastSuccessfulTime)",
+                 lambda: f.getRealStatus(fmi2LastSuccessfulTime), log)
+        _attempt(fmu, "getBooleanStatus(Terminated)", lambda: f.getBooleanStatus(fmi2Terminated),
+                 log)
+        _attempt(fmu, "getRealStatus(Terminated)", lambda: f.getRealStatus(fmi2Terminated), log)
+        _attempt(fmu, "getStatus(PendingStatus)", lambda: f.getStatus(fmi2PendingStatus), log)
+        _attempt(fmu, "getIntegerStatus(DoStepStatus)",
+                 lambda: f.getIntegerStatus(fmi2DoStepStatus), log)
+        _attempt(fmu, "getBooleanStatus(DoStepStatus)",
+                 lambda: f.getBooleanStatus(fmi2DoStepStatus), log)
+        _attempt(fmu, "getStringStatus(PendingStatus)",
+                 lambda: f.getStringStatus(fmi2PendingStatus), log)
+        # the instance is not failed: it steps on, and the time follows
+        _attempt(fmu, "doStep", lambda: f.doStep(t0 + n * h, h), log)
+        _attempt(fmu, "getRealStatus(LastSuccessfulTime)",
+                 lambda: f.getRealStatus(fmi2LastSuccessfulTime), log)
+        # after a discarded step: still the time of the last successful one
+        _attempt(fmu, "doStep(h = 0)", lambda: f.doStep(t0 + (n + 1) * h, 0.0), log)
+        _attempt(fmu, "getRealStatus(LastSuccessfulTime)",
+                 lambda: f.getRealStatus(fmi2LastSuccessfulTime), log)
+    return log
+
+
+def null_pointers(unzipped: str, model: str, guid: str):
+    """FMI calls with NULL pointers on the bare shared library (ctypes): status or pointer
+    answers and the logged lines; a crash would end the child process."""
+    import ctypes
+    from ctypes import POINTER, byref, c_double, c_int, c_size_t, c_uint, c_void_p
+
+    from fmpy.fmi2 import (  # type: ignore[attr-defined]
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    lines: list[str] = []
+
+    def logger(_env, _name, _status, _category, message):  # noqa: ANN001
+        lines.append((message or b"").decode())
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(cb))
+    lib = ctypes.CDLL(f"{unzipped}/binaries/linux64/{model}.so")
+    inst = lib.fmi2Instantiate
+    inst.restype = c_void_p
+    inst.argtypes = [ctypes.c_char_p, c_int, ctypes.c_char_p, ctypes.c_char_p, c_void_p, c_int,
+                     c_int]
+    out: dict[str, object] = {}
+
+    def record(label, value):
+        out[label] = (value, list(lines))
+        lines.clear()
+
+    g = guid.encode()
+    record("callbacks NULL", inst(b"a", 1, g, None, None, 0, 0))
+    record("name NULL", inst(None, 1, g, None, ctypes.addressof(cb), 0, 0))
+    record("guid NULL", inst(b"a", 1, None, None, ctypes.addressof(cb), 0, 0))
+    record("guid wrong", inst(b"a", 1, b"{not-this-fmu}", None, ctypes.addressof(cb), 0, 0))
+    record("model exchange", inst(b"a", 0, g, None, ctypes.addressof(cb), 0, 0))
+    c = inst(b"a", 1, g, None, ctypes.addressof(cb), 0, 1)
+    record("instantiate", c is not None)
+    for fn in ("fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
+               "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetFMUstate",
+               "fmi2DeSerializeFMUstate", "fmi2GetRealStatus", "fmi2Terminate", "fmi2Reset"):
+        getattr(lib, fn).restype = c_int
+    lib.fmi2SetupExperiment.argtypes = [c_void_p, c_int, c_double, c_double, c_int, c_double]
+    lib.fmi2DoStep.argtypes = [c_void_p, c_double, c_double, c_int]
+    lib.fmi2GetReal.argtypes = [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)]
+    lib.fmi2SetReal.argtypes = [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)]
+    lib.fmi2GetRealStatus.argtypes = [c_void_p, c_int, POINTER(c_double)]
+    lib.fmi2GetFMUstate.argtypes = [c_void_p, c_void_p]
+    lib.fmi2DeSerializeFMUstate.argtypes = [c_void_p, c_void_p, c_size_t, c_void_p]
+    for fn in ("fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate",
+               "fmi2Reset"):
+        getattr(lib, fn).argtypes = [c_void_p]
+    lib.fmi2FreeInstance.argtypes = [c_void_p]
+    lib.fmi2FreeInstance.restype = None
+    record("instance NULL: doStep", lib.fmi2DoStep(None, 0.0, 0.1, 1))
+    record("instance NULL: getReal", lib.fmi2GetReal(None, None, 1, None))
+    record("instance NULL: freeInstance", lib.fmi2FreeInstance(None))
+    lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    lib.fmi2EnterInitializationMode(c)
+    lib.fmi2ExitInitializationMode(c)
+    one = (c_uint * 1)(0)
+    value = (c_double * 1)()
+    record("getReal vr NULL", lib.fmi2GetReal(c, None, 1, value))
+    lib.fmi2Reset(c)
+    lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    lib.fmi2EnterInitializationMode(c)
+    lib.fmi2ExitInitializationMode(c)
+    record("getReal value NULL", lib.fmi2GetReal(c, one, 1, None))
+    lib.fmi2Reset(c)
+    lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    lib.fmi2EnterInitializationMode(c)
+    lib.fmi2ExitInitializationMode(c)
+    record("getFMUstate NULL", lib.fmi2GetFMUstate(c, None))
+    lib.fmi2Reset(c)
+    lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    lib.fmi2EnterInitializationMode(c)
+    lib.fmi2ExitInitializationMode(c)
+    state = c_void_p()
+    record("deSerialize bytes NULL", lib.fmi2DeSerializeFMUstate(c, None, 100, byref(state)))
+    lib.fmi2Reset(c)
+    lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    lib.fmi2EnterInitializationMode(c)
+    lib.fmi2ExitInitializationMode(c)
+    record("getRealStatus value NULL", lib.fmi2GetRealStatus(c, 2, None))
+    lib.fmi2Reset(c)
+    lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    lib.fmi2EnterInitializationMode(c)
+    lib.fmi2ExitInitializationMode(c)
+    record("after reset: doStep", lib.fmi2DoStep(c, 0.0, 0.1, 1))
+    lib.fmi2Terminate(c)
+    lib.fmi2FreeInstance(c)
+    record("freed", True)
+    return out
+
+
+def init_message(path: str, name: str, value: float | int):
+    """Set one parameter, initialise: the status and the log of fmi2ExitInitializationMode."""
+    from fmpy.fmi1 import FMICallException
+
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    with LoadedFMU(path) as fmu:
+        try:
+            fmu.initialize({name: value})
+            status = None
+        except FMICallException as err:
+            status = err.status
+        return status, [m[2] for m in fmu.messages()]
