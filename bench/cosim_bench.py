@@ -40,6 +40,8 @@ def main() -> None:
                                                  dest=Path(tmp) / "trivial")
         pairs = {"ours": (built.beam, built.controller),
                  "trivial": (trivial["trivial_beam"], trivial["trivial_controller"])}
+        for beam, ctrl in pairs.values():  # warm-up: one-off imports and caches
+            cosimulate(p, 0, beam, ctrl)
         best = {(label, n): float("inf") for label in pairs for n in (0, steps)}
         for _ in range(repeat):
             for label, (beam, ctrl) in pairs.items():

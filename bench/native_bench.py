@@ -46,6 +46,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         builds = {"pythonfmu": build_fmus(Path(tmp) / "py", 2),
                   "native": build_native_fmus(Path(tmp) / "nat", 2)}
+        for b in builds.values():  # warm-up: one-off imports and caches
+            cosimulate(p, 0, b.beam, b.controller)
         best: dict[str, float] = {}
         for _ in range(repeat):
             for name, b in builds.items():

@@ -174,14 +174,14 @@ def main() -> None:
     }
 
     # closed-loop co-simulation through fmpy (its own process: pythonfmu exit-time abort)
-    cosim_steps = 500 if q else 20_000
+    cosim_steps = 5_000 if q else 20_000  # enough steps that N − 0 steps is not noise
     proc = subprocess.run([sys.executable, str(Path(__file__).with_name("cosim_bench.py")),
-                           str(cosim_steps), str(repeat)], capture_output=True, text=True,
+                           str(cosim_steps), str(max(repeat, 2))], capture_output=True, text=True,
                           check=True)
     results["cosim"] = json.loads(proc.stdout.strip().splitlines()[-1])
     results["cosim"]["target_ratio"] = 1.5
     proc = subprocess.run([sys.executable, str(Path(__file__).with_name("native_bench.py")),
-                           str(cosim_steps), str(1 if q else 3)], capture_output=True,
+                           str(cosim_steps), str(2 if q else 3)], capture_output=True,
                           text=True, check=True)
     nat = results["native"] = json.loads(proc.stdout.strip().splitlines()[-1])
     nat["ratio_master_native_to_pythonfmu"] = nat["native_master_us"] / nat["pythonfmu_master_us"]
