@@ -1,8 +1,9 @@
 """The co-simulation master on fmpy: ModalBeam + PulseController in a closed loop.
 
-Each communication point tⱼ (docs/design.md §3): read beam ``y``; set controller
-``y``; read controller ``b`` and ``impulse``; set beam ``impulse``; record;
-doStep both by h = Ts/k. The last point is recorded without a step.
+Each communication point tⱼ (docs/design.md §3): read beam ``y`` (on a recorded
+point, with the other beam outputs in the same fmi2GetReal call); set controller
+``y``; read controller ``b`` and ``impulse``; set beam ``impulse``; doStep both by
+h = Ts/k. The last point is recorded without a step.
 
 fmpy API: only fmpy's public ``FMU2Slave`` interface is used — the high-level
 methods (``instantiate``, ``setupExperiment``, ``getInteger``, ``doStep``, …)
