@@ -1,7 +1,8 @@
 """Native (C) FMUs (pdo_fmu.fmi.native_build): same interface and results as the pythonfmu
 build, no Python in the host. The shared FMU tests (validate, verification, state, several
 instances, bad inputs, libcosim/SSP) run for both backends through the `backend` fixture;
-this file holds what is specific to the native build.
+this file holds what is specific to the native build; tests/test_native_glue.py tests its
+generic FMI 2.0 glue and what native_build generates from the interface table.
 """
 
 import re

@@ -1,7 +1,7 @@
 /*
  * A minimal FMI 2.0 co-simulation host for the native PDO FMUs (test asset of
  * tests/test_native.py): dlopens ModalBeam and PulseController, runs the closed
- * loop in the order of DESIGN.md §3 for N steps of Ts, and prints the number of
+ * loop in the order of docs/design.md §3 for N steps of Ts, and prints the number of
  * +1 bits, a hash of the bitstream, the final modal positions (hex) and the time
  * per step. No Python anywhere in this process.
  *
@@ -96,7 +96,7 @@ int main(int argc, char **argv) {
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     Fmu beam = load(argv[1], "ModalBeam", &cb);
     Fmu ctrl = load(argv[2], "PulseController", &cb);
-    /* value references: the layout of the pythonfmu build for M = 2 (checked by the test) */
+    /* value references: the interface table's layout for M = 2 (checked by the test) */
     const fmi2ValueReference b_y = (fmi2ValueReference)atoi(getenv("VR_BEAM_Y") ? getenv("VR_BEAM_Y") : "9");
     const fmi2ValueReference b_imp = b_y - 1, b_x1 = b_y + 2;
     const fmi2ValueReference c_y = 5, c_imp = 6, c_b = 7;
