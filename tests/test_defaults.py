@@ -8,7 +8,8 @@ each place a user meets a default says the same, parameter by parameter:
 (b) the CLI: ``pdo-fmu map`` with no options (its parser, its ``_params`` and the
     "(default …)" of its help texts),
 (c) the pythonfmu FMUs' modelDescription start values,
-(d) the native FMUs' modelDescription start values,
+(d) the native FMUs' modelDescription start values (and, for both builds, the
+    values an FMU holds after an initialisation in which nothing was set),
 (e) the Modelica package (the parameter declarations of models/PDO/ModalBeam.mo
     and PulseController.mo, read as text and, as a second reading, by rumoca).
 
@@ -233,6 +234,41 @@ def test_native_model_description_starts(native_md):
     bad = compare("native modelDescription", native_md, FMU_PARAMETERS)
     assert not bad, "\n".join(bad)
     assert set(native_md) == set(FMU_PARAMETERS), "parameters other than the loop's"
+
+
+def runtime_parameters(beam: str, controller: str) -> dict[str, object]:
+    """The parameter values of both FMUs initialised with nothing set (child process)."""
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    values: dict[str, object] = {}
+    # both alive at once, as in the master (a pythonfmu FMU instantiated after the
+    # other one was freed and its files removed cannot import its bundled core)
+    with LoadedFMU(beam) as fmu_b, LoadedFMU(controller) as fmu_c:
+        for fmu in (fmu_b, fmu_c):
+            fmu.initialize({})
+            for v in fmu.md.modelVariables:
+                if v.causality in ("parameter", "calculatedParameter"):
+                    get = fmu.fmu.getInteger if v.type == "Integer" else fmu.fmu.getReal
+                    values[v.name] = get([v.valueReference])[0]
+    out: dict[str, object] = {}
+    for name in ("x0", "xdot0"):
+        keys = sorted((k for k in values if k.startswith(name + "[")),
+                      key=lambda k: int(k[len(name) + 1:-1]))
+        out[name] = tuple(values.pop(k) for k in keys)
+    out.update(values)
+    return out
+
+
+def test_fmus_run_with_their_defaults(fmu_dirs):
+    """What an FMU holds when the importer sets nothing: the defaults, not only the starts."""
+    from isolated import run_isolated
+
+    built = fmu_dirs(M)
+    values = run_isolated("test_defaults:runtime_parameters", str(built.beam),
+                          str(built.controller))
+    bad = compare("FMU parameters after an initialisation with nothing set", values,
+                  FMU_PARAMETERS)
+    assert not bad, "\n".join(bad)
 
 
 def test_modelica_defaults():
