@@ -79,7 +79,7 @@ class TableSlave(Fmi2Slave):
         if row.causality == "input":
             name = var.name
             return kind(name, **common, start=var.start, getter=lambda: self.inputs[name],
-                        setter=lambda value: self._set_input(name, value))
+                        setter=self._input_setter(name))
         return kind(var.name, **common, getter=self._output_getter(var.base, var.index))
 
     def _output_getter(self, name, index):
@@ -90,9 +90,18 @@ class TableSlave(Fmi2Slave):
             return lambda: getattr(self.model, name)
         return lambda: getattr(self.model, name)[index]
 
-    def _set_input(self, name, value):
-        self.inputs[name] = self.params.check_input(name, value)
-        self.apply_input(name, self.inputs[name])
+    def _input_setter(self, name):
+        # one closure per input, no hook call where the model takes none: the setter is
+        # on the per-step path of every co-simulation
+        check, inputs = self.params.check_input, self.inputs
+        if type(self).apply_input is TableSlave.apply_input:
+            def set_input(value):
+                inputs[name] = check(name, value)
+        else:
+            def set_input(value):
+                inputs[name] = check(name, value)
+                self.apply_input(name, inputs[name])
+        return set_input
 
     def apply_input(self, name, value):
         """Hand an input to the model as soon as it is set (direct feedthrough); default: none."""
@@ -141,5 +150,5 @@ class TableSlave(Fmi2Slave):
         self.params.set_state(state["params"])
         self.model = self.build_model(self.params.values)
         self.model.set_state(state["model"])
-        self.inputs = {k: float(v) for k, v in state["inputs"].items()}
+        self.inputs.update({k: float(v) for k, v in state["inputs"].items()})
         self.time = float(state["time"])
