@@ -6,7 +6,7 @@ import time
 
 
 def lean_loop(beam_path: str, ctrl_path: str, n: int, ts: float):
-    """The closed loop with fmpy, in the order of DESIGN §3, exchanging only y, b and the
+    """The closed loop with fmpy, in the order of docs/design.md §3, exchanging only y, b and the
     impulse (as tests/c_host/pdo_host.c does), on fmpy's bound FMI functions with
     preallocated arrays; returns the C host's summary."""
     from ctypes import c_double, c_int
