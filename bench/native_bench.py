@@ -30,8 +30,11 @@ def libcosim_us(ssp: Path, ts: float, n: int) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
+#: The FMI 2.0 headers vendored with the native runtime.
+HEADERS = HERE.parent / "pdo_fmu" / "fmi" / "native" / "include"
+
+
 def main() -> None:
-    import fmpy
     from native_cases import lean_loop
 
     from pdo_fmu import PDOParams
@@ -67,7 +70,7 @@ def main() -> None:
             out[f"{name}_libcosim_us"] = libcosim_us(b.ssp, p.Ts, n)
         host = Path(tmp) / "pdo_host"
         subprocess.run(["gcc", "-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L",
-                        f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-o", str(host),
+                        f"-I{HEADERS}", "-o", str(host),
                         str(HERE.parent / "tests" / "c_host" / "pdo_host.c"), "-ldl"], check=True)
         dirs = []
         for fmu in (builds["native"].beam, builds["native"].controller):
