@@ -23,7 +23,7 @@ demo: $(STAMP)
 	$(BIN)/pdo-fmu demo --out out --fmu-dir build
 
 test: $(STAMP)
-	$(BIN)/ruff check pdo_fmu tests bench fmu_src
+	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)
@@ -33,7 +33,7 @@ gallery: $(STAMP)
 	$(BIN)/python docs/gallery/make_gallery.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check pdo_fmu tests bench fmu_src
+	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery
 
 clean:
 	rm -rf $(VENV) out build *.egg-info .pytest_cache .hypothesis

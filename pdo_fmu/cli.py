@@ -43,16 +43,21 @@ import tempfile
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import __version__
-from .core.limits import DEFAULTS, default_x0
+from .core.interface import TABLE, Variable
+from .core.limits import DEFAULTS, LIMITS
 from .core.validation import check_int, check_real
 from .physics.params import PDOParams
 from .studies.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 from .studies.sweep import DEFAULT_F1_MAX, DEFAULT_F1_MIN, DEFAULT_POINTS, default_starts
 from .studies.sweep import DEFAULT_STEPS as SWEEP_STEPS
+
+if TYPE_CHECKING:  # the SI layer is imported only when a physical beam is given
+    from .physics.units import PhysicalBeam
 
 __all__ = ["main", "build_parser"]
 
@@ -101,43 +106,63 @@ def _floats(text: str) -> list[float]:
         ) from None
 
 
+#: The loop parameters a physical beam determines (refused together with one, eq. (3)).
+_SI_DERIVED = ("gamma", "f1", "Ts", "F0")
+
+
+def _loop_rows() -> list[Variable]:
+    """The parameter rows of both FMUs' interface table: one CLI option each."""
+    return [row for model in TABLE for row in TABLE[model] if row.causality == "parameter"]
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _loop_option(g: argparse._ActionsContainer, row: Variable, sweep: bool) -> None:
+    """One option from a table row: type, help and announced default from the row."""
+    text = row.description.replace("{i}", "i")
+    allowed = LIMITS[row.limit].describe(row.name) if row.limit else ""
+    if row.shape == "modes":
+        if sweep and row.name == "x0":
+            g.add_argument("--x0", type=_floats,
+                           help="initial modal positions of one more start (like --start)")
+        elif sweep:
+            g.add_argument(_flag(row.name), type=_floats,
+                           help="refused by sweep: every start begins with zero velocities")
+        else:
+            g.add_argument(_flag(row.name), type=_floats,
+                           help=f"{text}, comma-separated, one per mode (default "
+                           f"{_csv_numbers(row.start(3))},...)")  # type: ignore[operator]
+        return
+    kind = _count if row.type == "Integer" else float
+    shown = f"{row.start:+d}" if row.name == "sigma" else row.start
+    # what a physical beam determines defaults to None (PDOParams fills in the default)
+    default = None if row.name in _SI_DERIVED else row.start
+    g.add_argument(_flag(row.name), type=kind, default=default,
+                   help=f"{text}; allowed {allowed} (default {shown})")
+
+
 def _add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = False) -> None:
-    """The loop options; every default from ``DEFAULTS`` (core/limits.py, docs/design.md §1)."""
+    """The loop options, one per parameter row of the interface table (core/interface.py).
+
+    Types, help texts and announced defaults come from the table, the values from
+    ``PDOParams`` (core/limits.py ``DEFAULTS``); ``--f1`` is the alternative to ``--Ts``
+    (Ts = 2π f₁/ω_d,₁, eq. (14)) and ``--modes`` gives M (docs/design.md §1).
+    """
     g = p.add_argument_group("loop parameters (dimensionless, eq. (3))")
     rate = g.add_mutually_exclusive_group()
-    if sweep:
-        no = " (refused by sweep: it varies f1 over --f1-min ... --f1-max)"
-        rate.add_argument("--f1", type=float, help="sample ratio of mode 1" + no)
-        rate.add_argument("--Ts", type=float, help="sampling period in τ" + no)
-    else:
-        rate.add_argument("--f1", type=float,
-                          help=f"sample ratio of mode 1 (default {DEFAULTS['f1']})")
-        rate.add_argument("--Ts", type=float, help="sampling period in τ (instead of --f1)")
-    g.add_argument("--gamma", type=float, help=f"damping γ (default {DEFAULTS['gamma']})")
+    no = " (refused by sweep: it varies f1 over --f1-min ... --f1-max)" if sweep else ""
+    rate.add_argument("--f1", type=float, help="sample ratio of mode 1, Ts = 2 pi f1/omega_d1 "
+                      + (no or f"(default {DEFAULTS['f1']})"))
     g.add_argument("--modes", type=_count, default=DEFAULTS["n_modes"],
                    help="number of modes M (default %(default)s)")
-    g.add_argument("--L", type=_count, default=DEFAULTS["L"],
-                   help="extra loop delay L (default %(default)s)")
-    g.add_argument("--sigma", type=int, default=DEFAULTS["sigma"],
-                   help=f"loop sign σ = ±1 (default {DEFAULTS['sigma']:+d})")
-    g.add_argument("--F0", type=float, help=f"pulse strength F0 (default {DEFAULTS['F0']})")
-    g.add_argument("--xi-s", type=float, default=DEFAULTS["xi_s"],
-                   help="sensing point ξs (default %(default)s)")
-    g.add_argument("--xi-a", type=float, default=DEFAULTS["xi_a"],
-                   help="actuation point ξa (default %(default)s)")
-    if sweep:
-        g.add_argument("--x0", type=_floats,
-                       help="initial modal positions of one more start (like --start)")
-        g.add_argument("--xdot0", type=_floats,
-                       help="refused by sweep: every start begins with zero velocities")
-    else:
-        g.add_argument("--x0", type=_floats,
-                       help="modal initial positions, comma-separated (default "
-                       f"{_csv_numbers(default_x0(3))},...: mode 1 slightly deflected)")
-        g.add_argument("--xdot0", type=_floats,
-                       help="modal initial velocities, comma-separated (default: at rest)")
-    g.add_argument("--b-pre", type=int, default=DEFAULTS["b_pre"],
-                   help="bits before the start: -1, 0, 1 (default %(default)s)")
+    for row in _loop_rows():
+        if row.name == "Ts":
+            rate.add_argument("--Ts", type=float, help="sampling period in tau (instead of "
+                              "--f1)" + (no or f"; allowed {LIMITS['Ts'].describe('Ts')}"))
+        else:
+            _loop_option(g, row, sweep)
     g.add_argument("--steps", type=_count, default=steps,
                    help="number of samples (default %(default)s)")
     si = p.add_argument_group(
@@ -159,7 +184,7 @@ _SI = ("length", "width", "thickness", "E", "density", "c", "Q", "fs", "impulse"
        "pulse_duration")
 
 
-def _physical_beam(args: argparse.Namespace):  # noqa: ANN202 - PhysicalBeam or None
+def _physical_beam(args: argparse.Namespace) -> PhysicalBeam | None:
     from .physics.units import PhysicalBeam
 
     if all(getattr(args, k, None) is None for k in _SI):
@@ -170,7 +195,7 @@ def _physical_beam(args: argparse.Namespace):  # noqa: ANN202 - PhysicalBeam or 
         raise ValueError(f"--{missing[0].replace('_', '-')} = None is invalid: a physical "
                          "beam needs --length, --width, --thickness, --E, --density, --fs, "
                          "--c or --Q, and --impulse (or --force and --pulse-duration)")
-    clash = [k for k in ("gamma", "f1", "Ts", "F0") if getattr(args, k) is not None]
+    clash = [k for k in _SI_DERIVED if getattr(args, k) is not None]
     if clash:
         raise ValueError(f"--{clash[0]} = {getattr(args, clash[0])!r} is invalid with a "
                          "physical beam: allowed only one of the SI and the dimensionless form")
@@ -179,15 +204,17 @@ def _physical_beam(args: argparse.Namespace):  # noqa: ANN202 - PhysicalBeam or 
 
 
 def _params(args: argparse.Namespace) -> PDOParams:
-    loop = dict(n_modes=args.modes, L=args.L, sigma=args.sigma, xi_s=args.xi_s,
-                xi_a=args.xi_a, x0=args.x0, xdot0=args.xdot0, b_pre=args.b_pre)
+    """The PDOParams of the loop options (a table row each) or of the physical beam."""
+    given = {row.name: getattr(args, row.name) for row in _loop_rows()}
+    loop = {k: v for k, v in given.items() if v is not None and k not in _SI_DERIVED}
+    loop["n_modes"] = args.modes
     beam = _physical_beam(args)
     args.physical_beam = beam
     if beam is not None:
         return beam.pdo_params(args.fs, impulse=args.impulse, force=args.force,
                                pulse_duration=args.pulse_duration, **loop)
-    return PDOParams(gamma=DEFAULTS["gamma"] if args.gamma is None else args.gamma, f1=args.f1,
-                     Ts=args.Ts, F0=DEFAULTS["F0"] if args.F0 is None else args.F0, **loop)
+    rate = {k: getattr(args, k) for k in _SI_DERIVED if getattr(args, k) is not None}
+    return PDOParams(**loop, **rate)
 
 
 def _si_block(args: argparse.Namespace, p: PDOParams, amp: np.ndarray) -> dict[str, object]:
@@ -368,7 +395,7 @@ def _loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray, bits: n
     return summary
 
 
-def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,  # noqa: ANN001
+def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,
                    extra: dict[str, object]) -> dict[str, object]:
     s = cosim.samples()
     return _loop_summary(args, p, cosim.x[s], cosim.b[s],

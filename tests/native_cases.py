@@ -192,7 +192,7 @@ def null_pointers(unzipped: str, model: str, guid: str):
 
     lines: list[str] = []
 
-    def logger(_env, _name, _status, _category, message):  # noqa: ANN001
+    def logger(_env, _name, _status, _category, message):
         lines.append((message or b"").decode())
 
     cb = fmi2CallbackFunctions()

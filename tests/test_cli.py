@@ -173,7 +173,7 @@ def test_every_default_in_the_help_is_the_default_used():
     args = commands["map"].parse_args([])
     assert (args.modes, args.L, args.sigma, args.xi_s, args.xi_a, args.b_pre) == tuple(
         DEFAULTS[k] for k in ("n_modes", "L", "sigma", "xi_s", "xi_a", "b_pre"))
-    help_map = commands["map"].format_help()
+    help_map = " ".join(commands["map"].format_help().split())  # argparse wraps lines
     assert f"(default {DEFAULTS['gamma']})" in help_map
     assert f"(default {DEFAULTS['F0']})" in help_map and f"(default {DEFAULTS['f1']})" in help_map
 

@@ -85,3 +85,17 @@ def test_model_description_is_the_table(fmu_dirs, m):
                 assert float(starts[v.name]) == v.start, v.name
             assert descriptions[v.name] == v.description, v.name
         assert md.description == MODELS[model]
+
+
+def test_every_parameter_row_is_a_cli_option():
+    # the CLI's loop options are generated from the table: one per parameter row
+    from pdo_fmu.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices["map"]
+    dests = {a.dest: a for a in sub._actions}
+    for model in TABLE:
+        for row in TABLE[model]:
+            if row.causality == "parameter":
+                assert row.name in dests, row.name
+                assert row.description.split(" ")[0] in (dests[row.name].help or "") or (
+                    row.name == "Ts"), row.name

@@ -30,7 +30,7 @@ _XI_LABEL = "ξ (0 = clamp, 1 = tip)"
 _U_LABEL = "u(ξ) (dimensionless, eq. (4))"
 
 
-def case_label(p, with_f1: bool = True) -> str:  # noqa: ANN001 - a PDOParams
+def case_label(p, with_f1: bool = True) -> str:
     """The loop's parameters for a figure title: M, f₁, γ, L, σ, ξs, ξa (eq. (3) units).
 
     ``with_f1=False`` leaves f₁ out (a sweep varies it).
@@ -133,7 +133,7 @@ def plot_limit_cycles_and_profile(
     return _save(fig, path)
 
 
-def plot_sweep(result, path: str | Path, title: str) -> Path:  # noqa: ANN001 - SweepResult
+def plot_sweep(result, path: str | Path, title: str) -> Path:
     """A₂/A₁ and the amplitudes over f₁, the loop states and the energy rule's gain bands.
 
     Shaded: where the linear gain of mode 1 (blue) or mode 2 (red) is positive,
@@ -192,7 +192,7 @@ def plot_sweep(result, path: str | Path, title: str) -> Path:  # noqa: ANN001 - 
     return _save(fig, path)
 
 
-def plot_spectrum(freq, power, mode_aliases, sample_ratios, path: str | Path,  # noqa: ANN001
+def plot_spectrum(freq, power, mode_aliases, sample_ratios, path: str | Path,
                   title: str) -> Path:
     """Power spectral density of the bitstream, the modes' (aliased) frequencies marked.
 
@@ -219,7 +219,7 @@ def plot_spectrum(freq, power, mode_aliases, sample_ratios, path: str | Path,  #
     return _save(fig, path)
 
 
-def plot_tip_motion(t, u_tip, impulse, path: str | Path, title: str) -> Path:  # noqa: ANN001
+def plot_tip_motion(t, u_tip, impulse, path: str | Path, title: str) -> Path:
     """u_tip(τ) between and at the pulses (communication step Ts/k), pulses marked."""
     fig = _figure(figsize=(11, 4.2), layout="constrained")
     ax = fig.add_subplot()
@@ -237,7 +237,7 @@ def plot_tip_motion(t, u_tip, impulse, path: str | Path, title: str) -> Path:  #
     return _save(fig, path)
 
 
-def animate_profile(t, x, path: str | Path, title: str, fps: int = 20,  # noqa: ANN001
+def animate_profile(t, x, path: str | Path, title: str, fps: int = 20,
                     progress: Callable[[int, int], None] | None = None) -> Path:
     """GIF of the beam profile u(ξ, τ) = Σ xᵢ(τ)ψᵢ(ξ) (eq. (4)), one frame per row of ``x``.
 
