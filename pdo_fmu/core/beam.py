@@ -2,12 +2,12 @@
 
 State: modal positions xᵢ and velocities ẋᵢ (eq. (6)). One step of length h:
 apply the current impulse J as a velocity jump ẋᵢ += ψᵢ(ξa)J (eqs. (7)–(8)),
-then the exact free motion over h (:mod:`pdo_fmu.oscillator`). Outputs are
+then the exact free motion over h (:mod:`pdo_fmu.core.oscillator`). Outputs are
 read at communication points, **before** the impulse of that point.
 
 The per-step work is plain Python floats (the FMU steps one sample at a time,
 where numpy's per-call overhead would dominate); the transition coefficients
-come from :func:`pdo_fmu.oscillator.free_response_coefficients` and are cached
+come from :func:`pdo_fmu.core.oscillator.free_response_coefficients` and are cached
 per step size.
 """
 

@@ -17,7 +17,7 @@ where, with w = ω₀√|1 − ρ²|,
 
 (the over-damped case is evaluated as ½e^{−(a−w)h}(1 ± e^{−2wh}), which neither
 overflows nor cancels). All three regimes are handled exactly here; the PDO map
-of eq. (13) needs ρ < 1, and :class:`pdo_fmu.params.PDOParams` refuses ρ ≥ 1.
+of eq. (13) needs ρ < 1, and :class:`pdo_fmu.physics.params.PDOParams` refuses ρ ≥ 1.
 
 All functions broadcast over numpy arrays (one element per mode).
 """

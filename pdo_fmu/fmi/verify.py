@@ -4,7 +4,7 @@ Compared at the sampling instants τₙ: the bits (must be identical), the impul
 the positions (relative to their largest magnitude) and the velocities after
 converting both to the same convention — the FMU outputs are taken before the
 pulse at τₙ, so the map's post-pulse vₙ is compared as
-:meth:`~pdo_fmu.pdo_map.MapTrajectory.v_pre`.
+:meth:`~pdo_fmu.physics.pdo_map.MapTrajectory.v_pre`.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def compare(cosim: CoSimResult, traj: MapTrajectory, tol: float = TOLERANCE) -> 
 def verify(params: PDOParams, n_samples: int, beam_fmu: str | Path, controller_fmu: str | Path,
            *, substeps: int = 1, record_every: int = 1,
            tol: float = TOLERANCE) -> tuple[Verification, CoSimResult]:
-    """Co-simulate with the FMUs and compare with :func:`~pdo_fmu.pdo_map.iterate_map`.
+    """Co-simulate with the FMUs and compare with :func:`~pdo_fmu.physics.pdo_map.iterate_map`.
 
     ``substeps`` and ``record_every`` as for :func:`~pdo_fmu.fmi.master.cosimulate`
     (``record_every`` must divide ``substeps``: the sampling rows are compared).

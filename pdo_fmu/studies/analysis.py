@@ -19,7 +19,7 @@ __all__ = ["steady_amplitude", "dominant_mode", "loop_state", "bit_string"]
 LoopState = Literal["oscillating", "latched", "chattering"]
 
 #: An oscillation counts as sustained when its amplitude exceeds this many
-#: pulse increments |ζ|: the energy rule (pdo_fmu.energy, E3) gives limit
+#: pulse increments |ζ|: the energy rule (pdo_fmu.physics.energy, E3) gives limit
 #: cycles of r* ≈ (4/π)|ζ sin φ|/(γTs) ≫ |ζ|, and a mode the pulses do not
 #: sustain stays at the ζ level.
 SUSTAINED_FACTOR = 10.0

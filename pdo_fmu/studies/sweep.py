@@ -7,7 +7,7 @@ final window (docs/design.md §4). The loop state tells a sustained oscillation 
 latched (constant bits) or chattering (ζ-level) loop. The PDO can be bistable:
 which mode wins may depend on the start, so a sweep over several starts marks
 the f₁ where they disagree. The linear gain bands of the energy rule
-(:mod:`pdo_fmu.energy`, eq. (E4)) are returned for shading.
+(:mod:`pdo_fmu.physics.energy`, eq. (E4)) are returned for shading.
 """
 
 from __future__ import annotations
