@@ -3,7 +3,13 @@ the closed-form map of the paper (eqs. (13)–(16)) and FMI 2.0 co-simulation FM
 
 Layers, each importing only those before it: ``core`` (numpy only, bundled
 into the FMUs) → ``physics`` → ``fmi`` → ``studies`` → ``cli``.
+
+The names below are the public API. The physics is imported at once; the FMI
+side and the studies (which pull in fmpy, pythonfmu or matplotlib when used)
+are imported on first access (PEP 562), so ``import pdo_fmu`` stays light.
 """
+
+from importlib import import_module
 
 from .core.modes import cantilever_roots, mode_shapes
 from .physics.params import PDOParams
@@ -11,6 +17,21 @@ from .physics.pdo_map import BatchResult, MapTrajectory, iterate_map, iterate_ma
 from .physics.units import PhysicalBeam
 
 __version__ = "0.1.0"
+
+#: Public name → module that defines it, imported on first access.
+_LAZY = {
+    "build_fmus": ".fmi.build",
+    "build_native_fmus": ".fmi.native_build",
+    "write_ssp": ".fmi.ssp",
+    "cosimulate": ".fmi.master",
+    "CoSimResult": ".fmi.master",
+    "verify": ".fmi.verify",
+    "steady_amplitude": ".studies.analysis",
+    "dominant_mode": ".studies.analysis",
+    "loop_state": ".studies.analysis",
+    "sweep": ".studies.sweep",
+    "spectrum": ".studies.bitstream",
+}
 
 __all__ = [
     "BatchResult",
@@ -21,4 +42,15 @@ __all__ = [
     "iterate_map",
     "iterate_map_batch",
     "mode_shapes",
+    *_LAZY,
 ]
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        return getattr(import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module 'pdo_fmu' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

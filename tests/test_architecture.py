@@ -94,3 +94,18 @@ def test_the_whole_core_folder_is_bundled():
     bundled = set(core_sources())
     on_disk = {p.name for p in _layer_files("core")}
     assert on_disk <= bundled and "slave.py" in bundled
+
+
+def test_public_names_import_from_the_package():
+    # `from pdo_fmu import NAME` works for every public name (the FMI side and the
+    # studies lazily), and plain `import pdo_fmu` does not load fmpy or matplotlib
+    import subprocess
+
+    code = ("import sys, pdo_fmu; assert 'fmpy' not in sys.modules and 'matplotlib' not in "
+            "sys.modules, 'eager import'; [getattr(pdo_fmu, n) for n in pdo_fmu.__all__]; "
+            "from pdo_fmu import sweep, verify, build_fmus, cosimulate, steady_amplitude")
+    subprocess.run([sys.executable, "-c", code], check=True)
+    import pdo_fmu
+
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        pdo_fmu.nothing  # noqa: B018 - the attribute access is the test
