@@ -50,3 +50,22 @@ def test_model_carries_the_papers_equations():
     cited = {int(n) for path in SOURCES
              for n in re.findall(r"eqs?\. \((\d+)\)", path.read_text(errors="replace"))}
     assert cited <= set(range(1, 17)), f"code cites equations the paper lacks: {cited}"
+
+
+def test_nothing_in_the_repository_points_outside_it():
+    # a clone has no ../shared and no DESIGN.md: no tracked file may cite them
+    import subprocess
+
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                           check=True).stdout.split()
+    this = Path(__file__).resolve()
+    outside = re.compile(r"\.\./shared|shared/(paper|tools|DESIGN)|DESIGN\.md|DESIGN §")
+    bad = []
+    for name in files:
+        path = ROOT / name
+        if path.resolve() == this or path.suffix in (".png", ".gif", ".fmu", ".npz"):
+            continue
+        text = path.read_text(errors="replace")
+        bad += [f"{name}:{n + 1}" for n, line in enumerate(text.splitlines())
+                if outside.search(line)]
+    assert not bad, f"references outside the repository: {bad}"
