@@ -9,7 +9,7 @@ from isolated import run_isolated
 
 from pdo_fmu import PDOParams
 from pdo_fmu.fmi.crosscheck import beam_ref, is_fig4_case
-from pdo_fmu.studies.demo import paper_params
+from pdo_fmu.physics.params import paper_params
 
 
 def test_the_fig4_case_is_the_papers():
@@ -17,6 +17,7 @@ def test_the_fig4_case_is_the_papers():
     assert not is_fig4_case(paper_params(0.024))  # Fig. 5
     assert not is_fig4_case(PDOParams(gamma=0.01)) and not is_fig4_case(PDOParams(L=1))
     assert not is_fig4_case(PDOParams(n_modes=1)) and not is_fig4_case(PDOParams(xi_s=0.5))
+    assert not is_fig4_case(PDOParams(F0=2e-3)) and not is_fig4_case(PDOParams(b_pre=1))
 
 
 def test_reference_columns_follow_the_mode_count():

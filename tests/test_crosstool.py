@@ -15,7 +15,7 @@ import pytest
 from isolated import run_isolated
 
 from pdo_fmu.fmi.ssp import write_ssp
-from pdo_fmu.studies.demo import paper_params
+from pdo_fmu.physics.params import paper_params
 
 N = 2000
 CASES = {"fig4": dict(f1=0.19, x0=[1e-3, 0.0]), "fig5": dict(f1=0.024, x0=[0.0, 0.0])}

@@ -21,18 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..physics.params import PDOParams
+from ..physics.params import PAPER_F1, PDOParams, paper_params
 from .interface import beam_parameters, controller_parameters
 from .master import CoSimResult, cosimulate
 
-__all__ = ["write_crosscheck", "beam_ref", "is_fig4_case", "BEAM_REF", "CONTROLLER_REF",
-           "FIG4_CASE"]
-
-#: The paper's Fig. 4 case: γ = 0.005 and f₁ = 0.19 (the caption) for the two-mode
-#: cantilever sensed and actuated at the tip, loop sign σ = +1 and no extra delay
-#: (as :func:`pdo_fmu.studies.demo.paper_params`).
-FIG4_CASE: dict[str, float | int] = dict(n_modes=2, gamma=0.005, f1=0.19, xi_s=1.0,
-                                         xi_a=1.0, sigma=1, L=0)
+__all__ = ["write_crosscheck", "beam_ref", "is_fig4_case", "BEAM_REF", "CONTROLLER_REF"]
 
 CONTROLLER_REF = ("impulse", "b")
 
@@ -48,10 +41,18 @@ def beam_ref(n_modes: int) -> tuple[str, ...]:
 BEAM_REF = beam_ref(2)
 
 
+#: The loop parameters that make a case the paper's (the start is stated apart).
+_LOOP = ("n_modes", "gamma", "f1", "xi_s", "xi_a", "sigma", "L", "F0", "b_pre")
+
+
 def is_fig4_case(p: PDOParams) -> bool:
-    """Whether ``p`` is the paper's Fig. 4 case (:data:`FIG4_CASE`; f₁ to 1e-12)."""
-    return all(math.isclose(getattr(p, name), value, rel_tol=1e-12, abs_tol=0.0)
-               for name, value in FIG4_CASE.items())
+    """Whether ``p`` has the loop of the paper's Fig. 4 case (:func:`paper_params`, f₁ to 1e-12).
+
+    The start (x0, xdot0) is not compared; the ReadMe states it with the loop.
+    """
+    ref = paper_params(PAPER_F1["fig4"])
+    return all(math.isclose(getattr(p, k), getattr(ref, k), rel_tol=1e-12, abs_tol=0.0)
+               for k in _LOOP)
 
 
 def _write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:

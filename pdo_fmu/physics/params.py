@@ -38,7 +38,7 @@ from ..core.modes import cantilever_roots, mode_shapes
 from ..core.oscillator import to_map_coordinates
 from ..core.validation import check_real, check_real_vector
 
-__all__ = ["PDOParams", "PaperApproximations"]
+__all__ = ["PDOParams", "PaperApproximations", "PAPER_F1", "paper_params"]
 
 Array = NDArray[np.float64]
 
@@ -278,3 +278,19 @@ def _as_sequence(name: str, value: object) -> Sequence[object]:
             f"{name} = {value!r} is invalid: allowed a sequence of finite real numbers"
         )
     return list(value)  # type: ignore[call-overload]
+
+
+#: The sample ratios of the paper's two cases: Fig. 4 (mode 1 dominates) and Fig. 5
+#: (mode 2 dominates from rest; bistable).
+PAPER_F1 = {"fig4": 0.19, "fig5": 0.024}
+
+
+def paper_params(f1: float, x0: Sequence[float] = (0.0, 0.0)) -> PDOParams:
+    """The paper's case at sample ratio f₁ (Figs. 4–5): γ = 0.005, ξs = ξa = 1, M = 2.
+
+    With σ = +1 and L = 0 (the sign that sustains the paper's oscillations with
+    eq. (8) as printed, docs/model.md), F₀ = 10⁻³, started from ``x0`` (default:
+    rest) with zero velocities.
+    """
+    return PDOParams(n_modes=2, gamma=0.005, f1=f1, xi_s=1.0, xi_a=1.0, sigma=1, L=0,
+                     F0=1e-3, b_pre=0, x0=list(x0))

@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import json
 import tempfile
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from ..core.limits import default_x0
 from ..fmi.verify import compare
-from ..physics.params import PDOParams
+from ..physics.params import PAPER_F1, paper_params
 from ..physics.pdo_map import iterate_map, iterate_map_batch
 from .analysis import dominant_mode, loop_state, steady_amplitude
 from .figures import plot_limit_cycles_and_profile
@@ -29,15 +28,9 @@ __all__ = ["PAPER_CASES", "paper_params", "run_demo"]
 
 #: name → (f₁, samples to run: several decay times 1/(1−α) beyond the transient)
 PAPER_CASES = {
-    "fig4": (0.19, 40_000),
-    "fig5": (0.024, 120_000),
+    "fig4": (PAPER_F1["fig4"], 40_000),
+    "fig5": (PAPER_F1["fig5"], 120_000),
 }
-
-
-def paper_params(f1: float, x0: Sequence[float] = (0.0, 0.0)) -> PDOParams:
-    """The paper's case at sample ratio f₁ (γ = 0.005, ξs = ξa = 1, M = 2, σ = +1, L = 0)."""
-    return PDOParams(n_modes=2, gamma=0.005, f1=f1, xi_s=1.0, xi_a=1.0, sigma=1, L=0,
-                     x0=list(x0))
 
 
 def run_demo(out: str | Path = "out", scale: float = 1.0,
