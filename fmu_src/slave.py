@@ -107,14 +107,18 @@ class TableSlave(Fmi2Slave):
         """Hand an input to the model as soon as it is set (direct feedthrough); default: none."""
 
     def set_real(self, vrs, values):
+        """fmi2SetReal: refuse unknown or Integer value references by name, then set."""
         self.params.check_types(self.vars, vrs, values, Real, "fmi2SetReal")
         super().set_real(vrs, values)
 
     def set_integer(self, vrs, values):
+        """fmi2SetInteger: refuse unknown or Real value references by name, then set."""
         self.params.check_types(self.vars, vrs, values, Integer, "fmi2SetInteger")
         super().set_integer(vrs, values)
 
     def to_xml(self, model_options=None):
+        """pythonfmu's modelDescription completed: flags, exact starts, ModelStructure
+        with the table's direct feedthrough (``depends_on``), docs/design.md §2."""
         root = super().to_xml(model_options or {})
         starts = {v.name: float(v.getter()) for v in self.vars.values()
                   if isinstance(v, Real) and v.start is not None}
@@ -124,12 +128,15 @@ class TableSlave(Fmi2Slave):
 
     # ------------------------------------------------------------ lifecycle
     def build_model(self, values):
+        """The core model (``core.beam``/``core.controller``) for the parameter values."""
         raise NotImplementedError
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """fmi2SetupExperiment: the start time τ₀ (eq. (3) units)."""
         self.time = float(start_time)
 
     def exit_initialization_mode(self):
+        """Check every parameter against core.limits and build the model (refusal: logged)."""
         self.model = self.params.freeze()
         for name, value in self.inputs.items():
             self.apply_input(name, value)
@@ -143,10 +150,12 @@ class TableSlave(Fmi2Slave):
 
     # ---------------------------------------------------------------- state
     def _get_fmu_state(self):
+        """The whole instance as JSON-serialisable values (parameters, model, inputs, time)."""
         return {"params": self.params.get_state(), "model": self.model.get_state(),
                 "inputs": dict(self.inputs), "time": self.time}
 
     def _set_fmu_state(self, state):
+        """Restore a state of :meth:`_get_fmu_state`."""
         self.params.set_state(state["params"])
         self.model = self.build_model(self.params.values)
         self.model.set_state(state["model"])

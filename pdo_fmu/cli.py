@@ -122,7 +122,7 @@ def _flag(name: str) -> str:
 def _loop_option(g: argparse._ActionsContainer, row: Variable, sweep: bool) -> None:
     """One option from a table row: type, help and announced default from the row."""
     text = row.description.replace("{i}", "i")
-    allowed = LIMITS[row.limit].describe(row.name) if row.limit else ""
+    allowed = row.allowed.describe(row.name) if row.allowed else ""
     if row.shape == "modes":
         if sweep and row.name == "x0":
             g.add_argument("--x0", type=_floats,

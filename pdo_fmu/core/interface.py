@@ -31,7 +31,7 @@ from .limits import (
     default_xdot0,
 )
 
-__all__ = ["Variable", "ScalarVariable", "MODELS", "TABLE", "expand", "model_description"]
+__all__ = ["Variable", "ScalarVariable", "MODELS", "TABLE", "expand"]
 
 #: Model name → one-sentence description (the modelDescription's ``description``).
 MODELS: dict[str, str] = {
@@ -72,6 +72,11 @@ class Variable:
     depends_on: tuple[str, ...] = ()  #: inputs with direct feedthrough (outputs only)
 
     @property
+    def allowed(self) -> Limit | None:
+        """The allowed values of this row (``LIMITS[limit]``), checked at initialisation."""
+        return LIMITS[self.limit] if self.limit else None
+
+    @property
     def initial(self) -> str | None:
         """FMI 2.0 ``initial`` (exact for parameters and outputs, calculated for n_modes)."""
         if self.causality == "input":
@@ -91,10 +96,6 @@ class ScalarVariable:
     description: str
     start: float | int | None
 
-    @property
-    def limit(self) -> Limit | None:
-        """The allowed values (checked at initialisation), or None."""
-        return LIMITS[self.row.limit] if self.row.limit else None
 
 
 def _real(name: str, causality: str, description: str, **kw: object) -> Variable:
@@ -163,6 +164,10 @@ def _size(row: Variable, n_modes: int) -> int | None:
 def expand(model: str, n_modes: int = int(DEFAULTS["n_modes"])) -> list[ScalarVariable]:
     """The FMI variables of ``model`` for M = ``n_modes``, in value-reference order.
 
+    Array rows expand element by element (``x0[1]`` … ``x0[M]``, 1-based as in
+    eq. (6); the profile ``u[1]`` … ``u[11]`` at ξ = 0, 0.1, …, 1, eq. (4)); the
+    value reference of a variable is its position (docs/design.md §2).
+
     Raises
     ------
     ValueError
@@ -181,12 +186,7 @@ def expand(model: str, n_modes: int = int(DEFAULTS["n_modes"])) -> list[ScalarVa
             start = starts[k] if starts is not None else (
                 None if callable(row.start) else row.start)
             text = row.description.format(i=k + 1, xi=xi)
-            if row.limit:
-                text += f"; allowed {LIMITS[row.limit].describe(name)}"
+            if row.allowed is not None:
+                text += f"; allowed {row.allowed.describe(name)}"
             out.append(ScalarVariable(name, row.name, index, len(out), row, text, start))
     return out
-
-
-def model_description(model: str) -> str:
-    """The one-sentence description of ``model``."""
-    return MODELS[model]

@@ -67,17 +67,17 @@ def omega_d1(gamma: float) -> float:
 
 
 def default_Ts() -> float:
-    """Ts = 2π f₁/ω_d,₁ for the default f₁ and γ (the paper's Fig. 4 case)."""
+    """Ts = 2π f₁/ω_d,₁ (eq. (14), τ of eq. (3)) for the default f₁ and γ (Fig. 4's case)."""
     return 2.0 * math.pi * DEFAULT_F1 / omega_d1(float(DEFAULTS["gamma"]))
 
 
 def default_x0(n_modes: int) -> tuple[float, ...]:
-    """Default modal start positions (1e−3, 0, …): mode 1 slightly deflected."""
+    """Default modal start positions xᵢ(τ₀) of eq. (6), (1e−3, 0, …): mode 1 slightly deflected."""
     return (1e-3,) + (0.0,) * (n_modes - 1)
 
 
 def default_xdot0(n_modes: int) -> tuple[float, ...]:
-    """Default modal start velocities: at rest."""
+    """Default modal start velocities ẋᵢ(τ₀) of eq. (6): at rest."""
     return (0.0,) * n_modes
 
 
@@ -130,35 +130,35 @@ def check(name: str, value: object) -> float | int:
 
 
 def check_gamma(value: object) -> float:
-    """γ with 0 ≤ γ < 2Ω₁² (every mode under-damped, ρᵢ < 1)."""
+    """γ of eq. (3) with 0 ≤ γ < 2Ω₁² (every mode under-damped, ρᵢ < 1 of eq. (14))."""
     return float(check("gamma", value))
 
 
 def check_position(name: str, value: object) -> float:
-    """A sensing or actuation point 0 < ξ ≤ 1 (1 = tip)."""
+    """A sensing or actuation point 0 < ξ ≤ 1 along the beam (eqs. (10)–(12); 1 = tip)."""
     return float(LIMITS["xi_s"].check(name, value))
 
 
 def check_Ts(value: object) -> float:
-    """Sampling period 0 < Ts ≤ 10⁶."""
+    """Sampling period 0 < Ts ≤ 10⁶ in the time τ of eq. (3)."""
     return float(check("Ts", value))
 
 
 def check_L(value: object) -> int:
-    """Extra loop delay 0 ≤ L ≤ MAX_DELAY."""
+    """Extra loop delay 0 ≤ L ≤ MAX_DELAY in samples (the pulse at τₙ uses b₍ₙ₋L₋₁₎, eq. (8))."""
     return int(check("L", value))
 
 
 def check_sigma(value: object) -> int:
-    """Loop sign σ ∈ {−1, +1}."""
+    """Loop sign σ ∈ {−1, +1} of eq. (8)."""
     return int(check("sigma", value))
 
 
 def check_F0(value: object) -> float:
-    """Pulse strength 0 < F₀ ≤ 10¹⁰⁰."""
+    """Pulse strength 0 < F₀ ≤ 10¹⁰⁰ of eq. (8) (impulse per pulse, eq. (3) units)."""
     return float(check("F0", value))
 
 
 def check_b_pre(value: object) -> int:
-    """Pre-history bit b_pre ∈ {−1, 0, +1}."""
+    """Pre-history bit b_pre ∈ {−1, 0, +1}: the bits b₋L … b₋₁ of eq. (8) (0 = no pulse)."""
     return int(check("b_pre", value))

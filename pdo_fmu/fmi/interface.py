@@ -9,7 +9,6 @@ by FMI name, the SSP connectors and the README variable tables.
 from __future__ import annotations
 
 from ..core.interface import MODELS, TABLE, ScalarVariable, Variable, expand
-from ..core.limits import LIMITS
 from ..physics.params import PDOParams
 
 __all__ = ["MODELS", "TABLE", "ScalarVariable", "Variable", "expand", "parameter_values",
@@ -19,6 +18,9 @@ __all__ = ["MODELS", "TABLE", "ScalarVariable", "Variable", "expand", "parameter
 
 def parameter_values(model: str, p: PDOParams) -> dict[str, float | int]:
     """The FMU parameters of ``model`` for the loop ``p``, by FMI name (``x0[1]``, …).
+
+    Dimensionless values of eq. (3) (γ, Ts, F₀ of eq. (8), ξs, ξa, the modal start of
+    eq. (6)); docs/design.md §2–3.
 
     Table rows are named after the :class:`PDOParams` fields they carry.
     """
@@ -32,7 +34,10 @@ def parameter_values(model: str, p: PDOParams) -> dict[str, float | int]:
 
 
 def connectors(model: str, n_modes: int) -> list[tuple[str, str, str]]:
-    """SSP connectors (name, kind, type) of ``model``: every FMI variable, kind = causality."""
+    """SSP connectors (name, kind, type) of ``model``: every FMI variable, kind = causality.
+
+    In value-reference order (docs/design.md §2); all dimensionless, eq. (3).
+    """
     return [(var.name, var.row.causality, var.row.type) for var in expand(model, n_modes)]
 
 
@@ -46,14 +51,18 @@ def start_text(row: Variable) -> str:
 
 
 def markdown_table(model: str) -> str:
-    """The README variable table of ``model`` (a test keeps README.md equal to it)."""
+    """The README variable table of ``model`` (a test keeps README.md equal to it).
+
+    One line per table row (arrays as ``x0[1..M]``): type, causality, variability,
+    start, allowed range, unit ("1": dimensionless, eq. (3)) and description.
+    """
     lines = ["| variable | type | causality | variability | start | allowed | unit | description |",
              "|---|---|---|---|---|---|---|---|"]
     for row in TABLE[model]:
         name = {"modes": f"{row.name}[1..M]", "profile": f"{row.name}[1..11]"}.get(
             row.shape, row.name)
         text = row.description.replace("{i}", "i").replace("{xi:.1f}", "(k-1)/10")
-        allowed = LIMITS[row.limit].describe(row.name) if row.limit else "—"
+        allowed = row.allowed.describe(row.name) if row.allowed else "—"
         lines.append(f"| `{name}` | {row.type} | {row.causality} | {row.variability} | "
                      f"{start_text(row)} | {allowed} | {row.unit} | {text} |")
     return "\n".join(lines) + "\n"

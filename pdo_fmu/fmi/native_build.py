@@ -47,7 +47,6 @@ from .. import __version__
 from ..core.interface import MODELS, ScalarVariable, expand
 from ..core.limits import (
     DEFAULTS,
-    LIMITS,
     MAX_DELAY,
     PROFILE_POINTS,
     STEP_TOLERANCE,
@@ -123,7 +122,7 @@ def _c_string(text: str) -> str:
 
 
 def _parameter_desc(var: ScalarVariable) -> str:
-    limit = LIMITS[var.row.limit] if var.row.limit else None
+    limit = var.row.allowed
     kind = "TYPE_REAL" if var.row.type == "Real" else "TYPE_INTEGER"
     lo = hi = 0.0
     has_lo = has_hi = lo_open = hi_open = 0
