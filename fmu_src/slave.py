@@ -124,7 +124,10 @@ class TableSlave(Fmi2Slave):
                   if isinstance(v, Real) and v.start is not None}
         feedthrough = {row.name: list(row.depends_on) for row in interface.TABLE[self.MODEL]
                        if row.depends_on}
-        return slave_support.finish_model_description(root, starts, feedthrough)
+        root = slave_support.finish_model_description(root, starts, feedthrough)
+        units = {v.name: v.row.unit for v in interface.expand(self.MODEL, self.N_MODES)
+                 if v.row.type == "Real"}
+        return slave_support.add_units(root, units)
 
     # ------------------------------------------------------------ lifecycle
     def build_model(self, values):

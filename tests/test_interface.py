@@ -79,6 +79,8 @@ def test_model_description_is_the_table(fmu_dirs, m):
                 for v in expand(model, m)]
         assert got == want
         starts = {v.name: v.start for v in md.modelVariables}
+        units = {v.name: v.unit for v in md.modelVariables if v.type == "Real"}
+        assert set(units.values()) == {"1"} and [u.name for u in md.unitDefinitions] == ["1"]
         descriptions = {v.name: v.description for v in md.modelVariables}
         for v in expand(model, m):
             if v.row.causality in ("parameter", "input"):

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
-__all__ = ["ParameterStore", "finish_model_description"]
+__all__ = ["ParameterStore", "finish_model_description", "add_units"]
 
 
 class ParameterStore:
@@ -195,4 +195,23 @@ def finish_model_description(
         for sv in calculated:
             SubElement(initial, "Unknown", {"index": str(index[sv.get("name")]),
                                             "dependencies": ""})
+    return root
+
+
+def add_units(root: Element, units: dict[str, str]) -> Element:
+    """Declare the units of the Real variables (FMI 2.0 ``UnitDefinitions``, ``unit=``).
+
+    ``units`` maps variable name → unit name; every variable of this project is
+    dimensionless (eq. (3)), unit "1". The definitions go right after
+    ``<CoSimulation>``, where the FMI 2.0 schema expects them.
+    """
+    defs = Element("UnitDefinitions")
+    for name in sorted(set(units.values())):
+        SubElement(defs, "Unit", name=name)
+    cosim = _child(root, "CoSimulation")
+    root.insert(list(root).index(cosim) + 1, defs)
+    for sv in _child(root, "ModelVariables"):
+        real = sv.find("Real")
+        if real is not None and sv.get("name") in units:
+            real.set("unit", units[sv.get("name", "")])
     return root

@@ -54,6 +54,7 @@ from ..core.limits import (
     default_Ts,
 )
 from ..core.modes import cantilever_roots
+from ..core.slave_support import add_units
 from ..physics.params import PDOParams
 from .build import _NAMESPACE, _digest, _normalise_zip
 from .ssp import write_ssp
@@ -280,6 +281,7 @@ def model_description_xml(model: str, n_modes: int, guid: str) -> bytes:
         sv = ET.SubElement(variables, "ScalarVariable", attrib)
         start = _start_text(var, outputs)
         ET.SubElement(sv, var.row.type, {} if start is None else {"start": start})
+    add_units(root, {var.name: var.row.unit for var in table if var.row.type == "Real"})
     index = {var.name: var.value_reference + 1 for var in table}
     structure = ET.SubElement(root, "ModelStructure")
     out_el = ET.SubElement(structure, "Outputs")
