@@ -3,14 +3,9 @@
 Bundled into the FMUs with the physics core; it does not import pythonfmu
 (the slaves pass their own logging callback in).
 
-Error policy (pythonfmu 0.7, docs/design.md §2): a bad parameter value is refused at
-fmi2ExitInitializationMode, a change of a fixed parameter after it and a
-non-finite input at the set call — by raising ``ValueError``, which pythonfmu
-turns into fmi2Fatal; the message is logged first through the importer's
-callback. The slaves keep every instance alive in a module-level list, so the
-references pythonfmu drops after an exception never free a live object. Steps
-that cannot be taken (before initialisation, after a failed one, a bad step
-size) make doStep return False: fmi2Discard with a logged message.
+The error policy these helpers implement (log, then ``ValueError`` → fmi2Fatal;
+doStep → fmi2Discard) is described once, in ``fmu_src/slave.py`` and
+docs/design.md §2.
 """
 
 from __future__ import annotations
