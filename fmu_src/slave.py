@@ -16,12 +16,16 @@ keeps using them. Steps that cannot be taken make doStep return False
 (fmi2Discard) with a logged message.
 """
 
+from functools import partial
+from operator import attrgetter
+
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 from . import interface, slave_support
 
 _LIVE = []
+_INF = float("inf")
 _TYPES = {"Real": Real, "Integer": Integer}
 
 
@@ -86,9 +90,11 @@ class TableSlave(Fmi2Slave):
         special = self.OUTPUTS.get(name)
         if special is not None:
             return lambda: special(self.model, index)
+        # C-level attribute lookups (no Python frame of ours): getters run on every step
+        get = attrgetter("model." + name)
         if index is None:
-            return lambda: getattr(self.model, name)
-        return lambda: getattr(self.model, name)[index]
+            return partial(get, self)
+        return lambda: get(self)[index]
 
     def _input_setter(self, name):
         # one closure per input, no hook call where the model takes none: the setter is
@@ -109,12 +115,16 @@ class TableSlave(Fmi2Slave):
     def set_real(self, vrs, values):
         """fmi2SetReal: refuse unknown or Integer value references by name, then set."""
         self.params.check_types(self.vars, vrs, values, Real, "fmi2SetReal")
-        super().set_real(vrs, values)
+        variables = self.vars  # types checked: set directly (this is on every step)
+        for vr, value in zip(vrs, values):  # noqa: B905 - the C layer passes equal lengths
+            variables[vr].setter(value)
 
     def set_integer(self, vrs, values):
         """fmi2SetInteger: refuse unknown or Real value references by name, then set."""
         self.params.check_types(self.vars, vrs, values, Integer, "fmi2SetInteger")
-        super().set_integer(vrs, values)
+        variables = self.vars
+        for vr, value in zip(vrs, values):  # noqa: B905 - the C layer passes equal lengths
+            variables[vr].setter(value)
 
     def to_xml(self, model_options=None):
         """pythonfmu's modelDescription completed: flags, exact starts, ModelStructure
@@ -146,7 +156,11 @@ class TableSlave(Fmi2Slave):
 
     def step_problem(self, step_size):
         """Why doStep cannot proceed (logged), or None."""
-        problem = self.params.step_problem(step_size)
+        p = self.params
+        if p.initialized and p.failure is None and step_size.__class__ is float and (
+                0.0 < step_size < _INF):
+            return None  # the usual case, decided without a call (every step)
+        problem = p.step_problem(step_size)
         if problem is not None:
             self.log(problem, Fmi2Status.error)
         return problem
