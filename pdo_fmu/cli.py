@@ -529,6 +529,9 @@ def _cmd_sweep(args: argparse.Namespace) -> dict[str, object]:
         raise ValueError(f"--xdot0 = {_csv_numbers(args.xdot0)!r} is invalid with sweep: "
                          "allowed only starts at zero velocity (--start or --x0 positions)")
     base = _params(args)
+    if args.physical_beam is not None:  # fs gives only f1, which the sweep replaces
+        print(f"note: --fs = {args.fs!r} Hz sets f1 = {base.f1:.6g}; the sweep replaces it "
+              "by --f1-min ... --f1-max (the beam still sets gamma and F0)", file=sys.stderr)
     lo = check_real("--f1-min", args.f1_min, 0.0, 1e6, lo_open=True)
     hi = check_real("--f1-max", args.f1_max, lo, 1e6)
     points = check_int("--points", args.points, 1, 100_000)

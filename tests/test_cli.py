@@ -332,3 +332,14 @@ def test_a_quiet_loop_reports_its_state_and_no_dominant_mode():
     assert summary["dominant_mode"] is None
     line = next(t for t in r.stdout.splitlines() if "amplitudes" in t)
     assert line.startswith(f"loop {summary['loop_state']};") and "dominant mode -" in line
+
+
+def test_sweep_says_that_it_replaces_the_f1_of_a_physical_beam(tmp_path, capsys):
+    from pdo_fmu.cli import run
+
+    status = run(["sweep", "--length", "200e-6", "--width", "20e-6", "--thickness", "2e-6",
+                  "--E", "169e9", "--density", "2330", "--Q", "1000", "--fs", "1e6",
+                  "--impulse", "1e-12", "--points", "3", "--steps", "2000",
+                  "--out", str(tmp_path)])
+    assert status == 0
+    assert "--fs = 1000000.0 Hz sets f1 =" in capsys.readouterr().err
