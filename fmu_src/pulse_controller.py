@@ -15,6 +15,7 @@ CORE = "pdo_fmu.core"
 GUID = None
 # --- end of build configuration ---
 
+importlib.import_module(CORE).serve_from(__file__)  # FMUs freed before: docs/design.md §2
 _controller = importlib.import_module(CORE + ".controller")
 _interface = importlib.import_module(CORE + ".interface")
 _slave = importlib.import_module(CORE + ".slave")

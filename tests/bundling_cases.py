@@ -1,0 +1,31 @@
+"""FMUs loaded, freed and reloaded in any order in one process (run in a child process).
+
+pythonfmu 0.7 runs every FMU of a process in one interpreter and reuses modules
+already imported; each of our FMUs bundles the core under a hashed package name
+(docs/design.md §2). These sequences free an FMU (fmpy deletes its unpack folder)
+before the next one is instantiated, the case where a package imported from the
+first FMU's (deleted) folder must still serve the next one.
+"""
+
+from __future__ import annotations
+
+
+def load_in_order(paths: list[str], steps: int = 3) -> list[str]:
+    """Instantiate, initialise, step and free each FMU of ``paths`` in turn; their model names."""
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    names = []
+    for path in paths:
+        with LoadedFMU(path) as fmu:
+            fmu.initialize({})
+            for j in range(steps):
+                fmu.fmu.doStep(currentCommunicationPoint=j * 0.1, communicationStepSize=0.1)
+            names.append(fmu.md.modelName)
+    return names
+
+
+def simulate_each(paths: list[str]) -> list[int]:
+    """fmpy's own simulate_fmu on each FMU in turn (rows of each result)."""
+    from fmpy import simulate_fmu
+
+    return [len(simulate_fmu(path, stop_time=3.0, output_interval=0.1)) for path in paths]
