@@ -16,6 +16,7 @@ keeps using them. Steps that cannot be taken make doStep return False
 (fmi2Discard) with a logged message.
 """
 
+import math
 from functools import partial
 from operator import attrgetter
 
@@ -23,9 +24,9 @@ from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, In
 from pythonfmu.enums import Fmi2Status
 
 from . import interface, slave_support
+from .limits import STEP_MAX
 
 _LIVE = []
-_INF = float("inf")
 _TYPES = {"Real": Real, "Integer": Integer}
 
 
@@ -59,7 +60,8 @@ class TableSlave(Fmi2Slave):
                     defaults[var.base] = var.start
                 else:
                     defaults.setdefault(var.base, []).append(var.start)
-        self.inputs = {var.name: var.start for var in table if var.row.causality == "input"}
+        self._input_vars = [var for var in table if var.row.causality == "input"]
+        self.inputs = {var.name: var.start for var in self._input_vars}
         self.params = slave_support.ParameterStore(
             defaults, self.build_model, lambda msg: self.log(msg, Fmi2Status.error))
         self.model = self.build_model(self.params.values)
@@ -83,7 +85,7 @@ class TableSlave(Fmi2Slave):
         if row.causality == "input":
             name = var.name
             return kind(name, **common, start=var.start, getter=lambda: self.inputs[name],
-                        setter=self._input_setter(name))
+                        setter=self._input_setter(name, row.allowed))
         return kind(var.name, **common, getter=self._output_getter(var.base, var.index))
 
     def _output_getter(self, name, index):
@@ -96,16 +98,16 @@ class TableSlave(Fmi2Slave):
             return partial(get, self)
         return lambda: get(self)[index]
 
-    def _input_setter(self, name):
+    def _input_setter(self, name, limit):
         # one closure per input, no hook call where the model takes none: the setter is
         # on the per-step path of every co-simulation
         check, inputs = self.params.check_input, self.inputs
         if type(self).apply_input is TableSlave.apply_input:
             def set_input(value):
-                inputs[name] = check(name, value)
+                inputs[name] = check(name, value, limit)
         else:
             def set_input(value):
-                inputs[name] = check(name, value)
+                inputs[name] = check(name, value, limit)
                 self.apply_input(name, inputs[name])
         return set_input
 
@@ -158,7 +160,7 @@ class TableSlave(Fmi2Slave):
         """Why doStep cannot proceed (logged), or None."""
         p = self.params
         if p.initialized and p.failure is None and step_size.__class__ is float and (
-                0.0 < step_size < _INF):
+                0.0 < step_size <= STEP_MAX):
             return None  # the usual case, decided without a call (every step)
         problem = p.step_problem(step_size)
         if problem is not None:
@@ -172,9 +174,33 @@ class TableSlave(Fmi2Slave):
                 "inputs": dict(self.inputs), "time": self.time}
 
     def _set_fmu_state(self, state):
-        """Restore a state of :meth:`_get_fmu_state`."""
-        self.params.set_state(state["params"])
-        self.model = self.build_model(self.params.values)
-        self.model.set_state(state["model"])
-        self.inputs.update({k: float(v) for k, v in state["inputs"].items()})
-        self.time = float(state["time"])
+        """Restore a state of :meth:`_get_fmu_state`.
+
+        Every field is checked (parameters against core.limits, the model's state,
+        inputs finite and in range, time finite) before anything is set: a refused
+        state is logged and changes nothing.
+        """
+        try:
+            params, time = state["params"], float(state["time"])
+            if set(params["values"]) != set(self.params.values) or set(
+                    state["inputs"]) != set(self.inputs) or not math.isfinite(time):
+                raise ValueError("its fields are not those of this FMU")
+            model = self.build_model(params["values"])
+            model.set_state(state["model"])
+            inputs = {}
+            for var in self._input_vars:
+                value = state["inputs"][var.name]
+                if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                    raise ValueError(f"{var.name} = {value!r} is invalid: allowed a finite "
+                                     "real number")
+                if var.row.allowed is not None:
+                    var.row.allowed.check(var.name, value)
+                inputs[var.name] = float(value)
+        except (KeyError, TypeError, ValueError) as err:
+            message = f"fmi2SetFMUstate refused: the state is not one of this {self.MODEL} ({err})"
+            self.params.report(message)
+            raise ValueError(message) from None
+        self.params.set_state(params)
+        self.model = model
+        self.inputs.update(inputs)
+        self.time = time

@@ -325,3 +325,36 @@ def crosscheck_and_replay(out, beam_path, ctrl_path, n, params_kwargs):
                        "ref": {k: ref[k].tolist() for k in ref.dtype.names},
                        "got": {k: res[k].tolist() for k in ["time", *outputs]}}
     return out_
+
+
+def tampered_state(beam_path, ctrl_path, target, path, value):
+    """Serialise a state, overwrite one field (``path`` of keys), restore it; what happened.
+
+    pythonfmu's serialised state is the JSON of the slave's ``_get_fmu_state``.
+    """
+    import json
+
+    from fmpy.fmi1 import FMICallException
+
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
+        fmu = beam if target == "beam" else ctrl
+        fmu.initialize({})
+        fmu.fmu.doStep(0.0, 0.1 if target == "beam" else fmu.fmu.getReal([fmu.vr["Ts"]])[0])
+        first = fmu.vr["gamma" if target == "beam" else "Ts"]
+        before = fmu.fmu.getReal([first])[0]
+        state = json.loads(bytes(fmu.fmu.serializeFMUstate(fmu.fmu.getFMUstate())))
+        node = state
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = value
+        blob = json.dumps(state).encode()
+        status = None
+        try:
+            fmu.fmu.setFMUstate(fmu.fmu.deSerializeFMUstate(blob))
+        except FMICallException as err:
+            status = err.status
+        after = fmu.fmu.getReal([first])[0]
+        messages = [m[2] for m in fmu.messages()]
+    return {"status": status, "before": before, "after": after, "messages": messages}

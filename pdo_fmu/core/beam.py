@@ -164,8 +164,16 @@ class BeamModel:
         }
 
     def set_state(self, state: dict[str, object]) -> None:
-        """Restore a state from :meth:`get_state`."""
-        self.x = list(check_real_vector("x", state["x"], self.n_modes, STATE_LIMIT))  # type: ignore[arg-type]
-        self.xdot = list(check_real_vector("xdot", state["xdot"], self.n_modes, STATE_LIMIT))  # type: ignore[arg-type]
-        self.energy_injected = check_real("energy_injected", state["energy_injected"])
-        self.energy_dissipated = check_real("energy_dissipated", state["energy_dissipated"])
+        """Restore a state from :meth:`get_state`; every field is checked before any is set.
+
+        Raises
+        ------
+        ValueError
+            Naming the field, its value and what is allowed; the state is unchanged.
+        """
+        m = self.n_modes
+        x = list(check_real_vector("x", state["x"], m, STATE_LIMIT))  # type: ignore[arg-type]
+        xdot = list(check_real_vector("xdot", state["xdot"], m, STATE_LIMIT))  # type: ignore[arg-type]
+        e_inj = check_real("energy_injected", state["energy_injected"])
+        e_dis = check_real("energy_dissipated", state["energy_dissipated"])
+        self.x, self.xdot, self.energy_injected, self.energy_dissipated = x, xdot, e_inj, e_dis

@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections import deque
 
 from .limits import STEP_TOLERANCE, check_b_pre, check_F0, check_L, check_sigma, check_Ts
+from .validation import check_int, check_real
 
 __all__ = ["PulseControllerModel", "STEP_TOLERANCE", "quantise"]
 
@@ -108,11 +109,19 @@ class PulseControllerModel:
         return {"delay": list(self.delay), "n": self.n, "phase": self.phase, "y": self.y}
 
     def set_state(self, state: dict[str, object]) -> None:
-        """Restore a state from :meth:`get_state`."""
-        delay = [int(b) for b in state["delay"]]  # type: ignore[union-attr]
-        if len(delay) != self.L + 1 or any(b not in (-1, 0, 1) for b in delay):
+        """Restore a state from :meth:`get_state`; every field is checked before any is set.
+
+        Raises
+        ------
+        ValueError
+            Naming the field, its value and what is allowed; the state is unchanged.
+        """
+        delay = list(state["delay"])  # type: ignore[call-overload]
+        if len(delay) != self.L + 1 or any(
+                isinstance(b, bool) or b not in (-1, 0, 1) for b in delay):
             raise ValueError(f"delay = {delay!r} is invalid: allowed {self.L + 1} bits in -1, 0, 1")
-        self.delay = deque(delay, maxlen=self.L + 1)
-        self.n = int(state["n"])  # type: ignore[call-overload]
-        self.phase = float(state["phase"])  # type: ignore[arg-type]
-        self.y = float(state["y"])  # type: ignore[arg-type]
+        n = check_int("n", state["n"], 0, None)
+        phase = check_real("phase", state["phase"], 0.0, self.Ts, hi_open=True)
+        y = check_real("y", state["y"])
+        self.delay = deque((int(b) for b in delay), maxlen=self.L + 1)
+        self.n, self.phase, self.y = n, phase, y

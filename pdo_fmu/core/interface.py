@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 from .limits import (
     DEFAULTS,
+    INPUT_LIMITS,
     LIMITS,
     PROFILE_POINTS,
     Limit,
@@ -67,14 +68,16 @@ class Variable:
     description: str
     shape: str = "scalar"  #: "scalar", "modes" (M elements) or "profile" (11 points)
     start: float | int | Callable[[int], tuple[float, ...]] | None = None
-    limit: str | None = None  #: key of LIMITS checked at initialisation
+    limit: str | None = None  #: key of LIMITS (parameters) or INPUT_LIMITS (inputs)
     unit: str = "1"
     depends_on: tuple[str, ...] = ()  #: inputs with direct feedthrough (outputs only)
 
     @property
     def allowed(self) -> Limit | None:
         """The allowed values of this row (``LIMITS[limit]``), checked at initialisation."""
-        return LIMITS[self.limit] if self.limit else None
+        if not self.limit:
+            return None
+        return LIMITS[self.limit] if self.causality == "parameter" else INPUT_LIMITS[self.limit]
 
     @property
     def initial(self) -> str | None:
@@ -122,7 +125,8 @@ TABLE: dict[str, tuple[Variable, ...]] = {
         Variable("n_modes", "Integer", "calculatedParameter", "fixed",
                  "number of beam modes M, fixed when the FMU was built"),
         _real("impulse", "input", "pulse impulse J applied at the start of the next doStep "
-              "(velocity jump psi_i(xi_a)*J; 0 between sampling instants)", start=0.0),
+              "(velocity jump psi_i(xi_a)*J; 0 between sampling instants)", start=0.0,
+              limit="impulse"),
         _real("y", _OUT, "sensed deflection u(xi_s) = sum psi_i(xi_s) x_i"),
         _real("u_tip", _OUT, "tip deflection u(1)"),
         _real("x", _OUT, "modal position x_{i}", shape="modes"),

@@ -18,8 +18,9 @@ from .modes import MAX_MODES, cantilever_roots
 from .validation import check_choice, check_int, check_real, range_text
 
 __all__ = [
-    "DEFAULTS", "Limit", "LIMITS", "MAX_MODES", "MAX_DELAY", "TS_MAX", "F0_MAX",
-    "STATE_LIMIT", "DEFAULT_F1", "PROFILE_POINTS", "STEP_TOLERANCE", "gamma_limit",
+    "DEFAULTS", "Limit", "LIMITS", "INPUT_LIMITS", "MAX_MODES", "MAX_DELAY", "TS_MAX", "F0_MAX",
+    "STATE_LIMIT", "IMPULSE_LIMIT", "STEP_MAX", "DEFAULT_F1", "PROFILE_POINTS", "STEP_TOLERANCE",
+    "gamma_limit",
     "default_Ts", "default_x0", "default_xdot0", "check", "check_gamma", "check_position",
     "check_Ts", "check_L", "check_sigma", "check_F0", "check_b_pre",
 ]
@@ -32,6 +33,12 @@ TS_MAX = 1e6
 F0_MAX = 1e100
 #: Largest magnitude of an initial modal position or velocity.
 STATE_LIMIT = 1e150
+#: Largest magnitude of the beam's input impulse J (the controller's |J| = F₀ ≤ F0_MAX):
+#: every velocity jump ψᵢ(ξa)J, its energy (ψᵢJ)²/2 and the tallies stay finite.
+IMPULSE_LIMIT = F0_MAX
+#: Largest communication step h (as the largest sampling period): the exact propagation
+#: and its dissipation integral (∝ h for γ = 0) stay finite.
+STEP_MAX = TS_MAX
 #: Sample ratio of the paper's Fig. 4, used when neither f1 nor Ts is given.
 DEFAULT_F1 = 0.19
 #: ξ of the profile outputs u[1] … u[11] of the ModalBeam FMU.
@@ -121,6 +128,14 @@ LIMITS: dict[str, Limit] = {
     "b_pre": Limit(choices=(-1, 0, 1)),
     "x0": Limit(-STATE_LIMIT, STATE_LIMIT),
     "xdot0": Limit(-STATE_LIMIT, STATE_LIMIT),
+}
+
+
+#: The allowed values of the FMUs' inputs that are limited beyond being finite, and of the
+#: communication step h (refused at the set call and at doStep).
+INPUT_LIMITS: dict[str, Limit] = {
+    "impulse": Limit(-IMPULSE_LIMIT, IMPULSE_LIMIT),
+    "h": Limit(0.0, STEP_MAX, lo_open=True),
 }
 
 

@@ -16,6 +16,8 @@ from collections.abc import Callable
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
+from .limits import INPUT_LIMITS, STEP_MAX, Limit
+
 __all__ = ["ParameterStore", "finish_model_description", "add_units"]
 
 
@@ -93,11 +95,14 @@ class ParameterStore:
 
         return set_value
 
-    def check_input(self, name: str, value: Any) -> float:
-        """A finite real input value."""
+    def check_input(self, name: str, value: Any, limit: Limit | None = None) -> float:
+        """A finite real input value, inside ``limit`` where the input has one."""
         number = isinstance(value, (int, float)) and not isinstance(value, bool)
         if not number or not math.isfinite(value):
             raise self._fail(f"{name} = {value!r} is invalid: allowed a finite real number")
+        if limit is not None and not (limit.lo <= value <= limit.hi):  # type: ignore[operator]
+            raise self._fail(f"{name} = {value!r} is invalid: allowed "
+                             f"{limit.describe(name)} (a finite real number)")
         return float(value)
 
     def freeze(self) -> Any:
@@ -116,8 +121,9 @@ class ParameterStore:
         if not self.initialized:
             return ("doStep refused: the instance is not initialised (call "
                     "fmi2EnterInitializationMode and fmi2ExitInitializationMode first)")
-        if not (isinstance(h, float) and math.isfinite(h) and h > 0.0):
-            return f"communication step size h = {h!r} is invalid: allowed 0 < h (finite)"
+        if not (isinstance(h, float) and 0.0 < h <= STEP_MAX):
+            return (f"communication step size h = {h!r} is invalid: allowed "
+                    f"{INPUT_LIMITS['h'].describe('h')} (a finite real number)")
         return None
 
     def get_state(self) -> dict[str, Any]:
