@@ -21,6 +21,7 @@ from functools import partial
 from operator import attrgetter
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from . import interface, slave_support
@@ -52,6 +53,9 @@ class TableSlave(Fmi2Slave):
             self.guid = self.GUID
         self.modelName = self.MODEL
         self.time = 0.0
+        experiment = interface.DEFAULT_EXPERIMENT
+        self.default_experiment = DefaultExperiment(
+            experiment["startTime"], experiment["stopTime"], experiment["stepSize"])
         table = interface.expand(self.MODEL, self.N_MODES)
         defaults = {}
         for var in table:

@@ -29,3 +29,14 @@ def simulate_each(paths: list[str]) -> list[int]:
     from fmpy import simulate_fmu
 
     return [len(simulate_fmu(path, stop_time=3.0, output_interval=0.1)) for path in paths]
+
+
+def simulate_with_defaults(path: str) -> dict[str, object]:
+    """fmpy's simulate_fmu with no options: the FMU's DefaultExperiment decides."""
+    from fmpy import read_model_description, simulate_fmu
+
+    md = read_model_description(path)
+    result = simulate_fmu(path)
+    ex = md.defaultExperiment
+    return {"last_time": float(result["time"][-1]), "rows": len(result),
+            "stop": float(ex.stopTime), "step": float(ex.stepSize)}

@@ -32,7 +32,7 @@ from .limits import (
     default_xdot0,
 )
 
-__all__ = ["Variable", "ScalarVariable", "MODELS", "TABLE", "expand"]
+__all__ = ["Variable", "ScalarVariable", "MODELS", "TABLE", "expand", "DEFAULT_EXPERIMENT"]
 
 #: Model name → one-sentence description (the modelDescription's ``description``).
 MODELS: dict[str, str] = {
@@ -49,6 +49,13 @@ MODELS: dict[str, str] = {
         "instants. Communication steps Ts/k. Dimensionless units of eq. (3)."
     ),
 }
+
+
+#: The DefaultExperiment of both FMUs: 100 sampling periods of the default loop, stepped
+#: by Ts, so that each FMU alone runs in a tool with its defaults (e.g. fmpy's simulate_fmu,
+#: which steps by stepSize; the controller refuses steps that jump across an instant).
+DEFAULT_EXPERIMENT: dict[str, float] = {
+    "startTime": 0.0, "stopTime": 100 * default_Ts(), "stepSize": default_Ts()}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,16 @@
+"""Each FMU alone runs in fmpy's simulate_fmu with its defaults (issue #10, Deliver 6)."""
+
+import pytest
+from isolated import run_isolated
+
+from pdo_fmu.core.limits import default_Ts
+
+
+@pytest.mark.parametrize("model", ["beam", "controller"])
+def test_each_fmu_runs_alone_to_its_stop_time(fmu_dirs, model):
+    built = fmu_dirs(2)
+    r = run_isolated("bundling_cases:simulate_with_defaults", str(getattr(built, model)))
+    # the default experiment: 100 sampling periods of the default loop, stepped by Ts
+    assert r["step"] == default_Ts() and r["stop"] == pytest.approx(100 * default_Ts())
+    assert r["last_time"] == pytest.approx(r["stop"], rel=1e-12)
+    assert r["rows"] == 101
