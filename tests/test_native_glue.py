@@ -99,8 +99,8 @@ def _corrupt(blob: bytes, kind: str) -> bytes:
     if kind == "format version":
         return blob[:4] + (99).to_bytes(4, "little") + blob[8:]
     if kind == "guid":
-        k = blob.index(b"-", 24)  # inside the GUID text of the header (after 24 bytes)
-        return blob[:k] + b"+" + blob[k + 1:]
+        k = 24  # the first byte of the GUID hash in the header (after magic, format, size, sum)
+        return blob[:k] + bytes([blob[k] ^ 1]) + blob[k + 1:]
     if kind == "payload bit":
         k = len(blob) - 9
         return blob[:k] + bytes([blob[k] ^ 1]) + blob[k + 1:]

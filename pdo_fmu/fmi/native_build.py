@@ -44,11 +44,14 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from .. import __version__
-from ..core.interface import MODELS, ScalarVariable, expand
+from ..core.interface import DEFAULT_EXPERIMENT, MODELS, ScalarVariable, expand
 from ..core.limits import (
     DEFAULTS,
+    IMPULSE_LIMIT,
+    INPUT_LIMITS,
     MAX_DELAY,
     PROFILE_POINTS,
+    STEP_MAX,
     STEP_TOLERANCE,
     check,
     default_Ts,
@@ -61,6 +64,20 @@ from .ssp import write_ssp
 
 __all__ = ["build_native_fmus", "CFLAGS", "config_header", "model_description_xml",
            "default_outputs", "MODEL_SOURCES"]
+
+
+
+def _input_bound(model: str, var: ScalarVariable) -> float:
+    """Largest |value| of a Real input beyond finiteness (pdo_fmu.core.limits.INPUT_LIMITS), 0
+    if none: the impulse |J| <= IMPULSE_LIMIT keeps every velocity jump, its energy and the
+    tallies finite (issue #10)."""
+    limit = INPUT_LIMITS.get(var.name)
+    if var.row.causality != "input" or limit is None:
+        return 0.0
+    if limit.lo != -limit.hi or limit.lo_open or limit.hi_open:
+        raise ValueError(f"INPUT_LIMITS[{var.name!r}] = {limit!r} is invalid for the native "
+                         "build: allowed a closed range -b <= value <= b")
+    return float(limit.hi)
 
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off"]
 
@@ -163,7 +180,11 @@ def config_header(model: str, n_modes: int, guid: str | None = None) -> str:
            f"#define MAX_DELAY {MAX_DELAY}",
            f"#define STEP_TOLERANCE {_hex(STEP_TOLERANCE)} /* {STEP_TOLERANCE!r} */",
            f"#define TS_DEFAULT {_hex(default_Ts())} /* {default_Ts()!r}, f1 = "
-           f"{DEFAULTS['f1']!r} */"]
+           f"{DEFAULTS['f1']!r} */",
+           f"#define STEP_MAX {_hex(STEP_MAX)} /* {STEP_MAX!r}: largest step size h */"]
+    if model == "ModalBeam":
+        out.append(f"#define IMPULSE_MAX {_hex(IMPULSE_LIMIT)} /* {IMPULSE_LIMIT!r}: largest "
+                   "|impulse| (also of a restored state) */")
     if any(row.shape == "modes" for row in rows.values()):
         omega = ", ".join(_hex(w) for w in cantilever_roots(n_modes))
         out += [f"#define N_MODES {n_modes}",
@@ -190,13 +211,14 @@ def config_header(model: str, n_modes: int, guid: str | None = None) -> str:
     out += [_parameter_desc(var) for var in params]
     out += ["};", "", f"#define N_VARIABLES {len(table)}",
             "/* every variable by value reference: name, type, causality, parameter slot, "
-            "input start */",
+            "input start, input bound (largest |value|, 0 = any finite value) */",
             "static const VariableDesc VARIABLES[N_VARIABLES] = {"]
     for var in table:
         kind = "TYPE_REAL" if var.row.type == "Real" else "TYPE_INTEGER"
         start = var.start if var.row.causality == "input" else 0.0
+        bound = _input_bound(model, var)
         out.append(f"    {{{_c_string(var.name)}, {kind}, {_CAUSALITY[var.row.causality]}, "
-                   f"{slot.get(var.value_reference, -1)}, {_hex(start)}}},")
+                   f"{slot.get(var.value_reference, -1)}, {_hex(start)}, {_hex(bound)}}},")
     out += ["};", "", "#endif"]
     return "\n".join(out) + "\n"
 
@@ -271,6 +293,10 @@ def model_description_xml(model: str, n_modes: int, guid: str) -> bytes:
     cats = ET.SubElement(root, "LogCategories")
     for name, text in _LOG_CATEGORIES:
         ET.SubElement(cats, "Category", name=name, description=text)
+    # runs alone in fmpy.simulate_fmu with its defaults: steps of the default Ts fit the
+    # controller's sampling grid (docs/design.md §3)
+    ET.SubElement(root, "DefaultExperiment",
+                  {key: repr(float(value)) for key, value in DEFAULT_EXPERIMENT.items()})
     variables = ET.SubElement(root, "ModelVariables")
     for var in table:
         attrib = {"name": var.name, "valueReference": str(var.value_reference),

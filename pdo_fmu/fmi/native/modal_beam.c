@@ -14,6 +14,7 @@
  * with the pythonfmu build to rounding (tests/test_native.py).
  */
 #include <math.h>
+#include <stdio.h>
 
 #include "model.h"
 
@@ -102,6 +103,16 @@ void model_build(ModelData *m, const double *par) {
     m->h_cached = -1.0;
 }
 
+/* E = sum_i (xdot_i^2 + (Omega_i^2 x_i)^2) / 2 of a modal state (the energy output) */
+static double energy_of(const ModelData *m, const double *x, const double *xdot) {
+    double e = 0.0;
+    for (int i = 0; i < N_MODES; i++) {
+        double wx = m->omega0[i] * x[i];
+        e += 0.5 * (xdot[i] * xdot[i] + wx * wx);
+    }
+    return e;
+}
+
 int model_get_real(const ModelData *m, fmi2ValueReference vr, double *v) {
     if (vr == VR_IMPULSE) *v = m->impulse;
     else if (vr == VR_Y) *v = dot(m->psi_s, m->x);
@@ -112,14 +123,8 @@ int model_get_real(const ModelData *m, fmi2ValueReference vr, double *v) {
         /* map velocity of eq. (13) */
         unsigned i = vr - VR_V;
         *v = -(0.5 * m->gamma * m->x[i] + m->xdot[i]) / m->wd[i];
-    } else if (vr == VR_ENERGY) {
-        double e = 0.0;
-        for (int i = 0; i < N_MODES; i++) {
-            double wx = m->omega0[i] * m->x[i];
-            e += 0.5 * (m->xdot[i] * m->xdot[i] + wx * wx);
-        }
-        *v = e;
-    } else if (vr == VR_ENERGY_INJECTED) *v = m->e_inj;
+    } else if (vr == VR_ENERGY) *v = energy_of(m, m->x, m->xdot);
+    else if (vr == VR_ENERGY_INJECTED) *v = m->e_inj;
     else if (vr == VR_ENERGY_DISSIPATED) *v = m->e_dis;
     else if (vr >= VR_U && vr < VR_U + N_PROFILE) *v = dot(m->psi_u[vr - VR_U], m->x);
     else return -1;
@@ -144,25 +149,86 @@ int model_set_integer(ModelData *m, fmi2ValueReference vr, int v) {
     return -1;
 }
 
+/* Finite energy bounds every output: |xdot_i|, |Omega_i^2 x_i| <= sqrt(2E) < 1.9e154, so y,
+ * u_tip, u[k] (|psi| <= 2, M <= 100 terms) and v stay finite. */
+int model_check(const ModelData *m, char *why, size_t n) {
+    double e = energy_of(m, m->x, m->xdot);
+    if (isfinite(e) && isfinite(m->e_inj) && isfinite(m->e_dis)) return 0;
+    snprintf(why, n, "the modal state has no finite energy (energy = %s, energy_injected = %s, "
+             "energy_dissipated = %s): allowed states whose energy is finite "
+             "(|xdot_i|, |Omega_i^2 x_i| below 1e154)", PDO_REPR(e), PDO_REPR(m->e_inj),
+             PDO_REPR(m->e_dis));
+    return 1;
+}
+
 int model_do_step(ModelData *m, double h, char *why, size_t n) {
-    (void)why; (void)n;
+    /* computed aside, taken over only when every result is finite */
+    double x[N_MODES], xdot[N_MODES], e_inj = m->e_inj;
+    for (int i = 0; i < N_MODES; i++) xdot[i] = m->xdot[i];
     if (m->impulse != 0.0) { /* the kick: xdot_i += psi_i(xi_a) J */
         double gain = 0.0;
         for (int i = 0; i < N_MODES; i++) {
             double dv = m->psi_a[i] * m->impulse;
-            gain += dv * m->xdot[i] + 0.5 * dv * dv;
-            m->xdot[i] += dv;
+            gain += dv * xdot[i] + 0.5 * dv * dv;
+            xdot[i] += dv;
         }
-        m->e_inj += gain;
+        e_inj += gain;
     }
-    if (h != m->h_cached) coefficients(m, h);
+    if (h != m->h_cached) coefficients(m, h); /* a cache of h only, finite for h <= STEP_MAX */
     double lost = 0.0;
     for (int i = 0; i < N_MODES; i++) {
-        double xi = m->x[i], vi = m->xdot[i];
+        double xi = m->x[i], vi = xdot[i];
         lost += (m->q[i][0] * xi + m->q[i][1] * vi) * xi + m->q[i][2] * vi * vi;
-        m->x[i] = m->phi[i][0] * xi + m->phi[i][1] * vi;
-        m->xdot[i] = m->phi[i][2] * xi + m->phi[i][3] * vi;
+        x[i] = m->phi[i][0] * xi + m->phi[i][1] * vi;
+        xdot[i] = m->phi[i][2] * xi + m->phi[i][3] * vi;
     }
-    m->e_dis += lost;
+    double e_dis = m->e_dis + lost, e = energy_of(m, x, xdot);
+    if (!(isfinite(e) && isfinite(e_inj) && isfinite(e_dis))) {
+        snprintf(why, n, "with impulse = %s and h = %s the result would not be finite (energy = "
+                 "%s, energy_injected = %s, energy_dissipated = %s): allowed a step whose state "
+                 "stays finite (|impulse| <= %g, 0 < h <= %g)", PDO_REPR(m->impulse),
+                 PDO_REPR(h), PDO_REPR(e), PDO_REPR(e_inj), PDO_REPR(e_dis), IMPULSE_MAX,
+                 STEP_MAX);
+        return 1;
+    }
+    for (int i = 0; i < N_MODES; i++) { m->x[i] = x[i]; m->xdot[i] = xdot[i]; }
+    m->e_inj = e_inj;
+    m->e_dis = e_dis;
+    return 0;
+}
+
+/* the state: impulse, x[M], xdot[M], energy_injected, energy_dissipated */
+const unsigned MODEL_N_VALUES = 3 + 2 * N_MODES;
+
+void model_save(const ModelData *m, double *v) {
+    v[0] = m->impulse;
+    for (int i = 0; i < N_MODES; i++) { v[1 + i] = m->x[i]; v[1 + N_MODES + i] = m->xdot[i]; }
+    v[1 + 2 * N_MODES] = m->e_inj;
+    v[2 + 2 * N_MODES] = m->e_dis;
+}
+
+int model_load(ModelData *m, const double *v, char *why, size_t n) {
+    if (!(fabs(v[0]) <= IMPULSE_MAX)) {
+        snprintf(why, n, "impulse = %s is invalid: allowed %g <= impulse <= %g (a finite real "
+                 "number)", PDO_REPR(v[0]), -IMPULSE_MAX, IMPULSE_MAX);
+        return 1;
+    }
+    for (unsigned k = 1; k < MODEL_N_VALUES; k++)
+        if (!isfinite(v[k])) {
+            const char *what = k <= N_MODES ? "x" : k <= 2 * N_MODES ? "xdot"
+                               : k == 1 + 2 * N_MODES ? "energy_injected" : "energy_dissipated";
+            unsigned i = k <= N_MODES ? k : k - N_MODES;
+            if (k <= 2 * N_MODES)
+                snprintf(why, n, "%s[%u] = %s is invalid: allowed a finite real number", what, i,
+                         PDO_REPR(v[k]));
+            else
+                snprintf(why, n, "%s = %s is invalid: allowed a finite real number", what,
+                         PDO_REPR(v[k]));
+            return 1;
+        }
+    m->impulse = v[0];
+    for (int i = 0; i < N_MODES; i++) { m->x[i] = v[1 + i]; m->xdot[i] = v[1 + N_MODES + i]; }
+    m->e_inj = v[1 + 2 * N_MODES];
+    m->e_dis = v[2 + 2 * N_MODES];
     return 0;
 }

@@ -12,18 +12,26 @@
  * references, the variable and parameter descriptors and the constants.
  *
  * Rules for a model:
- *  - ModelData is plain data (no pointers): the glue copies it byte-wise for
- *    fmi2GetFMUstate and (de)serialisation.
+ *  - ModelData is plain data (no pointers): the glue allocates MODEL_DATA_SIZE
+ *    bytes for it and copies it byte-wise.
  *  - Parameters reach the model only through model_build(par), which the glue
  *    calls with the start values (instantiate, reset) and with the checked
- *    values (fmi2ExitInitializationMode); par[P_<NAME>] in config.h order,
- *    Integer parameters as exact doubles. model_build leaves the inputs alone.
+ *    values (fmi2ExitInitializationMode, a restored state); par[P_<NAME>] in
+ *    config.h order, Integer parameters as exact doubles. model_build leaves
+ *    the inputs alone.
  *  - model_get_* / model_set_* see only non-parameter variables (calculated
  *    parameters, inputs, outputs) and return 0, or -1 for a value reference
  *    they do not know; the glue has already checked type and causality, and
- *    that a Real input is finite.
- *  - model_do_step advances by h > 0 (finite, checked by the glue); it returns
- *    0, or 1 with a message in why (the step is refused: fmi2Discard).
+ *    that a Real input is finite and within its bound (VariableDesc.bound).
+ *  - model_do_step advances by 0 < h <= STEP_MAX (checked by the glue); it
+ *    returns 0, or 1 with a message in why and the model unchanged (the step is
+ *    refused: fmi2Discard), in particular when its result would not be finite.
+ *  - model_check: 0 if every output of the model is finite, else 1 and why
+ *    (the glue refuses an initialisation or a restored state with it).
+ *  - FMU states: model_save writes the MODEL_N_VALUES values that, with the
+ *    parameters, are the model's whole state (inputs included; nothing derived);
+ *    model_load takes them into a model just built from the parameters, checking
+ *    every one (0, or 1 and why naming the value and what is allowed).
  */
 #ifndef PDO_MODEL_H
 #define PDO_MODEL_H
@@ -43,6 +51,7 @@ typedef struct {
     int causality;      /* CAUSALITY_* */
     int parameter;      /* index into PARAMETERS (and par[]) for parameters, else -1 */
     double start;       /* start value of inputs (set at instantiate and reset) */
+    double bound;       /* inputs: > 0: allowed |value| <= bound; 0: any finite value */
 } VariableDesc;
 
 /* one parameter element, with its limit from pdo_fmu.core.limits.LIMITS */
@@ -63,6 +72,8 @@ typedef struct ModelData ModelData;
 
 /* sizeof(ModelData): the glue allocates and copies the model's data */
 extern const size_t MODEL_DATA_SIZE;
+/* the number of values model_save writes */
+extern const unsigned MODEL_N_VALUES;
 
 /* derived quantities and the initial state from the parameter values par[] */
 void model_build(ModelData *m, const double *par);
@@ -73,6 +84,10 @@ int model_set_real(ModelData *m, fmi2ValueReference vr, double value);
 int model_set_integer(ModelData *m, fmi2ValueReference vr, int value);
 
 int model_do_step(ModelData *m, double h, char *why, size_t n);
+int model_check(const ModelData *m, char *why, size_t n);
+
+void model_save(const ModelData *m, double *values);
+int model_load(ModelData *m, const double *values, char *why, size_t n);
 
 /* shared with the glue: a double as Python's repr writes it (0.0, 1e-05, nan) */
 const char *pdo_repr(char *buf, size_t n, double v);

@@ -70,8 +70,10 @@ int model_set_integer(ModelData *m, fmi2ValueReference vr, int v) {
 int model_do_step(ModelData *m, double h, char *why, size_t n) {
     if (m->phase + h > m->Ts * (1.0 + STEP_TOLERANCE)) {
         snprintf(why, n, "step size h = %s from t = %s after sampling instant %ld jumps across "
-                 "the next sampling instant: allowed h <= %s (communication steps Ts/k, Ts = %s)",
-                 PDO_REPR(h), PDO_REPR(m->phase), m->n, PDO_REPR(m->Ts - m->phase), PDO_REPR(m->Ts));
+                 "the next sampling instant: allowed h <= %s (communication steps Ts/k, Ts = %s: "
+                 "h = %s, %s, %s, ...)", PDO_REPR(h), PDO_REPR(m->phase), m->n,
+                 PDO_REPR(m->Ts - m->phase), PDO_REPR(m->Ts), PDO_REPR(m->Ts),
+                 PDO_REPR(m->Ts / 2), PDO_REPR(m->Ts / 3));
         return 1;
     }
     if (m->phase == 0.0) { /* sample b_n, drop b_(n-L-1) */
@@ -81,5 +83,63 @@ int model_do_step(ModelData *m, double h, char *why, size_t n) {
     double phase = m->phase + h;
     if (fabs(phase - m->Ts) <= STEP_TOLERANCE * m->Ts) { m->n += 1; m->phase = 0.0; }
     else m->phase = phase;
+    return 0;
+}
+
+/* the outputs are a bit and +-sigma F0 (F0 <= F0_MAX): always finite */
+int model_check(const ModelData *m, char *why, size_t n) {
+    (void)m; (void)why; (void)n;
+    return 0;
+}
+
+/* the state: y, head, n, phase, then the ring delay[0 .. MAX_DELAY] (0 beyond L) */
+const unsigned MODEL_N_VALUES = 4 + MAX_DELAY + 1;
+
+void model_save(const ModelData *m, double *v) {
+    v[0] = m->y;
+    v[1] = m->head;
+    v[2] = (double)m->n;
+    v[3] = m->phase;
+    for (int k = 0; k <= MAX_DELAY; k++) v[4 + k] = k <= m->L ? m->delay[k] : 0.0;
+}
+
+static int whole(double v, double lo, double hi) {
+    return isfinite(v) && v == floor(v) && v >= lo && v <= hi;
+}
+
+int model_load(ModelData *m, const double *v, char *why, size_t n) {
+    if (!isfinite(v[0])) {
+        snprintf(why, n, "y = %s is invalid: allowed a finite real number", PDO_REPR(v[0]));
+        return 1;
+    }
+    if (!whole(v[1], 0, m->L)) {
+        snprintf(why, n, "delay-line head = %s is invalid: allowed an integer 0 <= head <= L = %d",
+                 PDO_REPR(v[1]), m->L);
+        return 1;
+    }
+    if (!whole(v[2], 0, 9007199254740992.0)) {
+        snprintf(why, n, "sampling instant n = %s is invalid: allowed an integer 0 <= n <= 2**53",
+                 PDO_REPR(v[2]));
+        return 1;
+    }
+    if (!(v[3] >= 0.0 && v[3] <= m->Ts * (1.0 + STEP_TOLERANCE))) {
+        snprintf(why, n, "phase = %s is invalid: allowed 0 <= phase <= Ts = %s (finite)",
+                 PDO_REPR(v[3]), PDO_REPR(m->Ts));
+        return 1;
+    }
+    for (int k = 0; k <= MAX_DELAY; k++) {
+        double b = v[4 + k];
+        int ok = k <= m->L ? (b == -1.0 || b == 0.0 || b == 1.0) : b == 0.0;
+        if (!ok) {
+            snprintf(why, n, "delay-line bit %d = %s is invalid: allowed %s", k, PDO_REPR(b),
+                     k <= m->L ? "-1, 0 or +1" : "0 (beyond the L + 1 bits in use)");
+            return 1;
+        }
+    }
+    m->y = v[0];
+    m->head = (int)v[1];
+    m->n = (long)v[2];
+    m->phase = v[3];
+    for (int k = 0; k <= m->L && k <= MAX_DELAY; k++) m->delay[k] = (int)v[4 + k];
     return 0;
 }
