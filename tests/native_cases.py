@@ -289,3 +289,361 @@ def init_message(path: str, name: str, value: float | int):
         except FMICallException as err:
             status = err.status
         return status, [m[2] for m in fmu.messages()]
+
+
+# ------------------------------------------------------- tests/test_native_adversarial.py
+class RawFMU:
+    """The bare shared library of an unpacked native FMU through ctypes (no fmpy wrapper):
+    every call returns its status; the log lines land in ``lines``."""
+
+    def __init__(self, unzipped: str, model: str, guid: str):
+        import ctypes
+        from ctypes import POINTER, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
+
+        from fmpy.fmi2 import (  # type: ignore[attr-defined]
+            calloc,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            free,
+        )
+        from fmpy.logging import addLoggerProxy
+
+        self.lines: list[str] = []
+
+        def logger(_env, _name, _status, _category, message):
+            self.lines.append((message or b"").decode(errors="replace"))
+
+        self.cb = fmi2CallbackFunctions()
+        self.cb.logger = fmi2CallbackLoggerTYPE(logger)
+        self.cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(self.cb))
+        self.guid = guid.encode()
+        lib = self.lib = ctypes.CDLL(f"{unzipped}/binaries/linux64/{model}.so")
+        sig = {
+            "fmi2Instantiate": (c_void_p, [c_char_p, c_int, c_char_p, c_char_p, c_void_p, c_int,
+                                           c_int]),
+            "fmi2FreeInstance": (None, [c_void_p]),
+            "fmi2SetDebugLogging": (c_int, [c_void_p, c_int, c_size_t, c_void_p]),
+            "fmi2SetupExperiment": (c_int, [c_void_p, c_int, c_double, c_double, c_int,
+                                            c_double]),
+            "fmi2EnterInitializationMode": (c_int, [c_void_p]),
+            "fmi2ExitInitializationMode": (c_int, [c_void_p]),
+            "fmi2DoStep": (c_int, [c_void_p, c_double, c_double, c_int]),
+            "fmi2GetReal": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)]),
+            "fmi2SetReal": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)]),
+            "fmi2GetFMUstate": (c_int, [c_void_p, POINTER(c_void_p)]),
+            "fmi2SetFMUstate": (c_int, [c_void_p, c_void_p]),
+            "fmi2FreeFMUstate": (c_int, [c_void_p, POINTER(c_void_p)]),
+            "fmi2SerializedFMUstateSize": (c_int, [c_void_p, c_void_p, POINTER(c_size_t)]),
+            "fmi2SerializeFMUstate": (c_int, [c_void_p, c_void_p, c_char_p, c_size_t]),
+            "fmi2DeSerializeFMUstate": (c_int, [c_void_p, c_char_p, c_size_t,
+                                                POINTER(c_void_p)]),
+            "fmi2Reset": (c_int, [c_void_p]),
+        }
+        for name, (res, args) in sig.items():
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = res, args
+
+    def instantiate(self, name=b"raw", resources=None, logging=0):
+        return self.lib.fmi2Instantiate(name, 1, self.guid, resources,
+                                        __import__("ctypes").addressof(self.cb), 0, logging)
+
+    def initialise(self, c):
+        lib = self.lib
+        return (lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+                | lib.fmi2EnterInitializationMode(c) | lib.fmi2ExitInitializationMode(c))
+
+
+def _vm_rss_kb() -> int:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise RuntimeError("VmRSS = None: allowed a Linux /proc/self/status")
+
+
+def resource_uris(unzipped: str, model: str, guid: str, uris: list):
+    """fmi2Instantiate with each resource location: (instance made?, status of a normal
+    initialise + doStep, the log lines; with logging switched on the decoded path is logged)."""
+    raw = RawFMU(unzipped, model, guid)
+    out = []
+    for uri in uris:
+        raw.lines.clear()
+        c = raw.instantiate(b"uri", None if uri is None else uri.encode(), 1)
+        status = None
+        if c:
+            raw.lib.fmi2SetDebugLogging(c, 1, 0, None)
+            status = raw.initialise(c) | raw.lib.fmi2DoStep(c, 0.0, 1e-3, 1)
+            raw.lib.fmi2FreeInstance(c)
+        out.append((bool(c), status, list(raw.lines)))
+    return out
+
+
+def instance_names(unzipped: str, model: str, guid: str):
+    """fmi2Instantiate with a NULL and an empty instance name: the pointer and the log."""
+    raw = RawFMU(unzipped, model, guid)
+    out = {}
+    for label, name in (("NULL", None), ("empty", b"")):
+        raw.lines.clear()
+        c = raw.instantiate(name, None)
+        out[label] = (c, list(raw.lines))
+    return out
+
+
+def fmpy_in_folder(folder: str, model: str, guid: str):
+    """fmpy's FMU2Slave on an FMU unpacked in ``folder`` (fmpy makes the resource URI with
+    pathlib's as_uri, percent-encoded): the decoded path the FMU logs, and a step's result."""
+    from ctypes import byref
+
+    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+    from fmpy.logging import addLoggerProxy
+
+    lines = []
+
+    def logger(_env, _name, _status, _category, message):
+        lines.append(message.decode())
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    addLoggerProxy(byref(cb))
+    fmu = FMU2Slave(guid=guid, unzipDirectory=folder, modelIdentifier=model, instanceName="u")
+    fmu.instantiate(callbacks=cb, loggingOn=True)
+    fmu.setDebugLogging(True, [])
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 1e-3)
+    value = fmu.getReal([0])[0]
+    fmu.terminate()
+    fmu.freeInstance()
+    return lines, value
+
+
+def number_cases(path: str, sets: dict, steps: list, params: dict | None = None):
+    """Initialise (with ``params``), setReal ``sets`` one by one, then doStep each h: for every
+    call its status and log lines, and every Real output before and after it."""
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    log = []
+    with LoadedFMU(path) as fmu:
+        f = fmu.fmu
+        names = [n for n in fmu.vr if n not in ("n_modes", "b", "L", "sigma", "b_pre")]
+
+        def values():
+            return dict(zip(names, f.getReal([fmu.vr[n] for n in names]), strict=True))
+
+        def attempt(label, fn):
+            before, n = values(), len(fmu.messages())
+            try:
+                fn()
+                status = None
+            except FMICallException as err:
+                status = err.status
+            log.append((label, status, [m[2] for m in fmu.messages()[n:]], before, values()))
+            return status
+
+        try:
+            fmu.initialize(params or {})
+        except FMICallException as err:
+            return {"init": err.status, "messages": [m[2] for m in fmu.messages()]}
+        for name, value in sets.items():
+            attempt(f"setReal {name}", lambda name=name, value=value: f.setReal(
+                [fmu.vr[name]], [value]))
+        t = 0.0
+        for h in steps:
+            if attempt(f"doStep {h!r}", lambda t=t, h=h: f.doStep(t, h)) is not None:
+                break
+            t += h
+        after = {}
+        if log and log[-1][1] == 2:  # a discarded step: what fmpy's simulate_fmu asks
+            after = {"terminated": bool(f.getBooleanStatus(fmi2Terminated)),
+                     "last_time": f.getRealStatus(fmi2LastSuccessfulTime)}
+    return {"init": None, "log": log, "after": after}
+
+
+def state_of(path: str, n_steps: int, instance_name: str):
+    """Serialised state after n_steps, with fmpy's FMU2Slave under ``instance_name``, and the
+    GUID and Real outputs at that point."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(path)
+    folder = extract(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    h = fmu.getReal([vr["Ts"]])[0] / 4 if "Ts" in vr else 0.1
+    for j in range(n_steps):
+        fmu.doStep(j * h, h)
+    state = fmu.getFMUstate()
+    blob = fmu.serializeFMUstate(state)
+    fmu.freeFMUstate(state)
+    fmu.terminate()
+    fmu.freeInstance()
+    return blob, md.guid
+
+
+def tampered_state(path: str, blob: bytes):
+    """Deserialise ``blob`` into an instance that has stepped: status, log, and whether the
+    instance is unchanged (every Real output equal, and it steps on)."""
+    from fmpy.fmi1 import FMICallException
+
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    with LoadedFMU(path) as fmu:
+        f = fmu.fmu
+        fmu.initialize({})
+        h = _step_size(fmu)
+        for j in range(3):
+            f.doStep(j * h, h)
+        names = [n for n in fmu.vr if n not in ("n_modes", "b", "L", "sigma", "b_pre")]
+        before = f.getReal([fmu.vr[n] for n in names])
+        good = f.getFMUstate()
+        n = len(fmu.messages())
+        try:
+            state = f.deSerializeFMUstate(blob)
+            status = None
+            f.setFMUstate(state)
+        except FMICallException as err:
+            status = err.status
+        lines = [m[2] for m in fmu.messages()[n:]]
+        after = f.getReal([fmu.vr[n] for n in names])
+        f.setFMUstate(good)
+        f.doStep(3 * h, h)
+        f.freeFMUstate(good)
+    return {"status": status, "lines": lines, "unchanged": before == after}
+
+
+def memory_loops(unzipped: str, model: str, guid: str, n_state: int, n_instances: int):
+    """RSS growth (kB) over n_state state get (into one handle)/set loops, n_state get/set/
+    free loops, n_state serialise/deserialise (into one handle) loops, and n_instances
+    instantiate/free cycles (each leaving one FMU state for fmi2FreeInstance); each measured
+    after a warm-up of a tenth of its loops."""
+    import ctypes
+    from ctypes import byref, c_size_t, c_void_p
+
+    raw = RawFMU(unzipped, model, guid)
+    lib = raw.lib
+    c = raw.instantiate()
+    raw.initialise(c)
+    growth, bad = {}, []
+
+    def measure(label, loop, n):
+        loop(n // 10)
+        before = _vm_rss_kb()
+        loop(n)
+        growth[label] = _vm_rss_kb() - before
+
+    handle = c_void_p()
+
+    def get_into_one(n):
+        for _ in range(n):
+            first = handle.value
+            s = lib.fmi2GetFMUstate(c, byref(handle)) | lib.fmi2SetFMUstate(c, handle)
+            if s or (first is not None and handle.value != first):
+                bad.append(("get into one", s, first, handle.value))
+                return
+
+    def get_set_free(n):
+        for _ in range(n):
+            st = c_void_p()
+            s = (lib.fmi2GetFMUstate(c, byref(st)) | lib.fmi2SetFMUstate(c, st)
+                 | lib.fmi2FreeFMUstate(c, byref(st)))
+            if s or st.value is not None:
+                bad.append(("get/set/free", s))
+                return
+
+    size = c_size_t()
+    lib.fmi2GetFMUstate(c, byref(handle))
+    lib.fmi2SerializedFMUstateSize(c, handle, byref(size))
+    buf = ctypes.create_string_buffer(size.value)
+    target = c_void_p()
+
+    def serialise(n):
+        for _ in range(n):
+            first = target.value
+            s = (lib.fmi2SerializeFMUstate(c, handle, buf, size.value)
+                 | lib.fmi2DeSerializeFMUstate(c, buf, size.value, byref(target)))
+            if s or (first is not None and target.value != first):
+                bad.append(("serialise", s))
+                return
+
+    def cycles(n):
+        for k in range(n):
+            ck = raw.instantiate(b"cycle%d" % k)
+            st = c_void_p()
+            s = raw.initialise(ck) | lib.fmi2GetFMUstate(ck, byref(st))
+            lib.fmi2FreeInstance(ck)  # frees the state left over
+            if s or not ck:
+                bad.append(("cycle", s))
+                return
+
+    measure("get into one handle", get_into_one, n_state)
+    measure("get/set/free", get_set_free, n_state)
+    measure("serialise/deserialise", serialise, n_state)
+    measure("instantiate/free", cycles, n_instances)
+    lib.fmi2FreeInstance(c)
+    return {"growth_kb": growth, "bad": bad, "lines": raw.lines[:5]}
+
+
+def foreign_handles(unzipped: str, model: str, guid: str):
+    """FMU-state calls with handles this instance did not make (a state of another instance,
+    a freed one, a pointer to garbage): statuses and log lines, never a read through them."""
+    import ctypes
+    from ctypes import byref, c_size_t, c_void_p
+
+    raw = RawFMU(unzipped, model, guid)
+    lib = raw.lib
+    a, b = raw.instantiate(b"a"), raw.instantiate(b"b")
+    raw.initialise(a)
+    raw.initialise(b)
+    of_b = c_void_p()
+    lib.fmi2GetFMUstate(b, byref(of_b))
+    freed = c_void_p()
+    lib.fmi2GetFMUstate(a, byref(freed))
+    stale = freed.value
+    lib.fmi2FreeFMUstate(a, byref(freed))
+    garbage = ctypes.create_string_buffer(b"\xff" * 4096)
+    out = {}
+    for label, ptr in (("another instance's", of_b.value), ("freed", stale),
+                       ("garbage", ctypes.addressof(garbage))):
+        for call in ("set", "free", "get into", "serialise"):
+            raw.lines.clear()
+            h = c_void_p(ptr)
+            if call == "set":
+                s = lib.fmi2SetFMUstate(a, h)
+            elif call == "free":
+                s = lib.fmi2FreeFMUstate(a, byref(h))
+            elif call == "get into":
+                s = lib.fmi2GetFMUstate(a, byref(h))
+            else:
+                buf = ctypes.create_string_buffer(1 << 16)
+                s = lib.fmi2SerializeFMUstate(a, h, buf, 1 << 16)
+            lib.fmi2Reset(a)
+            raw.initialise(a)
+            out[f"{call} {label}"] = (s, list(raw.lines))
+    size = c_size_t()
+    out["size of b's state in b"] = (lib.fmi2SerializedFMUstateSize(b, of_b, byref(size)), [])
+    lib.fmi2FreeFMUstate(b, byref(of_b))
+    lib.fmi2FreeInstance(a)
+    lib.fmi2FreeInstance(b)
+    return out
+
+
+def simulate(path: str, **kwargs):
+    """fmpy.simulate_fmu: the last time, the rows and the log lines."""
+    from fmpy import simulate_fmu
+
+    lines = []
+    result = simulate_fmu(path, logger=lambda *args: lines.append(args[-1].decode()), **kwargs)
+    return {"last_time": float(result["time"][-1]), "rows": len(result), "lines": lines}
