@@ -11,12 +11,16 @@ build registers its variables from, so both builds have the same interface
   slot, input start) and the parameter descriptors (start, limit: bounds, open
   ends, choices) the generic glue loops over, M and the roots Ωᵢ and the
   profile points as bit-exact hex floats (``float.hex``), the GUID, the default
-  Ts, STEP_TOLERANCE and MAX_DELAY;
+  Ts, STEP_TOLERANCE, MAX_DELAY and the bounds of issue #10 from
+  :mod:`pdo_fmu.core.limits`: STEP_MAX (0 < h ≤ 10⁶), IMPULSE_MAX (|J| ≤ 10¹⁰⁰,
+  also each input's bound in its descriptor, from ``INPUT_LIMITS``);
 - ``modelDescription.xml``: the variables with value references, causality,
   variability, initial and start (Real starts with ``repr``; output starts are
   the outputs of the default model of the Python core), the capability flags,
   ModelStructure (outputs with ``depends_on``, n_modes as initial unknown),
-  LogCategories and SourceFiles.
+  LogCategories, SourceFiles and the DefaultExperiment of the table
+  (:data:`pdo_fmu.core.interface.DEFAULT_EXPERIMENT`: 100 sampling periods stepped
+  by the default Ts, so each FMU runs alone in ``fmpy.simulate_fmu``).
 
 The C sources are in ``pdo_fmu/fmi/native/``: ``fmi2_glue.c`` (generic FMI 2.0
 glue: state machine, logging, parameters, FMU states), ``model.h`` (the model
