@@ -293,8 +293,9 @@ def test_sources_and_source_files(native_fmus):
             names = set(z.namelist())
             xml = z.read("modelDescription.xml").decode()
         files = re.findall(r'<File name="([^"]+)"', xml)
-        assert files == ["fmi2_glue.c", model_c]
-        for name in (*files, "config.h", "model.h", "quantise.h", "fmi2Functions.h",
+        assert files == ["fmi2_glue.c", "fmi2_runtime.c", model_c]
+        for name in (*files, "config.h", "fmi2_runtime.h", "model.h", "quantise.h",
+                     "fmi2Functions.h",
                      "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
             assert f"sources/{name}" in names, name
         assert "sources/pdo_fmi2.c" not in names

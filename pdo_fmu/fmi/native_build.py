@@ -22,8 +22,10 @@ build registers its variables from, so both builds have the same interface
   (:data:`pdo_fmu.core.interface.DEFAULT_EXPERIMENT`: 100 sampling periods stepped
   by the default Ts, so each FMU runs alone in ``fmpy.simulate_fmu``).
 
-The C sources are in ``pdo_fmu/fmi/native/``: ``fmi2_glue.c`` (generic FMI 2.0
-glue: state machine, logging, parameters, FMU states), ``model.h`` (the model
+The C sources are in ``pdo_fmu/fmi/native/``: ``fmi2_runtime.h``/``.c`` (the shared
+FMI 2.0 runtime of both backends: instance core, state machine, logging, instantiate
+checks, resource URI, status queries, state handles), ``fmi2_glue.c`` (generic FMI 2.0
+glue of the native models: parameters, FMU states), ``model.h`` (the model
 contract), ``modal_beam.c`` and ``pulse_controller.c`` (model code only),
 ``quantise.h``, and the FMI 2.0 headers of Reference-FMUs v0.0.39 in
 ``include/``. All of them, with ``config.h``, go into the FMU's ``sources/``,
@@ -85,11 +87,12 @@ def _input_bound(model: str, var: ScalarVariable) -> float:
 
 CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off"]
 
-#: The C file of each model (compiled together with fmi2_glue.c).
+#: The C file of each model (compiled together with fmi2_glue.c and fmi2_runtime.c).
 MODEL_SOURCES = {"ModalBeam": "modal_beam.c", "PulseController": "pulse_controller.c"}
 
 _GLUE = "fmi2_glue.c"
-_HEADERS = ("model.h", "quantise.h")
+_RUNTIME = "fmi2_runtime.c"
+_HEADERS = ("fmi2_runtime.h", "model.h", "quantise.h")
 _FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 _CAUSALITY = {"parameter": "CAUSALITY_PARAMETER", "calculatedParameter": "CAUSALITY_CALCULATED",
@@ -120,7 +123,8 @@ def _native() -> importlib.resources.abc.Traversable:
 def _runtime_sources(model: str) -> dict[str, str]:
     """File name → text of the hand-written C sources an FMU of ``model`` carries."""
     native = _native()
-    files = {name: (native / name).read_text() for name in (_GLUE, MODEL_SOURCES[model], *_HEADERS)}
+    files = {name: (native / name).read_text()
+             for name in (_GLUE, _RUNTIME, MODEL_SOURCES[model], *_HEADERS)}
     for name in _FMI_HEADERS:
         files[name] = (native / "include" / name).read_text()
     files["LICENSE-fmi2-headers.txt"] = (native / "include" / "LICENSE.txt").read_text()
@@ -292,7 +296,7 @@ def model_description_xml(model: str, n_modes: int, guid: str) -> bytes:
         "modelIdentifier": model, **_CAPABILITIES,
         "canNotUseMemoryManagementFunctions": "true"})
     files = ET.SubElement(cosim, "SourceFiles")
-    for name in (_GLUE, MODEL_SOURCES[model]):
+    for name in (_GLUE, _RUNTIME, MODEL_SOURCES[model]):
         ET.SubElement(files, "File", name=name)
     cats = ET.SubElement(root, "LogCategories")
     for name, text in _LOG_CATEGORIES:
@@ -350,7 +354,7 @@ def _one(model: str, n_modes: int, out: Path) -> Path:
             (src / name).write_text(text)
         lib = Path(tmp) / f"{model}.so"
         cmd = ["gcc", *CFLAGS, "-Wall", "-Wextra", "-DPDO_PIN_GLIBC", f"-I{src}", "-o", str(lib),
-               str(src / _GLUE), str(src / MODEL_SOURCES[model]), "-lm"]
+               str(src / _GLUE), str(src / _RUNTIME), str(src / MODEL_SOURCES[model]), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0 or proc.stderr.strip():
             raise RuntimeError(f"gcc failed (or warned) for {model}:\n{proc.stderr}")

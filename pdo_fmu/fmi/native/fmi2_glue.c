@@ -3,10 +3,13 @@
  * code; the model contract is model.h, the model's constants, value
  * references and descriptors are in its generated config.h).
  *
- * In the manner of the Modelica Association's Reference FMUs: every instance
- * has a `state` field, every function a MASK_fmi2XXX of the states the
- * FMI 2.0 standard allows it in, and a call in another state is refused with
- * fmi2Error and a log line naming the function and the state. Any fmi2Error
+ * The model-independent part -- the instance core, the FMI 2.0 state machine
+ * (every function a MASK_fmi2XXX of the states the standard allows it in, as in
+ * the Modelica Association's Reference FMUs; a call in another state is refused
+ * with fmi2Error and a log line naming the function and the state), logging,
+ * the fmi2Instantiate checks, the resource URI, the status queries and the
+ * FMU-state handle list -- is the shared runtime fmi2_runtime.h/.c, which the
+ * pythonfmu FMUs' glue (fmi2_python.c) uses as well. Any fmi2Error
  * moves the instance to Error (FMI 2.0 §4.2.4: then only the getters,
  * fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance); the first error's text is
  * kept for later refusals. A refused step (bad h, or one the model refuses)
@@ -38,63 +41,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fmi2_runtime.h"
 #include "model.h"
-
-/* ------------------------------------------------------------ states */
-enum {
-    StartAndEnd = 1 << 0,
-    Instantiated = 1 << 1,
-    InitializationMode = 1 << 2,
-    StepComplete = 1 << 3,
-    StepInProgress = 1 << 4,
-    StepFailed = 1 << 5,
-    StepCanceled = 1 << 6,
-    Terminated = 1 << 7,
-    Error = 1 << 8,
-    Fatal = 1 << 9
-};
-
-static const char *const STATE_NAMES[] = {
-    "StartAndEnd", "Instantiated", "InitializationMode", "StepComplete", "StepInProgress",
-    "StepFailed", "StepCanceled", "Terminated", "Error", "Fatal"};
-#define N_STATES 10
-
-/* the FMI 2.0 co-simulation state masks (as in the Reference FMUs' fmi2Functions.c) */
-#define MASK_fmi2SetDebugLogging (Instantiated | InitializationMode | StepComplete | StepInProgress \
-                                  | StepFailed | StepCanceled | Terminated | Error)
-#define MASK_fmi2FreeInstance    (Instantiated | InitializationMode | StepComplete | StepFailed \
-                                  | StepCanceled | Terminated | Error)
-#define MASK_fmi2SetupExperiment Instantiated
-#define MASK_fmi2EnterInitializationMode Instantiated
-#define MASK_fmi2ExitInitializationMode InitializationMode
-#define MASK_fmi2Terminate       (StepComplete | StepFailed)
-#define MASK_fmi2Reset           MASK_fmi2FreeInstance
-#define MASK_fmi2GetReal         (InitializationMode | StepComplete | StepFailed | StepCanceled \
-                                  | Terminated | Error)
-#define MASK_fmi2GetInteger      MASK_fmi2GetReal
-#define MASK_fmi2GetBoolean      MASK_fmi2GetReal
-#define MASK_fmi2GetString       MASK_fmi2GetReal
-#define MASK_fmi2SetReal         (Instantiated | InitializationMode | StepComplete)
-#define MASK_fmi2SetInteger      (Instantiated | InitializationMode | StepComplete)
-#define MASK_fmi2SetBoolean      MASK_fmi2SetInteger
-#define MASK_fmi2SetString       MASK_fmi2SetInteger
-#define MASK_fmi2GetFMUstate     MASK_fmi2FreeInstance
-#define MASK_fmi2SetFMUstate     MASK_fmi2FreeInstance
-#define MASK_fmi2FreeFMUstate    MASK_fmi2FreeInstance
-#define MASK_fmi2SerializedFMUstateSize MASK_fmi2FreeInstance
-#define MASK_fmi2SerializeFMUstate MASK_fmi2FreeInstance
-#define MASK_fmi2DeSerializeFMUstate MASK_fmi2FreeInstance
-#define MASK_fmi2GetDirectionalDerivative MASK_fmi2GetReal
-#define MASK_fmi2SetRealInputDerivatives (Instantiated | InitializationMode | StepComplete)
-#define MASK_fmi2GetRealOutputDerivatives (StepComplete | StepFailed | StepCanceled | Terminated \
-                                           | Error)
-#define MASK_fmi2DoStep          StepComplete
-#define MASK_fmi2CancelStep      StepInProgress
-#define MASK_fmi2GetStatus       (StepComplete | StepInProgress | StepFailed | Terminated)
-#define MASK_fmi2GetRealStatus   MASK_fmi2GetStatus
-#define MASK_fmi2GetIntegerStatus MASK_fmi2GetStatus
-#define MASK_fmi2GetBooleanStatus MASK_fmi2GetStatus
-#define MASK_fmi2GetStringStatus MASK_fmi2GetStatus
 
 /* the states an FMU state may carry (what fmi2SetFMUstate restores) */
 #define SNAPSHOT_STATES (Instantiated | InitializationMode | StepComplete | StepFailed \
@@ -102,30 +50,32 @@ static const char *const STATE_NAMES[] = {
 
 /* ------------------------------------------------------ the instance */
 typedef struct {
-    int state;                   /* one of the states above */
     int built;                   /* the model is built from par[] (after fmi2ExitInitializationMode) */
-    double time;                 /* start time + the sizes of the successful steps */
     double steps;                /* successful doSteps since the start (an integer) */
     double par[N_PARAMETERS];    /* parameter values, PARAMETERS order */
 } Core;
 
-/* An FMU state (fmi2GetFMUstate, fmi2DeSerializeFMUstate): its serialised bytes, in a list
- * of the instance that made it, so that a handle is recognised without reading through it. */
-typedef struct StateBox {
-    struct StateBox *next;
-    unsigned char bytes[];       /* STATE_BYTES: the serialised state */
-} StateBox;
-
+/* a decoded FMU state: the lifecycle state and time of the runtime, and the Core */
 typedef struct {
-    fmi2CallbackFunctions cb;
-    char *name;                  /* the instance name (a copy) */
-    char *resources;             /* the decoded path of fmi2ResourceLocation, NULL if none */
-    int logging;
+    int state;
+    double time;
     Core core;
-    char failure[512];           /* the first error's message ("" if none); never serialised */
+} Decoded;
+
+/* An FMU state (fmi2GetFMUstate, fmi2DeSerializeFMUstate) is an RtBox of the runtime holding
+ * its serialised bytes (STATE_BYTES), in the list of the instance that made it, so that a
+ * handle is recognised without reading through it. */
+typedef struct {
+    RtInstance rt;               /* name, resources, logging, state, time, failure, handles */
+    Core core;
     ModelData *model, *scratch;  /* the model's data, and room to check a state before it is used */
-    StateBox *states;            /* the FMU states of this instance (freed with it) */
 } Instance;
+
+#define fail(c, ...) rt_fail(&(c)->rt, __VA_ARGS__)
+#define logmsg(c, ...) rt_log(&(c)->rt, __VA_ARGS__)
+#define CHECK(comp, function) RT_CHECK(Instance, comp, function)
+#define NOT_NULL(p, function, what) RT_NOT_NULL(p, function, what)
+#define NUM(v) PDO_REPR(v)
 
 #define MODEL(c) ((c)->model)
 
@@ -146,113 +96,6 @@ typedef struct {
 } StateHeader;
 
 #define STATE_BYTES (sizeof(StateHeader) + sizeof(double) * (CORE_VALUES + MODEL_N_VALUES))
-
-/* -------------------------------------------- numbers as Python repr */
-/* The shortest text that reads back as v, in Python's repr style (0.0, -0.1, 1000000.0,
- * 1e-05, nan, inf), so that messages read the same as the pythonfmu build's. */
-const char *pdo_repr(char *buf, size_t n, double v) {
-    if (isnan(v)) return "nan";
-    if (isinf(v)) return v > 0 ? "inf" : "-inf";
-    int p;
-    for (p = 1; p < 17; p++) {
-        snprintf(buf, n, "%.*g", p, v);
-        if (strtod(buf, NULL) == v) break;
-    }
-    snprintf(buf, n, "%.*g", p, v);
-    char sci[40]; /* the decimal exponent as printed (log10 can round across a power of 10) */
-    snprintf(sci, sizeof sci, "%.*e", p - 1, v);
-    int e = v == 0.0 ? 0 : atoi(strchr(sci, 'e') + 1);
-    if (e >= -4 && e < 16) {
-        int dec = p - 1 - e;
-        snprintf(buf, n, "%.*f", dec < 1 ? 1 : dec, v);
-    }
-    return buf;
-}
-#define NUM(v) PDO_REPR(v)
-
-/* ------------------------------------------------------------ logging */
-static const char *category(fmi2Status s) {
-    switch (s) {
-    case fmi2Warning: return "logStatusWarning";
-    case fmi2Discard: return "logStatusDiscard";
-    case fmi2Error: return "logStatusError";
-    case fmi2Fatal: return "logStatusFatal";
-    default: return "logAll";
-    }
-}
-
-/* messages of status fmi2Discard and above always reach the importer, others when logging is on */
-static void vlog(Instance *c, fmi2Status status, const char *fmt, va_list ap) {
-    char buf[1024];
-    vsnprintf(buf, sizeof buf, fmt, ap);
-    if (c->cb.logger && (c->logging || status >= fmi2Discard))
-        c->cb.logger(c->cb.componentEnvironment, c->name, status, category(status), "%s", buf);
-}
-
-static void logmsg(Instance *c, fmi2Status status, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    vlog(c, status, fmt, ap);
-    va_end(ap);
-}
-
-/* log an error, move to Error (keeping the first error's text) and answer fmi2Error */
-static fmi2Status fail(Instance *c, const char *fmt, ...) {
-    char buf[512];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(buf, sizeof buf, fmt, ap);
-    va_end(ap);
-    logmsg(c, fmi2Error, "%s", buf);
-    if (!c->failure[0]) snprintf(c->failure, sizeof c->failure, "%s", buf);
-    c->core.state = Error;
-    return fmi2Error;
-}
-
-static const char *state_name(int state) {
-    for (int k = 0; k < N_STATES; k++)
-        if (state == 1 << k) return STATE_NAMES[k];
-    return "unknown";
-}
-
-static void mask_names(int mask, char *buf, size_t n) {
-    buf[0] = 0;
-    for (int k = 0; k < N_STATES; k++)
-        if (mask & (1 << k)) {
-            size_t used = strlen(buf);
-            snprintf(buf + used, n - used, "%s%s", used ? ", " : "", STATE_NAMES[k]);
-        }
-}
-
-/* is `function` allowed in the instance's state? If not: fmi2Error, a log line, state Error */
-static int allowed(Instance *c, const char *function, int mask) {
-    int state = c->core.state;
-    if (state & mask) return 1;
-    char states[256], hint[600] = "";
-    mask_names(mask, states, sizeof states);
-    if (state == Error && c->failure[0])
-        snprintf(hint, sizeof hint, " (after an earlier error: %s)", c->failure);
-    else if (mask == StepComplete && (state & (Instantiated | InitializationMode)))
-        snprintf(hint, sizeof hint, " (doStep refused: the instance is not initialised; call "
-                 "fmi2EnterInitializationMode and fmi2ExitInitializationMode first)");
-    else if (state == Terminated)
-        snprintf(hint, sizeof hint, " (the instance is terminated: allowed only fmi2Reset, the "
-                 "getters and fmi2FreeInstance)");
-    else if (state == StepFailed)
-        snprintf(hint, sizeof hint, " (after a discarded step: allowed fmi2SetFMUstate, "
-                 "fmi2Terminate or fmi2Reset)");
-    fail(c, "%s is not allowed in state %s: allowed in %s%s", function, state_name(state), states,
-         hint);
-    return 0;
-}
-
-#define CHECK(comp, function) \
-    Instance *c = (Instance *)(comp); \
-    if (!c) return fmi2Error; \
-    if (!allowed(c, #function, MASK_##function)) return fmi2Error
-
-#define NOT_NULL(p, function, what) \
-    if (!(p)) return fail(c, "%s: %s = NULL is invalid: allowed a valid pointer", function, what)
 
 /* ----------------------------------------------------- parameters */
 static void range_text(char *buf, size_t n, const ParameterDesc *p) {
@@ -298,9 +141,10 @@ static const char *parameter_problem(const ParameterDesc *p, double v, char *buf
 /* start values, a model built from them, the inputs at their starts */
 static void defaults(Instance *c) {
     memset(&c->core, 0, sizeof c->core);
-    c->failure[0] = 0;
+    c->rt.failure[0] = 0;
+    c->rt.time = 0.0;
     memset(MODEL(c), 0, MODEL_DATA_SIZE);
-    c->core.state = Instantiated;
+    c->rt.state = Instantiated;
     for (int k = 0; k < N_PARAMETERS; k++) c->core.par[k] = PARAMETERS[k].start;
     model_build(MODEL(c), c->core.par);
     for (unsigned vr = 0; vr < N_VARIABLES; vr++)
@@ -315,70 +159,7 @@ static const VariableDesc *variable(fmi2ValueReference vr) {
 }
 
 static int initialised(const Instance *c) {
-    return !(c->core.state & (Instantiated | InitializationMode));
-}
-
-/* ------------------------------------------------- resource location */
-static int hex_digit(int ch) {
-    if (ch >= '0' && ch <= '9') return ch - '0';
-    if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
-    if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
-    return -1;
-}
-
-/* fmi2ResourceLocation as a local path (RFC 3986, RFC 8089): file:/p, file:///p and
- * file://localhost/p, percent-decoded (%C3%BC, %25, %23; bytes >= 0x80 and spaces are taken
- * as they are). NULL or "" is no location (*path = NULL: these FMUs need no resources).
- * Returns NULL, or why the URI is refused. */
-static const char *decode_resource_uri(const char *uri, char **path, char *why, size_t n) {
-    *path = NULL;
-    if (!uri || !uri[0]) return NULL;
-    if (strncmp(uri, "file:", 5) != 0 && strncmp(uri, "FILE:", 5) != 0) {
-        snprintf(why, n, "the scheme is not file:");
-        return why;
-    }
-    const char *p = uri + 5;
-    if (p[0] == '/' && p[1] == '/') {       /* an authority: empty or localhost */
-        const char *host = p + 2, *end = strchr(host, '/');
-        size_t len = end ? (size_t)(end - host) : strlen(host);
-        if (!end) { snprintf(why, n, "it has no path after the authority"); return why; }
-        if (len != 0 && !(len == 9 && strncmp(host, "localhost", 9) == 0)) {
-            snprintf(why, n, "the host %.*s is not local", (int)(len > 64 ? 64 : len), host);
-            return why;
-        }
-        p = end;
-    }
-    if (p[0] != '/') { snprintf(why, n, "the path is not absolute"); return why; }
-    char *out = malloc(strlen(p) + 1);
-    if (!out) { snprintf(why, n, "out of memory"); return why; }
-    size_t k = 0;
-    for (const char *q = p; *q; q++) {
-        unsigned char ch = (unsigned char)*q;
-        if (ch == '%') {
-            int hi = hex_digit((unsigned char)q[1]), lo = hi < 0 ? -1 : hex_digit((unsigned char)q[2]);
-            if (hi < 0 || lo < 0) {
-                snprintf(why, n, "'%%' at position %d is not followed by two hex digits",
-                         (int)(q - uri));
-                free(out);
-                return why;
-            }
-            if (hi == 0 && lo == 0) { snprintf(why, n, "it encodes a NUL byte (%%00)"); free(out); return why; }
-            out[k++] = (char)(hi * 16 + lo);
-            q += 2;
-        } else if (ch < 0x20 || ch == 0x7f) {
-            snprintf(why, n, "it has a control character (0x%02x) at position %d", ch, (int)(q - uri));
-            free(out);
-            return why;
-        } else if (ch == '?' || ch == '#') {
-            snprintf(why, n, "it has a query or fragment ('%c' at position %d; in a path it is "
-                     "written %s)", ch, (int)(q - uri), ch == '?' ? "%3F" : "%23");
-            free(out);
-            return why;
-        } else out[k++] = (char)ch;
-    }
-    out[k] = 0;
-    *path = out;
-    return NULL;
+    return !(c->rt.state & (Instantiated | InitializationMode));
 }
 
 /* ------------------------------------------------------ FMI 2.0 API */
@@ -386,8 +167,8 @@ const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
 static void free_instance(Instance *c) {
-    for (StateBox *s = c->states, *next; s; s = next) { next = s->next; free(s); }
-    free(c->name); free(c->resources); free(c->model); free(c->scratch);
+    rt_release(&c->rt); /* the boxes hold only bytes */
+    free(c->model); free(c->scratch);
     free(c);
 }
 
@@ -395,45 +176,20 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible,
                               fmi2Boolean logging) {
     (void)visible;
-    if (!cb || !cb->logger) return NULL; /* no way to say why */
-    const char *shown = name ? name : "";
-    if (!name || !name[0]) {
-        cb->logger(cb->componentEnvironment, shown, fmi2Error, "logStatusError",
-                   "fmi2Instantiate refused: instanceName = %s is invalid: allowed a non-empty "
-                   "name", name ? "\"\"" : "NULL");
-        return NULL;
-    }
-    if (!guid || type != fmi2CoSimulation || strcmp(guid, MODEL_GUID) != 0) {
-        cb->logger(cb->componentEnvironment, shown, fmi2Error, "logStatusError",
-                   "fmi2Instantiate refused: instance name %s, guid %s or type %d is invalid: "
-                   "allowed a name, %s, fmi2CoSimulation (%d)", name, guid ? guid : "NULL",
-                   (int)type, MODEL_GUID, (int)fmi2CoSimulation);
-        return NULL;
-    }
-    char why[256], *resources = NULL;
-    if (decode_resource_uri(res, &resources, why, sizeof why)) {
-        cb->logger(cb->componentEnvironment, shown, fmi2Error, "logStatusError",
-                   "fmi2Instantiate refused: fmi2ResourceLocation = %.600s is invalid (%s): "
-                   "allowed NULL or a file: URI (file:/path, file:///path or "
-                   "file://localhost/path, RFC 3986 percent-encoded)", res, why);
-        return NULL;
-    }
+    RtInstance rt;
+    if (rt_instantiate(&rt, name, type, guid, MODEL_GUID, res, 0, cb, logging) != 0) return NULL;
     Instance *c = calloc(1, sizeof *c);
     if (c) {
-        c->resources = resources;
-        c->name = malloc(strlen(name) + 1);
+        c->rt = rt;
         c->model = calloc(1, MODEL_DATA_SIZE);
         c->scratch = calloc(1, MODEL_DATA_SIZE);
     }
-    if (!c || !c->name || !c->model || !c->scratch) {
-        if (c) free_instance(c); else free(resources);
-        cb->logger(cb->componentEnvironment, shown, fmi2Error, "logStatusError",
+    if (!c || !c->model || !c->scratch) {
+        if (c) free_instance(c); else rt_release(&rt);
+        cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError",
                    "fmi2Instantiate: out of memory");
         return NULL;
     }
-    strcpy(c->name, name);
-    c->cb = *cb;
-    c->logging = logging;
     defaults(c);
     return c;
 }
@@ -441,16 +197,16 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
 void fmi2FreeInstance(fmi2Component comp) {
     Instance *c = comp;
     if (!c) return;
-    if (!allowed(c, "fmi2FreeInstance", MASK_fmi2FreeInstance)) return;
+    if (!rt_allowed(&c->rt, "fmi2FreeInstance", MASK_fmi2FreeInstance)) return;
     free_instance(c);
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     CHECK(comp, fmi2SetDebugLogging);
     if (n > 0) NOT_NULL(cats, "fmi2SetDebugLogging", "categories[]");
-    c->logging = on; /* every category: the messages are few */
+    c->rt.logging = on; /* every category: the messages are few */
     logmsg(c, fmi2OK, "fmi2SetDebugLogging: logging on for instance %s (resources at %s)",
-           c->name, c->resources ? c->resources : "none: fmi2ResourceLocation was NULL or empty");
+           c->rt.name, c->rt.resources ? c->rt.resources : "none: fmi2ResourceLocation was NULL or empty");
     return fmi2OK;
 }
 
@@ -461,13 +217,13 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tolDef, fmi2Real 
     if (!isfinite(start))
         return fail(c, "fmi2SetupExperiment: startTime = %s is invalid: allowed a finite real number",
                     NUM(start));
-    c->core.time = start;
+    c->rt.time = start;
     return fmi2OK;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
     CHECK(comp, fmi2EnterInitializationMode);
-    c->core.state = InitializationMode;
+    c->rt.state = InitializationMode;
     return fmi2OK;
 }
 
@@ -485,13 +241,13 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     c->scratch = c->model;
     c->model = built;
     c->core.built = 1;
-    c->core.state = StepComplete;
+    c->rt.state = StepComplete;
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component comp) {
     CHECK(comp, fmi2Terminate);
-    c->core.state = Terminated;
+    c->rt.state = Terminated;
     return fmi2OK;
 }
 
@@ -543,7 +299,7 @@ static int settable(const VariableDesc *var) {
 /* where a set happens, for messages: "t = 0.5, after step 3" */
 #define WHEN_TEXT(c) when_text((char[96]){0}, 96, (c))
 static const char *when_text(char *buf, size_t n, const Instance *c) {
-    snprintf(buf, n, "t = %s, after step %.0f", NUM(c->core.time), c->core.steps);
+    snprintf(buf, n, "t = %s, after step %.0f", NUM(c->rt.time), c->core.steps);
     return buf;
 }
 
@@ -642,20 +398,20 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
     CHECK(comp, fmi2DoStep);
     char why[512];
     /* h <= STEP_MAX keeps every derived quantity finite (config.h, pdo_fmu.fmi.native_build) */
-    if (!(h > 0.0 && h <= STEP_MAX && isfinite(c->core.time + h))) {
+    if (!(h > 0.0 && h <= STEP_MAX && isfinite(c->rt.time + h))) {
         logmsg(c, fmi2Discard, "communication step size h = %s is invalid: allowed 0 < h <= %g "
                "(a finite real number; step %.0f from t = %s refused, the state is unchanged)",
-               NUM(h), STEP_MAX, c->core.steps + 1, NUM(c->core.time));
-        c->core.state = StepFailed;
+               NUM(h), STEP_MAX, c->core.steps + 1, NUM(c->rt.time));
+        c->rt.state = StepFailed;
         return fmi2Discard;
     }
     if (model_do_step(MODEL(c), h, why, sizeof why) != 0) {
         logmsg(c, fmi2Discard, "fmi2DoStep refused step %.0f from t = %s (the state is "
-               "unchanged): %s", c->core.steps + 1, NUM(c->core.time), why);
-        c->core.state = StepFailed;
+               "unchanged): %s", c->core.steps + 1, NUM(c->rt.time), why);
+        c->rt.state = StepFailed;
         return fmi2Discard;
     }
-    c->core.time += h;
+    c->rt.time += h;
     c->core.steps += 1.0;
     return fmi2OK;
 }
@@ -666,60 +422,24 @@ fmi2Status fmi2CancelStep(fmi2Component comp) {
 }
 
 /* ---------------------------------------------------- status queries */
-static const char *kind_name(fmi2StatusKind s) {
-    switch (s) {
-    case fmi2DoStepStatus: return "fmi2DoStepStatus";
-    case fmi2PendingStatus: return "fmi2PendingStatus";
-    case fmi2LastSuccessfulTime: return "fmi2LastSuccessfulTime";
-    case fmi2Terminated: return "fmi2Terminated";
-    default: return "an unknown kind";
-    }
-}
-
-/* a status kind FMI 2.0 does not define for this query: fmi2Discard, the instance stays usable */
-static fmi2Status undefined_kind(Instance *c, const char *function, fmi2StatusKind s, const char *allowed_kinds) {
-    logmsg(c, fmi2Discard, "%s(%s (%d)) is not defined: allowed %s", function, kind_name(s), (int)s,
-           allowed_kinds);
-    return fmi2Discard;
-}
-
 fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *v) {
-    CHECK(comp, fmi2GetStatus);
-    NOT_NULL(v, "fmi2GetStatus", "value");
-    if (s != fmi2DoStepStatus) return undefined_kind(c, "fmi2GetStatus", s, "fmi2DoStepStatus");
-    *v = fmi2OK; /* doStep is synchronous: never pending */
-    return fmi2OK;
+    return comp ? rt_get_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *v) {
-    CHECK(comp, fmi2GetRealStatus);
-    NOT_NULL(v, "fmi2GetRealStatus", "value");
-    if (s != fmi2LastSuccessfulTime)
-        return undefined_kind(c, "fmi2GetRealStatus", s, "fmi2LastSuccessfulTime");
-    *v = c->core.time;
-    return fmi2OK;
+    return comp ? rt_get_real_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *v) {
-    CHECK(comp, fmi2GetIntegerStatus);
-    NOT_NULL(v, "fmi2GetIntegerStatus", "value");
-    return undefined_kind(c, "fmi2GetIntegerStatus", s, "none");
+    return comp ? rt_get_integer_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *v) {
-    CHECK(comp, fmi2GetBooleanStatus);
-    NOT_NULL(v, "fmi2GetBooleanStatus", "value");
-    if (s != fmi2Terminated) return undefined_kind(c, "fmi2GetBooleanStatus", s, "fmi2Terminated");
-    /* after a refused step (StepFailed) the slave cannot go on by itself: it asks the
-     * master to end (fmpy's simulate_fmu then stops at fmi2LastSuccessfulTime) */
-    *v = c->core.state & (StepFailed | Terminated) ? fmi2True : fmi2False;
-    return fmi2OK;
+    return comp ? rt_get_boolean_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *v) {
-    CHECK(comp, fmi2GetStringStatus);
-    NOT_NULL(v, "fmi2GetStringStatus", "value");
-    return undefined_kind(c, "fmi2GetStringStatus", s, "none (doStep is never pending)");
+    return comp ? rt_get_string_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 /* ------------------------------------------------- not provided */
@@ -762,14 +482,14 @@ static StateHeader this_header(void) {
     return h;
 }
 
-/* the instance's state into bytes (STATE_BYTES, 8-byte aligned: a StateBox) */
+/* the instance's state into bytes (STATE_BYTES, 8-byte aligned: a RtBox) */
 static void snapshot(const Instance *c, unsigned char *bytes) {
     StateHeader h = this_header();
     double *v = (double *)(void *)(bytes + sizeof h);
     memset(v, 0, sizeof(double) * (CORE_VALUES + MODEL_N_VALUES));
-    v[0] = c->core.state;
+    v[0] = c->rt.state;
     v[1] = c->core.built;
-    v[2] = c->core.time;
+    v[2] = c->rt.time;
     v[3] = c->core.steps;
     for (int k = 0; k < N_PARAMETERS; k++) v[4 + k] = c->core.par[k];
     model_save(MODEL(c), v + CORE_VALUES);
@@ -783,9 +503,9 @@ static int integral(double v, double lo, double hi) {
 
 /* Check the bytes of a state completely -- the header, the checksum, then every value (the
  * lifecycle state, time, step count, the parameters against pdo_fmu.core.limits, the model's
- * values with model_load) -- and decode them into *core and c->scratch. `bytes` are 8-byte
- * aligned (a StateBox). Returns 0, or 1 with why in buf; the instance itself is not touched. */
-static int decode_state(Instance *c, const unsigned char *bytes, size_t size, Core *core,
+ * values with model_load) -- and decode them into *d and c->scratch. `bytes` are 8-byte
+ * aligned (a RtBox). Returns 0, or 1 with why in buf; the instance itself is not touched. */
+static int decode_state(Instance *c, const unsigned char *bytes, size_t size, Decoded *d,
                         char *buf, size_t n) {
     StateHeader want = this_header(), h;
     if (size < sizeof h) {
@@ -824,7 +544,8 @@ static int decode_state(Instance *c, const unsigned char *bytes, size_t size, Co
 values:;
     const double *v = (const double *)(const void *)(bytes + sizeof h);
     char why[256];
-    memset(core, 0, sizeof *core);
+    Core *core = &d->core;
+    memset(d, 0, sizeof *d);
     int state = integral(v[0], 1, Fatal) ? (int)v[0] : 0;
     if (!(state & SNAPSHOT_STATES) || (state & (state - 1))) {
         snprintf(buf, n, "lifecycle state %s is invalid: allowed one of the states an FMU state "
@@ -835,7 +556,7 @@ values:;
     int before = state & (Instantiated | InitializationMode), after = !before && state != Error;
     if (built < 0 || (before && built) || (after && !built)) {
         snprintf(buf, n, "built = %s is invalid in state %s: allowed %s", NUM(v[1]),
-                 state_name(state), before ? "0" : after ? "1" : "0 or 1");
+                 rt_state_name(state), before ? "0" : after ? "1" : "0 or 1");
         return 1;
     }
     if (!isfinite(v[2])) {
@@ -847,9 +568,9 @@ values:;
                  NUM(v[3]));
         return 1;
     }
-    core->state = state;
+    d->state = state;
     core->built = built;
-    core->time = v[2];
+    d->time = v[2];
     core->steps = v[3];
     for (int k = 0; k < N_PARAMETERS; k++) {
         const ParameterDesc *p = &PARAMETERS[k];
@@ -879,35 +600,14 @@ values:;
     return 0;
 }
 
-/* the state box of this instance at `state`, or NULL (found without reading through it) */
-static StateBox *own_box(const Instance *c, const void *state) {
-    for (StateBox *s = c->states; s; s = s->next)
-        if ((const void *)s == state) return s;
-    return NULL;
-}
-
-static StateBox *new_box(Instance *c) {
-    StateBox *s = malloc(sizeof(StateBox) + STATE_BYTES);
-    if (!s) return NULL;
-    s->next = c->states;
-    c->states = s;
-    return s;
-}
-
-static void drop_box(Instance *c, StateBox *box) {
-    for (StateBox **p = &c->states; *p; p = &(*p)->next)
-        if (*p == box) { *p = box->next; free(box); return; }
-}
-
-#define NOT_OURS "is not an FMU state of this instance: allowed a state from its fmi2GetFMUstate " \
-                 "or fmi2DeSerializeFMUstate, not yet freed"
+static RtBox *new_box(Instance *c) { return rt_box_new(&c->rt, STATE_BYTES); }
 
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
     CHECK(comp, fmi2GetFMUstate);
     NOT_NULL(state, "fmi2GetFMUstate", "FMUstate");
-    StateBox *s = NULL;
-    if (*state && !(s = own_box(c, *state))) /* a state of ours is overwritten (FMI 2.0 §2.1.8) */
-        return fail(c, "fmi2GetFMUstate: *FMUstate = %p " NOT_OURS " (or NULL)", *state);
+    RtBox *s = NULL;
+    if (*state && !(s = rt_box_find(&c->rt, *state))) /* a state of ours is overwritten (FMI 2.0 §2.1.8) */
+        return fail(c, "fmi2GetFMUstate: *FMUstate = %p " RT_NOT_OURS " (or NULL)", *state);
     if (!s && !(s = new_box(c))) return fail(c, "fmi2GetFMUstate: out of memory");
     snapshot(c, s->bytes);
     *state = s;
@@ -918,28 +618,30 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
     CHECK(comp, fmi2SetFMUstate);
     if (!state)
         return fail(c, "fmi2SetFMUstate is invalid with a null state: allowed a state from fmi2GetFMUstate");
-    StateBox *s = own_box(c, state);
-    if (!s) return fail(c, "fmi2SetFMUstate: FMUstate = %p " NOT_OURS, state);
+    RtBox *s = rt_box_find(&c->rt, state);
+    if (!s) return fail(c, "fmi2SetFMUstate: FMUstate = %p " RT_NOT_OURS, state);
     char why[512];
-    Core core;
-    if (decode_state(c, s->bytes, STATE_BYTES, &core, why, sizeof why))
+    Decoded d;
+    if (decode_state(c, s->bytes, STATE_BYTES, &d, why, sizeof why))
         return fail(c, "fmi2SetFMUstate: the state is refused (the instance is unchanged): %s", why);
     ModelData *m = c->scratch; /* checked: now taken over whole */
     c->scratch = c->model;
     c->model = m;
-    c->core = core;
-    c->failure[0] = 0;
-    if (core.state == Error)
-        snprintf(c->failure, sizeof c->failure, "(restored from an FMU state taken in state Error)");
+    c->core = d.core;
+    c->rt.state = d.state;
+    c->rt.time = d.time;
+    c->rt.failure[0] = 0;
+    if (d.state == Error)
+        snprintf(c->rt.failure, sizeof c->rt.failure, "(restored from an FMU state taken in state Error)");
     return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state) {
     CHECK(comp, fmi2FreeFMUstate);
     if (!state || !*state) return fmi2OK;
-    StateBox *s = own_box(c, *state);
-    if (!s) return fail(c, "fmi2FreeFMUstate: *FMUstate = %p " NOT_OURS " (nothing is freed)", *state);
-    drop_box(c, s);
+    RtBox *s = rt_box_find(&c->rt, *state);
+    if (!s) return fail(c, "fmi2FreeFMUstate: *FMUstate = %p " RT_NOT_OURS " (nothing is freed)", *state);
+    rt_box_drop(&c->rt, s);
     *state = NULL;
     return fmi2OK;
 }
@@ -947,8 +649,8 @@ fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *state) {
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate state, size_t *size) {
     CHECK(comp, fmi2SerializedFMUstateSize);
     NOT_NULL(size, "fmi2SerializedFMUstateSize", "size");
-    if (state && !own_box(c, state))
-        return fail(c, "fmi2SerializedFMUstateSize: FMUstate = %p " NOT_OURS, state);
+    if (state && !rt_box_find(&c->rt, state))
+        return fail(c, "fmi2SerializedFMUstateSize: FMUstate = %p " RT_NOT_OURS, state);
     *size = STATE_BYTES;
     return fmi2OK;
 }
@@ -957,8 +659,8 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate state, fmi2Byt
     CHECK(comp, fmi2SerializeFMUstate);
     NOT_NULL(state, "fmi2SerializeFMUstate", "FMUstate");
     NOT_NULL(bytes, "fmi2SerializeFMUstate", "serializedState[]");
-    StateBox *s = own_box(c, state);
-    if (!s) return fail(c, "fmi2SerializeFMUstate: FMUstate = %p " NOT_OURS, state);
+    RtBox *s = rt_box_find(&c->rt, state);
+    if (!s) return fail(c, "fmi2SerializeFMUstate: FMUstate = %p " RT_NOT_OURS, state);
     if (size < STATE_BYTES)
         return fail(c, "fmi2SerializeFMUstate size = %zu is invalid: allowed %zu", size,
                     (size_t)STATE_BYTES);
@@ -971,19 +673,19 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte bytes[], s
     NOT_NULL(bytes, "fmi2DeSerializeFMUstate", "serializedState[]");
     NOT_NULL(state, "fmi2DeSerializeFMUstate", "FMUstate");
     char why[512];
-    Core core;
-    StateBox *reuse = *state ? own_box(c, *state) : NULL;
+    Decoded d;
+    RtBox *reuse = *state ? rt_box_find(&c->rt, *state) : NULL;
     /* checked in an aligned copy of our own (the importer's bytes may be unaligned) */
-    StateBox *s = new_box(c);
+    RtBox *s = new_box(c);
     if (!s) return fail(c, "fmi2DeSerializeFMUstate: out of memory");
     memcpy(s->bytes, bytes, size < STATE_BYTES ? size : STATE_BYTES);
-    if (decode_state(c, s->bytes, size, &core, why, sizeof why)) {
-        drop_box(c, s);
+    if (decode_state(c, s->bytes, size, &d, why, sizeof why)) {
+        rt_box_drop(&c->rt, s);
         return fail(c, "fmi2DeSerializeFMUstate: the bytes are refused: %s", why);
     }
     if (reuse) { /* a state of ours passed in: overwritten, no new allocation kept */
         memcpy(reuse->bytes, s->bytes, STATE_BYTES);
-        drop_box(c, s);
+        rt_box_drop(&c->rt, s);
         s = reuse;
     }
     *state = s;

@@ -1,8 +1,9 @@
 /*
  * pdo-fmu native runtime: the model contract (docs/design.md §2).
  *
- * The generic FMI 2.0 glue (fmi2_glue.c) owns everything the standard defines:
- * the instance, the call-order state machine, logging, the parameters (their
+ * The generic FMI 2.0 glue (fmi2_glue.c), on the shared runtime fmi2_runtime.h
+ * (instance core, call-order state machine, logging, instantiate checks, resource
+ * URI, status queries, state handles), owns everything the standard defines: the parameters (their
  * values, the checks at fmi2ExitInitializationMode, the refusals of fixed ones
  * after it and of a wrong-type set), the FMU states and their serialisation,
  * time and the status queries. A model (modal_beam.c, pulse_controller.c)
@@ -39,6 +40,7 @@
 #include <stddef.h>
 
 #include "fmi2Functions.h"
+#include "fmi2_runtime.h"
 
 /* ---- descriptor types filled in by the generated config.h ---- */
 enum { TYPE_REAL = 0, TYPE_INTEGER = 1 };
@@ -89,8 +91,6 @@ int model_check(const ModelData *m, char *why, size_t n);
 void model_save(const ModelData *m, double *values);
 int model_load(ModelData *m, const double *values, char *why, size_t n);
 
-/* shared with the glue: a double as Python's repr writes it (0.0, 1e-05, nan) */
-const char *pdo_repr(char *buf, size_t n, double v);
-#define PDO_REPR(v) pdo_repr((char[40]){0}, 40, (v))
+/* pdo_repr / PDO_REPR (a double as Python's repr writes it) come from fmi2_runtime.h */
 
 #endif
