@@ -6,14 +6,13 @@ it is not importable from the source tree. A model's slave (``modal_beam.py``,
 ``pulse_controller.py``) only names its table entry, builds its core model and
 steps it.
 
-Error policy (pythonfmu 0.7, docs/design.md §2): a bad parameter value is
-refused at fmi2ExitInitializationMode, a change of a fixed parameter after it
-and a non-finite input at the set call — by raising ``ValueError``, which
-pythonfmu turns into fmi2Fatal; the message is logged first through the
-importer's callback. Every instance stays referenced in a module-level list,
-because pythonfmu 0.7 drops its references to a slave after an exception but
-keeps using them. Steps that cannot be taken make doStep return False
-(fmi2Discard) with a logged message.
+Error policy (docs/design.md §2): a bad parameter value is refused at
+fmi2ExitInitializationMode, a change of a fixed parameter after it and a
+non-finite input at the set call — by raising ``ValueError``, which the FMU's
+binary (our glue, pdo_fmu/fmi/native/fmi2_python.c) turns into fmi2Error with
+a log line naming the FMI function and the message; the message is logged
+first through the importer's callback. Steps that cannot be taken make doStep
+return False (fmi2Discard) with a logged message.
 """
 
 import math
@@ -27,7 +26,6 @@ from pythonfmu.enums import Fmi2Status
 from . import interface, slave_support
 from .limits import STEP_MAX
 
-_LIVE = []
 _TYPES = {"Real": Real, "Integer": Integer}
 
 
@@ -48,7 +46,6 @@ class TableSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        _LIVE.append(self)
         if self.GUID is not None:
             self.guid = self.GUID
         self.modelName = self.MODEL

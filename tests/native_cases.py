@@ -292,11 +292,16 @@ def init_message(path: str, name: str, value: float | int):
 
 
 # ------------------------------------------------------- tests/test_native_adversarial.py
-class RawFMU:
-    """The bare shared library of an unpacked native FMU through ctypes (no fmpy wrapper):
-    every call returns its status; the log lines land in ``lines``."""
+_DEFAULT = object()
 
-    def __init__(self, unzipped: str, model: str, guid: str):
+
+class RawFMU:
+    """The bare shared library of an unpacked FMU through ctypes (no fmpy wrapper): every call
+    returns its status; the log lines land in ``lines``. ``resources`` is the resource URI
+    instantiate passes unless given one (the native FMUs need none; the pythonfmu FMUs' glue
+    needs the resources folder, tests/test_pythonfmu_glue.py)."""
+
+    def __init__(self, unzipped: str, model: str, guid: str, resources: str | None = None):
         import ctypes
         from ctypes import POINTER, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
 
@@ -321,6 +326,7 @@ class RawFMU:
         self.cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(ctypes.byref(self.cb))
         self.guid = guid.encode()
+        self.resources = resources.encode() if resources is not None else None
         lib = self.lib = ctypes.CDLL(f"{unzipped}/binaries/linux64/{model}.so")
         sig = {
             "fmi2Instantiate": (c_void_p, [c_char_p, c_int, c_char_p, c_char_p, c_void_p, c_int,
@@ -347,7 +353,9 @@ class RawFMU:
             fn = getattr(lib, name)
             fn.restype, fn.argtypes = res, args
 
-    def instantiate(self, name=b"raw", resources=None, logging=0):
+    def instantiate(self, name=b"raw", resources=_DEFAULT, logging=0):
+        if resources is _DEFAULT:
+            resources = self.resources
         return self.lib.fmi2Instantiate(name, 1, self.guid, resources,
                                         __import__("ctypes").addressof(self.cb), 0, logging)
 
@@ -365,7 +373,7 @@ def _vm_rss_kb() -> int:
     raise RuntimeError("VmRSS = None: allowed a Linux /proc/self/status")
 
 
-def resource_uris(unzipped: str, model: str, guid: str, uris: list):
+def resource_uris(unzipped: str, model: str, guid: str, uris: list, step: float = 1e-3):
     """fmi2Instantiate with each resource location: (instance made?, status of a normal
     initialise + doStep, the log lines; with logging switched on the decoded path is logged)."""
     raw = RawFMU(unzipped, model, guid)
@@ -376,7 +384,7 @@ def resource_uris(unzipped: str, model: str, guid: str, uris: list):
         status = None
         if c:
             raw.lib.fmi2SetDebugLogging(c, 1, 0, None)
-            status = raw.initialise(c) | raw.lib.fmi2DoStep(c, 0.0, 1e-3, 1)
+            status = raw.initialise(c) | raw.lib.fmi2DoStep(c, 0.0, step, 1)
             raw.lib.fmi2FreeInstance(c)
         out.append((bool(c), status, list(raw.lines)))
     return out
@@ -524,7 +532,8 @@ def tampered_state(path: str, blob: bytes):
     return {"status": status, "lines": lines, "unchanged": before == after}
 
 
-def memory_loops(unzipped: str, model: str, guid: str, n_state: int, n_instances: int):
+def memory_loops(unzipped: str, model: str, guid: str, n_state: int, n_instances: int,
+                 resources: str | None = None):
     """RSS growth (kB) over n_state state get (into one handle)/set loops, n_state get/set/
     free loops, n_state serialise/deserialise (into one handle) loops, and n_instances
     instantiate/free cycles (each leaving one FMU state for fmi2FreeInstance); each measured
@@ -532,7 +541,7 @@ def memory_loops(unzipped: str, model: str, guid: str, n_state: int, n_instances
     import ctypes
     from ctypes import byref, c_size_t, c_void_p
 
-    raw = RawFMU(unzipped, model, guid)
+    raw = RawFMU(unzipped, model, guid, resources)
     lib = raw.lib
     c = raw.instantiate()
     raw.initialise(c)
@@ -596,13 +605,13 @@ def memory_loops(unzipped: str, model: str, guid: str, n_state: int, n_instances
     return {"growth_kb": growth, "bad": bad, "lines": raw.lines[:5]}
 
 
-def foreign_handles(unzipped: str, model: str, guid: str):
+def foreign_handles(unzipped: str, model: str, guid: str, resources: str | None = None):
     """FMU-state calls with handles this instance did not make (a state of another instance,
     a freed one, a pointer to garbage): statuses and log lines, never a read through them."""
     import ctypes
     from ctypes import byref, c_size_t, c_void_p
 
-    raw = RawFMU(unzipped, model, guid)
+    raw = RawFMU(unzipped, model, guid, resources)
     lib = raw.lib
     a, b = raw.instantiate(b"a"), raw.instantiate(b"b")
     raw.initialise(a)

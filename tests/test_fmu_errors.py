@@ -2,9 +2,12 @@
 allowed range, and a host process that survives with later calls still safe.
 
 Each case runs in its own child process (tests/isolated.py): a crash is a failure
-of that case, not a dead test run. fmpy raises for statuses above fmi2Warning;
-pythonfmu 0.7 reports a refused set or initialisation as fmi2Fatal (4) and a
-refused step as fmi2Discard (2) (docs/design.md §2).
+of that case, not a dead test run. fmpy raises for statuses above fmi2Warning.
+Both backends answer alike (docs/design.md §2): a refused set or initialisation
+is fmi2Error (3) — in the pythonfmu FMUs our binary (fmi2_python.c) turns the
+slave's ValueError into fmi2Error, where pythonfmu 0.7's gave fmi2Fatal — a
+call out of order (doStep before initialisation) is refused by the FMI 2.0
+state machine with fmi2Error, and a refused step is fmi2Discard (2).
 """
 
 import math
@@ -16,43 +19,43 @@ NAN, INF = math.nan, math.inf
 
 # (target, action, call expected to fail, status, text the log must contain)
 CASES = {
-    "gamma_nan": ("beam", ("param", "gamma", NAN), "init", 4,
+    "gamma_nan": ("beam", ("param", "gamma", NAN), "init", 3,
                  "gamma = nan is invalid: allowed 0 <= gamma < 7.03"),
-    "gamma_negative": ("beam", ("param", "gamma", -0.1), "init", 4,
+    "gamma_negative": ("beam", ("param", "gamma", -0.1), "init", 3,
                       "gamma = -0.1 is invalid: allowed 0 <= gamma"),
-    "gamma_overdamped": ("beam", ("param", "gamma", 8.0), "init", 4,
+    "gamma_overdamped": ("beam", ("param", "gamma", 8.0), "init", 3,
                         "gamma = 8.0 is invalid: allowed 0 <= gamma < 7.03"),
-    "xi_s_zero": ("beam", ("param", "xi_s", 0.0), "init", 4,
+    "xi_s_zero": ("beam", ("param", "xi_s", 0.0), "init", 3,
                  "xi_s = 0.0 is invalid: allowed 0 < xi_s <= 1"),
-    "xi_a_beyond_tip": ("beam", ("param", "xi_a", 1.5), "init", 4,
+    "xi_a_beyond_tip": ("beam", ("param", "xi_a", 1.5), "init", 3,
                        "xi_a = 1.5 is invalid: allowed 0 < xi_a <= 1"),
-    "x0_infinite": ("beam", ("param", "x0[2]", INF), "init", 4, "x0[2] = inf is invalid"),
-    "Ts_zero": ("ctrl", ("param", "Ts", 0.0), "init", 4, "Ts = 0.0 is invalid: allowed 0 < Ts"),
-    "Ts_nan": ("ctrl", ("param", "Ts", NAN), "init", 4, "Ts = nan is invalid: allowed 0 < Ts"),
-    "L_negative": ("ctrl", ("param", "L", -1), "init", 4,
+    "x0_infinite": ("beam", ("param", "x0[2]", INF), "init", 3, "x0[2] = inf is invalid"),
+    "Ts_zero": ("ctrl", ("param", "Ts", 0.0), "init", 3, "Ts = 0.0 is invalid: allowed 0 < Ts"),
+    "Ts_nan": ("ctrl", ("param", "Ts", NAN), "init", 3, "Ts = nan is invalid: allowed 0 < Ts"),
+    "L_negative": ("ctrl", ("param", "L", -1), "init", 3,
                   "L = -1 is invalid: allowed 0 <= L <= 1000"),
-    "sigma_zero": ("ctrl", ("param", "sigma", 0), "init", 4,
+    "sigma_zero": ("ctrl", ("param", "sigma", 0), "init", 3,
                   "sigma = 0 is invalid: allowed one of -1, +1"),
-    "F0_wrong_sign": ("ctrl", ("param", "F0", -1e-3), "init", 4,
+    "F0_wrong_sign": ("ctrl", ("param", "F0", -1e-3), "init", 3,
                      "F0 = -0.001 is invalid: allowed 0 < F0"),
-    "b_pre_two": ("ctrl", ("param", "b_pre", 2), "init", 4,
+    "b_pre_two": ("ctrl", ("param", "b_pre", 2), "init", 3,
                  "b_pre = 2 is invalid: allowed one of -1, 0, +1"),
-    "L_set_as_real": ("ctrl", ("setReal_on_integer", "L"), "set", 4,
+    "L_set_as_real": ("ctrl", ("setReal_on_integer", "L"), "set", 3,
                      "L = 1.0 set with fmi2SetReal is refused: L (value reference 1) is of "
                      "type Integer, allowed only with fmi2SetInteger"),
-    "gamma_after_init": ("beam", ("after_init", "gamma", 0.3), "set", 4,
+    "gamma_after_init": ("beam", ("after_init", "gamma", 0.3), "set", 3,
                         "gamma = 0.3 is refused: gamma is a fixed parameter"),
-    "L_after_init": ("ctrl", ("after_init", "L", 2), "set", 4,
+    "L_after_init": ("ctrl", ("after_init", "L", 2), "set", 3,
                     "L = 2 is refused: L is a fixed parameter"),
-    "impulse_nan": ("beam", ("input", "impulse", NAN), "set", 4,
+    "impulse_nan": ("beam", ("input", "impulse", NAN), "set", 3,
                    "impulse = nan is invalid: allowed a finite real number"),
-    "y_infinite": ("ctrl", ("input", "y", INF), "set", 4,
+    "y_infinite": ("ctrl", ("input", "y", INF), "set", 3,
                   "y = inf is invalid: allowed a finite real number"),
-    "impulse_too_large": ("beam", ("input", "impulse", 1e101), "set", 4,
+    "impulse_too_large": ("beam", ("input", "impulse", 1e101), "set", 3,
                           "impulse = 1e+101 is invalid: allowed -1e+100 <= impulse <= 1e+100"),
     "step_size_huge": ("beam", ("step", [(0.0, 1.7e308)]), "doStep", 2,
                        "communication step size h = 1.7e+308 is invalid: allowed 0 < h <= 1e+06"),
-    "step_before_init": ("beam", ("step_before_init",), "doStep", 2,
+    "step_before_init": ("beam", ("step_before_init",), "doStep", 3,
                         "the instance is not initialised"),
     "step_across_sample": ("ctrl", ("step", [(0.0, 0.6), (0.6, 0.6)]), "doStep", 2,
                           "jumps across the next sampling instant: allowed h <= 0.4"),
@@ -65,10 +68,6 @@ CASES = {
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_bad_input_gives_an_error_status_and_a_clear_message(fmu_dirs, backend, name):
     target, action, call, status, text = CASES[name]
-    if backend == "native" and status == 4:
-        status = 3  # the C runtime can answer fmi2Error where pythonfmu 0.7 gives fmi2Fatal
-    if backend == "native" and name == "step_before_init":
-        status = 3  # its FMI 2.0 state machine refuses a call out of order with fmi2Error
     built = fmu_dirs(2)
     report = run_isolated("fmu_cases:bad_input", (target, action), str(built.beam),
                           str(built.controller))
@@ -77,8 +76,8 @@ def test_bad_input_gives_an_error_status_and_a_clear_message(fmu_dirs, backend, 
     assert statuses[call] == status, report["errors"]
     messages = " | ".join(m[2] for m in report["messages"])
     assert text in messages, messages
-    # afterwards getReal still answers; after a fatal error doStep keeps returning an
-    # error status, after a refused (discarded) step a valid step may proceed
+    # afterwards getReal still answers; after an error doStep keeps returning an error
+    # status (state Error), after a refused (discarded) step a valid step may proceed
     later_step, later_get = report["errors"][-2:]
     assert later_step[0] == "later doStep"
     if status >= 3:

@@ -1,8 +1,10 @@
 """A pythonfmu FMU state with one field overwritten is refused, logged, and changes nothing.
 
 pythonfmu's serialised state is the JSON of the slave's ``_get_fmu_state``: a
-host (or a file on disk) can hand back any JSON. The native FMUs' binary states
-are covered by tests/test_native_glue.py.
+host (or a file on disk) can hand back any JSON. The refusal is fmi2Error with
+the slave's message (our binary, pdo_fmu/fmi/native/fmi2_python.c; pythonfmu 0.7's
+answered fmi2Fatal). The native FMUs' binary states are covered by
+tests/test_native_glue.py.
 """
 
 import math
@@ -34,7 +36,7 @@ def test_tampered_state_is_refused_and_changes_nothing(python_fmus, name):
     built = python_fmus(2)
     r = run_isolated("fmu_cases:tampered_state", str(built.beam), str(built.controller),
                      target, path, value)
-    assert r["status"] == 4  # pythonfmu 0.7 reports a refusal as fmi2Fatal
+    assert r["status"] == 3  # fmi2Error: our binary's answer to the slave's ValueError
     assert r["after"] == r["before"]
     refused = [m for m in r["messages"] if m.startswith("fmi2SetFMUstate refused")]
     assert refused and text in refused[0], r["messages"]
