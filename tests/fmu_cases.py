@@ -358,3 +358,95 @@ def tampered_state(beam_path, ctrl_path, target, path, value):
         after = fmu.fmu.getReal([first])[0]
         messages = [m[2] for m in fmu.messages()]
     return {"status": status, "before": before, "after": after, "messages": messages}
+
+
+# ------------------------------------------------ tests/test_pythonfmu_glue.py (our binary)
+def glue_refusals(unzipped: str, model: str, guid: str, resources: str, vr: int, k: int):
+    """k refused fmi2SetReal(vr, NaN) on one initialised instance, then doStep, getReal,
+    fmi2Reset + a normal initialise and step, and free, on the bare library (ctypes): every
+    status and the lines each call logged."""
+    from ctypes import c_double, c_uint
+
+    from native_cases import RawFMU
+
+    raw = RawFMU(unzipped, model, guid, resources)
+    lib = raw.lib
+    log = []
+
+    def record(label, status):
+        log.append((label, status, list(raw.lines)))
+        raw.lines.clear()
+
+    c = raw.instantiate(b"refusals")
+    record("initialise", raw.initialise(c))
+    one, nan = (c_uint * 1)(vr), (c_double * 1)(float("nan"))
+    for j in range(k):
+        record(f"setReal {j + 1}", lib.fmi2SetReal(c, one, 1, nan))
+    record("doStep", lib.fmi2DoStep(c, 0.0, 1e-3, 1))
+    value = (c_double * 1)(-1.0)
+    record("getReal", lib.fmi2GetReal(c, one, 1, value))
+    record("reset", lib.fmi2Reset(c))
+    record("initialise again", raw.initialise(c))
+    record("doStep again", lib.fmi2DoStep(c, 0.0, 1e-3, 1))
+    record("getReal again", lib.fmi2GetReal(c, one, 1, value))
+    lib.fmi2FreeInstance(c)
+    record("freed", 0)
+    return {"log": log, "value": value[0]}
+
+
+def glue_instantiate(unzipped: str, model: str, guid: str, resources: str):
+    """fmi2Instantiate of the bare library with bad arguments: (instance made?, log lines)."""
+    import ctypes
+
+    from native_cases import RawFMU
+
+    raw = RawFMU(unzipped, model, guid, resources)
+    lib = raw.lib
+    res = resources.encode()
+    cases = {
+        "callbacks NULL": (b"a", 1, raw.guid, res, None),
+        "name NULL": (None, 1, raw.guid, res, ctypes.addressof(raw.cb)),
+        "name empty": (b"", 1, raw.guid, res, ctypes.addressof(raw.cb)),
+        "guid NULL": (b"a", 1, None, res, ctypes.addressof(raw.cb)),
+        "guid wrong": (b"a", 1, b"{not-this-fmu}", res, ctypes.addressof(raw.cb)),
+        "model exchange": (b"a", 0, raw.guid, res, ctypes.addressof(raw.cb)),
+        "resources NULL": (b"a", 1, raw.guid, None, ctypes.addressof(raw.cb)),
+        "resources empty": (b"a", 1, raw.guid, b"", ctypes.addressof(raw.cb)),
+        "resources missing": (b"a", 1, raw.guid, b"file:///nonexistent/pdo-fmu/resources",
+                              ctypes.addressof(raw.cb)),
+        "good": (b"a", 1, raw.guid, res, ctypes.addressof(raw.cb)),
+    }
+    out = {}
+    for label, (name, kind, g, r, cb) in cases.items():
+        raw.lines.clear()
+        c = lib.fmi2Instantiate(name, kind, g, r, cb, 0, 0)
+        out[label] = (bool(c), list(raw.lines))
+        if c:
+            lib.fmi2FreeInstance(c)
+    return out
+
+
+def glue_module_once(unzipped_a: str, unzipped_b: str, model: str, guid: str):
+    """Instances of one FMU from two unpack folders, the first deleted before the second is
+    used: the slave module is executed once (sys.modules), both instances step."""
+    import shutil
+    import sys
+    from pathlib import Path
+
+    from native_cases import RawFMU
+
+    a = RawFMU(unzipped_a, model, guid, Path(unzipped_a, "resources").as_uri())
+    ca = a.instantiate(b"a")
+    module = Path(unzipped_a, "resources", "slavemodule.txt").read_text().strip()
+    first = sys.modules[module]
+    shutil.rmtree(unzipped_a)
+    b = RawFMU(unzipped_b, model, guid, Path(unzipped_b, "resources").as_uri())
+    cb = b.instantiate(b"b")
+    status = a.initialise(ca) | b.initialise(cb)
+    status |= a.lib.fmi2DoStep(ca, 0.0, 1e-3, 1) | b.lib.fmi2DoStep(cb, 0.0, 1e-3, 1)
+    same = sys.modules[module] is first
+    in_path = [p for p in sys.path if "resources" in p]
+    a.lib.fmi2FreeInstance(ca)
+    b.lib.fmi2FreeInstance(cb)
+    return {"made": bool(ca) and bool(cb), "status": status, "same_module": same,
+            "sys_path": in_path, "lines": a.lines + b.lines}
