@@ -1,5 +1,7 @@
 """The generic FMI 2.0 glue of the native FMUs (pdo_fmu/fmi/native/fmi2_glue.c) and what
-native_build generates from the interface table (config.h, modelDescription.xml).
+native_build generates from the interface table (config.h, modelDescription.xml). The
+state-machine and status-query cases run over both backends (the shared runtime
+fmi2_runtime.c is also under the pythonfmu FMUs' binary, fmi2_python.c).
 
 Every case that loads an FMU runs in a child process (tests/isolated.py): a crash fails
 that case only. Expected texts and values are written from the FMI 2.0 standard (state
@@ -69,9 +71,11 @@ def _paths(native_fmus, which, m=2):
 
 
 @pytest.mark.parametrize("name", sorted(SEQUENCES))
-def test_calls_out_of_order_are_refused_with_a_log_line(native_fmus, name):
+def test_calls_out_of_order_are_refused_with_a_log_line(fmu_dirs, name):
+    # both backends: the state machine is the shared runtime's (fmi2_runtime.c), which the
+    # pythonfmu FMUs' binary (fmi2_python.c) uses too
     which, calls, refused, function, state = SEQUENCES[name]
-    log = run_isolated("native_cases:call_sequence", _paths(native_fmus, which), calls)
+    log = run_isolated("native_cases:call_sequence", _paths(fmu_dirs, which), calls)
     label, status, lines, _ = log[refused]
     assert status == ERROR, log
     assert any(f"{function} is not allowed in state {state}" in line for line in lines), lines
@@ -167,9 +171,9 @@ def test_a_state_of_another_model_is_refused(native_fmus, source, target):
 
 # ---------------------------------------------------------------------- status queries
 @pytest.mark.parametrize("which", ["beam", "ctrl"])
-def test_status_queries_answer_what_fmi2_defines(native_fmus, which):
+def test_status_queries_answer_what_fmi2_defines(fmu_dirs, which):
     t0, h, n = 1.5, 0.0625, 3
-    log = run_isolated("native_cases:status_queries", _paths(native_fmus, which), t0, h, n)
+    log = run_isolated("native_cases:status_queries", _paths(fmu_dirs, which), t0, h, n)
     by_label = [(label, status, value) for label, status, _, value in log]
     time = t0
     for _ in range(n):
