@@ -10,6 +10,7 @@ the process survived. Expected texts are written from the FMI 2.0 standard (stat
 of §4.2.4) and from pdo_fmu.core.limits, not from the C code.
 """
 
+import re
 import subprocess
 import sys
 import urllib.parse
@@ -43,7 +44,7 @@ def _vr(model, name, m=2):
     return [v.name for v in expand(model, m)].index(name)
 
 
-def test_the_fmus_carry_our_binary_for_linux64_only_with_its_sources(python_fmus):
+def test_the_fmus_carry_our_binary_for_linux64_only_with_its_sources(python_fmus, tmp_path):
     for fmu, model in ((python_fmus(2).beam, "ModalBeam"),
                        (python_fmus(2).controller, "PulseController")):
         with zipfile.ZipFile(fmu) as z:
@@ -55,7 +56,14 @@ def test_the_fmus_carry_our_binary_for_linux64_only_with_its_sources(python_fmus
                      "fmi2_python_config.h", "fmi2Functions.h"):
             assert f"sources/{name}" in names, name
         assert b"PySlaveInstance" not in binary and b"pdo_fmu_build_" not in binary
-        assert b"libpython" not in binary  # the host provides Python
+        so = tmp_path / f"{model}.so"
+        so.write_bytes(binary)
+        dyn = subprocess.run(["objdump", "-T", "-p", str(so)], capture_output=True, text=True,
+                             check=True).stdout
+        # the host provides Python (no libpython NEEDED), and an old glibc is enough
+        assert re.findall(r"NEEDED\s+(\S+)", dyn) == ["libc.so.6"], dyn
+        versions = {tuple(map(int, v.split("."))) for v in re.findall(r"GLIBC_([0-9.]+)", dyn)}
+        assert max(versions) <= (2, 17), versions
 
 
 @pytest.mark.parametrize("k", [1, 2, 5])
