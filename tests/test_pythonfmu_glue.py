@@ -207,7 +207,8 @@ def test_memory_stays_flat_over_state_loops_and_instance_cycles(python_fmus, whi
 
 
 _EXIT_NORMALLY = r"""
-import sys
+import math, sys
+from fmpy.fmi1 import FMICallException
 from pdo_fmu.fmi.master import LoadedFMU
 for _ in range(3):
     with LoadedFMU(sys.argv[1]) as beam, LoadedFMU(sys.argv[2]) as ctrl:
@@ -215,13 +216,18 @@ for _ in range(3):
         ctrl.initialize({})
         beam.fmu.doStep(0.0, 1e-3)
         ctrl.fmu.doStep(0.0, 1e-3)
+        try:  # one refused set per pair
+            beam.fmu.setReal([beam.vr["impulse"]], [math.nan])
+        except FMICallException:
+            pass
 print("done", flush=True)
 """  # and then the interpreter exits as usual (no os._exit)
 
 
 def test_a_process_that_used_the_fmus_exits_normally(python_fmus):
     """docs/design.md §2 "Exit-time abort": with pythonfmu 0.7's binary a process that had
-    loaded the FMUs could abort at exit; with ours it ends with status 0 (five runs)."""
+    loaded the FMUs and seen a refusal printed "done", then died at exit (SIGSEGV, 5 of 5
+    runs); with ours it ends with status 0 (five runs)."""
     built = python_fmus(2)
     for _ in range(5):
         proc = subprocess.run([sys.executable, "-c", _EXIT_NORMALLY, str(built.beam),
