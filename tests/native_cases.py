@@ -174,9 +174,10 @@ def status_queries(path: str, t0: float, h: float, n: int):
     return log
 
 
-def null_pointers(unzipped: str, model: str, guid: str):
+def null_pointers(unzipped: str, model: str, guid: str, resources: str | None = None):
     """FMI calls with NULL pointers on the bare shared library (ctypes): status or pointer
-    answers and the logged lines; a crash would end the child process."""
+    answers and the logged lines; a crash would end the child process. ``resources``: the
+    resource URI of the instance that is made (the pythonfmu FMUs need one)."""
     import ctypes
     from ctypes import POINTER, byref, c_double, c_int, c_size_t, c_uint, c_void_p
 
@@ -217,7 +218,7 @@ def null_pointers(unzipped: str, model: str, guid: str):
     record("guid NULL", inst(b"a", 1, None, None, ctypes.addressof(cb), 0, 0))
     record("guid wrong", inst(b"a", 1, b"{not-this-fmu}", None, ctypes.addressof(cb), 0, 0))
     record("model exchange", inst(b"a", 0, g, None, ctypes.addressof(cb), 0, 0))
-    c = inst(b"a", 1, g, None, ctypes.addressof(cb), 0, 1)
+    c = inst(b"a", 1, g, resources.encode() if resources else None, ctypes.addressof(cb), 0, 1)
     record("instantiate", c is not None)
     for fn in ("fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
                "fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetFMUstate",

@@ -193,15 +193,16 @@ def test_status_queries_answer_what_fmi2_defines(fmu_dirs, which):
 
 # ------------------------------------------------------------------------ NULL pointers
 @pytest.mark.parametrize("which", ["beam", "ctrl"])
-def test_null_pointers_are_refused_without_a_crash(native_fmus, which, tmp_path):
+def test_null_pointers_are_refused_without_a_crash(fmu_dirs, backend, which, tmp_path):
     from fmpy import read_model_description
 
-    path = _paths(native_fmus, which)
+    path = _paths(fmu_dirs, which)
     with zipfile.ZipFile(path) as z:
         z.extractall(tmp_path)
     md = read_model_description(path)
+    resources = (tmp_path / "resources").as_uri() if backend == "pythonfmu" else None
     out = run_isolated("native_cases:null_pointers", str(tmp_path),
-                       md.coSimulation.modelIdentifier, md.guid)
+                       md.coSimulation.modelIdentifier, md.guid, resources)
     for label in ("callbacks NULL", "name NULL", "guid NULL", "guid wrong", "model exchange"):
         assert out[label][0] is None, label  # no instance
     for label in ("name NULL", "guid NULL", "guid wrong", "model exchange"):
