@@ -5,7 +5,8 @@ records every output), interleaved — ours, trivial, ours, … — so that both
 the same load on a shared machine. The cost per step is the best of ``repeat``
 runs of N steps less the best of ``repeat`` runs of 0 steps (loading,
 instantiating, initialising and freeing the FMUs, reported as ``*_load_ms``).
-Runs in its own process and ends with os._exit (pythonfmu 0.7 exit-time abort);
+Runs in its own process and ends with os._exit (the do-nothing pair carries pythonfmu
+0.7's own binary, which can abort at exit);
 prints one JSON line.
 """
 

@@ -26,7 +26,8 @@ Exit status and messages:
   the environment variable ``PDO_FMU_DEBUG`` is set (to anything but ``0``).
 
 Commands that load FMUs end their process with ``os._exit`` after flushing
-their output: a process that loaded a pythonfmu 0.7 FMU can abort at exit
+their output: a process that loaded an FMU with pythonfmu 0.7's own binary
+(another tool's, or ours before this release) can abort at exit
 (docs/design.md §2), which must not change the exit status.
 """
 

@@ -450,3 +450,24 @@ def glue_module_once(unzipped_a: str, unzipped_b: str, model: str, guid: str):
     b.lib.fmi2FreeInstance(cb)
     return {"made": bool(ca) and bool(cb), "status": status, "same_module": same,
             "sys_path": in_path, "lines": a.lines + b.lines}
+
+
+def state_into_other_model(beam_path, ctrl_path):
+    """A ModalBeam state's bytes deserialised and set into a PulseController instance."""
+    from fmpy.fmi1 import FMICallException
+
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
+        beam.initialize({})
+        ctrl.initialize({})
+        blob = beam.fmu.serializeFMUstate(beam.fmu.getFMUstate())
+        ts = ctrl.fmu.getReal([ctrl.vr["Ts"]])[0]
+        status = None
+        try:
+            ctrl.fmu.setFMUstate(ctrl.fmu.deSerializeFMUstate(blob))
+        except FMICallException as err:
+            status = err.status
+        after = ctrl.fmu.getReal([ctrl.vr["Ts"]])[0]
+        return {"status": status, "ts_before": ts, "ts_after": after,
+                "messages": [m[2] for m in ctrl.messages()]}

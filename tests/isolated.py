@@ -1,7 +1,8 @@
 """Run a function in a fresh Python process (for everything that loads an FMU).
 
-A process that loaded a pythonfmu 0.7 FMU can abort at exit (docs/design.md §2), and a
-crash inside an FMU must fail one test, not kill the test run. The child imports
+A process that loaded an FMU with pythonfmu 0.7's own binary (the benchmark's do-nothing
+pair) can abort at exit (docs/design.md §2), and a crash inside an FMU must fail one
+test, not kill the test run. The child imports
 ``module``, calls ``function(*args)``, writes the pickled result to a file and
 ends with ``os._exit(0)``; any other ending (a segfault, an abort before the
 result was written) is reported as a failure with the child's output.

@@ -40,3 +40,11 @@ def test_tampered_state_is_refused_and_changes_nothing(python_fmus, name):
     assert r["after"] == r["before"]
     refused = [m for m in r["messages"] if m.startswith("fmi2SetFMUstate refused")]
     assert refused and text in refused[0], r["messages"]
+
+
+def test_a_beam_state_is_refused_by_a_controller(fmu_dirs, backend):
+    built = fmu_dirs(2)
+    r = run_isolated("fmu_cases:state_into_other_model", str(built.beam), str(built.controller))
+    assert r["status"] == 3 and r["ts_after"] == r["ts_before"]
+    text = " | ".join(r["messages"])
+    assert "refused" in text and "PulseController" in text, text

@@ -3,9 +3,9 @@
 Bundled into the FMUs with the physics core; it does not import pythonfmu
 (the slaves pass their own logging callback in).
 
-The error policy these helpers implement (log, then ``ValueError`` → fmi2Fatal;
-doStep → fmi2Discard) is described once, in ``fmu_src/slave.py`` and
-docs/design.md §2.
+The error policy these helpers implement (log, then ``ValueError``, which our
+binary turns into fmi2Error; doStep → fmi2Discard) is described once, in
+``fmu_src/slave.py`` and docs/design.md §2.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ class ParameterStore:
         self._typed: dict[type, frozenset[int]] = {}
 
     def _fail(self, message: str) -> ValueError:
-        """Log ``message``; the instance refuses further steps (after fmi2Fatal)."""
+        """Log ``message``; the instance refuses further steps (after the fmi2Error)."""
         self.report(message)
         if self.failure is None:
             self.failure = message

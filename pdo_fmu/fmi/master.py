@@ -21,10 +21,11 @@ or a message names no live instance, the messages go to a bounded list of the
 last :data:`RECENT_MESSAGES` (so an error report after the instances are closed
 still shows why), and nothing grows with the number of instances.
 
-Process exit: a process that loaded a pythonfmu 0.7 FMU can abort at exit
+Process exit: a process that loaded an FMU with pythonfmu 0.7's own binary
+(not ours: our pythonfmu FMUs carry our binary) can abort at exit
 (docs/design.md §2). Callers that must report an exit status (the CLI, tests)
-end such a process with ``os._exit`` after flushing, or run the master in a
-child process.
+end their process with ``os._exit`` after flushing, or run the master in a
+child process, whatever FMUs it loaded.
 """
 
 from __future__ import annotations
