@@ -15,6 +15,8 @@ first through the importer's callback. Steps that cannot be taken make doStep
 return False (fmi2Discard) with a logged message.
 """
 
+import hashlib
+import json
 import math
 from functools import partial
 from operator import attrgetter
@@ -27,6 +29,12 @@ from . import interface, slave_support
 from .limits import STEP_MAX
 
 _TYPES = {"Real": Real, "Integer": Integer}
+#: Serialised FMU states: format name and version (bump the version when the layout changes).
+STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 1
+
+
+def _guid_hash(guid):
+    return hashlib.sha256(str(guid).encode()).hexdigest()[:16]
 
 
 class TableSlave(Fmi2Slave):
@@ -169,6 +177,37 @@ class TableSlave(Fmi2Slave):
         return problem
 
     # ---------------------------------------------------------------- state
+    @classmethod
+    def _fmu_state_to_bytes(cls, state):
+        """Serialised state: a one-line JSON header, then the state's values as JSON.
+
+        The header names the format and its version, the model, M, a hash of the GUID
+        and the size of the values, so that foreign, truncated or other builds' bytes
+        are refused; the values carry no message text (docs/design.md §2).
+        """
+        values = {**state, "params": {**state["params"], "failure": None}}
+        body = json.dumps(values).encode()
+        header = {"format": STATE_FORMAT, "version": STATE_VERSION, "model": cls.MODEL,
+                  "n_modes": cls.N_MODES, "guid": _guid_hash(cls.GUID), "size": len(body)}
+        return json.dumps(header).encode() + b"\n" + body
+
+    @classmethod
+    def _fmu_state_from_bytes(cls, data):
+        """The state of :meth:`_fmu_state_to_bytes` bytes, refused unless made by this FMU."""
+        head, _, body = bytes(data).partition(b"\n")
+        try:
+            header = json.loads(head)
+        except ValueError:
+            header = None
+        want = {"format": STATE_FORMAT, "version": STATE_VERSION, "model": cls.MODEL,
+                "n_modes": cls.N_MODES, "guid": _guid_hash(cls.GUID), "size": len(body)}
+        if not isinstance(header, dict) or header != want:
+            shown = head[:120].decode("utf-8", "replace")
+            raise ValueError(f"fmi2DeSerializeFMUstate refused: {len(bytes(data))} bytes with "
+                             f"header {shown!r} are not a state of this {cls.MODEL} "
+                             f"(allowed the header {json.dumps(want)})")
+        return json.loads(body)
+
     def _get_fmu_state(self):
         """The whole instance as JSON-serialisable values (parameters, model, inputs, time)."""
         return {"params": self.params.get_state(), "model": self.model.get_state(),
@@ -186,6 +225,11 @@ class TableSlave(Fmi2Slave):
             if set(params["values"]) != set(self.params.values) or set(
                     state["inputs"]) != set(self.inputs) or not math.isfinite(time):
                 raise ValueError("its fields are not those of this FMU")
+            initialized, failure = params["initialized"], params["failure"]
+            if not isinstance(initialized, bool) or not (failure is None or isinstance(
+                    failure, str)):
+                raise ValueError(f"initialized = {initialized!r}, failure = {failure!r}: "
+                                 "allowed a bool and None or a message")
             model = self.build_model(params["values"])
             model.set_state(state["model"])
             inputs = {}
@@ -201,7 +245,8 @@ class TableSlave(Fmi2Slave):
             message = f"fmi2SetFMUstate refused: the state is not one of this {self.MODEL} ({err})"
             self.params.report(message)
             raise ValueError(message) from None
-        self.params.set_state(params)
+        self.params.set_state({"values": params["values"], "initialized": initialized,
+                               "failure": failure})
         self.model = model
         self.inputs.update(inputs)
         self.time = time

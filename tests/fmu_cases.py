@@ -330,7 +330,11 @@ def crosscheck_and_replay(out, beam_path, ctrl_path, n, params_kwargs):
 def tampered_state(beam_path, ctrl_path, target, path, value):
     """Serialise a state, overwrite one field (``path`` of keys), restore it; what happened.
 
-    pythonfmu's serialised state is the JSON of the slave's ``_get_fmu_state``.
+    Our pythonfmu FMUs serialise a one-line JSON header and then the JSON of the
+    slave's ``_get_fmu_state`` (fmu_src/slave.py). A path starting with "header"
+    changes the header; otherwise the values are changed and the header's size
+    follows them, so that only the field itself is wrong. ``state_kept`` compares
+    the whole serialised state before and after the refused restore.
     """
     import json
 
@@ -344,20 +348,47 @@ def tampered_state(beam_path, ctrl_path, target, path, value):
         fmu.fmu.doStep(0.0, 0.1 if target == "beam" else fmu.fmu.getReal([fmu.vr["Ts"]])[0])
         first = fmu.vr["gamma" if target == "beam" else "Ts"]
         before = fmu.fmu.getReal([first])[0]
-        state = json.loads(bytes(fmu.fmu.serializeFMUstate(fmu.fmu.getFMUstate())))
-        node = state
-        for key in path[:-1]:
-            node = node[key]
-        node[path[-1]] = value
-        blob = json.dumps(state).encode()
+        blob = bytes(fmu.fmu.serializeFMUstate(fmu.fmu.getFMUstate()))
+        head, _, body = blob.partition(b"\n")
+        header, state = json.loads(head), json.loads(body)
+        edits = zip(path, value, strict=True) if isinstance(path[0], list) else [(path, value)]
+        for where, what in edits:  # one field, or several (a list of paths and values)
+            node = header if where[0] == "header" else state
+            for key in where[1 if where[0] == "header" else 0:-1]:
+                node = node[key]
+            if what == "<delete>":
+                del node[where[-1]]
+            else:
+                node[where[-1]] = what
+        new_body = json.dumps(state).encode()
+        if "size" not in str(path):
+            header["size"] = len(new_body)
+        tampered = json.dumps(header).encode() + b"\n" + new_body
         status = None
         try:
-            fmu.fmu.setFMUstate(fmu.fmu.deSerializeFMUstate(blob))
+            fmu.fmu.setFMUstate(fmu.fmu.deSerializeFMUstate(tampered))
         except FMICallException as err:
             status = err.status
         after = fmu.fmu.getReal([first])[0]
+        # the instance is in the Error state now: fmi2Reset is the way back (FMI 2.0), so
+        # compare what getReal of every variable answers instead of a new state
+        vrs = [v.valueReference for v in fmu.md.modelVariables if v.type == "Real"]
+        kept = fmu.fmu.getReal(vrs)
         messages = [m[2] for m in fmu.messages()]
-    return {"status": status, "before": before, "after": after, "messages": messages}
+    return {"status": status, "before": before, "after": after, "messages": messages,
+            "reals_after": list(kept)}
+
+
+def reals_after_steps(beam_path, ctrl_path, target):
+    """getReal of every Real variable after the same initialisation and step as tampered_state."""
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
+        fmu = beam if target == "beam" else ctrl
+        fmu.initialize({})
+        fmu.fmu.doStep(0.0, 0.1 if target == "beam" else fmu.fmu.getReal([fmu.vr["Ts"]])[0])
+        vrs = [v.valueReference for v in fmu.md.modelVariables if v.type == "Real"]
+        return list(fmu.fmu.getReal(vrs))
 
 
 # ------------------------------------------------ tests/test_pythonfmu_glue.py (our binary)

@@ -1,10 +1,11 @@
 """A pythonfmu FMU state with one field overwritten is refused, logged, and changes nothing.
 
-pythonfmu's serialised state is the JSON of the slave's ``_get_fmu_state``: a
-host (or a file on disk) can hand back any JSON. The refusal is fmi2Error with
-the slave's message (our binary, pdo_fmu/fmi/native/fmi2_python.c; pythonfmu 0.7's
-answered fmi2Fatal). The native FMUs' binary states are covered by
-tests/test_native_glue.py.
+Our pythonfmu FMUs serialise a one-line JSON header (format, version, model, M,
+GUID hash, size) and then the JSON of the slave's ``_get_fmu_state``
+(fmu_src/slave.py): a host (or a file on disk) can hand back any bytes. The
+refusal is fmi2Error with the slave's message (our binary,
+pdo_fmu/fmi/native/fmi2_python.c; pythonfmu 0.7's answered fmi2Fatal). The
+native FMUs' binary states are covered by tests/test_native_adversarial.py.
 """
 
 import math
@@ -27,6 +28,16 @@ CASES = {
     "count_negative": ("ctrl", ["model", "n"], -1, "n = -1 is invalid"),
     "y_inf": ("ctrl", ["model", "y"], math.inf, "y = inf is invalid"),
     "unknown_field": ("ctrl", ["params", "values", "Ts2"], 1.0, "not those of this FMU"),
+    # a new gamma and a missing field: refused whole (it was half applied: gamma read 0.5)
+    "initialized_missing": ("beam", [["params", "values", "gamma"], ["params", "initialized"]],
+                            [0.5, "<delete>"], "'initialized'"),
+    "initialized_text": ("beam", ["params", "initialized"], "yes", "allowed a bool"),
+    # the header: bytes of another model, build or format, or cut short, are refused whole
+    "header_model": ("beam", ["header", "model"], "PulseController", "not a state of this"),
+    "header_guid": ("ctrl", ["header", "guid"], "0" * 16, "not a state of this"),
+    "header_version": ("beam", ["header", "version"], 2, "not a state of this"),
+    "header_size": ("ctrl", ["header", "size"], 3, "not a state of this"),
+    "header_modes": ("beam", ["header", "n_modes"], 3, "not a state of this"),
 }
 
 
@@ -38,7 +49,11 @@ def test_tampered_state_is_refused_and_changes_nothing(python_fmus, name):
                      target, path, value)
     assert r["status"] == 3  # fmi2Error: our binary's answer to the slave's ValueError
     assert r["after"] == r["before"]
-    refused = [m for m in r["messages"] if m.startswith("fmi2SetFMUstate refused")]
+    # nothing changed: every Real reads as in an instance that was never handed the state
+    untouched = run_isolated("fmu_cases:reals_after_steps", str(built.beam),
+                             str(built.controller), target)
+    assert r["reals_after"] == untouched
+    refused = [m for m in r["messages"] if "refused" in m]
     assert refused and text in refused[0], r["messages"]
 
 
