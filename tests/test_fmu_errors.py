@@ -84,3 +84,18 @@ def test_bad_input_gives_an_error_status_and_a_clear_message(fmu_dirs, backend, 
         assert later_step[1] is not None and later_step[1] >= 2
     assert later_get == ("later getReal", None)
 
+
+
+def test_a_start_without_finite_energy_is_refused_at_initialisation(fmu_dirs, backend):
+    # M = 40: Omega_40^2 ~ 1.54e4, so x0[40] = 1e150 (inside |x0| <= 1e150) makes the potential
+    # term (Omega_40^2 x0)^2 of the energy overflow; every output would follow it to inf
+    from pdo_fmu.core.modes import cantilever_roots
+
+    w2 = float(cantilever_roots(40)[39]) ** 2
+    assert math.isinf((w2 * 1e150) * (w2 * 1e150))
+    built = fmu_dirs(40)
+    report = run_isolated("fmu_cases:bad_input", ("beam", ("param", "x0[40]", 1e150)),
+                          str(built.beam), str(built.controller))
+    assert dict(report["errors"][:-2])["init"] == 3
+    text = " | ".join(m[2] for m in report["messages"])
+    assert "initialisation refused: the modal state has no finite energy (energy = inf" in text

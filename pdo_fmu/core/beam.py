@@ -13,6 +13,7 @@ per step size.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -75,6 +76,24 @@ class BeamModel:
         self.energy_injected = 0.0
         self.energy_dissipated = 0.0
         self._coeffs: dict[float, list[tuple[float, ...]]] = {}
+        problem = self.energy_problem()
+        if problem is not None:
+            raise ValueError(problem)
+
+    def energy_problem(self) -> str | None:
+        """Why the modal state has no finite energy, or None (the native FMU's same check).
+
+        A finite energy bounds every output: |ẋᵢ|, |Ωᵢ²xᵢ| ≤ √(2E) < 1.9e154, so y,
+        u_tip, u[k] (|ψ| ≤ 2, M ≤ 100 terms) and v stay finite; bounded inputs
+        (|J| ≤ IMPULSE_LIMIT, h ≤ STEP_MAX) keep the energy finite from there.
+        """
+        e = self.energy
+        if math.isfinite(e) and math.isfinite(self.energy_injected) and math.isfinite(
+                self.energy_dissipated):
+            return None
+        return (f"the modal state has no finite energy (energy = {e!r}, energy_injected = "
+                f"{self.energy_injected!r}, energy_dissipated = {self.energy_dissipated!r}): "
+                "allowed states whose energy is finite (|xdot_i|, |Omega_i^2 x_i| below 1e154)")
 
     # ------------------------------------------------------------ stepping
     def _coefficients(self, h: float) -> list[tuple[float, ...]]:
@@ -176,4 +195,9 @@ class BeamModel:
         xdot = list(check_real_vector("xdot", state["xdot"], m, STATE_LIMIT))  # type: ignore[arg-type]
         e_inj = check_real("energy_injected", state["energy_injected"])
         e_dis = check_real("energy_dissipated", state["energy_dissipated"])
+        energy = sum(0.5 * (v * v + (w * u) * (w * u)) for u, v, w in zip(x, xdot, self.omega0,
+                                                                       strict=True))
+        if not math.isfinite(energy):
+            raise ValueError(f"x = {x!r}, xdot = {xdot!r} is invalid: the energy is {energy!r}, "
+                             "allowed states whose energy is finite")
         self.x, self.xdot, self.energy_injected, self.energy_dissipated = x, xdot, e_inj, e_dis
