@@ -25,10 +25,22 @@ def load_in_order(paths: list[str], steps: int = 3) -> list[str]:
 
 
 def simulate_each(paths: list[str]) -> list[int]:
-    """fmpy's own simulate_fmu on each FMU in turn (rows of each result)."""
+    """fmpy's own simulate_fmu on each FMU in turn, with its defaults (rows of each result)."""
     from fmpy import simulate_fmu
 
-    return [len(simulate_fmu(path, stop_time=3.0, output_interval=0.1)) for path in paths]
+    return [len(simulate_fmu(path)) for path in paths]
+
+
+def simulate_off_grid(path: str, step: float) -> dict[str, object]:
+    """simulate_fmu of the controller with a step that does not divide Ts."""
+    from fmpy import simulate_fmu
+
+    messages = []
+    result = simulate_fmu(path, output_interval=step, stop_time=20 * step,
+                          logger=lambda *args: messages.append(args[-1]))
+    return {"last_time": float(result["time"][-1]),
+            "messages": [m.decode("utf-8", "replace") if isinstance(m, bytes) else str(m)
+                         for m in messages]}
 
 
 def simulate_with_defaults(path: str) -> dict[str, object]:

@@ -46,5 +46,4 @@ def test_two_builds_and_two_versions_interleaved(python_fmus, other_version):
 def test_simulate_fmu_on_each_in_turn(python_fmus):
     b = python_fmus(2)
     rows = run_isolated("bundling_cases:simulate_each", [str(b.beam), str(b.controller)])
-    assert rows[0] == 31  # 0 … 3 by 0.1
-    assert rows[1] > 1
+    assert rows == [101, 101]  # each DefaultExperiment: 100 sampling periods, step Ts
