@@ -191,15 +191,17 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         return NULL;
     }
     defaults(c);
+    if (rt_register(c) != 0) { /* every later call checks the registry (rt_live) */
+        free_instance(c);
+        cb->logger(cb->componentEnvironment, name, fmi2Error, "logStatusError",
+                   "fmi2Instantiate: out of memory");
+        return NULL;
+    }
     return c;
 }
 
-void fmi2FreeInstance(fmi2Component comp) {
-    Instance *c = comp;
-    if (!c) return;
-    if (!rt_allowed(&c->rt, "fmi2FreeInstance", MASK_fmi2FreeInstance)) return;
-    free_instance(c);
-}
+/* a second fmi2FreeInstance, or any call after it, is refused by the registry (rt_live) */
+void fmi2FreeInstance(fmi2Component comp) { RT_FREE_INSTANCE(Instance, comp, free_instance); }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     CHECK(comp, fmi2SetDebugLogging);
@@ -423,23 +425,23 @@ fmi2Status fmi2CancelStep(fmi2Component comp) {
 
 /* ---------------------------------------------------- status queries */
 fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *v) {
-    return comp ? rt_get_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *v) {
-    return comp ? rt_get_real_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_real_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *v) {
-    return comp ? rt_get_integer_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_integer_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *v) {
-    return comp ? rt_get_boolean_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_boolean_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *v) {
-    return comp ? rt_get_string_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_string_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 /* ------------------------------------------------- not provided */

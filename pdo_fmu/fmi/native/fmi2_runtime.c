@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <dirent.h>
+#include <pthread.h>
 
 #include "fmi2_runtime.h"
 
@@ -51,9 +52,50 @@ static const char *category(fmi2Status s) {
 }
 
 void rt_log_text(RtInstance *rt, fmi2Status status, const char *cat, const char *text) {
-    if (rt->cb.logger && (rt->logging || status >= fmi2Discard))
+    if (rt->cb.logger && (rt->logging || status >= fmi2Discard)) {
+        rt->in_logger++; /* the logger may call back into this instance (not free it) */
         rt->cb.logger(rt->cb.componentEnvironment, rt->name ? rt->name : "", status,
                       cat ? cat : category(status), "%s", text);
+        rt->in_logger--;
+    }
+}
+
+/* ------------------------------------------------------ live instances */
+static pthread_mutex_t live_lock = PTHREAD_MUTEX_INITIALIZER;
+static const void **live;       /* the live instances (unordered) */
+static size_t n_live, cap_live;
+
+int rt_register(const void *comp) {
+    int ok = 0;
+    pthread_mutex_lock(&live_lock);
+    if (n_live == cap_live) {
+        size_t cap = cap_live ? 2 * cap_live : 16;
+        const void **grown = realloc((void *)live, cap * sizeof *live);
+        if (grown) { live = grown; cap_live = cap; }
+    }
+    if (n_live < cap_live) live[n_live++] = comp;
+    else ok = -1;
+    pthread_mutex_unlock(&live_lock);
+    return ok;
+}
+
+int rt_unregister(const void *comp) {
+    int found = 0;
+    pthread_mutex_lock(&live_lock);
+    for (size_t k = 0; k < n_live; k++)
+        if (live[k] == comp) { live[k] = live[--n_live]; found = 1; break; }
+    pthread_mutex_unlock(&live_lock);
+    return found;
+}
+
+int rt_live(const void *comp) {
+    int found = 0;
+    if (!comp) return 0;
+    pthread_mutex_lock(&live_lock);
+    for (size_t k = 0; k < n_live; k++)
+        if (live[k] == comp) { found = 1; break; }
+    pthread_mutex_unlock(&live_lock);
+    return found;
 }
 
 static void vlog(RtInstance *rt, fmi2Status status, const char *fmt, va_list ap) {

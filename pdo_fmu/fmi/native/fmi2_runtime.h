@@ -90,13 +90,43 @@ typedef struct {
     double time;        /* start time + the sizes of the successful steps */
     char failure[512];  /* the first error's message ("" if none); never serialised */
     RtBox *boxes;       /* the FMU states of this instance (freed with it) */
+    int in_logger;      /* > 0 while the importer's logger runs for this instance */
 } RtInstance;
+
+/* The live instances of this binary (each FMU's .so has its own): fmi2Instantiate registers
+ * an instance before handing it out, fmi2FreeInstance unregisters it before freeing it, and
+ * every fmi2* function taking a component first asks rt_live. An unknown component (NULL,
+ * freed, another FMU's or garbage) is answered fmi2Error without being read -- and without a
+ * log line: there are no callbacks to log through (the last known logger is not used). The
+ * list is a small array under a mutex (pthread_mutex_lock/unlock: in libc at GLIBC_2.2.5).
+ * rt_register: 0, or -1 when out of memory; rt_unregister: 1 if comp was live (exactly one
+ * of two concurrent calls gets 1), else 0. */
+int rt_register(const void *comp);
+int rt_unregister(const void *comp);
+int rt_live(const void *comp);
 
 /* a backend's instance starts with `RtInstance rt`: these work on it */
 #define RT_CHECK(Type, comp, function) \
     Type *c = (Type *)(comp); \
-    if (!c) return fmi2Error; \
+    if (!rt_live(c)) return fmi2Error; \
     if (!rt_allowed(&c->rt, #function, MASK_##function)) return fmi2Error
+
+/* fmi2FreeInstance of both backends: the instance leaves the registry (once) and the backend
+ * frees it. A call from inside the instance's own logger callback (rt->in_logger) is refused
+ * with a log line: the call that is logging would go on with a freed instance. */
+#define RT_FREE_INSTANCE(Type, comp, free_fn) \
+    do { \
+        Type *c_ = (Type *)(comp); \
+        if (!rt_live(c_)) return; \
+        if (c_->rt.in_logger) { \
+            rt_log(&c_->rt, fmi2Error, "fmi2FreeInstance is not allowed from inside the " \
+                   "instance's own logger callback: the instance is not freed (free it after " \
+                   "the callback has returned)"); \
+            return; \
+        } \
+        if (!rt_allowed(&c_->rt, "fmi2FreeInstance", MASK_fmi2FreeInstance)) return; \
+        if (rt_unregister(c_)) free_fn(c_); \
+    } while (0)
 
 #define RT_NOT_NULL(p, function, what) \
     if (!(p)) return rt_fail(&c->rt, "%s: %s = NULL is invalid: allowed a valid pointer", \
