@@ -38,6 +38,7 @@
 #include <Python.h>
 
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -68,22 +69,71 @@ typedef struct {
 #define NUM(v) PDO_REPR(v)
 
 /* ------------------------------------------------------------ Python */
+/* The Python ABI: this binary is compiled against the headers of one Python major.minor
+ * (PY_MAJOR_VERSION, PY_MINOR_VERSION); run by another its structures and macros are wrong
+ * (undefined behaviour). fmi2Instantiate compares the running interpreter's Py_GetVersion()
+ * ("3.11.2 (main, ...)") with them and refuses on a mismatch. Py_GetVersion is referenced
+ * weakly: a host without Python at all is refused too, before any other Python call.
+ * PDO_PY_MINOR_OVERRIDE: a build for tests that claims another minor version. */
+#ifdef PDO_PY_MINOR_OVERRIDE
+#define PDO_PY_MINOR PDO_PY_MINOR_OVERRIDE
+#else
+#define PDO_PY_MINOR PY_MINOR_VERSION
+#endif
+#pragma weak Py_GetVersion
+
+/* NULL if the running Python is the one built for, else why (in buf) */
+static const char *python_mismatch(char *buf, size_t n) {
+    if (!Py_GetVersion) {
+        snprintf(buf, n, "no Python interpreter in the host process: allowed a host that "
+                 "provides Python %d.%d (libpython%d.%d), e.g. fmpy on that Python",
+                 PY_MAJOR_VERSION, PDO_PY_MINOR, PY_MAJOR_VERSION, PDO_PY_MINOR);
+        return buf;
+    }
+    const char *v = Py_GetVersion();
+    char *end;
+    long major = strtol(v, &end, 10), minor = -1;
+    if (end != v && *end == '.') {
+        const char *p = end + 1;
+        minor = strtol(p, &end, 10);
+        if (end == p) minor = -1;
+    }
+    if (major == PY_MAJOR_VERSION && minor == PDO_PY_MINOR) return NULL;
+    snprintf(buf, n, "the host's Python is %.*s: allowed Python %d.%d (the Python this binary "
+             "was built for; rebuild the FMU with that Python's pdo-fmu)",
+             (int)strcspn(v, " "), v, PY_MAJOR_VERSION, PDO_PY_MINOR);
+    return buf;
+}
+
+/* start the interpreter if the host has not (once, whichever thread comes first) */
+static pthread_mutex_t init_lock = PTHREAD_MUTEX_INITIALIZER;
 static void ensure_python(void) {
+    pthread_mutex_lock(&init_lock);
     if (!Py_IsInitialized()) { /* a C host that loaded libpython but did not start it */
         Py_InitializeEx(0);
         PyEval_SaveThread(); /* release the GIL: every call below takes it */
     }
+    pthread_mutex_unlock(&init_lock);
 }
 
-/* forward the slave's log queue to the importer and empty it; the number of messages */
+/* Forward the slave's log queue to the importer and empty it; the number of messages. The
+ * messages are taken out of the queue first (a new list, the queue emptied), then logged:
+ * the importer's logger may call back into this instance (and drain the queue again). */
 static Py_ssize_t drain_log(Instance *c) {
     PyObject *q = c->queue;
     if (!q || !PyList_Check(q) || PyList_GET_SIZE(q) == 0) return 0;
-    Py_ssize_t n = PyList_GET_SIZE(q);
     PyObject *saved_t, *saved_v, *saved_tb; /* a pending exception is kept for the caller */
     PyErr_Fetch(&saved_t, &saved_v, &saved_tb);
+    Py_ssize_t n = PyList_GET_SIZE(q);
+    PyObject *items = PyList_GetSlice(q, 0, n); /* owned: the messages, detached */
+    if (!items || PyList_SetSlice(q, 0, n, NULL) < 0) {
+        Py_XDECREF(items);
+        PyErr_Clear();
+        PyErr_Restore(saved_t, saved_v, saved_tb);
+        return 0;
+    }
     for (Py_ssize_t i = 0; i < n; ++i) {
-        PyObject *m = PyList_GET_ITEM(q, i);
+        PyObject *m = PyList_GET_ITEM(items, i);
         PyObject *st = PyObject_GetAttrString(m, "status");
         PyObject *cat = PyObject_GetAttrString(m, "category");
         PyObject *msg = PyObject_GetAttrString(m, "msg");
@@ -95,8 +145,9 @@ static Py_ssize_t drain_log(Instance *c) {
         if (status < fmi2OK || status > fmi2Pending) status = fmi2Error;
         rt_log_text(&c->rt, (fmi2Status)status, ccat, cmsg ? cmsg : "(a log message that is not text)");
         Py_XDECREF(st); Py_XDECREF(cat); Py_XDECREF(msg); Py_XDECREF(smsg);
+        PyErr_Clear();
     }
-    if (PyList_SetSlice(q, 0, n, NULL) < 0) PyErr_Clear();
+    Py_DECREF(items);
     PyErr_Restore(saved_t, saved_v, saved_tb);
     return n;
 }
@@ -137,7 +188,8 @@ static PyObject *find_class(PyObject *module, const char *modname) {
             continue;
         }
         PyObject *mod = PyObject_GetAttrString(val, "__module__");
-        int own = mod && PyUnicode_Check(mod) && strcmp(PyUnicode_AsUTF8(mod), modname) == 0;
+        const char *mname = mod && PyUnicode_Check(mod) ? PyUnicode_AsUTF8(mod) : NULL;
+        int own = mname && strcmp(mname, modname) == 0;
         Py_XDECREF(mod);
         PyErr_Clear();
         Py_ssize_t d = PyTuple_GET_SIZE(((PyTypeObject *)val)->tp_mro);
@@ -155,17 +207,26 @@ static PyObject *find_class(PyObject *module, const char *modname) {
 
 /* import the slave module (once per process) and take its class; 0 or -1 (exception set) */
 static int load_class(Instance *c) {
-    char path[4200], modname[256] = {0};
-    snprintf(path, sizeof path, "%s/slavemodule.txt", c->rt.resources);
+    char modname[256] = {0};
+    size_t len = strlen(c->rt.resources) + sizeof "/slavemodule.txt";
+    char *path = malloc(len); /* any length of folder name */
+    if (!path) { PyErr_NoMemory(); return -1; }
+    snprintf(path, len, "%s/slavemodule.txt", c->rt.resources);
     FILE *f = fopen(path, "r");
     if (!f) {
         PyErr_Format(PyExc_FileNotFoundError, "cannot read %s (the name of the slave module)", path);
+        free(path);
         return -1;
     }
     if (!fgets(modname, sizeof modname, f)) modname[0] = 0;
     fclose(f);
     modname[strcspn(modname, "\r\n")] = 0;
-    if (!modname[0]) { PyErr_Format(PyExc_ValueError, "%s names no module", path); return -1; }
+    if (!modname[0]) {
+        PyErr_Format(PyExc_ValueError, "%s names no module", path);
+        free(path);
+        return -1;
+    }
+    free(path);
     PyObject *name = PyUnicode_FromString(modname);
     if (!name) return -1;
     PyObject *module = PyImport_GetModule(name); /* already imported: taken as it is */
@@ -193,7 +254,7 @@ static int load_class(Instance *c) {
     if (!c->cls) return -1;
     PyObject *guid = PyObject_GetAttrString(c->cls, "GUID");
     if (!guid) PyErr_Clear();
-    else if (PyUnicode_Check(guid) && strcmp(PyUnicode_AsUTF8(guid), MODEL_GUID) != 0) {
+    else if (PyUnicode_Check(guid) && PyUnicode_CompareWithASCIIString(guid, MODEL_GUID) != 0) {
         PyErr_Format(PyExc_ValueError, "the slave class has GUID %U, not this FMU's %s (another "
                      "build's module %s)", guid, MODEL_GUID, modname);
         Py_DECREF(guid);
@@ -214,34 +275,60 @@ static void drop_slave(Instance *c) {
     Py_CLEAR(c->strings);
 }
 
-/* a fresh slave object of the class (instantiate, reset); 0 or -1 (exception set) */
+/* A fresh slave object of the class (instantiate, reset); 0 or -1 (exception set). All or
+ * nothing: the instance takes the new slave and its bound methods only when every one was
+ * found (a failure keeps the previous slave, or none). The instance name (UTF-8 by FMI 2.0;
+ * other bytes replaced) and the resources folder (the file system's encoding, any bytes:
+ * PyUnicode_DecodeFSDefault, as os.fsdecode) are passed as str. */
 static int new_slave(Instance *c) {
     PyObject *args = PyTuple_New(0);
-    PyObject *kwargs = Py_BuildValue("{s:s,s:s,s:O}", "instance_name", c->rt.name, "resources",
-                                     c->rt.resources, "visible", Py_False);
+    PyObject *name = PyUnicode_DecodeUTF8(c->rt.name, (Py_ssize_t)strlen(c->rt.name), "replace");
+    PyObject *res = name ? PyUnicode_DecodeFSDefault(c->rt.resources) : NULL;
+    PyObject *kwargs = res ? Py_BuildValue("{s:O,s:O,s:O}", "instance_name", name, "resources",
+                                           res, "visible", Py_False) : NULL;
     PyObject *slave = args && kwargs ? PyObject_Call(c->cls, args, kwargs) : NULL;
     Py_XDECREF(args);
     Py_XDECREF(kwargs);
+    Py_XDECREF(name);
+    Py_XDECREF(res);
     if (!slave) return -1;
+    PyObject *queue = PyObject_GetAttrString(slave, "log_queue");
+    if (queue && !PyList_Check(queue)) Py_CLEAR(queue);
+    PyErr_Clear();
+    PyObject *m[5] = {NULL};
+    static const char *const names[5] = {"get_real", "set_real", "get_integer", "set_integer",
+                                         "do_step"};
+    for (int k = 0; k < 5; k++)
+        if (!(m[k] = PyObject_GetAttrString(slave, names[k]))) {
+            for (int j = 0; j < k; j++) Py_DECREF(m[j]);
+            Py_XDECREF(queue);
+            Py_DECREF(slave);
+            return -1;
+        }
     drop_slave(c);
     c->slave = slave;
-    c->queue = PyObject_GetAttrString(slave, "log_queue");
-    if (c->queue && !PyList_Check(c->queue)) Py_CLEAR(c->queue);
-    PyErr_Clear();
-    c->m_get_real = PyObject_GetAttrString(slave, "get_real");
-    c->m_set_real = PyObject_GetAttrString(slave, "set_real");
-    c->m_get_integer = PyObject_GetAttrString(slave, "get_integer");
-    c->m_set_integer = PyObject_GetAttrString(slave, "set_integer");
-    c->m_do_step = PyObject_GetAttrString(slave, "do_step");
-    if (!c->m_get_real || !c->m_set_real || !c->m_get_integer || !c->m_set_integer
-        || !c->m_do_step)
-        return -1;
+    c->queue = queue;
+    c->m_get_real = m[0];
+    c->m_set_real = m[1];
+    c->m_get_integer = m[2];
+    c->m_set_integer = m[3];
+    c->m_do_step = m[4];
     return 0;
+}
+
+/* the slave (or a bound method) is missing -- never expected (new_slave is all or nothing),
+ * but a NULL is never passed to Python: a RuntimeError naming what is missing */
+static int missing(const void *p, const char *what) {
+    if (p) return 0;
+    PyErr_Format(PyExc_RuntimeError, "the slave has no %s (its creation failed): allowed "
+                 "fmi2Reset or fmi2FreeInstance", what);
+    return 1;
 }
 
 /* slave.method(*args): a new reference, or NULL with the exception set */
 static PyObject *call_method(Instance *c, const char *method, PyObject *args) {
     if (!args) return NULL;
+    if (missing(c->slave, "object")) { Py_DECREF(args); return NULL; }
     PyObject *m = PyObject_GetAttrString(c->slave, method);
     PyObject *r = m ? PyObject_Call(m, args, NULL) : NULL;
     Py_XDECREF(m);
@@ -297,6 +384,13 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         return NULL;
     }
     c->rt = rt;
+    char why[400];
+    if (python_mismatch(why, sizeof why)) { /* before any other Python call (docs/design.md §2) */
+        rt_log(&c->rt, fmi2Error, "fmi2Instantiate refused: %s", why);
+        rt_release(&c->rt);
+        free(c);
+        return NULL;
+    }
     ensure_python();
     PyGILState_STATE gil = PyGILState_Ensure();
     if (load_class(c) != 0 || new_slave(c) != 0) {
@@ -311,15 +405,16 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     }
     drain_log(c);
     PyGILState_Release(gil);
+    if (rt_register(c) != 0) { /* every later call checks the registry (rt_live) */
+        rt_log(&c->rt, fmi2Error, "fmi2Instantiate: out of memory");
+        free_instance(c);
+        return NULL;
+    }
     return c;
 }
 
-void fmi2FreeInstance(fmi2Component comp) {
-    Instance *c = comp;
-    if (!c) return;
-    if (!rt_allowed(&c->rt, "fmi2FreeInstance", MASK_fmi2FreeInstance)) return;
-    free_instance(c);
-}
+/* a second fmi2FreeInstance, or any call after it, is refused by the registry (rt_live) */
+void fmi2FreeInstance(fmi2Component comp) { RT_FREE_INSTANCE(Instance, comp, free_instance); }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     CHECK(comp, fmi2SetDebugLogging);
@@ -552,7 +647,8 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
     CHECK(comp, fmi2DoStep);
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *pt = PyFloat_FromDouble(t), *ph = PyFloat_FromDouble(h), *r = NULL;
-    if (pt && ph) r = PyObject_CallFunctionObjArgs(c->m_do_step, pt, ph, NULL);
+    if (pt && ph && !missing(c->m_do_step, "do_step method"))
+        r = PyObject_CallFunctionObjArgs(c->m_do_step, pt, ph, NULL);
     Py_XDECREF(pt);
     Py_XDECREF(ph);
     int ok = r ? PyObject_IsTrue(r) : -1;
@@ -581,23 +677,23 @@ fmi2Status fmi2CancelStep(fmi2Component comp) {
 
 /* ---------------------------------------------------- status queries */
 fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *v) {
-    return comp ? rt_get_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *v) {
-    return comp ? rt_get_real_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_real_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *v) {
-    return comp ? rt_get_integer_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_integer_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *v) {
-    return comp ? rt_get_boolean_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_boolean_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *v) {
-    return comp ? rt_get_string_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
+    return rt_live(comp) ? rt_get_string_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 /* ------------------------------------------------- not provided */
