@@ -413,7 +413,7 @@ def fmpy_in_folder(folder: str, model: str, guid: str):
     lines = []
 
     def logger(_env, _name, _status, _category, message):
-        lines.append(message.decode())
+        lines.append(message.decode(errors="surrogateescape"))  # a folder name in any bytes
 
     cb = fmi2CallbackFunctions()
     cb.logger = fmi2CallbackLoggerTYPE(logger)
@@ -657,3 +657,115 @@ def simulate(path: str, **kwargs):
     lines = []
     result = simulate_fmu(path, logger=lambda *args: lines.append(args[-1].decode()), **kwargs)
     return {"last_time": float(result["time"][-1]), "rows": len(result), "lines": lines}
+
+
+# ------------------------------------------- instances after free, re-entrant loggers
+def after_free(unzipped: str, model: str, guid: str, resources: str | None = None):
+    """Use after free on the bare library: an instance is initialised, stepped and freed, then
+    freed again and called; a pointer that was never an instance is called too. Every call:
+    its status (fmi2FreeInstance: None) and the lines logged. Afterwards a new instance must
+    still work (status of initialise + doStep)."""
+    import ctypes
+    from ctypes import byref, c_double, c_size_t, c_uint, c_void_p
+
+    raw = RawFMU(unzipped, model, guid, resources)
+    lib = raw.lib
+    for name, args in (("fmi2GetRealStatus", [c_void_p, ctypes.c_int, ctypes.POINTER(c_double)]),
+                       ("fmi2Terminate", [c_void_p]), ("fmi2CancelStep", [c_void_p])):
+        getattr(lib, name).restype, getattr(lib, name).argtypes = ctypes.c_int, args
+    step = 1e-3
+    c = raw.instantiate()
+    first = raw.initialise(c) | lib.fmi2DoStep(c, 0.0, step, 1)
+    lib.fmi2FreeInstance(c)
+    raw.lines.clear()
+    vr, value = (c_uint * 1)(0), (c_double * 1)(1.0)
+    state, size, t = c_void_p(), c_size_t(), c_double()
+    garbage = ctypes.create_string_buffer(4096)  # zeros: not an instance
+    out: dict[str, object] = {"first": first}
+    for label, comp in (("freed", c), ("garbage", ctypes.addressof(garbage))):
+        calls = {
+            "fmi2FreeInstance": lambda comp=comp: lib.fmi2FreeInstance(comp),
+            "fmi2SetDebugLogging": lambda comp=comp: lib.fmi2SetDebugLogging(comp, 1, 0, None),
+            "fmi2DoStep": lambda comp=comp: lib.fmi2DoStep(comp, 0.0, step, 1),
+            "fmi2GetReal": lambda comp=comp: lib.fmi2GetReal(comp, vr, 1, value),
+            "fmi2SetReal": lambda comp=comp: lib.fmi2SetReal(comp, vr, 1, value),
+            "fmi2GetFMUstate": lambda comp=comp: lib.fmi2GetFMUstate(comp, byref(state)),
+            "fmi2SerializedFMUstateSize": lambda comp=comp: lib.fmi2SerializedFMUstateSize(
+                comp, None, byref(size)),
+            "fmi2GetRealStatus": lambda comp=comp: lib.fmi2GetRealStatus(comp, 2, byref(t)),
+            "fmi2Terminate": lambda comp=comp: lib.fmi2Terminate(comp),
+            "fmi2CancelStep": lambda comp=comp: lib.fmi2CancelStep(comp),
+            "fmi2Reset": lambda comp=comp: lib.fmi2Reset(comp),
+            "fmi2FreeInstance again": lambda comp=comp: lib.fmi2FreeInstance(comp),
+        }
+        for name, call in calls.items():
+            out[f"{label}: {name}"] = (call(), list(raw.lines))
+            raw.lines.clear()
+    c2 = raw.instantiate()
+    out["new instance"] = raw.initialise(c2) | lib.fmi2DoStep(c2, 0.0, step, 1)
+    lib.fmi2FreeInstance(c2)
+    return out
+
+
+def reentrant_logger(unzipped: str, model: str, guid: str, resources: str | None = None,
+                     slave_messages: int = 0):
+    """A logger that calls back into the instance it logs for: on its first message it calls
+    fmi2GetReal on the same component and fmi2FreeInstance on it (both from inside the
+    callback). The message that triggers it: a refused fmi2SetReal (impulse = NaN), or, with
+    ``slave_messages`` > 0 (pythonfmu), that many messages the slave logs itself (through
+    pythonfmu's Fmi2Slave.log, on the slave object of this process) forwarded after a valid
+    fmi2GetReal. Returns the logged messages, the statuses and values of the calls made from
+    inside the callback, and what works afterwards."""
+    import gc
+    from ctypes import c_double, c_uint
+
+    raw = RawFMU(unzipped, model, guid, resources)
+    lib = raw.lib
+    got: list[tuple] = []
+    comp: list[int] = []
+    messages: list[str] = []
+
+    def logger(_env, _name, _status, _category, message):
+        messages.append((message or b"").decode(errors="replace"))
+        if comp and not got:  # the first message only (and never recursively)
+            got.append(("inside",))
+            vr, v = (c_uint * 1)(_impulse_vr(model)), (c_double * 1)(float("nan"))
+            got.append(("fmi2GetReal", lib.fmi2GetReal(comp[0], vr, 1, v), v[0]))
+            lib.fmi2FreeInstance(comp[0])
+            got.append(("fmi2FreeInstance",))
+
+    from ctypes import byref
+
+    from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+    from fmpy.logging import addLoggerProxy
+
+    raw.cb.logger = fmi2CallbackLoggerTYPE(logger)
+    addLoggerProxy(byref(raw.cb))  # fmpy formats the printf-like message
+    c = raw.instantiate()
+    out: dict[str, object] = {"initialise": raw.initialise(c)}
+    comp.append(c)
+    impulse = (c_uint * 1)(_impulse_vr(model))
+    if slave_messages:
+        from pythonfmu import Fmi2Slave
+        from pythonfmu.enums import Fmi2Status
+
+        slaves = [o for o in gc.get_objects() if isinstance(o, Fmi2Slave)]
+        for k in range(slave_messages):
+            slaves[0].log(f"message {k + 1} of the slave", Fmi2Status.error)
+        out["trigger"] = lib.fmi2GetReal(c, impulse, 1, (c_double * 1)())
+    else:
+        out["trigger"] = lib.fmi2SetReal(c, impulse, 1, (c_double * 1)(float("nan")))
+    out["got"] = got
+    out["messages"] = messages
+    comp.clear()
+    out["reset"] = lib.fmi2Reset(c)
+    out["after"] = raw.initialise(c) | lib.fmi2DoStep(c, 0.0, 1e-3, 1)
+    lib.fmi2FreeInstance(c)
+    out["after free"] = lib.fmi2DoStep(c, 0.0, 1e-3, 1)
+    return out
+
+
+def _impulse_vr(model: str, m: int = 2) -> int:
+    from pdo_fmu.core.interface import expand
+
+    return [v.name for v in expand(model, m)].index("impulse")

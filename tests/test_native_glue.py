@@ -221,6 +221,65 @@ def test_null_pointers_are_refused_without_a_crash(fmu_dirs, backend, which, tmp
     assert out["after reset: doStep"][0] == 0 and out["freed"][0] is True
 
 
+# ------------------------------------------- use after free, re-entrant loggers (issue #10)
+def _unpacked(fmu_dirs, backend, which, folder: Path):
+    from fmpy import read_model_description
+
+    path = _paths(fmu_dirs, which)
+    with zipfile.ZipFile(path) as z:
+        z.extractall(folder)
+    md = read_model_description(path)
+    resources = (folder / "resources").as_uri() if backend == "pythonfmu" else None
+    return str(folder), md.coSimulation.modelIdentifier, md.guid, resources
+
+
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_a_freed_instance_is_refused_by_every_call_without_a_crash(fmu_dirs, backend, which,
+                                                                   tmp_path):
+    # a second fmi2FreeInstance and any call after it (or with a pointer that was never an
+    # instance): fmi2Error, nothing logged (no callbacks to log through), never a dereference
+    out = run_isolated("native_cases:after_free",
+                       *_unpacked(fmu_dirs, backend, which, tmp_path / "u"))
+    assert out.pop("first") == 0 and out.pop("new instance") == 0, out
+    assert len(out) == 24
+    for label, (status, lines) in out.items():
+        assert status == (None if label.endswith(("fmi2FreeInstance", "again")) else ERROR), \
+            (label, status)
+        assert lines == [], (label, lines)
+
+
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_a_logger_that_calls_back_into_its_instance_does_not_crash(fmu_dirs, backend, which,
+                                                                   tmp_path):
+    # the refused setReal(impulse, NaN) logs; the logger calls fmi2GetReal and
+    # fmi2FreeInstance on the same instance from inside the callback
+    out = run_isolated("native_cases:reentrant_logger",
+                       *_unpacked(fmu_dirs, backend, which, tmp_path / "u"))
+    assert out["initialise"] == 0 and out["trigger"] == ERROR, out
+    inside, (name, status, value), freed = out["got"]
+    assert name == "fmi2GetReal" and status == 0 and math.isfinite(value), out["got"]
+    refused = [m for m in out["messages"] if m.startswith("fmi2FreeInstance is not allowed")]
+    assert refused == ["fmi2FreeInstance is not allowed from inside the instance's own logger "
+                       "callback: the instance is not freed (free it after the callback has "
+                       "returned)"], out["messages"]
+    # first the refusal that triggered it (the text differs: on ctrl impulse is an output)
+    assert len(out["messages"]) >= 2 and out["messages"][0] not in refused, out["messages"]
+    # the instance was not freed from inside: it resets, initialises and steps; freed after
+    assert (out["reset"], out["after"], out["after free"]) == (0, 0, ERROR), out
+
+
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_an_unpack_folder_whose_name_is_not_utf8_works_in_fmpy(fmu_dirs, backend, which,
+                                                               tmp_path):
+    import os
+
+    folder = tmp_path / os.fsdecode(b"unpack\xff")  # the byte 0xff: no UTF-8 decoding
+    unzipped, model, guid, _ = _unpacked(fmu_dirs, backend, which, folder)
+    lines, value = run_isolated("native_cases:fmpy_in_folder", unzipped, model, guid)
+    assert any(f"(resources at {folder}/resources)" in line for line in lines), lines
+    assert math.isfinite(value)
+
+
 # ---------------------------------------------------- parameter checks from the limits
 def _bad_values():
     cases = []

@@ -235,3 +235,56 @@ def test_a_process_that_used_the_fmus_exits_normally(python_fmus):
                               timeout=300)
         assert proc.returncode == 0 and proc.stdout.strip() == "done", (proc.returncode,
                                                                        proc.stderr[-2000:])
+
+
+# ------------------------------------------------------- issue #10: Python ABI, re-entrancy
+def _glue_binary(model: str, guid: str, tmp: Path, *defines: str) -> bytes:
+    """Our binary compiled as pdo_fmu.fmi.build compiles it, with extra -D defines."""
+    import sysconfig
+
+    from pdo_fmu.fmi.build import glue_sources
+    from pdo_fmu.fmi.native_build import CFLAGS
+
+    src = tmp / "src"
+    src.mkdir(parents=True)
+    for name, text in glue_sources(model, guid).items():
+        (src / name).write_text(text)
+    lib = tmp / f"{model}.so"
+    subprocess.run(["gcc", *CFLAGS, "-DNDEBUG", "-DPDO_PIN_GLIBC", *defines, f"-I{src}",
+                    f"-I{sysconfig.get_paths()['include']}", "-o", str(lib),
+                    str(src / "fmi2_python.c"), str(src / "fmi2_runtime.c"), "-lm"], check=True)
+    return lib.read_bytes()
+
+
+def test_a_binary_built_for_another_python_refuses_to_instantiate_naming_both(python_fmus,
+                                                                              tmp_path):
+    unzipped, model, guid = _unpack(_path(python_fmus, "beam"), tmp_path / "u")
+    so = Path(unzipped, "binaries", "linux64", f"{model}.so")
+    uri = Path(unzipped, "resources").as_uri()
+    running = sys.version.split()[0]  # the running interpreter's version, e.g. 3.11.2
+    # control: the same compilation without the fake version instantiates and steps
+    so.write_bytes(_glue_binary(model, guid, tmp_path / "a"))
+    [(made, status, _)] = run_isolated("native_cases:resource_uris", unzipped, model, guid, [uri])
+    assert made and status == OK
+    # built "for Python 3.99": refused before any Python call, naming both versions
+    so.write_bytes(_glue_binary(model, guid, tmp_path / "b", "-DPDO_PY_MINOR_OVERRIDE=99"))
+    [(made, status, lines)] = run_isolated("native_cases:resource_uris", unzipped, model, guid,
+                                           [uri])
+    assert not made and status is None
+    assert lines == [f"fmi2Instantiate refused: the host's Python is {running}: allowed Python "
+                     f"{sys.version_info.major}.99 (the Python this binary was built for; "
+                     "rebuild the FMU with that Python's pdo-fmu)"], lines
+
+
+def test_a_logger_reentering_while_the_slave_messages_are_forwarded_sees_each_once(
+        python_fmus, tmp_path):
+    # three messages of the slave forwarded after one call; the logger calls fmi2GetReal on
+    # the same instance at the first (which forwards the queue again): each message once
+    unzipped, model, guid = _unpack(_path(python_fmus, "beam"), tmp_path / "u")
+    out = run_isolated("native_cases:reentrant_logger", unzipped, model, guid,
+                       Path(unzipped, "resources").as_uri(), 3)
+    assert out["initialise"] == OK and out["trigger"] == OK, out
+    assert out["got"][1][:2] == ("fmi2GetReal", OK), out["got"]
+    assert [m for m in out["messages"] if m.startswith("message")] == [
+        "message 1 of the slave", "message 2 of the slave", "message 3 of the slave"], out
+    assert (out["reset"], out["after"], out["after free"]) == (OK, OK, ERROR), out
