@@ -708,14 +708,14 @@ def after_free(unzipped: str, model: str, guid: str, resources: str | None = Non
 
 
 def reentrant_logger(unzipped: str, model: str, guid: str, resources: str | None = None,
-                     slave_messages: int = 0):
+                     slave_messages: int = 0, free_inside: bool = True):
     """A logger that calls back into the instance it logs for: on its first message it calls
-    fmi2GetReal on the same component and fmi2FreeInstance on it (both from inside the
-    callback). The message that triggers it: a refused fmi2SetReal (impulse = NaN), or, with
-    ``slave_messages`` > 0 (pythonfmu), that many messages the slave logs itself (through
-    pythonfmu's Fmi2Slave.log, on the slave object of this process) forwarded after a valid
-    fmi2GetReal. Returns the logged messages, the statuses and values of the calls made from
-    inside the callback, and what works afterwards."""
+    fmi2GetReal on the same component and (with ``free_inside``) fmi2FreeInstance on it, both
+    from inside the callback. The message that triggers it: a refused fmi2SetReal (impulse =
+    NaN), or, with ``slave_messages`` > 0 (pythonfmu), that many messages the slave logs itself
+    (through pythonfmu's Fmi2Slave.log, on the slave object of this process) forwarded after a
+    valid fmi2GetReal. Returns the logged messages, the statuses and values of the calls made
+    from inside the callback, and what works afterwards."""
     import gc
     from ctypes import c_double, c_uint
 
@@ -731,8 +731,9 @@ def reentrant_logger(unzipped: str, model: str, guid: str, resources: str | None
             got.append(("inside",))
             vr, v = (c_uint * 1)(_impulse_vr(model)), (c_double * 1)(float("nan"))
             got.append(("fmi2GetReal", lib.fmi2GetReal(comp[0], vr, 1, v), v[0]))
-            lib.fmi2FreeInstance(comp[0])
-            got.append(("fmi2FreeInstance",))
+            if free_inside:
+                lib.fmi2FreeInstance(comp[0])
+                got.append(("fmi2FreeInstance",))
 
     from ctypes import byref
 

@@ -282,7 +282,7 @@ def test_a_logger_reentering_while_the_slave_messages_are_forwarded_sees_each_on
     # the same instance at the first (which forwards the queue again): each message once
     unzipped, model, guid = _unpack(_path(python_fmus, "beam"), tmp_path / "u")
     out = run_isolated("native_cases:reentrant_logger", unzipped, model, guid,
-                       Path(unzipped, "resources").as_uri(), 3)
+                       Path(unzipped, "resources").as_uri(), 3, False)
     assert out["initialise"] == OK and out["trigger"] == OK, out
     assert out["got"][1][:2] == ("fmi2GetReal", OK), out["got"]
     assert [m for m in out["messages"] if m.startswith("message")] == [
