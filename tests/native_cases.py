@@ -770,3 +770,24 @@ def _impulse_vr(model: str, m: int = 2) -> int:
     from pdo_fmu.core.interface import expand
 
     return [v.name for v in expand(model, m)].index("impulse")
+
+
+def many_live(unzipped: str, model: str, guid: str, resources: str | None = None,
+              n: int = 150):
+    """``n`` instances alive at once (more than one chunk of the live-instance registry of
+    fmi2_runtime.c), each initialised and stepped; every second one freed, the rest stepped
+    again, then all freed: the statuses, and those of a doStep on every freed instance."""
+    raw = RawFMU(unzipped, model, guid, resources)
+    lib = raw.lib
+    comps = [raw.instantiate(f"i{k}".encode()) for k in range(n)]
+    made = sum(c is not None for c in comps)
+    first = [raw.initialise(c) | lib.fmi2DoStep(c, 0.0, 1e-3, 1) for c in comps]
+    for c in comps[::2]:
+        lib.fmi2FreeInstance(c)
+    again = [lib.fmi2DoStep(c, 1e-3, 1e-3, 1) for c in comps[1::2]]
+    freed_half = [lib.fmi2DoStep(c, 1e-3, 1e-3, 1) for c in comps[::2]]
+    for c in comps[1::2]:
+        lib.fmi2FreeInstance(c)
+    freed_all = [lib.fmi2DoStep(c, 0.0, 1e-3, 1) for c in comps]
+    return {"made": made, "first": set(first), "again": set(again),
+            "freed half": set(freed_half), "freed all": set(freed_all), "lines": raw.lines[:5]}

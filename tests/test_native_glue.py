@@ -248,6 +248,15 @@ def test_a_freed_instance_is_refused_by_every_call_without_a_crash(fmu_dirs, bac
         assert lines == [], (label, lines)
 
 
+def test_more_live_instances_than_a_registry_chunk_are_told_apart(fmu_dirs, backend, tmp_path):
+    # 150 instances at once (the registry of fmi2_runtime.c grows in chunks of 64)
+    out = run_isolated("native_cases:many_live",
+                       *_unpacked(fmu_dirs, backend, "beam", tmp_path / "u"))
+    assert out["made"] == 150 and out["first"] == {0} and out["again"] == {0}, out
+    assert out["freed half"] == {ERROR} and out["freed all"] == {ERROR}, out
+    assert out["lines"] == [], out
+
+
 @pytest.mark.parametrize("which", ["beam", "ctrl"])
 def test_a_logger_that_calls_back_into_its_instance_does_not_crash(fmu_dirs, backend, which,
                                                                    tmp_path):

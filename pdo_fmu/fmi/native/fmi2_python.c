@@ -9,7 +9,11 @@
  * (a Python importer such as fmpy; a C host loads libpython first). If the interpreter is
  * not running it is started once (Py_InitializeEx(0), then the GIL released) and never
  * finalised (numpy cannot be re-initialised); every call that runs Python holds the GIL
- * (PyGILState_Ensure/Release), so instances may be used from any thread.
+ * (PyGILState_Ensure/Release), so instances may be used from any thread. The binary is built
+ * against one Python's headers: fmi2Instantiate refuses, naming both versions, when the
+ * host's Python has another major.minor (python_mismatch), before any other Python call.
+ * Instances are in the runtime's registry of live instances (rt_live): a freed or unknown
+ * component is answered fmi2Error without being read.
  *
  * The slave: the module named in resources/slavemodule.txt is imported from the decoded
  * resources folder with the import system -- once per process: a later instance (of this

@@ -61,41 +61,71 @@ void rt_log_text(RtInstance *rt, fmi2Status status, const char *cat, const char 
 }
 
 /* ------------------------------------------------------ live instances */
+/* Slots in chunks of LIVE_CHUNK, the first static, more appended when needed and never freed
+ * (at most one chunk per LIVE_CHUNK instances alive at once), so a reader never meets freed
+ * memory: rt_live reads the slots below the high-water mark with atomic loads and no lock (a
+ * few ns per call; every fmi2* call asks). rt_register and rt_unregister change slots under
+ * the mutex (pthread_mutex_lock/unlock: in libc at GLIBC_2.2.5), so of two concurrent
+ * fmi2FreeInstance of one instance exactly one finds it. */
+#define LIVE_CHUNK 64
+typedef struct LiveChunk {
+    const void *slot[LIVE_CHUNK];
+    size_t used;                /* the high-water mark of slot[] (read atomically) */
+    struct LiveChunk *next;     /* set once, atomically */
+} LiveChunk;
+static LiveChunk live_first;
 static pthread_mutex_t live_lock = PTHREAD_MUTEX_INITIALIZER;
-static const void **live;       /* the live instances (unordered) */
-static size_t n_live, cap_live;
 
 int rt_register(const void *comp) {
-    int ok = 0;
+    int ok = -1;
     pthread_mutex_lock(&live_lock);
-    if (n_live == cap_live) {
-        size_t cap = cap_live ? 2 * cap_live : 16;
-        const void **grown = realloc((void *)live, cap * sizeof *live);
-        if (grown) { live = grown; cap_live = cap; }
+    for (LiveChunk *ch = &live_first; ch; ch = ch->next) {
+        for (size_t k = 0; k < ch->used; k++) /* a hole left by rt_unregister */
+            if (!ch->slot[k]) {
+                __atomic_store_n(&ch->slot[k], comp, __ATOMIC_RELEASE);
+                ok = 0;
+                goto done;
+            }
+        if (ch->used < LIVE_CHUNK) {
+            __atomic_store_n(&ch->slot[ch->used], comp, __ATOMIC_RELEASE);
+            __atomic_store_n(&ch->used, ch->used + 1, __ATOMIC_RELEASE);
+            ok = 0;
+            goto done;
+        }
+        if (!ch->next) {
+            LiveChunk *more = calloc(1, sizeof *more);
+            if (!more) goto done; /* out of memory */
+            __atomic_store_n(&ch->next, more, __ATOMIC_RELEASE);
+        }
     }
-    if (n_live < cap_live) live[n_live++] = comp;
-    else ok = -1;
+done:
     pthread_mutex_unlock(&live_lock);
     return ok;
 }
 
 int rt_unregister(const void *comp) {
     int found = 0;
+    if (!comp) return 0;
     pthread_mutex_lock(&live_lock);
-    for (size_t k = 0; k < n_live; k++)
-        if (live[k] == comp) { live[k] = live[--n_live]; found = 1; break; }
+    for (LiveChunk *ch = &live_first; ch && !found; ch = ch->next)
+        for (size_t k = 0; k < ch->used; k++)
+            if (ch->slot[k] == comp) {
+                __atomic_store_n(&ch->slot[k], NULL, __ATOMIC_RELEASE);
+                found = 1;
+                break;
+            }
     pthread_mutex_unlock(&live_lock);
     return found;
 }
 
 int rt_live(const void *comp) {
-    int found = 0;
     if (!comp) return 0;
-    pthread_mutex_lock(&live_lock);
-    for (size_t k = 0; k < n_live; k++)
-        if (live[k] == comp) { found = 1; break; }
-    pthread_mutex_unlock(&live_lock);
-    return found;
+    for (LiveChunk *ch = &live_first; ch; ch = __atomic_load_n(&ch->next, __ATOMIC_ACQUIRE)) {
+        size_t used = __atomic_load_n(&ch->used, __ATOMIC_ACQUIRE);
+        for (size_t k = 0; k < used; k++)
+            if (__atomic_load_n(&ch->slot[k], __ATOMIC_ACQUIRE) == comp) return 1;
+    }
+    return 0;
 }
 
 static void vlog(RtInstance *rt, fmi2Status status, const char *fmt, va_list ap) {

@@ -97,8 +97,9 @@ typedef struct {
  * an instance before handing it out, fmi2FreeInstance unregisters it before freeing it, and
  * every fmi2* function taking a component first asks rt_live. An unknown component (NULL,
  * freed, another FMU's or garbage) is answered fmi2Error without being read -- and without a
- * log line: there are no callbacks to log through (the last known logger is not used). The
- * list is a small array under a mutex (pthread_mutex_lock/unlock: in libc at GLIBC_2.2.5).
+ * log line: there are no callbacks to log through (the last known logger is not used).
+ * rt_live reads without a lock (atomic loads of slots that are never freed); rt_register and
+ * rt_unregister take a mutex (pthread_mutex_lock/unlock: in libc at GLIBC_2.2.5).
  * rt_register: 0, or -1 when out of memory; rt_unregister: 1 if comp was live (exactly one
  * of two concurrent calls gets 1), else 0. */
 int rt_register(const void *comp);
