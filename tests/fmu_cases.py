@@ -67,8 +67,8 @@ def state_round_trips(beam_path, ctrl_path, params_kwargs, k):
         beam.fmu.setFMUstate(sb)
         ctrl.fmu.setFMUstate(sc)
         restored = _loop(beam, ctrl, 300, h, start)
-    try:  # pythonfmu's states are JSON; the native runtime's are binary
-        state_json = json.loads(blob_c.decode())
+    try:  # our pythonfmu states: a JSON header line, then JSON; the native runtime's: binary
+        state_json = json.loads(blob_c.decode().partition("\n")[2])
     except (UnicodeDecodeError, json.JSONDecodeError):
         state_json = None
     return {"first": first, "again": again, "restored": restored, "state_json": state_json}
