@@ -37,6 +37,7 @@
  */
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -70,6 +71,8 @@ typedef struct {
     Core core;
     ModelData *model, *scratch;  /* the model's data, and room to check a state before it is used */
 } Instance;
+/* the shared entry points of fmi2_runtime.c read an Instance as its RtInstance */
+typedef char rt_comes_first[offsetof(Instance, rt) == 0 ? 1 : -1];
 
 #define fail(c, ...) rt_fail(&(c)->rt, __VA_ARGS__)
 #define logmsg(c, ...) rt_log(&(c)->rt, __VA_ARGS__)
@@ -416,32 +419,6 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
     c->rt.time += h;
     c->core.steps += 1.0;
     return fmi2OK;
-}
-
-fmi2Status fmi2CancelStep(fmi2Component comp) {
-    CHECK(comp, fmi2CancelStep); /* never StepInProgress: doStep is synchronous */
-    return fmi2OK;
-}
-
-/* ---------------------------------------------------- status queries */
-fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *v) {
-    return rt_live(comp) ? rt_get_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *v) {
-    return rt_live(comp) ? rt_get_real_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *v) {
-    return rt_live(comp) ? rt_get_integer_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *v) {
-    return rt_live(comp) ? rt_get_boolean_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *v) {
-    return rt_live(comp) ? rt_get_string_status(&((Instance *)comp)->rt, s, v) : fmi2Error;
 }
 
 /* ------------------------------------------------- not provided */

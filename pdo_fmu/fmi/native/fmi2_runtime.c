@@ -403,3 +403,32 @@ fmi2Status rt_get_string_status(RtInstance *rt, fmi2StatusKind s, fmi2String *v)
     QUERY(fmi2GetStringStatus, v);
     return undefined_kind(rt, "fmi2GetStringStatus", s, "none (doStep is never pending)");
 }
+
+/* ------------------------------------------ entry points shared by every backend */
+/* Each backend's Instance begins with its RtInstance, so these need nothing else of it. */
+fmi2Status fmi2CancelStep(fmi2Component comp) {
+    if (!rt_live(comp)) return fmi2Error;
+    /* never StepInProgress (doStep is synchronous): the state machine refuses it */
+    if (!rt_allowed((RtInstance *)comp, "fmi2CancelStep", MASK_fmi2CancelStep)) return fmi2Error;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *v) {
+    return rt_live(comp) ? rt_get_status((RtInstance *)comp, s, v) : fmi2Error;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *v) {
+    return rt_live(comp) ? rt_get_real_status((RtInstance *)comp, s, v) : fmi2Error;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *v) {
+    return rt_live(comp) ? rt_get_integer_status((RtInstance *)comp, s, v) : fmi2Error;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *v) {
+    return rt_live(comp) ? rt_get_boolean_status((RtInstance *)comp, s, v) : fmi2Error;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *v) {
+    return rt_live(comp) ? rt_get_string_status((RtInstance *)comp, s, v) : fmi2Error;
+}
