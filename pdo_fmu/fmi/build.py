@@ -150,6 +150,9 @@ def _compile_glue(model: str, guid: str, tmp: Path) -> tuple[bytes, dict[str, st
         (src / name).write_text(text)
     lib = tmp / f"{model}.so"
     include = sysconfig.get_paths()["include"]
+    if not (Path(include) / "Python.h").is_file():
+        raise RuntimeError(f"Python.h = None in {include}: allowed the C headers of this Python "
+                           "(e.g. Debian's python3-dev) for the pythonfmu FMUs' own binary")
     # -DNDEBUG as for Python's own extension modules (no assert() of Python's headers, which
     # would also put the temporary path into the binary); the prefix map keeps it out anyway
     cmd = ["gcc", *CFLAGS, "-Wall", "-Wextra", "-DNDEBUG", "-DPDO_PIN_GLIBC",
