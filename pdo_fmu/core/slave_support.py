@@ -18,7 +18,7 @@ from xml.etree.ElementTree import Element, SubElement
 
 from .limits import INPUT_LIMITS, STEP_MAX, Limit
 
-__all__ = ["ParameterStore", "finish_model_description", "add_units"]
+__all__ = ["ParameterStore", "finish_model_description", "add_units", "CAPABILITIES"]
 
 
 class ParameterStore:
@@ -136,7 +136,8 @@ class ParameterStore:
         self.failure = state["failure"]
 
 
-_CAPABILITIES = {
+#: The CoSimulation capability flags of both FMU backends (each honoured, docs/design.md §2).
+CAPABILITIES = {
     "needsExecutionTool": "false",
     "canHandleVariableCommunicationStepSize": "true",
     "canInterpolateInputs": "false",
@@ -170,7 +171,7 @@ def finish_model_description(
     """
     root.attrib.pop("generationDateAndTime", None)
     cosim = _child(root, "CoSimulation")
-    for key, value in _CAPABILITIES.items():
+    for key, value in CAPABILITIES.items():
         cosim.set(key, value)
     variables = _child(root, "ModelVariables")
     index = {sv.get("name"): k + 1 for k, sv in enumerate(variables)}

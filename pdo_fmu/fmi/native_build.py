@@ -63,7 +63,7 @@ from ..core.limits import (
     default_Ts,
 )
 from ..core.modes import cantilever_roots
-from ..core.slave_support import add_units
+from ..core.slave_support import CAPABILITIES, add_units
 from ..physics.params import PDOParams
 from .build import _NAMESPACE, _digest, _normalise_zip
 from .ssp import write_ssp
@@ -97,15 +97,6 @@ _FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 _CAUSALITY = {"parameter": "CAUSALITY_PARAMETER", "calculatedParameter": "CAUSALITY_CALCULATED",
               "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT"}
-
-_CAPABILITIES = {
-    "needsExecutionTool": "false",
-    "canHandleVariableCommunicationStepSize": "true",
-    "canInterpolateInputs": "false",
-    "canBeInstantiatedOnlyOncePerProcess": "false",
-    "canGetAndSetFMUstate": "true",
-    "canSerializeFMUstate": "true",
-}
 
 _LOG_CATEGORIES = (
     ("logStatusWarning", "Log messages with fmi2Warning status."),
@@ -293,7 +284,7 @@ def model_description_xml(model: str, n_modes: int, guid: str) -> bytes:
         "variableNamingConvention": "structured", "description": MODELS[model],
         "author": "pdo-fmu"})
     cosim = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": model, **_CAPABILITIES,
+        "modelIdentifier": model, **CAPABILITIES,
         "canNotUseMemoryManagementFunctions": "true"})
     files = ET.SubElement(cosim, "SourceFiles")
     for name in (_GLUE, _RUNTIME, MODEL_SOURCES[model]):
