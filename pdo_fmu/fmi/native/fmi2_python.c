@@ -423,15 +423,6 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
 /* a second fmi2FreeInstance, or any call after it, is refused by the registry (rt_live) */
 void fmi2FreeInstance(fmi2Component comp) { RT_FREE_INSTANCE(Instance, comp, free_instance); }
 
-fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cats[]) {
-    CHECK(comp, fmi2SetDebugLogging);
-    if (n > 0) NOT_NULL(cats, "fmi2SetDebugLogging", "categories[]");
-    c->rt.logging = on != fmi2False; /* every category: the messages are few */
-    rt_log(&c->rt, fmi2OK, "fmi2SetDebugLogging: logging on for instance %s (resources at %s)",
-           c->rt.name, c->rt.resources);
-    return fmi2OK;
-}
-
 fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
                                fmi2Boolean stopDef, fmi2Real stop) {
     CHECK(comp, fmi2SetupExperiment);

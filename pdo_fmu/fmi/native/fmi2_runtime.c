@@ -406,6 +406,19 @@ fmi2Status rt_get_string_status(RtInstance *rt, fmi2StatusKind s, fmi2String *v)
 
 /* ------------------------------------------ entry points shared by every backend */
 /* Each backend's Instance begins with its RtInstance, so these need nothing else of it. */
+fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    if (!rt_live(comp)) return fmi2Error;
+    RtInstance *rt = comp;
+    if (!rt_allowed(rt, "fmi2SetDebugLogging", MASK_fmi2SetDebugLogging)) return fmi2Error;
+    if (n > 0 && !cats)
+        return rt_fail(rt, "%s: %s = NULL is invalid: allowed a valid pointer",
+                       "fmi2SetDebugLogging", "categories[]");
+    rt->logging = on != fmi2False; /* every category: the messages are few */
+    rt_log(rt, fmi2OK, "fmi2SetDebugLogging: logging on for instance %s (resources at %s)",
+           rt->name, rt->resources ? rt->resources : "none: fmi2ResourceLocation was NULL or empty");
+    return fmi2OK;
+}
+
 fmi2Status fmi2CancelStep(fmi2Component comp) {
     if (!rt_live(comp)) return fmi2Error;
     /* never StepInProgress (doStep is synchronous): the state machine refuses it */
