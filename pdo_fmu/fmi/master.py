@@ -1,6 +1,11 @@
 """The co-simulation master on fmpy: ModalBeam + PulseController in a closed loop.
 
-Each communication point tⱼ (docs/design.md §3): read beam ``y`` (on a recorded
+:func:`cosimulate` reads the FMI version of both FMUs from their modelDescription
+and runs the FMI 2.0 loop below or, for FMI 3.0 FMUs (plain or clocked), the loop
+of :mod:`pdo_fmu.fmi.master3`; recording (:class:`CoSimResult`), instance handling
+(:class:`LoadedFMU`, both versions) and log routing are written once, here.
+
+FMI 2.0 loop. Each communication point tⱼ (docs/design.md §3): read beam ``y`` (on a recorded
 point, with the other beam outputs in the same fmi2GetReal call); set controller
 ``y``; read controller ``b`` and ``impulse``; set beam ``impulse``; doStep both by
 h = Ts/k. The last point is recorded without a step.
@@ -12,9 +17,10 @@ nvr, value)`` etc. with preallocated ctypes arrays. Those check every returned
 status and raise :class:`fmpy.fmi1.FMICallException` above fmi2Warning; the loop
 adds the communication point to the error.
 
-Logging (per instance): fmpy routes FMU log messages through one C proxy per
-process, so a single callback structure stays alive for the whole process. It
-files each message under its instance name, but only for a live
+Logging (per instance): fmpy routes FMI 2.0 log messages through one C proxy per
+process, so a single callback structure stays alive for the whole process; an
+FMI 3.0 instance gets its own fmi3LogMessageCallback (it carries no instance
+name), bound to its name. Both file each message under its instance name, but only for a live
 :class:`LoadedFMU` (registered from instantiation until it is freed); the
 instance owns its list (:meth:`LoadedFMU.messages`). When an instance is freed,
 or a message names no live instance, the messages go to a bounded list of the
@@ -47,7 +53,8 @@ from ..physics.params import PDOParams
 from .interface import beam_parameters, controller_parameters
 
 __all__ = ["CoSimResult", "LoadedFMU", "cosimulate", "fmu_messages", "clear_messages",
-           "beam_parameters", "controller_parameters", "RECENT_MESSAGES"]
+           "beam_parameters", "controller_parameters", "RECENT_MESSAGES", "fmu_variant",
+           "FMUVariant"]
 
 Array = NDArray[np.float64]
 Message = tuple[int, str, str]
@@ -68,7 +75,11 @@ def _decode(raw: bytes | None) -> str:
 def _log(_env: object, instance: bytes | None, status: int, category: bytes | None,
          message: bytes | None) -> None:
     """The process-wide fmi2CallbackLogger (after fmpy's C proxy has formatted the text)."""
-    name = _decode(instance)
+    _file(_decode(instance), status, category, message)
+
+
+def _file(name: str, status: int, category: bytes | None, message: bytes | None) -> None:
+    """File one log message under the instance ``name`` (FMI 2.0 and 3.0 loggers)."""
     msg = (int(status), _decode(category), _decode(message))
     log = _LIVE.get(name)
     if log is not None:
@@ -134,6 +145,69 @@ def _model_names(md: object) -> set[str]:
     return {n for n in names if n}
 
 
+def _read_description(path: str | Path, model: str | None, argument: str):
+    """fmpy's ModelDescription of a co-simulation FMU of ``model``, read without extracting.
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, not an FMU, not a co-simulation FMU or not ``model``.
+    """
+    from fmpy import read_model_description
+
+    bad = f"{argument} = {str(path)!r} is invalid: allowed"
+    if not Path(path).is_file():
+        raise ValueError(f"{bad} an existing .fmu file")
+    try:
+        md = read_model_description(str(path))
+    except Exception as err:  # fmpy raises several kinds for a bad file
+        raise ValueError(f"{bad} an FMU file ({err})") from err
+    found = _model_names(md)
+    wanted = f"a {model} FMU" if model else "a co-simulation FMU"
+    if md.coSimulation is None:
+        raise ValueError(f"{bad} {wanted} (it has no CoSimulation interface)")
+    if model is not None and found != {model}:
+        raise ValueError(f"{bad} {wanted} (it is a {' / '.join(sorted(found))} FMU)")
+    if md.fmiVersion not in ("2.0", "3.0"):
+        raise ValueError(f"{bad} an FMI 2.0 or 3.0 FMU (it is FMI {md.fmiVersion})")
+    return md
+
+
+@dataclass(frozen=True)
+class FMUVariant:
+    """FMI version of an FMU and whether it is the clocked FMI 3.0 variant.
+
+    ``clocked``: a ``<Clock>`` variable and ``hasEventMode="true"`` (``pdo-fmu build
+    --fmi 3 --clocks``); the plain FMI 3.0 variant runs in Step Mode only.
+    """
+
+    fmi_version: str  #: "2.0" or "3.0"
+    clocked: bool = False
+
+    def __str__(self) -> str:
+        if self.fmi_version == "2.0":
+            return "FMI 2.0"
+        return "FMI 3.0 with clocks" if self.clocked else "FMI 3.0 without clocks"
+
+
+def _variant_of(md: object) -> FMUVariant:
+    clock = any(v.type == "Clock" for v in md.modelVariables)  # type: ignore[attr-defined]
+    event_mode = bool(getattr(md.coSimulation, "hasEventMode", False))  # type: ignore[attr-defined]
+    return FMUVariant(md.fmiVersion, clock or event_mode)  # type: ignore[attr-defined]
+
+
+def fmu_variant(path: str | Path, *, model: str | None = None,
+                argument: str = "fmu") -> FMUVariant:
+    """The FMI version and variant of an FMU file (from its modelDescription only).
+
+    Raises
+    ------
+    ValueError
+        As :class:`LoadedFMU` for a missing or wrong file.
+    """
+    return _variant_of(_read_description(path, model, argument))
+
+
 class LoadedFMU:
     """One instantiated co-simulation FMU (fmpy ``FMU2Slave``) with names → value references.
 
@@ -153,6 +227,12 @@ class LoadedFMU:
     argument : str
         The name of the file in error messages (e.g. ``"beam_fmu"``).
 
+    FMI 2.0 files get an fmpy ``FMU2Slave``, FMI 3.0 files an ``FMU3Slave``
+    instantiated with ``eventModeUsed`` for the clocked variant (:attr:`variant`);
+    :meth:`set` and :meth:`initialize` take the FMI 2.0 names of
+    :func:`~pdo_fmu.fmi.interface.parameter_values` for both (``x0[1]`` … are
+    collected into the FMI 3.0 array ``x0``).
+
     Raises
     ------
     ValueError
@@ -162,8 +242,7 @@ class LoadedFMU:
 
     def __init__(self, path: str | Path, instance_name: str | None = None, *,
                  model: str | None = None, argument: str = "fmu") -> None:
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
+        from fmpy import extract
 
         self.path = Path(path)
         self._log: list[Message] = []
@@ -171,19 +250,8 @@ class LoadedFMU:
         self._instantiated = False
         self._initialized = False
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
-        bad = f"{argument} = {str(path)!r} is invalid: allowed"
-        if not self.path.is_file():
-            raise ValueError(f"{bad} an existing .fmu file")
-        try:
-            self.md = read_model_description(str(self.path))
-        except Exception as err:  # fmpy raises several kinds for a bad file
-            raise ValueError(f"{bad} an FMU file ({err})") from err
-        found = _model_names(self.md)
-        wanted = f"a {model} FMU" if model else "a co-simulation FMU"
-        if self.md.coSimulation is None:
-            raise ValueError(f"{bad} {wanted} (it has no CoSimulation interface)")
-        if model is not None and found != {model}:
-            raise ValueError(f"{bad} {wanted} (it is a {' / '.join(sorted(found))} FMU)")
+        self.md = _read_description(self.path, model, argument)
+        self.variant = _variant_of(self.md)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.instance_name = instance_name or (
             f"{self.md.coSimulation.modelIdentifier}_{next(_INSTANCE_COUNTER)}")
@@ -193,12 +261,26 @@ class LoadedFMU:
         self._tmp = tempfile.TemporaryDirectory(prefix="pdo_fmu_")
         try:
             unzipped = extract(str(self.path), self._tmp.name)
-            self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipped,
-                                 modelIdentifier=self.md.coSimulation.modelIdentifier,
-                                 instanceName=self.instance_name)
+            if self.variant.fmi_version == "3.0":
+                from fmpy.fmi3 import FMU3Slave as Slave
+            else:
+                from fmpy.fmi2 import FMU2Slave as Slave
+            self.fmu = Slave(guid=self.md.guid, unzipDirectory=unzipped,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier,
+                             instanceName=self.instance_name)
             _LIVE[self.instance_name] = self._log  # before instantiate: it may log
             self._registered = True
-            self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
+            if self.variant.fmi_version == "3.0":
+                name = self.instance_name  # fmi3 log callbacks carry no instance name
+
+                def log3(_env: object, status: int, category: bytes | None,
+                         message: bytes | None) -> None:
+                    _file(name, status, category, message)
+
+                self.fmu.instantiate(loggingOn=True, eventModeUsed=self.variant.clocked,
+                                     logMessage=log3)
+            else:
+                self.fmu.instantiate(callbacks=_callbacks(), loggingOn=True)
             self._instantiated = True
         except BaseException:
             self.close()
@@ -209,7 +291,11 @@ class LoadedFMU:
         return list(self._log)
 
     def set(self, values: dict[str, float | int]) -> None:
-        """Set Real and Integer variables by name."""
+        """Set Real and Integer variables by name (FMI 2.0 names, or FMI 3.0 array names
+        with a sequence of values)."""
+        if self.variant.fmi_version == "3.0":
+            self._set3(values)
+            return
         types = {v.name: v.type for v in self.md.modelVariables}
         for name, value in values.items():
             if types[name] == "Integer":
@@ -217,8 +303,48 @@ class LoadedFMU:
             else:
                 self.fmu.setReal([self.vr[name]], [float(value)])
 
+    def _set3(self, values: dict[str, object]) -> None:
+        """FMI 3.0: element values ``x0[k]`` collected into their array, one call per variable."""
+        by_name = {v.name: v for v in self.md.modelVariables}
+        arrays: dict[str, list[object]] = {}
+        for name, value in values.items():
+            base, _, index = name.partition("[")
+            if name in by_name:
+                arrays[name] = list(value) if isinstance(value, (list, tuple, np.ndarray)) \
+                    else [value]
+            elif index.endswith("]") and base in by_name and by_name[base].shape:
+                arrays.setdefault(base, []).append(value)
+                if int(index[:-1]) != len(arrays[base]):
+                    raise ValueError(f"{name} is invalid: allowed the elements of {base} in "
+                                     "order, from 1")
+            else:
+                raise ValueError(f"variable = {name!r} is invalid: allowed a variable of "
+                                 f"{self.path.name}")
+        for name, vals in arrays.items():
+            var = by_name[name]
+            if var.type == "Float64":
+                self.fmu.setFloat64([var.valueReference], [float(v) for v in vals])
+            elif var.type == "Int32":
+                self.fmu.setInt32([var.valueReference], [int(v) for v in vals])
+            elif var.type == "UInt64":
+                self.fmu.setUInt64([var.valueReference], [int(v) for v in vals])
+            else:
+                raise ValueError(f"variable = {name!r} is invalid: allowed a Float64, Int32 or "
+                                 f"UInt64 variable (it is {var.type})")
+
     def initialize(self, values: dict[str, float | int], start_time: float = 0.0) -> None:
-        """setupExperiment, parameters, enter/exit initialisation mode."""
+        """Parameters and initialisation mode.
+
+        FMI 2.0: setupExperiment, parameters, enter/exit initialisation mode. FMI 3.0:
+        enterInitializationMode(startTime), parameters, exitInitializationMode (the
+        clocked variant is then in Event Mode, the plain one in Step Mode).
+        """
+        if self.variant.fmi_version == "3.0":
+            self.fmu.enterInitializationMode(startTime=start_time)
+            self.set(values)
+            self.fmu.exitInitializationMode()
+            self._initialized = True
+            return
         self.fmu.setupExperiment(startTime=start_time)
         self.set(values)
         self.fmu.enterInitializationMode()
@@ -347,6 +473,84 @@ class CoSimResult:
         return path
 
 
+def record_names(n_modes: int) -> list[str]:
+    """Names of the recorded beam outputs for M = ``n_modes`` (y, x[i], xdot[i], v[i], …).
+
+    FMI 2.0 names, arrays element by element; y first: the loops read y and the
+    record in one call.
+    """
+    m = n_modes
+    return (["y"] + [f"x[{i + 1}]" for i in range(m)] + [f"xdot[{i + 1}]" for i in range(m)]
+            + [f"v[{i + 1}]" for i in range(m)]
+            + ["u_tip", "energy", "energy_injected", "energy_dissipated"])
+
+
+#: The beam outputs of :func:`record_names` as FMI 3.0 (array) variables, same order.
+RECORD_VARIABLES = ("y", "x", "xdot", "v", "u_tip", "energy", "energy_injected",
+                    "energy_dissipated")
+
+
+class Recording:
+    """Preallocated rows of a run: beam outputs, controller bit and impulse per row.
+
+    ``rows`` is one array of ``n_rec`` × len(:func:`record_names`), written row by
+    row by the loops of both FMI versions; :meth:`result` makes the
+    :class:`CoSimResult`.
+    """
+
+    def __init__(self, params: PDOParams, n_samples: int, substeps: int,
+                 record_every: int) -> None:
+        self.params = params
+        self.n = check_int("n_samples", n_samples, 0, 10**9)
+        self.k = check_int("substeps", substeps, 1, 10**6)
+        self.every = check_int("record_every", record_every, 1, 10**9)
+        self.h = params.Ts / self.k
+        self.total = self.n * self.k
+        n_rec = self.total // self.every + 1
+        self.names = record_names(params.n_modes)
+        self.rows = np.empty((n_rec, len(self.names)))
+        self.b = np.empty(n_rec, dtype=np.int8)
+        self.impulse = np.empty(n_rec)
+
+    def result(self, messages: list[tuple[str, int, str, str]]) -> CoSimResult:
+        m, rec = self.params.n_modes, self.rows
+        col = {name: rec[:, 1 + 3 * m + i].copy()
+               for i, name in enumerate(self.names[1 + 3 * m:])}
+        return CoSimResult(params=self.params, substeps=self.k,
+                           t=np.arange(len(rec)) * self.every * self.h,
+                           y=rec[:, 0].copy(), b=self.b, impulse=self.impulse,
+                           x=rec[:, 1:1 + m].copy(), xdot=rec[:, 1 + m:1 + 2 * m].copy(),
+                           v=rec[:, 1 + 2 * m:1 + 3 * m].copy(), messages=messages,
+                           record_every=self.every, **col)
+
+
+def loop_error(err: Exception, j: int, h: float) -> Exception:
+    """fmpy's FMICallException of a loop call, with the communication point added."""
+    from fmpy.fmi1 import FMICallException
+
+    return FMICallException(function=f"{err.function} at communication point {j} "  # type: ignore[attr-defined]
+                            f"(t = {j * h!r})", status=err.status)  # type: ignore[attr-defined]
+
+
+def check_pair(beam_fmu: str | Path, controller_fmu: str | Path) -> FMUVariant:
+    """The common variant of the two FMU files (:func:`fmu_variant`).
+
+    Raises
+    ------
+    ValueError
+        If a file is wrong (as :class:`LoadedFMU`) or the two differ in FMI version or
+        variant (naming both files and what each is).
+    """
+    vb = fmu_variant(beam_fmu, model="ModalBeam", argument="beam_fmu")
+    vc = fmu_variant(controller_fmu, model="PulseController", argument="controller_fmu")
+    if vb != vc:
+        raise ValueError(
+            f"beam_fmu = {str(beam_fmu)!r} ({vb}) and controller_fmu = "
+            f"{str(controller_fmu)!r} ({vc}) are invalid together: allowed two FMUs of the "
+            "same FMI version and variant (one pdo-fmu build)")
+    return vb
+
+
 def cosimulate(
     params: PDOParams,
     n_samples: int,
@@ -371,29 +575,27 @@ def cosimulate(
     record_every : int
         Keep every r-th communication point (1 = all; for long runs).
 
+    The FMI version (2.0, or 3.0 plain or clocked) is read from both files; FMI 3.0
+    FMUs run in the loop of :func:`pdo_fmu.fmi.master3.cosimulate3`.
+
     Raises
     ------
     ValueError
-        For bad arguments or an FMU/parameter mismatch.
+        For bad arguments, an FMU/parameter mismatch or FMUs of different FMI versions
+        or variants.
     fmpy.fmi1.FMICallException
         When an FMU call returns an error status (the log says why).
     """
     from fmpy.fmi1 import FMICallException
 
-    n = check_int("n_samples", n_samples, 0, 10**9)
-    k = check_int("substeps", substeps, 1, 10**6)
-    every = check_int("record_every", record_every, 1, 10**9)
-    h = params.Ts / k
-    total = n * k
-    n_rec = total // every + 1
-    m = params.n_modes
-    rec_imp = np.empty(n_rec)
-    rec_b = np.empty(n_rec, dtype=np.int8)
-    names = (["y"] + [f"x[{i + 1}]" for i in range(m)] + [f"xdot[{i + 1}]" for i in range(m)]
-             + [f"v[{i + 1}]" for i in range(m)]
-             + ["u_tip", "energy", "energy_injected", "energy_dissipated"])
+    rec = Recording(params, n_samples, substeps, record_every)
+    if check_pair(beam_fmu, controller_fmu).fmi_version == "3.0":
+        from .master3 import cosimulate3
+
+        return cosimulate3(rec, beam_fmu, controller_fmu)
+    every, h, total, m = rec.every, rec.h, rec.total, params.n_modes
+    rec_imp, rec_b, rec_all, names = rec.impulse, rec.b, rec.rows, rec.names
     n_names = len(names)
-    rec_all = np.empty((n_rec, n_names))
     with LoadedFMU(beam_fmu, model="ModalBeam", argument="beam_fmu") as beam, \
             LoadedFMU(controller_fmu, model="PulseController", argument="controller_fmu") as ctrl:
         # from the modelDescription: FMI 2.0 allows no fmi2GetInteger before initialisation
@@ -442,13 +644,6 @@ def cosimulate(
                     bds(bc, t, h, 1)
                     cds(cc, t, h, 1)
         except FMICallException as err:  # say where in the loop it failed
-            raise FMICallException(
-                function=f"{err.function} at communication point {j} (t = {j * h!r})",
-                status=err.status) from err
+            raise loop_error(err, j, h) from err
         messages = [(inst.instance_name, *msg) for inst in (beam, ctrl) for msg in inst.messages()]
-    col = {name: rec_all[:, 1 + 3 * m + i].copy() for i, name in enumerate(names[1 + 3 * m:])}
-    return CoSimResult(params=params, substeps=k, t=np.arange(n_rec) * every * h,
-                       y=rec_all[:, 0].copy(), b=rec_b, impulse=rec_imp,
-                       x=rec_all[:, 1:1 + m].copy(), xdot=rec_all[:, 1 + m:1 + 2 * m].copy(),
-                       v=rec_all[:, 1 + 2 * m:1 + 3 * m].copy(), messages=messages,
-                       record_every=every, **col)
+    return rec.result(messages)

@@ -1,0 +1,295 @@
+"""The FMI 3.0 loops of the master: plain (Step Mode only) and clocked (Event Mode at the ticks).
+
+Called by :func:`pdo_fmu.fmi.master.cosimulate` for FMI 3.0 FMUs (``pdo-fmu build
+--fmi 3 [--clocks]``); instance handling (:class:`~pdo_fmu.fmi.master.LoadedFMU`,
+which instantiates fmpy's ``FMU3Slave``), recording
+(:class:`~pdo_fmu.fmi.master.Recording` → :class:`~pdo_fmu.fmi.master.CoSimResult`,
+the same arrays as the FMI 2.0 loop), parameter values
+(:func:`~pdo_fmu.fmi.interface.parameter_values`) and log routing are those of the
+FMI 2.0 master. ``x``, ``xdot`` and ``v`` are one FMI 3.0 array variable each: one
+``fmi3GetFloat64`` call with the value references of (y, x, xdot, v, u_tip, energy,
+energy_injected, energy_dissipated) reads the whole record, flattened in element
+order (docs/design.md §3).
+
+Plain variant (``hasEventMode="false"``): the FMI 2.0 calling sequence of
+docs/design.md §3 with the fmi3 calls. At each communication point tⱼ = j·h
+(h = Ts/k): get beam ``y`` (with the record on a recorded point); set controller
+``y``; get controller ``b`` (Int32) and ``impulse``; set beam ``impulse``;
+``fmi3DoStep`` both by h. The last point is recorded without a step.
+
+Clocked variant (``hasEventMode="true"``; the calling sequence of the FMI 3 contract):
+both instances are instantiated with ``eventModeUsed`` and are in Event Mode after
+``fmi3ExitInitializationMode``; the controller's input clock ``sample`` is
+time-based periodic with ``intervalVariability="fixed"``, its period read with
+``fmi3GetIntervalDecimal`` and checked equal to the Ts given. At every tick
+τₙ = n·Ts (n = 0 … N, in Event Mode):
+
+1. get beam ``y`` (the record on a recorded point: outputs before the kick);
+2. controller: set ``y``, activate ``sample`` (``fmi3SetClock``),
+   ``fmi3UpdateDiscreteStates`` (the sample happens here), get the clocked outputs
+   ``b`` and ``impulse`` (Jₙ = −σF₀ b₍ₙ₋L₋₁₎, J₀ = 0);
+3. beam: set the clocked input ``impulse``, activate the triggered clock ``kick``,
+   ``fmi3UpdateDiscreteStates`` (the kick ẋᵢ += ψᵢ(ξa)·Jₙ, a discrete state change);
+4. unless n = N: both ``fmi3EnterStepMode``; k ``fmi3DoStep`` of h = Ts/k (the
+   points between ticks are recorded after their step; ``impulse`` there is 0 and
+   ``b`` the clocked output's value held since the tick); both
+   ``fmi3EnterEventMode`` at τₙ₊₁.
+
+``fmi3UpdateDiscreteStates`` is repeated while an FMU reports
+``discreteStatesNeedUpdate`` (at most :data:`MAX_EVENT_ITERATIONS` times). An FMU
+that asks to terminate (``terminateSimulation``) or returns early from a step ends
+the run with an error naming the call and the communication point.
+
+fmpy API: the public ``FMU3Slave`` methods and, in the hot loop, its bound FMI 3.0
+functions (``fmi3GetFloat64(instance, vr, nvr, values, nValues)`` …) on
+preallocated ctypes arrays; fmpy checks every status and raises
+:class:`fmpy.fmi1.FMICallException` above fmi3Warning.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from ctypes import c_bool, c_double, c_int32
+from pathlib import Path
+
+import numpy as np
+
+from .interface import beam_parameters, controller_parameters
+from .master import RECORD_VARIABLES, CoSimResult, LoadedFMU, Recording, _vrs, loop_error
+
+__all__ = ["cosimulate3", "fmi3_calls", "MAX_EVENT_ITERATIONS", "CLOCKS"]
+
+#: The input clock of each model in the clocked variant (FMI 3 contract).
+CLOCKS = {"PulseController": "sample", "ModalBeam": "kick"}
+
+#: Most fmi3UpdateDiscreteStates calls per instance and tick (ours need one).
+MAX_EVENT_ITERATIONS = 10
+
+_LOOP_CALLS = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3GetInt32", "fmi3DoStep",
+               "fmi3SetClock", "fmi3UpdateDiscreteStates", "fmi3EnterStepMode",
+               "fmi3EnterEventMode")
+
+
+def fmi3_calls(fmu: LoadedFMU) -> tuple[dict[str, Callable[..., int]], object]:
+    """The bound FMI 3.0 functions of an instance (fmpy's public ``FMU3Slave`` API) and its
+    instance pointer, for hot loops with preallocated ctypes arrays (as
+    :func:`pdo_fmu.fmi.master.fmi_calls` for FMI 2.0)."""
+    return {name: getattr(fmu.fmu, name) for name in _LOOP_CALLS}, fmu.fmu.component
+
+
+class _Flags:
+    """Preallocated outputs of fmi3DoStep and fmi3UpdateDiscreteStates."""
+
+    def __init__(self) -> None:
+        self.event, self.terminate, self.early = (c_bool * 1)(), (c_bool * 1)(), (c_bool * 1)()
+        self.last = (c_double * 1)()
+        self.need, self.nominals, self.values, self.next_defined = (
+            (c_bool * 1)(), (c_bool * 1)(), (c_bool * 1)(), (c_bool * 1)())
+        self.next_time = (c_double * 1)()
+
+
+def _clock_vr(fmu: LoadedFMU) -> int:
+    model = fmu.md.coSimulation.modelIdentifier
+    name = CLOCKS[model]
+    clocks = {v.name: v.valueReference for v in fmu.md.modelVariables if v.type == "Clock"}
+    if name not in clocks:
+        raise ValueError(f"{fmu.path.name} is invalid for the clocked loop: allowed a "
+                         f"{model} FMU with the input clock {name!r} (it has "
+                         f"{sorted(clocks) or 'no clock'})")
+    return clocks[name]
+
+
+def _n_modes(beam: LoadedFMU) -> int:
+    """M of the beam FMU: the start of its structural parameter ``n_modes``."""
+    var = next((v for v in beam.md.modelVariables if v.name == "n_modes"), None)
+    if var is None or var.start is None:
+        raise ValueError(f"{beam.path.name} is invalid: allowed a ModalBeam FMU with the "
+                         "structural parameter n_modes")
+    return int(var.start)
+
+
+def _check_interval(ctrl: LoadedFMU, vr_sample: object, ts: float) -> None:
+    """The controller's clock period (fmi3GetIntervalDecimal) must be the Ts given."""
+    from fmpy.fmi3 import fmi3IntervalNotYetKnown
+
+    interval, qualifier = (c_double * 1)(), (c_int32 * 1)()
+    ctrl.fmu.getIntervalDecimal(vr_sample, interval, qualifier)
+    if qualifier[0] == fmi3IntervalNotYetKnown or interval[0] != ts:
+        known = "not yet known" if qualifier[0] == fmi3IntervalNotYetKnown else repr(interval[0])
+        raise ValueError(f"Ts = {ts!r} is invalid for {ctrl.path.name}: allowed its clock "
+                         f"period (fmi3GetIntervalDecimal of 'sample': {known})")
+
+
+def cosimulate3(rec: Recording, beam_fmu: str | Path, controller_fmu: str | Path) -> CoSimResult:
+    """The closed loop with FMI 3.0 FMUs (plain or clocked), recorded into ``rec``.
+
+    Called by :func:`pdo_fmu.fmi.master.cosimulate` (which checked that both files
+    are FMI 3.0 of the same variant); parameters, errors and result as there.
+    """
+    p = rec.params
+    with LoadedFMU(beam_fmu, model="ModalBeam", argument="beam_fmu") as beam, \
+            LoadedFMU(controller_fmu, model="PulseController", argument="controller_fmu") as ctrl:
+        n_fmu = _n_modes(beam)
+        if n_fmu != p.n_modes:
+            raise ValueError(
+                f"n_modes = {p.n_modes} is invalid for {beam.path.name}: allowed {n_fmu} (the "
+                f"beam FMU was built with --modes {n_fmu})")
+        beam.initialize(beam_parameters(p))
+        ctrl.initialize(controller_parameters(p))
+        (_clocked if beam.variant.clocked else _plain)(rec, beam, ctrl)
+        messages = [(inst.instance_name, *msg) for inst in (beam, ctrl) for msg in inst.messages()]
+    return rec.result(messages)
+
+
+def _step_flags(flags: _Flags, call: str, model: str) -> None:
+    from fmpy.fmi1 import FMICallException
+
+    if flags.terminate[0] or flags.early[0]:
+        what = "terminateSimulation" if flags.terminate[0] else "earlyReturn"
+        raise FMICallException(function=f"{call} of {model} ({what} = true, not supported by "
+                               "this master)", status=3)
+
+
+def _plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
+    """The plain loop (module docstring)."""
+    from fmpy.fmi1 import FMICallException
+
+    every, h, total, names = rec.every, rec.h, rec.total, rec.names
+    rows, rec_b, rec_imp = rec.rows, rec.b, rec.impulse
+    n_names = len(names)
+    bvr, cvr = beam.vr, ctrl.vr
+    (bf, bc), (cf, cc) = fmi3_calls(beam), fmi3_calls(ctrl)
+    bgf, bsf, bds = bf["fmi3GetFloat64"], bf["fmi3SetFloat64"], bf["fmi3DoStep"]
+    cgf, csf, cgi, cds = (cf["fmi3GetFloat64"], cf["fmi3SetFloat64"], cf["fmi3GetInt32"],
+                          cf["fmi3DoStep"])
+    vr_y, vr_imp = _vrs(bvr["y"]), _vrs(bvr["impulse"])
+    vr_cy, vr_cimp, vr_b = _vrs(cvr["y"]), _vrs(cvr["impulse"]), _vrs(cvr["b"])
+    vr_rec = _vrs(*(bvr[n] for n in RECORD_VARIABLES))  # y first: one call for y and record
+    n_rec_vr = len(RECORD_VARIABLES)
+    vals = (c_double * n_names)()
+    vals_np = np.ctypeslib.as_array(vals)
+    y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int32 * 1)()
+    fl = _Flags()
+    ev, term, early, last = fl.event, fl.terminate, fl.early, fl.last
+    row = 0
+    j = 0
+    try:
+        for j in range(total + 1):
+            if j % every == 0:
+                bgf(bc, vr_rec, n_rec_vr, vals, n_names)
+                csf(cc, vr_cy, 1, vals, 1)  # vals[0] is y
+                cgi(cc, vr_b, 1, bit, 1)
+                cgf(cc, vr_cimp, 1, imp, 1)
+                bsf(bc, vr_imp, 1, imp, 1)
+                rows[row] = vals_np
+                rec_b[row] = bit[0]
+                rec_imp[row] = imp[0]
+                row += 1
+            else:
+                bgf(bc, vr_y, 1, y, 1)
+                csf(cc, vr_cy, 1, y, 1)
+                cgi(cc, vr_b, 1, bit, 1)
+                cgf(cc, vr_cimp, 1, imp, 1)
+                bsf(bc, vr_imp, 1, imp, 1)
+            if j < total:
+                t = j * h
+                bds(bc, t, h, True, ev, term, early, last)
+                if term[0] or early[0]:
+                    _step_flags(fl, "fmi3DoStep", "ModalBeam")
+                cds(cc, t, h, True, ev, term, early, last)
+                if term[0] or early[0]:
+                    _step_flags(fl, "fmi3DoStep", "PulseController")
+    except FMICallException as err:  # say where in the loop it failed
+        raise loop_error(err, j, h) from err
+
+
+def _clocked(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
+    """The clocked loop (module docstring)."""
+    from fmpy.fmi1 import FMICallException
+
+    every, h, k, n_ticks, names = rec.every, rec.h, rec.k, rec.n, rec.names
+    rows, rec_b, rec_imp = rec.rows, rec.b, rec.impulse
+    n_names = len(names)
+    bvr, cvr = beam.vr, ctrl.vr
+    vr_sample, vr_kick = _vrs(_clock_vr(ctrl)), _vrs(_clock_vr(beam))
+    _check_interval(ctrl, vr_sample, rec.params.Ts)
+    (bf, bc), (cf, cc) = fmi3_calls(beam), fmi3_calls(ctrl)
+    bgf, bsf, bds = bf["fmi3GetFloat64"], bf["fmi3SetFloat64"], bf["fmi3DoStep"]
+    bsc, bud = bf["fmi3SetClock"], bf["fmi3UpdateDiscreteStates"]
+    bstep, bevent = bf["fmi3EnterStepMode"], bf["fmi3EnterEventMode"]
+    cgf, csf, cgi, cds = (cf["fmi3GetFloat64"], cf["fmi3SetFloat64"], cf["fmi3GetInt32"],
+                          cf["fmi3DoStep"])
+    csc, cud = cf["fmi3SetClock"], cf["fmi3UpdateDiscreteStates"]
+    cstep, cevent = cf["fmi3EnterStepMode"], cf["fmi3EnterEventMode"]
+    vr_y, vr_imp = _vrs(bvr["y"]), _vrs(bvr["impulse"])
+    vr_cy, vr_cimp, vr_b = _vrs(cvr["y"]), _vrs(cvr["impulse"]), _vrs(cvr["b"])
+    vr_rec = _vrs(*(bvr[n] for n in RECORD_VARIABLES))
+    n_rec_vr = len(RECORD_VARIABLES)
+    vals = (c_double * n_names)()
+    vals_np = np.ctypeslib.as_array(vals)
+    y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int32 * 1)()
+    active = (c_bool * 1)(True)
+    fl = _Flags()
+    ev, term, early, last = fl.event, fl.terminate, fl.early, fl.last
+    upd_args = (fl.need, fl.terminate, fl.nominals, fl.values, fl.next_defined, fl.next_time)
+    need = fl.need
+
+    def update(call: Callable[..., int], inst: object, model: str) -> None:
+        for _ in range(MAX_EVENT_ITERATIONS):
+            call(inst, *upd_args)
+            if term[0]:
+                _step_flags(fl, "fmi3UpdateDiscreteStates", model)
+            if not need[0]:
+                return
+        raise FMICallException(function=f"fmi3UpdateDiscreteStates of {model} "
+                               f"(discreteStatesNeedUpdate still true after "
+                               f"{MAX_EVENT_ITERATIONS} calls)", status=3)
+
+    row = 0
+    j = 0
+    try:
+        for n in range(n_ticks + 1):
+            j = n * k
+            # Event Mode at the tick τₙ: beam outputs before the kick
+            recorded = j % every == 0
+            if recorded:
+                bgf(bc, vr_rec, n_rec_vr, vals, n_names)
+                csf(cc, vr_cy, 1, vals, 1)  # vals[0] is y
+            else:
+                bgf(bc, vr_y, 1, y, 1)
+                csf(cc, vr_cy, 1, y, 1)
+            csc(cc, vr_sample, 1, active)
+            update(cud, cc, "PulseController")
+            cgi(cc, vr_b, 1, bit, 1)
+            cgf(cc, vr_cimp, 1, imp, 1)
+            bsf(bc, vr_imp, 1, imp, 1)
+            bsc(bc, vr_kick, 1, active)
+            update(bud, bc, "ModalBeam")
+            if recorded:
+                rows[row] = vals_np
+                rec_b[row] = bit[0]
+                rec_imp[row] = imp[0]
+                row += 1
+            if n == n_ticks:
+                break
+            bstep(bc)
+            cstep(cc)
+            for s in range(k):
+                t = j * h
+                bds(bc, t, h, True, ev, term, early, last)
+                if term[0] or early[0]:
+                    _step_flags(fl, "fmi3DoStep", "ModalBeam")
+                cds(cc, t, h, True, ev, term, early, last)
+                if term[0] or early[0]:
+                    _step_flags(fl, "fmi3DoStep", "PulseController")
+                j += 1
+                if s < k - 1 and j % every == 0:  # between ticks: no impulse, b held
+                    bgf(bc, vr_rec, n_rec_vr, vals, n_names)
+                    rows[row] = vals_np
+                    rec_b[row] = bit[0]
+                    rec_imp[row] = 0.0
+                    row += 1
+            bevent(bc)
+            cevent(cc)
+    except FMICallException as err:  # say where in the loop it failed
+        raise loop_error(err, j, h) from err
