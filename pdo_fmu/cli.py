@@ -1,8 +1,9 @@
 """The ``pdo-fmu`` command line (argparse).
 
 Sub-commands: ``map`` (the closed-form map of eq. (13)), ``build`` (the two
-FMUs and PDO.ssp), ``simulate`` (FMU co-simulation), ``verify`` (co-simulation
-against the map; exit 1 on disagreement), ``sweep`` (mode dominance over f₁),
+FMUs and PDO.ssp; ``--fmi 3 [--clocks]`` for the native FMI 3.0 variants),
+``simulate`` (FMU co-simulation), ``verify`` (co-simulation against the map;
+exit 1 on disagreement; both with ``--fmi 3 [--clocks]``), ``sweep`` (mode dominance over f₁),
 ``spectrum`` (the bitstream), ``crosscheck`` and ``demo`` (the paper's two
 cases). ``--json`` prints a machine-readable summary as the last line of output.
 ``pdo-fmu`` alone prints the list of commands (exit 2), ``--version`` the
@@ -79,6 +80,17 @@ def _count(text: str) -> int:
         raise argparse.ArgumentTypeError(
             f"{text!r} is invalid: allowed a whole number (e.g. 100000 or 1e5)")
     return int(value)
+
+
+#: What each FMU variant is for (the help texts of --fmi and --clocks).
+_FMI_HELP = ("FMI version of the FMUs: 2 = FMI 2.0 (pythonfmu, or C with --native; what "
+             "most importers run) or 3 = FMI 3.0 (native C only, --native implied: array "
+             "variables x, xdot, v, u, M as a structural parameter)")
+_CLOCKS_HELP = ("with --fmi 3 only: the clocked FMI 3.0 variant (the controller's sampling "
+                "instants as a periodic input clock, b and impulse clocked, the beam's kick a "
+                "discrete state change in Event Mode), for importers with FMI 3 clocks; "
+                "without it the FMI 3.0 FMUs run in plain Step Mode with the FMI 2.0 "
+                "semantics, for importers without clock support")
 
 
 def _csv_numbers(values: Sequence[float]) -> str:
@@ -254,7 +266,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", type=Path, default=Path("build"),
                    help="output folder (default %(default)s)")
     b.add_argument("--native", action="store_true",
-                   help="self-contained FMUs compiled from C (no Python in the host)")
+                   help="self-contained FMUs compiled from C (no Python in the host); "
+                   "implied by --fmi 3")
+    b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help=_FMI_HELP + " (default %(default)s)")
+    b.add_argument("--clocks", action="store_true", help=_CLOCKS_HELP)
     b.add_argument("--json", action="store_true", help="print a JSON summary as last line")
     for name, text in (("simulate", "co-simulate the FMUs with fmpy"),
                        ("verify", "co-simulation vs closed-form map (exit 1 on disagreement)")):
@@ -265,6 +281,11 @@ def build_parser() -> argparse.ArgumentParser:
                        "default %(default)s)")
         c.add_argument("--fmu-dir", type=Path,
                        help="use the FMUs in this folder (default: build them afresh)")
+        c.add_argument("--fmi", type=int, choices=(2, 3),
+                       help=_FMI_HELP + "; default: the version of the FMUs in --fmu-dir, "
+                       "else 2 (pythonfmu FMUs built afresh); --fmi 3 without --fmu-dir "
+                       "builds native FMI 3.0 FMUs afresh, with --fmu-dir it requires them")
+        c.add_argument("--clocks", action="store_true", help=_CLOCKS_HELP)
         c.add_argument("--csv", type=Path,
                        help="write the recorded trajectory to this CSV (folder must exist)")
         c.add_argument("--json", action="store_true", help="print a JSON summary as last line")
@@ -341,21 +362,50 @@ def _cmd_map(args: argparse.Namespace) -> dict[str, object]:
     return summary
 
 
-def _cmd_build(args: argparse.Namespace) -> dict[str, object]:
-    if args.native:
+def _check_clocks(args: argparse.Namespace) -> None:
+    """--clocks is the clocked FMI 3.0 variant: refused without --fmi 3."""
+    if args.clocks and args.fmi != 3:
+        given = "without --fmi" if args.fmi is None else f"with --fmi {args.fmi}"
+        raise ValueError(f"--clocks is invalid {given}: allowed only with --fmi 3 (clocks are "
+                         "an FMI 3.0 feature)")
+
+
+def _variant_flags(fmi: int, clocks: bool) -> str:
+    return f"--fmi {fmi}" + (" --clocks" if clocks else "")
+
+
+def _build(out: str | Path, n_modes: int, fmi: int, clocks: bool, native: bool):
+    """The FMUs of one variant: FMI 3.0 (plain or clocked) is native only."""
+    if fmi == 3:
+        from .fmi.native_build import build_native_fmus
+
+        return build_native_fmus(out, n_modes, fmi=3, clocks=clocks)
+    if native:
         from .fmi.native_build import build_native_fmus as build_fmus
     else:
         from .fmi.build import build_fmus
+    return build_fmus(out, n_modes)
 
-    built = build_fmus(args.out, args.modes)
-    for path in (built.beam, built.controller, built.ssp):
-        print(f"wrote {path}")
-    return {"command": "build", "native": bool(args.native), "n_modes": built.n_modes,
-            "beam": str(built.beam),
-            "controller": str(built.controller), "ssp": str(built.ssp)}
+
+def _cmd_build(args: argparse.Namespace) -> dict[str, object]:
+    _check_clocks(args)
+    native = bool(args.native) or args.fmi == 3
+    built = _build(args.out, args.modes, args.fmi, args.clocks, native)
+    ssp = getattr(built, "ssp", None)
+    for path in (built.beam, built.controller, ssp):
+        if path is not None:
+            print(f"wrote {path}")
+    return {"command": "build", "native": native, "fmi": args.fmi,
+            "clocks": bool(args.clocks), "n_modes": built.n_modes, "beam": str(built.beam),
+            "controller": str(built.controller), "ssp": None if ssp is None else str(ssp)}
 
 
 def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
+    """The two FMUs of simulate/verify: from --fmu-dir (checked against --fmi/--clocks when
+    given), else built afresh (FMI 2.0 pythonfmu, or the requested FMI 3.0 variant)."""
+    from .fmi.master import FMUVariant, check_pair
+
+    _check_clocks(args)
     if args.fmu_dir is not None:
         beam, ctrl = args.fmu_dir / "ModalBeam.fmu", args.fmu_dir / "PulseController.fmu"
         for path in (beam, ctrl):
@@ -363,10 +413,18 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
                 raise ValueError(f"--fmu-dir = {str(args.fmu_dir)!r} is invalid: allowed a "
                                  f"folder with ModalBeam.fmu and PulseController.fmu "
                                  f"(pdo-fmu build --out DIR); {path.name} is missing")
+        found = check_pair(beam, ctrl)
+        if args.fmi is not None:
+            wanted = FMUVariant(f"{args.fmi}.0", bool(args.clocks))
+            if found != wanted:
+                flags = _variant_flags(args.fmi, args.clocks)
+                raise ValueError(f"--fmu-dir = {str(args.fmu_dir)!r} is invalid with {flags}: "
+                                 f"allowed a folder of {wanted} FMUs (pdo-fmu build {flags} "
+                                 f"--out DIR); its FMUs are {found}")
+        args.fmu_variant = found
         return beam, ctrl
-    from .fmi.build import build_fmus
-
-    built = build_fmus(tmp, args.modes)
+    built = _build(tmp, args.modes, args.fmi or 2, args.clocks, native=False)
+    args.fmu_variant = check_pair(built.beam, built.controller)
     return built.beam, built.controller
 
 
@@ -399,8 +457,11 @@ def _loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray, bits: n
 def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,
                    extra: dict[str, object]) -> dict[str, object]:
     s = cosim.samples()
+    variant = args.fmu_variant
+    print(f"FMUs: {variant}")
     return _loop_summary(args, p, cosim.x[s], cosim.b[s],
-                         {"n_samples": len(cosim.b[s]) - 1, "substeps": cosim.substeps, **extra})
+                         {"n_samples": len(cosim.b[s]) - 1, "substeps": cosim.substeps,
+                          "fmi": variant.fmi_version, "clocks": variant.clocked, **extra})
 
 
 def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:

@@ -187,7 +187,7 @@ class FMUVariant:
     def __str__(self) -> str:
         if self.fmi_version == "2.0":
             return "FMI 2.0"
-        return "FMI 3.0 with clocks" if self.clocked else "FMI 3.0 without clocks"
+        return "FMI 3.0 (clocked)" if self.clocked else "FMI 3.0 (plain)"
 
 
 def _variant_of(md: object) -> FMUVariant:

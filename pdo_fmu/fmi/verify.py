@@ -5,6 +5,12 @@ the positions (relative to their largest magnitude) and the velocities after
 converting both to the same convention — the FMU outputs are taken before the
 pulse at τₙ, so the map's post-pulse vₙ is compared as
 :meth:`~pdo_fmu.physics.pdo_map.MapTrajectory.v_pre`.
+
+Every FMU variant is verified the same way: FMI 2.0 (pythonfmu or native) and
+native FMI 3.0, plain or clocked (:func:`~pdo_fmu.fmi.master.cosimulate` reads
+the version from the files and runs the matching loop). In the clocked variant
+the recorded ``impulse`` between two ticks is 0 as in the others (no kick there),
+so :func:`compare` applies unchanged.
 """
 
 from __future__ import annotations
@@ -87,7 +93,9 @@ def verify(params: PDOParams, n_samples: int, beam_fmu: str | Path, controller_f
     """Co-simulate with the FMUs and compare with :func:`~pdo_fmu.physics.pdo_map.iterate_map`.
 
     ``substeps`` and ``record_every`` as for :func:`~pdo_fmu.fmi.master.cosimulate`
-    (``record_every`` must divide ``substeps``: the sampling rows are compared).
+    (``record_every`` must divide ``substeps``: the sampling rows are compared); the
+    FMUs may be of any variant that ``pdo-fmu build`` makes (FMI 2.0, or FMI 3.0 with or
+    without clocks), both the same.
     """
     cosim = cosimulate(params, n_samples, beam_fmu, controller_fmu, substeps=substeps,
                        record_every=record_every)
