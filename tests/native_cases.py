@@ -775,7 +775,7 @@ def _impulse_vr(model: str, m: int = 2) -> int:
 def many_live(unzipped: str, model: str, guid: str, resources: str | None = None,
               n: int = 150):
     """``n`` instances alive at once (more than one chunk of the live-instance registry of
-    fmi2_runtime.c), each initialised and stepped; every second one freed, the rest stepped
+    runtime.c), each initialised and stepped; every second one freed, the rest stepped
     again, then all freed: the statuses, and those of a doStep on every freed instance."""
     raw = RawFMU(unzipped, model, guid, resources)
     lib = raw.lib

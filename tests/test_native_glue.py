@@ -249,7 +249,7 @@ def test_a_freed_instance_is_refused_by_every_call_without_a_crash(fmu_dirs, bac
 
 
 def test_more_live_instances_than_a_registry_chunk_are_told_apart(fmu_dirs, backend, tmp_path):
-    # 150 instances at once (the registry of fmi2_runtime.c grows in chunks of 64)
+    # 150 instances at once (the registry of runtime.c grows in chunks of 64)
     out = run_isolated("native_cases:many_live",
                        *_unpacked(fmu_dirs, backend, "beam", tmp_path / "u"))
     assert out["made"] == 150 and out["first"] == {0} and out["again"] == {0}, out
@@ -366,8 +366,11 @@ def test_sources_and_source_files(native_fmus):
             names = set(z.namelist())
             xml = z.read("modelDescription.xml").decode()
         files = re.findall(r'<File name="([^"]+)"', xml)
-        assert files == ["fmi2_glue.c", "fmi2_runtime.c", model_c]
-        for name in (*files, "config.h", "fmi2_runtime.h", "model.h", "quantise.h",
+        # the FMI 2.0 API glue, the glue common to FMI 2.0 and 3.0, the version-independent
+        # runtime, the model
+        assert files == ["fmi2_glue.c", "fmi2_runtime.c", "native_glue.c", "runtime.c", model_c]
+        for name in (*files, "config.h", "fmi2_runtime.h", "native_glue.h", "runtime.h",
+                     "model.h", "quantise.h",
                      "fmi2Functions.h",
                      "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
             assert f"sources/{name}" in names, name

@@ -52,8 +52,8 @@ def test_the_fmus_carry_our_binary_for_linux64_only_with_its_sources(python_fmus
             binary = z.read(f"binaries/linux64/{model}.so")
         assert [n for n in names if n.startswith("binaries/")] == [
             f"binaries/linux64/{model}.so"]
-        for name in ("fmi2_python.c", "fmi2_runtime.c", "fmi2_runtime.h",
-                     "fmi2_python_config.h", "fmi2Functions.h"):
+        for name in ("fmi2_python.c", "fmi2_runtime.c", "fmi2_runtime.h", "runtime.c",
+                     "runtime.h", "fmi2_python_config.h", "fmi2Functions.h"):
             assert f"sources/{name}" in names, name
         assert b"PySlaveInstance" not in binary and b"pdo_fmu_build_" not in binary
         so = tmp_path / f"{model}.so"
@@ -247,12 +247,14 @@ def _glue_binary(model: str, guid: str, tmp: Path, *defines: str) -> bytes:
 
     src = tmp / "src"
     src.mkdir(parents=True)
-    for name, text in glue_sources(model, guid).items():
+    sources = glue_sources(model, guid)
+    for name, text in sources.items():
         (src / name).write_text(text)
     lib = tmp / f"{model}.so"
     subprocess.run(["gcc", *CFLAGS, "-DNDEBUG", "-DPDO_PIN_GLIBC", *defines, f"-I{src}",
                     f"-I{sysconfig.get_paths()['include']}", "-o", str(lib),
-                    str(src / "fmi2_python.c"), str(src / "fmi2_runtime.c"), "-lm"], check=True)
+                    *(str(src / name) for name in sorted(sources) if name.endswith(".c")),
+                    "-lm"], check=True)
     return lib.read_bytes()
 
 

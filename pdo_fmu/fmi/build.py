@@ -13,7 +13,7 @@ The binary (docs/design.md §2, §5): pythonfmu's builder makes the layout
 (modelDescription.xml, resources/ with the slave module, slavemodule.txt and
 pythonfmu's Python package); its export binaries (libpythonfmu-export, C++) are then
 replaced by our own embedding glue on the shared C runtime —
-``pdo_fmu/fmi/native/fmi2_python.c`` + ``fmi2_runtime.c``, compiled with the
+``pdo_fmu/fmi/native/fmi2_python.c`` + ``fmi2_runtime.c`` + ``runtime.c``, compiled with the
 native build's flags (:data:`pdo_fmu.fmi.native_build.CFLAGS`, glibc pinning),
 the host's Python headers (``sysconfig.get_paths()["include"]``) and no libpython
 (the host provides it, as with pythonfmu) — as ``binaries/linux64/<Model>.so``.
@@ -113,7 +113,7 @@ def _normalise_zip(path: Path) -> None:
 
 
 #: the C sources of the pythonfmu FMUs' binary (pdo_fmu/fmi/native), with the FMI 2.0 headers
-_PYTHON_GLUE = ("fmi2_python.c", "fmi2_runtime.c", "fmi2_runtime.h")
+_PYTHON_GLUE = ("fmi2_python.c", "fmi2_runtime.c", "runtime.c", "fmi2_runtime.h", "runtime.h")
 _FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _GLUE_CONFIG = "fmi2_python_config.h"
 
@@ -157,7 +157,8 @@ def _compile_glue(model: str, guid: str, tmp: Path) -> tuple[bytes, dict[str, st
     # would also put the temporary path into the binary); the prefix map keeps it out anyway
     cmd = ["gcc", *CFLAGS, "-Wall", "-Wextra", "-DNDEBUG", "-DPDO_PIN_GLIBC",
            f"-ffile-prefix-map={src}=sources", f"-I{src}", f"-I{include}",
-           "-o", str(lib), str(src / "fmi2_python.c"), str(src / "fmi2_runtime.c"), "-lm"]
+           "-o", str(lib), str(src / "fmi2_python.c"), str(src / "fmi2_runtime.c"),
+           str(src / "runtime.c"), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0 or proc.stderr.strip():
         raise RuntimeError(f"gcc failed (or warned) for the {model} glue:\n{proc.stderr}")

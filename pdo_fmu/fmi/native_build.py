@@ -68,8 +68,9 @@ from ..physics.params import PDOParams
 from .build import _NAMESPACE, _digest, _normalise_zip
 from .ssp import write_ssp
 
-__all__ = ["build_native_fmus", "CFLAGS", "config_header", "model_description_xml",
-           "default_outputs", "MODEL_SOURCES"]
+__all__ = ["build_native_fmus", "CFLAGS", "RESULT_FLAGS", "config_header",
+           "model_description_xml", "default_outputs", "MODEL_SOURCES", "GLUE_SOURCES",
+           "GLUE_HEADERS", "c_sources", "LOG_CATEGORIES"]
 
 
 
@@ -85,20 +86,34 @@ def _input_bound(model: str, var: ScalarVariable) -> float:
                          "build: allowed a closed range -b <= value <= b")
     return float(limit.hi)
 
-CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off"]
+#: The flags the results depend on (no fused multiply-add: the bits of the closed-form map);
+#: also the compilerOptions of an FMI 3 FMU's buildDescription.xml.
+RESULT_FLAGS = ["-ffp-contract=off"]
+CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", *RESULT_FLAGS]
 
-#: The C file of each model (compiled together with fmi2_glue.c and fmi2_runtime.c).
+#: The C file of each model (compiled together with the glue of GLUE_SOURCES).
 MODEL_SOURCES = {"ModalBeam": "modal_beam.c", "PulseController": "pulse_controller.c"}
 
-_GLUE = "fmi2_glue.c"
-_RUNTIME = "fmi2_runtime.c"
-_HEADERS = ("fmi2_runtime.h", "model.h", "quantise.h")
-_FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: The generic C files of a native FMU, by FMI major version: the version's API glue, the
+#: glue common to both versions (native_glue.c) and the version-independent runtime.
+GLUE_SOURCES = {2: ("fmi2_glue.c", "fmi2_runtime.c", "native_glue.c", "runtime.c"),
+                3: ("fmi3_glue.c", "native_glue.c", "runtime.c")}
+#: The headers of the C sources (the FMI headers aside), by FMI major version.
+GLUE_HEADERS = {2: ("fmi2_runtime.h", "native_glue.h", "runtime.h", "model.h", "quantise.h"),
+                3: ("native_glue.h", "runtime.h", "model.h", "quantise.h")}
+#: The FMI headers (vendored in include/, Reference-FMUs v0.0.39), by FMI major version.
+FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+               3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+_LICENSE = {2: "LICENSE-fmi2-headers.txt", 3: "LICENSE-fmi3-headers.txt"}
+#: The binaries folder of the FMU, by FMI major version (FMI 3.0: the platform tuple).
+_BINARIES = {2: "linux64", 3: "x86_64-linux"}
 
 _CAUSALITY = {"parameter": "CAUSALITY_PARAMETER", "calculatedParameter": "CAUSALITY_CALCULATED",
               "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT"}
 
-_LOG_CATEGORIES = (
+#: Log categories of the native FMUs (FMI 2.0 status names; model_description3 writes the
+#: FMI 3.0 ones): the names the C runtime logs under (runtime.c, rt_category).
+LOG_CATEGORIES = (
     ("logStatusWarning", "Log messages with fmi2Warning status."),
     ("logStatusDiscard", "Log messages with fmi2Discard status."),
     ("logStatusError", "Log messages with fmi2Error status."),
@@ -111,14 +126,29 @@ def _native() -> importlib.resources.abc.Traversable:
     return importlib.resources.files("pdo_fmu.fmi") / "native"
 
 
-def _runtime_sources(model: str) -> dict[str, str]:
+def _check_fmi(fmi: int, clocks: bool = False) -> None:
+    if fmi not in GLUE_SOURCES:
+        raise ValueError(f"fmi = {fmi!r} is invalid: allowed 2 or 3 (the FMI major version)")
+    if clocks and fmi != 3:
+        raise ValueError(f"clocks = {clocks!r} with fmi = {fmi!r} is invalid: allowed "
+                         "clocks=True only with fmi=3 (FMI 2.0 has no clocks)")
+
+
+def c_sources(model: str, fmi: int = 2) -> tuple[str, ...]:
+    """The C files compiled into the binary of ``model`` for FMI major version ``fmi``, in
+    the order gcc gets them: the generic glue and runtime (GLUE_SOURCES), then the model."""
+    _check_fmi(fmi)
+    return (*GLUE_SOURCES[fmi], MODEL_SOURCES[model])
+
+
+def _runtime_sources(model: str, fmi: int = 2) -> dict[str, str]:
     """File name → text of the hand-written C sources an FMU of ``model`` carries."""
     native = _native()
     files = {name: (native / name).read_text()
-             for name in (_GLUE, _RUNTIME, MODEL_SOURCES[model], *_HEADERS)}
-    for name in _FMI_HEADERS:
+             for name in (*c_sources(model, fmi), *GLUE_HEADERS[fmi])}
+    for name in FMI_HEADERS[fmi]:
         files[name] = (native / "include" / name).read_text()
-    files["LICENSE-fmi2-headers.txt"] = (native / "include" / "LICENSE.txt").read_text()
+    files[_LICENSE[fmi]] = (native / "include" / "LICENSE.txt").read_text()
     return files
 
 
@@ -159,12 +189,22 @@ def _parameter_desc(var: ScalarVariable) -> str:
             f"{len(choices)}, {{{padded}}}}},")
 
 
-def config_header(model: str, n_modes: int, guid: str | None = None) -> str:
+def config_header(model: str, n_modes: int, guid: str | None = None, *, fmi: int = 2,
+                  clocks: bool = False) -> str:
     """The generated ``config.h`` of ``model`` (for M = ``n_modes``).
 
-    Without ``guid`` the GUID line is a placeholder: the GUID is a hash of this
-    text and the runtime sources (:func:`_one`).
+    Without ``guid`` the GUID line is a placeholder: the GUID (FMI 3.0: the
+    instantiationToken) is a hash of this text and the runtime sources (:func:`_one`).
+    ``FMI_MAJOR`` is ``fmi``; an FMI 3 header adds the FMI 3 variables (``CLOCKED``,
+    ``N_VARIABLES3``, ``VARIABLES3[]``, with ``clocks`` ``VR3_CLOCK`` and
+    ``CLOCK_FIXED_INTERVAL``) of :func:`pdo_fmu.fmi.model_description3.variables3`.
+
+    Raises
+    ------
+    ValueError
+        For ``fmi`` other than 2 or 3, or ``clocks`` without ``fmi=3``.
     """
+    _check_fmi(fmi, clocks)
     table = expand(model, n_modes)
     rows = {var.row.name: var.row for var in table}
     params = [var for var in table if var.row.causality == "parameter"]
@@ -174,7 +214,8 @@ def config_header(model: str, n_modes: int, guid: str | None = None) -> str:
            "pdo_fmu.core.limits; do not edit (docs/design.md §2) */",
            "#ifndef PDO_CONFIG_H", "#define PDO_CONFIG_H", "",
            f"#define MODEL_NAME {_c_string(model)}",
-           f'#define MODEL_GUID "{guid or "(guid)"}"', "",
+           f'#define MODEL_GUID "{guid or "(guid)"}"',
+           f"#define FMI_MAJOR {fmi}", "",
            "/* constants of pdo_fmu.core.limits (bit-exact hex floats) */",
            f"#define MAX_DELAY {MAX_DELAY}",
            f"#define STEP_TOLERANCE {_hex(STEP_TOLERANCE)} /* {STEP_TOLERANCE!r} */",
@@ -218,8 +259,37 @@ def config_header(model: str, n_modes: int, guid: str | None = None) -> str:
         bound = _input_bound(model, var)
         out.append(f"    {{{_c_string(var.name)}, {kind}, {_CAUSALITY[var.row.causality]}, "
                    f"{slot.get(var.value_reference, -1)}, {_hex(start)}, {_hex(bound)}}},")
-    out += ["};", "", "#endif"]
+    out.append("};")
+    if fmi == 3:
+        out += _config3(model, n_modes, clocks)
+    out += ["", "#endif"]
     return "\n".join(out) + "\n"
+
+
+_KIND3 = {"time": "KIND3_TIME", "elements": "KIND3_ELEMENTS", "structural": "KIND3_STRUCTURAL",
+          "clock": "KIND3_CLOCK"}
+
+
+def _config3(model: str, n_modes: int, clocks: bool) -> list[str]:
+    """The FMI 3 section of config.h (the FMI 3 contract of issue #11)."""
+    from .model_description3 import CLOCKS, variables3
+
+    table = variables3(model, n_modes, clocks)
+    out = ["", "/* FMI 3.0 variables (pdo_fmu.fmi.model_description3.variables3): the FMI 3 value "
+           "reference is the index;\n * name, kind, first FMI-2-style scalar value reference "
+           "(VARIABLES[first + k] is element k), count */",
+           f"#define CLOCKED {int(clocks)}", f"#define N_VARIABLES3 {len(table)}",
+           "static const Variable3Desc VARIABLES3[N_VARIABLES3] = {"]
+    out += [f"    {{{_c_string(var.name)}, {_KIND3[var.kind]}, {var.first}u, {var.count}u}},"
+            for var in table]
+    out.append("};")
+    if clocks:
+        clock = table[-1]
+        fixed = CLOCKS[model].interval_variability == "fixed"
+        out += [f"#define VR3_CLOCK {clock.value_reference}u /* {clock.name} */",
+                f"#define CLOCK_FIXED_INTERVAL {int(fixed)} /* "
+                f"{'interval = Ts (fixed)' if fixed else 'triggered'} */"]
+    return out
 
 
 def default_outputs(model: str, n_modes: int) -> dict[str, float | int]:
@@ -287,10 +357,10 @@ def model_description_xml(model: str, n_modes: int, guid: str) -> bytes:
         "modelIdentifier": model, **CAPABILITIES,
         "canNotUseMemoryManagementFunctions": "true"})
     files = ET.SubElement(cosim, "SourceFiles")
-    for name in (_GLUE, _RUNTIME, MODEL_SOURCES[model]):
+    for name in (*GLUE_SOURCES[2], MODEL_SOURCES[model]):
         ET.SubElement(files, "File", name=name)
     cats = ET.SubElement(root, "LogCategories")
-    for name, text in _LOG_CATEGORIES:
+    for name, text in LOG_CATEGORIES:
         ET.SubElement(cats, "Category", name=name, description=text)
     # runs alone in fmpy.simulate_fmu with its defaults: steps of the default Ts fit the
     # controller's sampling grid (docs/design.md §3)
@@ -327,17 +397,28 @@ def model_description_xml(model: str, n_modes: int, guid: str) -> bytes:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root) + b"\n"
 
 
-def _guid(model: str, n_modes: int) -> str:
-    sources = _runtime_sources(model)
-    body = config_header(model, n_modes)
-    return str(uuid.uuid5(_NAMESPACE, f"native:{model}:" + _digest(
+def _guid(model: str, n_modes: int, fmi: int = 2, clocks: bool = False) -> str:
+    """The GUID (FMI 2.0) or instantiationToken (FMI 3.0, in braces): a uuid5 hash of the
+    sources and config.h, so that a binary never meets a description of another build."""
+    sources = _runtime_sources(model, fmi)
+    body = config_header(model, n_modes, fmi=fmi, clocks=clocks)
+    tag = f"native:{model}:" if fmi == 2 else f"native3:{model}:{int(clocks)}:"
+    guid = str(uuid.uuid5(_NAMESPACE, tag + _digest(
         body, *(f"{name}\0{text}" for name, text in sorted(sources.items())))))
+    return guid if fmi == 2 else "{" + guid + "}"
 
 
-def _one(model: str, n_modes: int, out: Path) -> Path:
-    guid = _guid(model, n_modes)
-    sources = _runtime_sources(model)
-    sources["config.h"] = config_header(model, n_modes, guid)
+def _one(model: str, n_modes: int, out: Path, fmi: int = 2, clocks: bool = False) -> Path:
+    guid = _guid(model, n_modes, fmi, clocks)
+    sources = _runtime_sources(model, fmi)
+    sources["config.h"] = config_header(model, n_modes, guid, fmi=fmi, clocks=clocks)
+    if fmi == 3:
+        from .model_description3 import build_description_xml, model_description3_xml
+
+        sources["buildDescription.xml"] = build_description_xml(model).decode()
+        description = model_description3_xml(model, n_modes, guid, clocks)
+    else:
+        description = model_description_xml(model, n_modes, guid)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_native_") as tmp:
         src = Path(tmp) / "sources"
         src.mkdir()
@@ -345,22 +426,24 @@ def _one(model: str, n_modes: int, out: Path) -> Path:
             (src / name).write_text(text)
         lib = Path(tmp) / f"{model}.so"
         cmd = ["gcc", *CFLAGS, "-Wall", "-Wextra", "-DPDO_PIN_GLIBC", f"-I{src}", "-o", str(lib),
-               str(src / _GLUE), str(src / _RUNTIME), str(src / MODEL_SOURCES[model]), "-lm"]
+               *(str(src / name) for name in c_sources(model, fmi)), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0 or proc.stderr.strip():
             raise RuntimeError(f"gcc failed (or warned) for {model}:\n{proc.stderr}")
         dest = out / f"{model}.fmu"
         with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", model_description_xml(model, n_modes, guid))
-            z.write(lib, f"binaries/linux64/{model}.so")
+            z.writestr("modelDescription.xml", description)
+            z.write(lib, f"binaries/{_BINARIES[fmi]}/{model}.so")
             for f in sorted(src.iterdir()):
                 z.write(f, f"sources/{f.name}")
     _normalise_zip(dest)
     return dest
 
 
-def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2):
-    """Build native ``ModalBeam.fmu``, ``PulseController.fmu`` and ``PDO.ssp`` into ``out``.
+def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi: int = 2,
+                      clocks: bool = False):
+    """Build native ``ModalBeam.fmu`` and ``PulseController.fmu`` into ``out`` (FMI 2.0:
+    also ``PDO.ssp``).
 
     Parameters
     ----------
@@ -368,20 +451,36 @@ def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2):
         Output folder (created if missing).
     n_modes : int
         Number of beam modes M fixed in the ModalBeam FMU (1 … 100).
+    fmi : int
+        FMI major version: 2 (FMI 2.0, the default) or 3 (FMI 3.0, issue #11: array
+        variables, binaries/x86_64-linux/, sources/buildDescription.xml).
+    clocks : bool
+        FMI 3.0 only: the clocked variant (the controller's input clock ``sample``, the
+        beam's ``kick``, ``hasEventMode="true"``); without, Step Mode with the FMI 2.0
+        semantics.
+
+    Returns
+    -------
+    BuiltFMUs
+        The paths; ``ssp`` is None for ``fmi=3`` (PDO.ssp binds FMI 2.0 scalar names such
+        as ``x0[1]``, which an FMI 3.0 FMU has not).
 
     Raises
     ------
+    ValueError
+        For ``fmi`` other than 2 or 3, or ``clocks`` without ``fmi=3``.
     RuntimeError
         Without gcc on PATH, or when gcc fails or warns.
     """
     from .build import BuiltFMUs
 
+    _check_fmi(fmi, clocks)
     m = int(check("n_modes", n_modes))
     if shutil.which("gcc") is None:
         raise RuntimeError("gcc = None: allowed a C compiler on PATH (gcc) for --native")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    beam = _one("ModalBeam", m, out)
-    ctrl = _one("PulseController", m, out)
-    ssp = write_ssp(out / "PDO.ssp", beam, ctrl, PDOParams(n_modes=m))
-    return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=m)
+    beam = _one("ModalBeam", m, out, fmi, clocks)
+    ctrl = _one("PulseController", m, out, fmi, clocks)
+    ssp = write_ssp(out / "PDO.ssp", beam, ctrl, PDOParams(n_modes=m)) if fmi == 2 else None
+    return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=m)  # type: ignore[arg-type]

@@ -1,7 +1,7 @@
 /*
  * ModalBeam: the clamped-free cantilever as M modal oscillators (eq. (6)) with
- * a delta-kick input, model code only (the FMI glue is fmi2_glue.c, the
- * contract model.h). M, the roots Omega_i (bit-exact hex floats), the profile
+ * a delta-kick input, model code only (the FMI glue is native_glue.c under
+ * fmi2_glue.c or fmi3_glue.c, the contract model.h). M, the roots Omega_i (bit-exact hex floats), the profile
  * points and the value references come from the generated config.h.
  *
  * Per doStep of size h (docs/design.md §3): the impulse J kicks every modal
@@ -113,7 +113,7 @@ static double energy_of(const ModelData *m, const double *x, const double *xdot)
     return e;
 }
 
-int model_get_real(const ModelData *m, fmi2ValueReference vr, double *v) {
+int model_get_real(const ModelData *m, unsigned vr, double *v) {
     if (vr == VR_IMPULSE) *v = m->impulse;
     else if (vr == VR_Y) *v = dot(m->psi_s, m->x);
     else if (vr == VR_U_TIP) *v = dot(m->psi_tip, m->x);
@@ -131,20 +131,20 @@ int model_get_real(const ModelData *m, fmi2ValueReference vr, double *v) {
     return 0;
 }
 
-int model_get_integer(const ModelData *m, fmi2ValueReference vr, int *v) {
+int model_get_integer(const ModelData *m, unsigned vr, int *v) {
     (void)m;
     if (vr != VR_N_MODES) return -1;
     *v = N_MODES;
     return 0;
 }
 
-int model_set_real(ModelData *m, fmi2ValueReference vr, double v) {
+int model_set_real(ModelData *m, unsigned vr, double v) {
     if (vr != VR_IMPULSE) return -1;
     m->impulse = v;
     return 0;
 }
 
-int model_set_integer(ModelData *m, fmi2ValueReference vr, int v) {
+int model_set_integer(ModelData *m, unsigned vr, int v) {
     (void)m; (void)vr; (void)v;
     return -1;
 }

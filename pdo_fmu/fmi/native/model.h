@@ -1,23 +1,24 @@
 /*
  * pdo-fmu native runtime: the model contract (docs/design.md §2).
  *
- * The generic FMI 2.0 glue (fmi2_glue.c), on the shared runtime fmi2_runtime.h
- * (instance core, call-order state machine, logging, instantiate checks, resource
- * URI, status queries, state handles), owns everything the standard defines: the parameters (their
- * values, the checks at fmi2ExitInitializationMode, the refusals of fixed ones
- * after it and of a wrong-type set), the FMU states and their serialisation,
- * time and the status queries. A model (modal_beam.c, pulse_controller.c)
- * provides only its physics through the functions below; its generated
- * config.h (pdo_fmu.fmi.native_build, from the interface table
- * pdo_fmu.core.interface and pdo_fmu.core.limits) provides the value
- * references, the variable and parameter descriptors and the constants.
+ * The generic glue -- native_glue.c (common to both standards), under fmi2_glue.c (FMI 2.0,
+ * on fmi2_runtime.h) or fmi3_glue.c (FMI 3.0), all on runtime.h -- owns everything the
+ * standards define: the parameters (their values, the checks at the end of initialisation,
+ * the refusals of fixed ones after it and of a wrong-type set), the FMU states and their
+ * serialisation, time, clocks and the status queries. A model (modal_beam.c,
+ * pulse_controller.c) provides only its physics through the functions below; its generated
+ * config.h (pdo_fmu.fmi.native_build, from the interface table pdo_fmu.core.interface and
+ * pdo_fmu.core.limits) provides the value references, the variable and parameter
+ * descriptors and the constants. Value references here are the scalar ones of FMI 2.0 (the
+ * position in pdo_fmu.core.interface.expand); the FMI 3.0 glue maps its array variables onto
+ * them (VARIABLES3 in config.h).
  *
  * Rules for a model:
  *  - ModelData is plain data (no pointers): the glue allocates MODEL_DATA_SIZE
  *    bytes for it and copies it byte-wise.
  *  - Parameters reach the model only through model_build(par), which the glue
  *    calls with the start values (instantiate, reset) and with the checked
- *    values (fmi2ExitInitializationMode, a restored state); par[P_<NAME>] in
+ *    values (end of initialisation, a restored state); par[P_<NAME>] in
  *    config.h order, Integer parameters as exact doubles. model_build leaves
  *    the inputs alone.
  *  - model_get_* / model_set_* see only non-parameter variables (calculated
@@ -26,7 +27,12 @@
  *    that a Real input is finite and within its bound (VariableDesc.bound).
  *  - model_do_step advances by 0 < h <= STEP_MAX (checked by the glue); it
  *    returns 0, or 1 with a message in why and the model unchanged (the step is
- *    refused: fmi2Discard), in particular when its result would not be finite.
+ *    refused: Discard), in particular when its result would not be finite.
+ *  - Clocked builds (CLOCKED 1, FMI 3.0): the discrete change of the sampling instant
+ *    happens in model_tick (the glue calls it in fmi3UpdateDiscreteStates when the input
+ *    clock was activated), not in model_do_step; 0, or 1 with why and the model unchanged.
+ *    A model whose clock has a fixed interval (CLOCK_FIXED_INTERVAL 1) gives it with
+ *    model_clock_interval.
  *  - model_check: 0 if every output of the model is finite, else 1 and why
  *    (the glue refuses an initialisation or a restored state with it).
  *  - FMU states: model_save writes the MODEL_N_VALUES values that, with the
@@ -39,8 +45,7 @@
 
 #include <stddef.h>
 
-#include "fmi2Functions.h"
-#include "fmi2_runtime.h"
+#include "runtime.h"
 
 /* ---- descriptor types filled in by the generated config.h ---- */
 enum { TYPE_REAL = 0, TYPE_INTEGER = 1 };
@@ -59,7 +64,7 @@ typedef struct {
 /* one parameter element, with its limit from pdo_fmu.core.limits.LIMITS */
 typedef struct {
     const char *name;   /* FMI name, e.g. "x0[2]" (the name in messages) */
-    fmi2ValueReference vr;
+    unsigned vr;
     int type;           /* TYPE_REAL, TYPE_INTEGER */
     double start;
     int has_lo, has_hi, lo_open, hi_open;
@@ -68,7 +73,23 @@ typedef struct {
     int choices[4];
 } ParameterDesc;
 
+/* FMI 3.0: one variable of the FMU (an array is one variable), by FMI 3.0 value reference */
+enum { KIND3_TIME = 0, KIND3_ELEMENTS = 1, KIND3_STRUCTURAL = 2, KIND3_CLOCK = 3 };
+typedef struct {
+    const char *name;   /* FMI 3.0 name, e.g. "x0" */
+    int kind;           /* KIND3_*: time, array/scalar of VARIABLES, the structural M, the clock */
+    unsigned first;     /* KIND3_ELEMENTS: the scalar value reference of element 1 */
+    unsigned count;     /* number of elements (1 for scalars) */
+} Variable3Desc;
+
 #include "config.h"
+
+#ifndef FMI_MAJOR
+#define FMI_MAJOR 2
+#endif
+#ifndef CLOCKED
+#define CLOCKED 0
+#endif
 
 typedef struct ModelData ModelData;
 
@@ -80,17 +101,24 @@ extern const unsigned MODEL_N_VALUES;
 /* derived quantities and the initial state from the parameter values par[] */
 void model_build(ModelData *m, const double *par);
 
-int model_get_real(const ModelData *m, fmi2ValueReference vr, double *value);
-int model_get_integer(const ModelData *m, fmi2ValueReference vr, int *value);
-int model_set_real(ModelData *m, fmi2ValueReference vr, double value);
-int model_set_integer(ModelData *m, fmi2ValueReference vr, int value);
+int model_get_real(const ModelData *m, unsigned vr, double *value);
+int model_get_integer(const ModelData *m, unsigned vr, int *value);
+int model_set_real(ModelData *m, unsigned vr, double value);
+int model_set_integer(ModelData *m, unsigned vr, int value);
 
 int model_do_step(ModelData *m, double h, char *why, size_t n);
 int model_check(const ModelData *m, char *why, size_t n);
 
+#if CLOCKED
+int model_tick(ModelData *m, char *why, size_t n);
+#if CLOCK_FIXED_INTERVAL
+double model_clock_interval(const ModelData *m);
+#endif
+#endif
+
 void model_save(const ModelData *m, double *values);
 int model_load(ModelData *m, const double *values, char *why, size_t n);
 
-/* pdo_repr / PDO_REPR (a double as Python's repr writes it) come from fmi2_runtime.h */
+/* pdo_repr / PDO_REPR (a double as Python's repr writes it) come from runtime.h */
 
 #endif

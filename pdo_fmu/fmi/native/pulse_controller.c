@@ -1,6 +1,6 @@
 /*
  * PulseController: the PDO's 1-bit quantiser and delay line, model code only
- * (the FMI glue is fmi2_glue.c, the contract model.h; value references,
+ * (the FMI glue is native_glue.c under fmi2_glue.c or fmi3_glue.c, the contract model.h; value references,
  * MAX_DELAY and STEP_TOLERANCE come from the generated config.h).
  *
  * At sampling instant n (every Ts, counted from the step sizes with relative
@@ -43,26 +43,26 @@ static double impulse_now(const ModelData *m) {
     return -m->sigma * m->F0 * m->delay[m->head];
 }
 
-int model_get_real(const ModelData *m, fmi2ValueReference vr, double *v) {
+int model_get_real(const ModelData *m, unsigned vr, double *v) {
     if (vr == VR_Y) *v = m->y;
     else if (vr == VR_IMPULSE) *v = impulse_now(m);
     else return -1;
     return 0;
 }
 
-int model_get_integer(const ModelData *m, fmi2ValueReference vr, int *v) {
+int model_get_integer(const ModelData *m, unsigned vr, int *v) {
     if (vr != VR_B) return -1;
     *v = quantise(m->y);
     return 0;
 }
 
-int model_set_real(ModelData *m, fmi2ValueReference vr, double v) {
+int model_set_real(ModelData *m, unsigned vr, double v) {
     if (vr != VR_Y) return -1;
     m->y = v;
     return 0;
 }
 
-int model_set_integer(ModelData *m, fmi2ValueReference vr, int v) {
+int model_set_integer(ModelData *m, unsigned vr, int v) {
     (void)m; (void)vr; (void)v;
     return -1;
 }
