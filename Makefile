@@ -7,7 +7,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench lint clean venv gallery
+.PHONY: demo test bench lint clean venv gallery crosstools
 
 venv: $(STAMP)
 
@@ -22,11 +22,17 @@ demo: $(STAMP)
 	$(BIN)/pdo-fmu verify --fmu-dir build --steps 10000
 	$(BIN)/pdo-fmu demo --out out --fmu-dir build
 
-test: $(STAMP)
+# The other FMI importers of tests/test_crosstool.py: fmusim built from source into
+# build/tools/fmusim (FMUSIM_SRC: folder of its build.sh, default ../shared/tools/fmusim)
+# and Debian's libtbb12 for ecospy; scripts/crosstools.sh skips what is already there.
+crosstools:
+	sh scripts/crosstools.sh
+
+test: $(STAMP) | crosstools
 	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery
 	$(BIN)/python -m pytest
 
-bench: $(STAMP)
+bench: $(STAMP) | crosstools
 	$(BIN)/python bench/run_bench.py --out bench/results.json
 
 gallery: $(STAMP)

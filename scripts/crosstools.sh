@@ -1,0 +1,31 @@
+#!/bin/sh
+# Set-up of the other FMI importers the tests run our FMUs in (tests/test_crosstool.py);
+# `make test` and `make bench` call it before pytest, so a fresh clone needs nothing else.
+#
+#   (a) fmusim, the FMI reference importer (Reference-FMUs v0.0.39, C), built from source
+#       into build/tools/fmusim by the shared build script (FMUSIM_SRC: the folder holding
+#       build.sh, default ../shared/tools/fmusim); skipped when build/tools/fmusim exists
+#       and is newer than this script;
+#   (b) Debian's libtbb12, the oneTBB runtime ecospy's libecos links, with apt-get when
+#       dpkg-query does not list it as installed (the machines here are root).
+#
+# Run from anywhere: paths are relative to the repository root.
+set -eu
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+src=${FMUSIM_SRC:-../shared/tools/fmusim}
+exe=build/tools/fmusim
+if [ -x "$exe" ] && [ "$exe" -nt scripts/crosstools.sh ]; then
+  echo "crosstools: $exe is up to date"
+else
+  if [ ! -f "$src/build.sh" ]; then
+    echo "crosstools: no fmusim build script at $src/build.sh (set FMUSIM_SRC)" >&2
+    exit 1
+  fi
+  sh "$src/build.sh" build/tools
+fi
+if ! dpkg-query -W -f='${Status}' libtbb12 2>/dev/null | grep -q "install ok installed"; then
+  echo "crosstools: installing libtbb12 (needed by ecospy)"
+  apt-get update -qq >/dev/null
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null
+fi
