@@ -14,10 +14,14 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 from ..physics.params import PDOParams
 from .interface import connectors, parameter_values
 
-__all__ = ["write_ssp", "ZIP_DATE"]
+__all__ = ["write_ssp", "ZIP_DATE", "PARAMETER_SET"]
 
 #: Time stamp of every archive entry (reproducible bytes).
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+#: Name of the one parameter set of the loop: both components' ParameterBindings carry
+#: it, so an engine that applies only a named set (ecos: ``init(parameter_set="PDO")``)
+#: binds the parameters of both FMUs.
+PARAMETER_SET = "PDO"
 _SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 _SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 _SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
@@ -44,7 +48,8 @@ def _component(elements: Element, name: str, model: str, p: PDOParams) -> None:
     for cname, kind, typ in connectors(model, p.n_modes):
         c = SubElement(cons, "ssd:Connector", name=cname, kind=kind)
         SubElement(c, f"ssc:{typ}")
-    _parameter_set(SubElement(comp, "ssd:ParameterBindings"), name, parameter_values(model, p))
+    _parameter_set(SubElement(comp, "ssd:ParameterBindings"), PARAMETER_SET,
+                   parameter_values(model, p))
 
 
 def write_ssp(path: Path, beam: Path, controller: Path, p: PDOParams,
