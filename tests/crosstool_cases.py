@@ -212,7 +212,10 @@ def write_held_input(path: Path, name: str, ts: float, values) -> Path:
     which then ends the step there — at τₙ₊₁, the regular point anyway. Times are
     written as repr(n·Ts), the same double fmusim computes for its n-th point
     (startTime + n·outputInterval), so the row lookup (exact comparisons) never
-    falls on the wrong side of an instant.
+    falls on the wrong side of an instant. (With steps of Ts fmusim reads inputs
+    only at the instants, where one row per instant would give values[n] too, but
+    as a ramp towards values[n+1] in between: the held form is the zero-order hold
+    the loop means, whatever fmusim samples.)
     """
     with open(path, "w") as fh:
         fh.write(f"time,{name}\n")
