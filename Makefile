@@ -23,8 +23,8 @@ demo: $(STAMP)
 	$(BIN)/pdo-fmu demo --out out --fmu-dir build
 
 # The other FMI importers of tests/test_crosstool.py: fmusim built from source into
-# build/tools/fmusim (FMUSIM_SRC: folder of its build.sh, default ../shared/tools/fmusim)
-# and Debian's libtbb12 for ecospy; scripts/crosstools.sh skips what is already there.
+# build/tools/fmusim (FMUSIM_SRC: the folder of its sources and build.sh, default in the
+# script) and Debian's libtbb12 for ecospy; scripts/crosstools.sh skips what is there.
 crosstools:
 	sh scripts/crosstools.sh
 

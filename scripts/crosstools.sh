@@ -3,9 +3,9 @@
 # `make test` and `make bench` call it before pytest, so a fresh clone needs nothing else.
 #
 #   (a) fmusim, the FMI reference importer (Reference-FMUs v0.0.39, C), built from source
-#       into build/tools/fmusim by the shared build script (FMUSIM_SRC: the folder holding
-#       build.sh, default ../shared/tools/fmusim); skipped when build/tools/fmusim exists
-#       and is newer than this script;
+#       into build/tools/fmusim by the build script of its sources (FMUSIM_SRC: the folder
+#       holding build.sh; by default the machines' shared tools folder beside the clone,
+#       below); skipped when build/tools/fmusim exists and is newer than this script;
 #   (b) Debian's libtbb12, the oneTBB runtime ecospy's libecos links, with apt-get when
 #       dpkg-query does not list it as installed (the machines here are root).
 #

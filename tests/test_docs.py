@@ -60,6 +60,9 @@ def test_nothing_in_the_repository_points_outside_it():
                            check=True).stdout.split()
     this = Path(__file__).resolve()
     outside = re.compile(r"\.\./shared|shared/(paper|tools|DESIGN)|DESIGN\.md|DESIGN §")
+    # the one exception: the overridable default folder of fmusim's sources, a build-time
+    # tool of these machines (issue #11), in the script that builds it
+    allowed = {("scripts/crosstools.sh", "src=${FMUSIM_SRC:-../shared/tools/fmusim}")}
     bad = []
     for name in files:
         path = ROOT / name
@@ -67,5 +70,5 @@ def test_nothing_in_the_repository_points_outside_it():
             continue
         text = path.read_text(errors="replace")
         bad += [f"{name}:{n + 1}" for n, line in enumerate(text.splitlines())
-                if outside.search(line)]
+                if outside.search(line) and (name, line.strip()) not in allowed]
     assert not bad, f"references outside the repository: {bad}"
