@@ -22,14 +22,21 @@ build registers its variables from, so both builds have the same interface
   (:data:`pdo_fmu.core.interface.DEFAULT_EXPERIMENT`: 100 sampling periods stepped
   by the default Ts, so each FMU runs alone in ``fmpy.simulate_fmu``).
 
-The C sources are in ``pdo_fmu/fmi/native/``: ``fmi2_runtime.h``/``.c`` (the shared
-FMI 2.0 runtime of both backends: instance core, state machine, logging, instantiate
-checks, resource URI, status queries, state handles), ``fmi2_glue.c`` (generic FMI 2.0
-glue of the native models: parameters, FMU states), ``model.h`` (the model
-contract), ``modal_beam.c`` and ``pulse_controller.c`` (model code only),
-``quantise.h``, and the FMI 2.0 headers of Reference-FMUs v0.0.39 in
-``include/``. All of them, with ``config.h``, go into the FMU's ``sources/``,
-so ``fmpy compile`` can rebuild it.
+FMI 3.0 (``build_native_fmus(fmi=3, clocks=...)``, issue #11): the same model code and
+table; ``config.h`` gets the FMI 3 section (``FMI_MAJOR 3``, ``CLOCKED``,
+``VARIABLES3[]``: one entry per FMI 3 variable, arrays as one; with clocks ``VR3_CLOCK``,
+``CLOCK_FIXED_INTERVAL``), the modelDescription and ``sources/buildDescription.xml`` come
+from :mod:`pdo_fmu.fmi.model_description3`, the binary goes to
+``binaries/x86_64-linux/``. Every ``config.h`` says ``FMI_MAJOR`` (2 or 3).
+
+The C sources are in ``pdo_fmu/fmi/native/`` (the files of each FMI version:
+:data:`GLUE_SOURCES`, :data:`GLUE_HEADERS`): ``runtime.h``/``.c`` (version-independent
+runtime), ``fmi2_runtime.h``/``.c`` and ``fmi2_glue.c`` (FMI 2.0 API), ``fmi3_glue.c``
+(FMI 3.0 API), ``native_glue.h``/``.c`` (parameters, inputs, steps, FMU states of both),
+``model.h`` (the model contract), ``modal_beam.c`` and ``pulse_controller.c`` (model
+code only), ``quantise.h``, and the FMI 2.0 and 3.0 headers of Reference-FMUs v0.0.39
+in ``include/``. Those of the FMU's version, with ``config.h``, go into its
+``sources/``, so that an importer can rebuild it (``fmpy compile``).
 
 Build: ``gcc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -ffp-contract=off``
 (no -ffast-math), ``-lm``; with ``-DPDO_PIN_GLIBC`` the libm symbols that glibc
