@@ -48,3 +48,20 @@ def backend(request):
 def fmu_dirs(backend, python_fmus, native_fmus):
     """FMUs of the current backend, by number of modes."""
     return native_fmus if backend == "native" else python_fmus
+
+
+@pytest.fixture(scope="session")
+def fmi3_fmus(tmp_path_factory):
+    """Native FMI 3.0 builds by (M, clocked) (lazily, once per session)."""
+    from pdo_fmu.fmi.native_build import build_native_fmus
+
+    cache: dict[tuple[int, bool], object] = {}
+
+    def get(n_modes: int, clocks: bool = False):
+        if (n_modes, clocks) not in cache:
+            tag = "clocked" if clocks else "plain"
+            cache[n_modes, clocks] = build_native_fmus(
+                tmp_path_factory.mktemp(f"fmu3_{tag}_m{n_modes}"), n_modes, fmi=3, clocks=clocks)
+        return cache[n_modes, clocks]
+
+    return get
