@@ -97,7 +97,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     NOT_NULL(vr, "fmi2GetReal", "vr[]");
     NOT_NULL(v, "fmi2GetReal", "value[]");
     for (size_t k = 0; k < n; k++)
-        if (ng_read_real(c, vr[k], &v[k]) != 0)
+        if (ng_read_real(c, c->model, vr[k], &v[k]) != 0)
             return fail(c, "value reference %u is invalid for fmi2GetReal: allowed a Real variable",
                         vr[k]);
     return fmi2OK;
@@ -109,7 +109,7 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     NOT_NULL(vr, "fmi2GetInteger", "vr[]");
     NOT_NULL(v, "fmi2GetInteger", "value[]");
     for (size_t k = 0; k < n; k++)
-        if (ng_read_integer(c, vr[k], &v[k]) != 0)
+        if (ng_read_integer(c, c->model, vr[k], &v[k]) != 0)
             return fail(c, "value reference %u is invalid for fmi2GetInteger: allowed an Integer "
                         "variable", vr[k]);
     return fmi2OK;

@@ -161,19 +161,40 @@ int model_check(const ModelData *m, char *why, size_t n) {
     return 1;
 }
 
+/* the kick xdot_i += psi_i(xi_a) J into xdot[], its energy gain (exact) added to *e_inj */
+static void kick(const ModelData *m, double *xdot, double *e_inj) {
+    if (m->impulse == 0.0) return;
+    double gain = 0.0;
+    for (int i = 0; i < N_MODES; i++) {
+        double dv = m->psi_a[i] * m->impulse;
+        gain += dv * xdot[i] + 0.5 * dv * dv;
+        xdot[i] += dv;
+    }
+    *e_inj += gain;
+}
+
+static int not_finite(const ModelData *m, const char *what, double h, double e, double e_inj,
+                      double e_dis, char *why, size_t n) {
+    if (isfinite(e) && isfinite(e_inj) && isfinite(e_dis)) return 0;
+    snprintf(why, n, "with impulse = %s%s%s the result would not be finite (energy = %s, "
+             "energy_injected = %s, energy_dissipated = %s): allowed a %s whose state stays "
+             "finite (|impulse| <= %g, 0 < h <= %g)", PDO_REPR(m->impulse), what,
+             h > 0.0 ? PDO_REPR(h) : "", PDO_REPR(e), PDO_REPR(e_inj), PDO_REPR(e_dis),
+             h > 0.0 ? "step" : "kick", IMPULSE_MAX, STEP_MAX);
+    return 1;
+}
+
+/* Plain builds: the kick of the impulse input at the start of every step, then the exact
+ * free motion over h. Clocked builds (FMI 3.0): the kick is the tick's discrete change
+ * (model_tick), the step is the free motion only. Either way the same operations in the
+ * same order, so both give the same bits. */
 int model_do_step(ModelData *m, double h, char *why, size_t n) {
     /* computed aside, taken over only when every result is finite */
     double x[N_MODES], xdot[N_MODES], e_inj = m->e_inj;
     for (int i = 0; i < N_MODES; i++) xdot[i] = m->xdot[i];
-    if (m->impulse != 0.0) { /* the kick: xdot_i += psi_i(xi_a) J */
-        double gain = 0.0;
-        for (int i = 0; i < N_MODES; i++) {
-            double dv = m->psi_a[i] * m->impulse;
-            gain += dv * xdot[i] + 0.5 * dv * dv;
-            xdot[i] += dv;
-        }
-        e_inj += gain;
-    }
+#if !CLOCKED
+    kick(m, xdot, &e_inj);
+#endif
     if (h != m->h_cached) coefficients(m, h); /* a cache of h only, finite for h <= STEP_MAX */
     double lost = 0.0;
     for (int i = 0; i < N_MODES; i++) {
@@ -183,19 +204,25 @@ int model_do_step(ModelData *m, double h, char *why, size_t n) {
         xdot[i] = m->phi[i][2] * xi + m->phi[i][3] * vi;
     }
     double e_dis = m->e_dis + lost, e = energy_of(m, x, xdot);
-    if (!(isfinite(e) && isfinite(e_inj) && isfinite(e_dis))) {
-        snprintf(why, n, "with impulse = %s and h = %s the result would not be finite (energy = "
-                 "%s, energy_injected = %s, energy_dissipated = %s): allowed a step whose state "
-                 "stays finite (|impulse| <= %g, 0 < h <= %g)", PDO_REPR(m->impulse),
-                 PDO_REPR(h), PDO_REPR(e), PDO_REPR(e_inj), PDO_REPR(e_dis), IMPULSE_MAX,
-                 STEP_MAX);
-        return 1;
-    }
+    if (not_finite(m, " and h = ", h, e, e_inj, e_dis, why, n)) return 1;
     for (int i = 0; i < N_MODES; i++) { m->x[i] = x[i]; m->xdot[i] = xdot[i]; }
     m->e_inj = e_inj;
     m->e_dis = e_dis;
     return 0;
 }
+
+#if CLOCKED
+/* the tick of the input clock `kick`: the velocity jump of the impulse input */
+int model_tick(ModelData *m, char *why, size_t n) {
+    double xdot[N_MODES], e_inj = m->e_inj;
+    for (int i = 0; i < N_MODES; i++) xdot[i] = m->xdot[i];
+    kick(m, xdot, &e_inj);
+    if (not_finite(m, "", 0.0, energy_of(m, m->x, xdot), e_inj, m->e_dis, why, n)) return 1;
+    for (int i = 0; i < N_MODES; i++) m->xdot[i] = xdot[i];
+    m->e_inj = e_inj;
+    return 0;
+}
+#endif
 
 /* the state: impulse, x[M], xdot[M], energy_injected, energy_dissipated */
 const unsigned MODEL_N_VALUES = 3 + 2 * N_MODES;

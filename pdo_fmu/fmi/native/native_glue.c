@@ -91,6 +91,7 @@ static const char *parameter_problem(const ParameterDesc *p, double v, char *buf
 /* ----------------------------------------------------- the instance */
 void ng_defaults(Instance *c) {
     memset(&c->core, 0, sizeof c->core);
+    c->evaluated = 0;
     c->rt.failure[0] = 0;
     c->rt.time = 0.0;
     memset(MODEL(c), 0, MODEL_DATA_SIZE);
@@ -106,7 +107,7 @@ void ng_defaults(Instance *c) {
 
 void ng_free(Instance *c) {
     rt_release(&c->rt); /* the boxes hold only bytes */
-    free(c->model); free(c->scratch);
+    free(c->model); free(c->scratch); free(c->ticked);
     free(c);
 }
 
@@ -116,8 +117,9 @@ Instance *ng_new(const RtInstance *rt) {
         c->rt = *rt;
         c->model = calloc(1, MODEL_DATA_SIZE);
         c->scratch = calloc(1, MODEL_DATA_SIZE);
+        c->ticked = calloc(1, MODEL_DATA_SIZE);
     }
-    if (!c || !c->model || !c->scratch) {
+    if (!c || !c->model || !c->scratch || !c->ticked) {
         if (c) ng_free(c); else { RtInstance copy = *rt; rt_release(&copy); }
         return NULL;
     }
@@ -156,18 +158,18 @@ const VariableDesc *ng_variable(unsigned vr) {
     return vr < N_VARIABLES ? &VARIABLES[vr] : NULL;
 }
 
-int ng_read_real(const Instance *c, unsigned vr, double *v) {
+int ng_read_real(const Instance *c, const ModelData *m, unsigned vr, double *v) {
     const VariableDesc *var = ng_variable(vr);
     if (!var || var->type != TYPE_REAL) return -1;
     if (var->parameter >= 0) { *v = c->core.par[var->parameter]; return 0; }
-    return model_get_real(MODEL(c), vr, v);
+    return model_get_real(m, vr, v);
 }
 
-int ng_read_integer(const Instance *c, unsigned vr, int *v) {
+int ng_read_integer(const Instance *c, const ModelData *m, unsigned vr, int *v) {
     const VariableDesc *var = ng_variable(vr);
     if (!var || var->type != TYPE_INTEGER) return -1;
     if (var->parameter >= 0) { *v = (int)c->core.par[var->parameter]; return 0; }
-    return model_get_integer(MODEL(c), vr, v);
+    return model_get_integer(m, vr, v);
 }
 
 /* where a set happens, for messages: "t = 0.5, after step 3" */
@@ -415,6 +417,7 @@ int ng_set_state(Instance *c, const char *fn, void *state) {
     c->scratch = c->model;
     c->model = m;
     c->core = d.core;
+    c->evaluated = 0; /* a tick of the restored inputs is evaluated again when needed */
     c->rt.state = d.state;
     c->rt.time = d.time;
     c->rt.failure[0] = 0;

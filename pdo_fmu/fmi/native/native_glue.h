@@ -38,6 +38,9 @@ typedef struct {
     RtInstance rt;               /* name, resources, logging, state, time, failure, handles */
     Core core;
     ModelData *model, *scratch;  /* the model's data, and room to check a state before it is used */
+    ModelData *ticked;           /* FMI 3.0 clocked: the model after the active clock's tick */
+    int evaluated;               /* ticked holds the tick of the present inputs */
+    int event_mode_used;         /* FMI 3.0: instantiated with eventModeUsed */
 } Instance;
 
 /* a new instance around *rt (taken over), with the start values; registered as live.
@@ -54,9 +57,10 @@ int ng_exit_initialization(Instance *c, const char *function);
 
 /* the descriptor of a scalar (FMI 2.0 style) value reference, NULL if none */
 const VariableDesc *ng_variable(unsigned vr);
-/* a scalar's value (parameters from par[], the rest from the model): 0, or -1 if unknown */
-int ng_read_real(const Instance *c, unsigned vr, double *v);
-int ng_read_integer(const Instance *c, unsigned vr, int *v);
+/* a scalar's value (parameters from par[], the rest from the model m, c->model or a tick of
+ * it): 0, or -1 if unknown */
+int ng_read_real(const Instance *c, const ModelData *m, unsigned vr, double *v);
+int ng_read_integer(const Instance *c, const ModelData *m, unsigned vr, int *v);
 /* a parameter or input: may `v` be set now? 0, or 1 with the refusal in why */
 int ng_check_real(const Instance *c, const VariableDesc *var, double v, char *why, size_t n);
 int ng_check_integer(const Instance *c, const VariableDesc *var, int v, char *why, size_t n);

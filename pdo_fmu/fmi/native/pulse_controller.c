@@ -23,7 +23,11 @@ struct ModelData {
     int delay[MAX_DELAY + 1];   /* ring of L+1 bits: oldest at head */
     int head;
     long n;                     /* sampling instants passed */
-    double phase;               /* time since the last sampling instant */
+    double phase;               /* time since the last sampling instant (plain builds) */
+#if CLOCKED
+    double j;                   /* J_n of the last tick of `sample` (0 before the first) */
+    int bit;                    /* b_n of the last tick (+1 before the first: sgn(0)) */
+#endif
 };
 
 const size_t MODEL_DATA_SIZE = sizeof(ModelData);
@@ -36,11 +40,31 @@ void model_build(ModelData *m, const double *par) {
     int b_pre = (int)par[P_B_PRE];
     for (int k = 0; k <= m->L && k <= MAX_DELAY; k++) m->delay[k] = b_pre;
     m->head = 0; m->n = 0; m->phase = 0.0;
+#if CLOCKED
+    m->j = 0.0;
+    m->bit = 1;
+#endif
 }
 
+/* J_n = -sigma F0 b_(n-L-1) at sampling instant n >= 1 (the oldest bit of the ring) */
+static double pulse(const ModelData *m) {
+    return m->n == 0 ? 0.0 : -m->sigma * m->F0 * m->delay[m->head];
+}
+
+/* plain builds: the impulse at a sampling instant, 0 between them; clocked builds: the
+ * clocked output of the last tick */
 static double impulse_now(const ModelData *m) {
-    if (m->phase != 0.0 || m->n == 0) return 0.0;
-    return -m->sigma * m->F0 * m->delay[m->head];
+#if CLOCKED
+    return m->j;
+#else
+    return m->phase != 0.0 ? 0.0 : pulse(m);
+#endif
+}
+
+/* sample b_n = sgn(y) into the ring, dropping b_(n-L-1) */
+static void sample(ModelData *m) {
+    m->delay[m->head] = quantise(m->y);
+    m->head = (m->head + 1) % (m->L + 1);
 }
 
 int model_get_real(const ModelData *m, unsigned vr, double *v) {
@@ -52,7 +76,11 @@ int model_get_real(const ModelData *m, unsigned vr, double *v) {
 
 int model_get_integer(const ModelData *m, unsigned vr, int *v) {
     if (vr != VR_B) return -1;
-    *v = quantise(m->y);
+#if CLOCKED
+    *v = m->bit; /* clocked by `sample`: the bit of the last tick */
+#else
+    *v = quantise(m->y); /* direct feedthrough */
+#endif
     return 0;
 }
 
@@ -67,6 +95,27 @@ int model_set_integer(ModelData *m, unsigned vr, int v) {
     return -1;
 }
 
+#if CLOCKED
+/* Clocked builds: the sampling instants are the ticks of `sample` (model_tick); a step only
+ * lets time pass. */
+int model_do_step(ModelData *m, double h, char *why, size_t n) {
+    (void)m; (void)h; (void)why; (void)n;
+    return 0;
+}
+
+/* tick n of `sample`: J_n from the ring, then b_n = sgn(y) sampled into it */
+int model_tick(ModelData *m, char *why, size_t n) {
+    (void)why; (void)n;
+    m->j = pulse(m);
+    m->bit = quantise(m->y);
+    sample(m);
+    m->n += 1;
+    return 0;
+}
+
+/* the interval of the fixed periodic clock `sample`: Ts */
+double model_clock_interval(const ModelData *m) { return m->Ts; }
+#else
 int model_do_step(ModelData *m, double h, char *why, size_t n) {
     if (m->phase + h > m->Ts * (1.0 + STEP_TOLERANCE)) {
         snprintf(why, n, "step size h = %s from t = %s after sampling instant %ld jumps across "
@@ -76,15 +125,13 @@ int model_do_step(ModelData *m, double h, char *why, size_t n) {
                  PDO_REPR(m->Ts / 2), PDO_REPR(m->Ts / 3));
         return 1;
     }
-    if (m->phase == 0.0) { /* sample b_n, drop b_(n-L-1) */
-        m->delay[m->head] = quantise(m->y);
-        m->head = (m->head + 1) % (m->L + 1);
-    }
+    if (m->phase == 0.0) sample(m);
     double phase = m->phase + h;
     if (fabs(phase - m->Ts) <= STEP_TOLERANCE * m->Ts) { m->n += 1; m->phase = 0.0; }
     else m->phase = phase;
     return 0;
 }
+#endif
 
 /* the outputs are a bit and +-sigma F0 (F0 <= F0_MAX): always finite */
 int model_check(const ModelData *m, char *why, size_t n) {
@@ -92,8 +139,9 @@ int model_check(const ModelData *m, char *why, size_t n) {
     return 0;
 }
 
-/* the state: y, head, n, phase, then the ring delay[0 .. MAX_DELAY] (0 beyond L) */
-const unsigned MODEL_N_VALUES = 4 + MAX_DELAY + 1;
+/* the state: y, head, n, phase, then the ring delay[0 .. MAX_DELAY] (0 beyond L); clocked
+ * builds: then J and b of the last tick */
+const unsigned MODEL_N_VALUES = 4 + MAX_DELAY + 1 + 2 * CLOCKED;
 
 void model_save(const ModelData *m, double *v) {
     v[0] = m->y;
@@ -101,6 +149,10 @@ void model_save(const ModelData *m, double *v) {
     v[2] = (double)m->n;
     v[3] = m->phase;
     for (int k = 0; k <= MAX_DELAY; k++) v[4 + k] = k <= m->L ? m->delay[k] : 0.0;
+#if CLOCKED
+    v[5 + MAX_DELAY] = m->j;
+    v[6 + MAX_DELAY] = m->bit;
+#endif
 }
 
 static int whole(double v, double lo, double hi) {
@@ -136,6 +188,20 @@ int model_load(ModelData *m, const double *v, char *why, size_t n) {
             return 1;
         }
     }
+#if CLOCKED
+    double j = v[5 + MAX_DELAY], bit = v[6 + MAX_DELAY];
+    if (!(j == 0.0 || fabs(j) == m->F0)) {
+        snprintf(why, n, "impulse of the last tick = %s is invalid: allowed 0 or +-F0 = +-%s",
+                 PDO_REPR(j), PDO_REPR(m->F0));
+        return 1;
+    }
+    if (!(bit == -1.0 || bit == 1.0)) {
+        snprintf(why, n, "bit of the last tick = %s is invalid: allowed -1 or +1", PDO_REPR(bit));
+        return 1;
+    }
+    m->j = j;
+    m->bit = (int)bit;
+#endif
     m->y = v[0];
     m->head = (int)v[1];
     m->n = (long)v[2];
