@@ -11,6 +11,7 @@ fast; the build tests need the lead's fmi3_glue.c and run once it exists.
 import re
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -295,7 +296,7 @@ def test_built_fmu_validates_and_has_the_fmi3_layout(fmi3_builds, model, clocks)
 def test_built_binaries_export_fmi3_need_no_python_and_an_old_glibc(fmi3_builds, tmp_path):
     declared = set(re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+);",
                               (NATIVE / "include" / "fmi3Functions.h").read_text()))
-    assert len(declared) > 80  # every function of FMI 3.0 (ME, CS, SE)
+    assert len(declared) == 75  # the FMI3_Export lines of the standard's header (ME, CS, SE)
     for built in fmi3_builds.values():
         for fmu in (built.beam, built.controller):
             with zipfile.ZipFile(fmu) as z:
@@ -323,3 +324,72 @@ def test_fmi3_builds_are_byte_identical_and_variants_differ(fmi3_builds, tmp_pat
         for fmu in (built.beam, built.controller):
             tokens.add(fmpy.read_model_description(str(fmu)).instantiationToken)
     assert len(tokens) == 4  # every variant its own token
+
+
+def _without_binaries(fmu: Path, dest: Path) -> Path:
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(dest, "w") as dst:
+        for info in src.infolist():
+            if not info.filename.startswith("binaries/"):
+                dst.writestr(info, src.read(info))
+    return dest
+
+
+def _section(so: Path, name: str) -> bytes:
+    out = so.with_suffix(name)
+    subprocess.run(["objcopy", "-O", "binary", f"--only-section={name}", str(so), str(out)],
+                   check=True)
+    return out.read_bytes()
+
+
+@needs_glue
+def test_sources_and_build_description_rebuild_the_same_code(fmi3_builds, tmp_path):
+    # an importer's rebuild from what the FMU carries: the SourceFiles of buildDescription.xml,
+    # its language, compilerOptions, IncludeDirectory and Library, the usual shared-library
+    # flags. It needs no preprocessor definition (the binary exports every FMI 3.0 function);
+    # with the one of our release binaries (-DPDO_PIN_GLIBC, which only binds old glibc
+    # symbol versions and so reorders the PLT) it is the very machine code of the FMU
+    declared = set(re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+);",
+                              (NATIVE / "include" / "fmi3Functions.h").read_text()))
+    for fmu in (fmi3_builds[True].beam, fmi3_builds[False].controller):
+        d = tmp_path / fmu.parent.name / fmu.stem
+        with zipfile.ZipFile(fmu) as z:
+            z.extractall(d)
+        (config,) = read_build_description(str(d / "sources" / "buildDescription.xml"))
+        (files,) = config.sourceFileSets
+        options = re.search(r'compilerOptions="([^"]*)"',
+                            (d / "sources" / "buildDescription.xml").read_text()).group(1)
+        libraries = re.findall(r'<Library name="([^"]+)"',
+                               (d / "sources" / "buildDescription.xml").read_text())
+        for define in ((), ("-DPDO_PIN_GLIBC",)):
+            so = d / f"rebuilt{len(define)}.so"
+            subprocess.run(["gcc", f"-std={files.language.lower()}", "-O2", "-fPIC", "-shared",
+                            "-fvisibility=hidden", *options.split(), *define,
+                            *(f"-I{d / 'sources' / inc}" for inc in files.includeDirectories),
+                            "-o", str(so), *(str(d / "sources" / f) for f in files.sourceFiles),
+                            *(f"-l{lib}" for lib in libraries)], check=True, capture_output=True)
+        dyn = subprocess.run(["objdump", "-T", str(d / "rebuilt0.so")], capture_output=True,
+                             text=True, check=True).stdout
+        assert declared <= set(re.findall(r"\s(fmi3\w+)$", dyn, re.M))
+        shipped = d / "binaries" / "x86_64-linux" / f"{fmu.stem}.so"
+        assert _section(d / "rebuilt1.so", ".text") == _section(shipped, ".text")
+
+
+@needs_glue
+@pytest.mark.slow
+def test_fmpy_compile_rebuilds_from_the_build_description(fmi3_builds, tmp_path):
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake is not installed: fmpy compile needs it")
+    declared = set(re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+);",
+                              (NATIVE / "include" / "fmi3Functions.h").read_text()))
+    for fmu in (fmi3_builds[True].beam, fmi3_builds[True].controller):
+        copy = _without_binaries(fmu, tmp_path / fmu.name)
+        r = subprocess.run([sys.executable, "-m", "fmpy.cli", "compile", str(copy)],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stdout + r.stderr
+        d = tmp_path / fmu.stem
+        with zipfile.ZipFile(copy) as z:
+            z.extractall(d)
+        so = d / "binaries" / "x86_64-linux" / f"{fmu.stem}.so"  # rebuilt by fmpy (CMake)
+        dyn = subprocess.run(["objdump", "-T", str(so)], capture_output=True, text=True,
+                             check=True).stdout
+        assert declared <= set(re.findall(r"\s(fmi3\w+)$", dyn, re.M))
