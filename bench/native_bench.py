@@ -1,5 +1,6 @@
 """µs per closed-loop step, native vs pythonfmu FMUs: fmpy (our master and a lean loop),
-libcosim, and the C host of tests/c_host (run by run_bench.py; ends with os._exit).
+libcosim, and the C host of tests/c_host; and the native FMI 3.0 FMUs, plain and clocked, in
+our master (run by run_bench.py; ends with os._exit).
 
 The fmpy figures are the best of ``repeat`` runs, the two backends interleaved;
 the master's cost per step is that of N steps less that of 0 steps (loading,
@@ -48,7 +49,11 @@ def main() -> None:
     out: dict[str, object] = {"steps": n}
     with tempfile.TemporaryDirectory() as tmp:
         builds = {"pythonfmu": build_fmus(Path(tmp) / "py", 2),
-                  "native": build_native_fmus(Path(tmp) / "nat", 2)}
+                  "native": build_native_fmus(Path(tmp) / "nat", 2),
+                  "native3": build_native_fmus(Path(tmp) / "nat3", 2, fmi=3),
+                  "native3_clocked": build_native_fmus(Path(tmp) / "nat3c", 2, fmi=3,
+                                                       clocks=True)}
+        fmi2 = ("pythonfmu", "native")  # the lean loop, libcosim and the C host are FMI 2.0
         for b in builds.values():  # warm-up: one-off imports and caches
             cosimulate(p, 0, b.beam, b.controller)
         best: dict[str, float] = {}
@@ -59,15 +64,19 @@ def main() -> None:
                     cosimulate(p, steps, b.beam, b.controller)
                     key = f"{name}_master_s_{steps}"
                     best[key] = min(time.perf_counter() - t0, best.get(key, float("inf")))
+                if name not in fmi2:
+                    continue
                 lean = lean_loop(str(b.beam), str(b.controller), n, p.Ts)["us_per_step"]
                 key = f"{name}_lean_fmpy_us"
                 best[key] = min(lean, best.get(key, float("inf")))
         for name in builds:
             out[f"{name}_master_us"] = (best[f"{name}_master_s_{n}"]
                                         - best[f"{name}_master_s_0"]) / n * 1e6
+        for name in fmi2:
             out[f"{name}_lean_fmpy_us"] = best[f"{name}_lean_fmpy_us"]
-        for name, b in builds.items():
-            out[f"{name}_libcosim_us"] = libcosim_us(b.ssp, p.Ts, n)
+            out[f"{name}_libcosim_us"] = libcosim_us(builds[name].ssp, p.Ts, n)
+        out["ratio_clocked_to_plain_fmi3"] = (out["native3_clocked_master_us"]
+                                              / out["native3_master_us"])
         host = Path(tmp) / "pdo_host"
         subprocess.run(["gcc", "-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L",
                         f"-I{HEADERS}", "-o", str(host),
@@ -84,7 +93,7 @@ def main() -> None:
                                              r.stdout.splitlines())["us_per_step"])
     out["repeat"] = repeat
     out["targets"] = {"native_master_us": 10.0, "native_lean_fmpy_us": 10.0,
-                      "native_c_host_us": 0.1}
+                      "native_c_host_us": 0.1, "ratio_clocked_to_plain_fmi3": 2.0}
     print(json.dumps(out))
     sys.stdout.flush()
     os._exit(0)

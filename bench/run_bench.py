@@ -52,6 +52,8 @@ def targets(r: dict) -> list[dict[str, object]]:
         ("native pair, our fmpy master", n["native_master_us"], "<=", 10.0, "us/step"),
         ("native pair, lean fmpy loop", n["native_lean_fmpy_us"], "<=", 10.0, "us/step"),
         ("native pair, C host", n["native_c_host_us"], "<=", 0.1, "us/step"),
+        ("native FMI 3.0 pair, clocked / plain, our fmpy master",
+         n["ratio_clocked_to_plain_fmi3"], "<=", 2.0, "x"),
     ]
     return [{"what": what, "measured": value, "relation": rel, "target": target,
              "unit": unit, "met": bool(value >= target if rel == ">=" else value <= target)}
@@ -109,6 +111,15 @@ def markdown(r: dict) -> str:
         f"{n['native_libcosim_us']:.1f} | "
         f"{n['native_libcosim_us'] / n['pythonfmu_libcosim_us']:.2f} |",
         f"| C host (tests/c_host) | — | {n['native_c_host_us']:.3f} | — |",
+        "",
+        "| native FMUs in our fmpy master | us/step | / FMI 2.0 |",
+        "| --- | --- | --- |",
+        f"| FMI 2.0 | {n['native_master_us']:.1f} | 1.00 |",
+        f"| FMI 3.0, plain (Step Mode) | {n['native3_master_us']:.1f} | "
+        f"{n['native3_master_us'] / n['native_master_us']:.2f} |",
+        f"| FMI 3.0, clocked (Event Mode at every tick) | {n['native3_clocked_master_us']:.1f} | "
+        f"{n['native3_clocked_master_us'] / n['native_master_us']:.2f} |",
+        f"| clocked / plain FMI 3.0 | {n['ratio_clocked_to_plain_fmi3']:.2f} (target <= 2) | |",
         "",
         "| our fmpy master | us/step |",
         "| --- | --- |",
@@ -208,7 +219,9 @@ def main() -> None:
           f"{nb['pythonfmu_master_us']:.1f}; lean fmpy loop {nb['native_lean_fmpy_us']:.1f} vs "
           f"{nb['pythonfmu_lean_fmpy_us']:.1f} (target 10); libcosim "
           f"{nb['native_libcosim_us']:.1f} vs {nb['pythonfmu_libcosim_us']:.1f}; C host "
-          f"{nb['native_c_host_us']:.3f} (target 0.1)")
+          f"{nb['native_c_host_us']:.3f} (target 0.1); FMI 3.0 master plain "
+          f"{nb['native3_master_us']:.1f}, clocked {nb['native3_clocked_master_us']:.1f} "
+          f"(clocked / plain {nb['ratio_clocked_to_plain_fmi3']:.2f}, target 2)")
     for t in results["targets"]:
         print(f"  target {t['what']}: {t['measured']:.3g} {t['unit']} "
               f"({t['relation']} {t['target']:g}): {'met' if t['met'] else 'NOT met'}")

@@ -23,7 +23,10 @@ def test_bench_quick_writes_results(tmp_path):
     assert n["ratio_master_native_to_pythonfmu"] == (n["native_master_us"]
                                                      / n["pythonfmu_master_us"])
     targets = {t["what"]: t for t in res["targets"]}
-    assert len(targets) == 6
+    assert len(targets) == 7
+    clocked = targets["native FMI 3.0 pair, clocked / plain, our fmpy master"]
+    assert clocked["measured"] == n["native3_clocked_master_us"] / n["native3_master_us"]
+    assert clocked["target"] == 2.0
     ratio = targets["pythonfmu pair / do-nothing pythonfmu pair, our fmpy master"]
     assert ratio["measured"] == c["ratio"] and ratio["target"] == 1.5
     assert ratio["met"] == (c["ratio"] <= 1.5)
