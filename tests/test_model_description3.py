@@ -8,6 +8,7 @@ and descriptions) and from the FMI 3.0 standard (fmpy's schema and rules). The X
 fast; the build tests need the lead's fmi3_glue.c and run once it exists.
 """
 
+import os
 import re
 import shutil
 import subprocess
@@ -76,7 +77,10 @@ def test_beam_arrays_dimensions_and_structural_parameter(tmp_path, n_modes):
     md = read(tmp_path, model_description3_xml("ModalBeam", n_modes, "{t}", False))
     v = by_name(md)
     names = [row.name for row in TABLE["ModalBeam"]]
-    assert [x.name for x in md.modelVariables] == ["time", *names]  # one variable per row
+    # one variable per row; time and M first, so that fmusim 0.0.39 can read the Dimensions
+    # (it resolves their valueReference while reading and crashes on a later variable)
+    assert [x.name for x in md.modelVariables] == [
+        "time", "n_modes", *(name for name in names if name != "n_modes")]
     assert all(v[name].valueReference == k + 1 for k, name in enumerate(names))
     m = v["n_modes"]
     assert (m.type, m.causality, m.variability, m.start) == (
@@ -125,7 +129,6 @@ def test_beam_clocked_variant_as_the_contract(tmp_path):
     v = by_name(md)
     kick = v["kick"]
     assert kick.valueReference == len(TABLE["ModalBeam"]) + 1
-    assert md.modelVariables[-1] is kick
     assert (kick.causality, kick.intervalVariability) == ("input", "triggered")
     assert v["impulse"].clocks == [kick] and v["impulse"].variability == "discrete"
     assert v["impulse"].start == "0.0"
@@ -196,7 +199,10 @@ def test_config_h_fmi3_section(tmp_path, model, clocks):
     scalars = _variables(header)
     md = read(tmp_path, model_description3_xml(model, m, "{t}", clocks))
     # the FMI 3 value reference of an entry is its index, the same as in the XML
-    assert [name for name, *_ in entries] == [v.name for v in md.modelVariables]
+    assert [name for name, *_ in entries] == [
+        v.name for v in sorted(md.modelVariables, key=lambda v: v.valueReference)]
+    assert [v.valueReference for v in md.modelVariables if v.name == entries[-1][0]] == [
+        len(entries) - 1]
     assert f"#define N_VARIABLES3 {len(TABLE[model]) + 1 + clocks}\n" in header
     assert entries[0] == ("time", "KIND3_TIME", 0, 1)
     for name, kind, first, count in entries[1:]:
@@ -393,3 +399,27 @@ def test_fmpy_compile_rebuilds_from_the_build_description(fmi3_builds, tmp_path)
         dyn = subprocess.run(["objdump", "-T", str(so)], capture_output=True, text=True,
                              check=True).stdout
         assert declared <= set(re.findall(r"\s(fmi3\w+)$", dyn, re.M))
+
+
+@needs_glue
+@pytest.mark.parametrize(("model", "clocks"), VARIANTS)
+def test_fmusim_reads_and_runs_each_fmi3_fmu(fmi3_builds, tmp_path, model, clocks):
+    # fmusim 0.0.39, the FMI project's reference importer, reads the descriptions (it
+    # crashed on a Dimension whose structural parameter was declared later) and steps each
+    # FMU alone to its DefaultExperiment's stop time: 100 steps of Ts, 101 rows
+    exe = Path(os.environ.get("FMUSIM", HERE.parent / "build" / "tools" / "fmusim"))
+    if not os.access(exe, os.X_OK):
+        message = f"fmusim not found at {exe} (scripts/crosstools.sh builds it)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message)
+        pytest.skip(message)
+    built = fmi3_builds[clocks]
+    fmu = built.beam if model == "ModalBeam" else built.controller
+    out = tmp_path / "out.csv"
+    r = subprocess.run([str(exe), *(["--event-mode-used"] if clocks else []), "--output-file",
+                        str(out), str(fmu)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = out.read_text().splitlines()
+    assert len(rows) == 1 + 101
+    names = [row.name for row in TABLE[model] if row.causality == "output"]
+    assert all(f'"{name}' in rows[0] for name in names)

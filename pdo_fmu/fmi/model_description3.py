@@ -241,7 +241,12 @@ def model_description3_xml(model: str, n_modes: int, token: str, clocks: bool) -
                   {key: repr(float(value)) for key, value in DEFAULT_EXPERIMENT.items()})
     variables = ET.SubElement(root, "ModelVariables")
     units: dict[str, str] = {}
-    for var in table:
+    # Document order: time, the structural parameter, then the rest by value reference.
+    # FMI 3.0 identifies variables by value reference only (the order is free), but fmusim
+    # 0.0.39 (the reference importer) resolves a Dimension's valueReference while it is still
+    # reading the list and crashes on a variable declared later (as Reference-FMUs'
+    # StateSpace, the structural parameters come before the arrays that use them).
+    for var in sorted(table, key=lambda v: {"time": 0, "structural": 1}.get(v.kind, 2)):
         row = var.row
         if var.kind == "time":
             # FMI 3.0 §2.4.7.4: causality independent, no initial, no start
