@@ -402,7 +402,9 @@ def _cmd_build(args: argparse.Namespace) -> dict[str, object]:
 
 def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
     """The two FMUs of simulate/verify: from --fmu-dir (checked against --fmi/--clocks when
-    given), else built afresh (FMI 2.0 pythonfmu, or the requested FMI 3.0 variant)."""
+    given; without --fmi the master reads their variant), else built afresh (FMI 2.0
+    pythonfmu, or the requested FMI 3.0 variant). Sets ``args.fmu_variant`` (None: read
+    from --fmu-dir after the run)."""
     from .fmi.master import FMUVariant, check_pair
 
     _check_clocks(args)
@@ -413,18 +415,20 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
                 raise ValueError(f"--fmu-dir = {str(args.fmu_dir)!r} is invalid: allowed a "
                                  f"folder with ModalBeam.fmu and PulseController.fmu "
                                  f"(pdo-fmu build --out DIR); {path.name} is missing")
-        found = check_pair(beam, ctrl)
+        args.fmu_variant = None
         if args.fmi is not None:
+            found = check_pair(beam, ctrl)
             wanted = FMUVariant(f"{args.fmi}.0", bool(args.clocks))
             if found != wanted:
                 flags = _variant_flags(args.fmi, args.clocks)
                 raise ValueError(f"--fmu-dir = {str(args.fmu_dir)!r} is invalid with {flags}: "
                                  f"allowed a folder of {wanted} FMUs (pdo-fmu build {flags} "
                                  f"--out DIR); its FMUs are {found}")
-        args.fmu_variant = found
+            args.fmu_variant = found
         return beam, ctrl
-    built = _build(tmp, args.modes, args.fmi or 2, args.clocks, native=False)
-    args.fmu_variant = check_pair(built.beam, built.controller)
+    fmi = args.fmi or 2
+    built = _build(tmp, args.modes, fmi, args.clocks, native=False)
+    args.fmu_variant = FMUVariant(f"{fmi}.0", bool(args.clocks))
     return built.beam, built.controller
 
 
@@ -456,8 +460,11 @@ def _loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray, bits: n
 
 def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,
                    extra: dict[str, object]) -> dict[str, object]:
+    from .fmi.master import check_pair
+
     s = cosim.samples()
-    variant = args.fmu_variant
+    variant = args.fmu_variant or check_pair(args.fmu_dir / "ModalBeam.fmu",
+                                             args.fmu_dir / "PulseController.fmu")
     print(f"FMUs: {variant}")
     return _loop_summary(args, p, cosim.x[s], cosim.b[s],
                          {"n_samples": len(cosim.b[s]) - 1, "substeps": cosim.substeps,
