@@ -151,16 +151,21 @@ def test_starts_units_and_descriptions_as_the_fmi2_build(tmp_path, model, clocks
         starts = (var.start or "").split()
         assert starts == [e.start for e in elements], row.name  # same text: repr of each double
         assert var.unit == elements[0].unit
-        if row.shape == "scalar":
+        if row.shape == "scalar" and not (clocks and row.clocked):
             assert var.description == elements[0].description, row.name
+        elif row.shape == "scalar":  # clocked: the table's text for the clocked variant
+            assert var.description.startswith(row.clocked), row.name
         assert var.causality == elements[0].causality
     if model == "ModalBeam":
         # parameters from the limits module, outputs of the default model (u at 11 points)
         assert v3["x0"].start.split() == [repr(float(x)) for x in default_x0(m)]
         assert v3["xdot0"].start.split() == [repr(float(x)) for x in default_xdot0(m)]
         assert len(v3["u"].start.split()) == len(PROFILE_POINTS) == 11
-        assert v3["x"].description == "modal position x_i"
-        assert v3["u"].description == "beam deflection u(xi = xi)"
+        # an array's description covers its elements: i = 1 ... M, the 11 profile points
+        assert v3["x"].description == "modal position x_i (element i = 1 ... M)"
+        assert v3["u"].description == (
+            "beam deflection u(xi = xi_k) (element k = 1 ... 11 at xi_k = "
+            + ", ".join(f"{x:.1f}" for x in PROFILE_POINTS) + ")")
         assert v3["x0"].description.endswith("x0[i] <= 1e+150")
         assert v3["time"].unit == "1" and md3.unitDefinitions[0].name == "1"
 

@@ -78,6 +78,9 @@ class Variable:
     limit: str | None = None  #: key of LIMITS (parameters) or INPUT_LIMITS (inputs)
     unit: str = "1"
     depends_on: tuple[str, ...] = ()  #: inputs with direct feedthrough (outputs only)
+    #: the description in the FMI 3.0 clocked variant, where the row is clocked and its
+    #: semantics differ from the plain FMUs' (docs/design.md §6); None: the same
+    clocked: str | None = None
 
     @property
     def allowed(self) -> Limit | None:
@@ -133,7 +136,8 @@ TABLE: dict[str, tuple[Variable, ...]] = {
                  "number of beam modes M, fixed when the FMU was built"),
         _real("impulse", "input", "pulse impulse J applied at the start of the next doStep "
               "(velocity jump psi_i(xi_a)*J; 0 between sampling instants)", start=0.0,
-              limit="impulse"),
+              limit="impulse", clocked="pulse impulse J, applied at the next tick of the clock "
+              "kick (velocity jump psi_i(xi_a)*J in Event Mode); doStep does not apply it"),
         _real("y", _OUT, "sensed deflection u(xi_s) = sum psi_i(xi_s) x_i"),
         _real("u_tip", _OUT, "tip deflection u(1)"),
         _real("x", _OUT, "modal position x_{i}", shape="modes"),
@@ -161,9 +165,13 @@ TABLE: dict[str, tuple[Variable, ...]] = {
         _real("y", "input", "sensed deflection u(xi_s), sampled at each sampling instant",
               start=0.0),
         _real("impulse", _OUT, "impulse J_n at a sampling instant, 0 at other "
-              "communication points (no direct feedthrough)"),
+              "communication points (no direct feedthrough)",
+              clocked="impulse J_n = -sigma*F0*b_(n-L-1) of the last tick n of the clock sample "
+              "(J_0 = 0), held between ticks"),
         Variable("b", "Integer", _OUT, "discrete", "bit sgn(y) of the current input (+1 for "
-                 "y >= 0): the PDO bitstream", depends_on=("y",)),
+                 "y >= 0): the PDO bitstream", depends_on=("y",),
+                 clocked="bit b_n = sgn(y) sampled at the last tick n of the clock sample (+1 "
+                 "for y >= 0; +1 before the first tick): the PDO bitstream, held between ticks"),
     ),
 }
 

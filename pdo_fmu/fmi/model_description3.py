@@ -37,6 +37,7 @@ from ..core.interface import (
     Variable,
     expand,
 )
+from ..core.limits import PROFILE_POINTS
 from ..core.slave_support import CAPABILITIES
 
 __all__ = ["Clock", "CLOCKS", "Variable3", "variables3", "model_description3_xml",
@@ -71,14 +72,16 @@ CLOCKS: dict[str, Clock] = {
         "sample", "fixed", "output",
         "sampling clock: ticks at tau_n = n Ts (time-based periodic, interval = the "
         "parameter Ts, fixed at initialisation: read it with fmi3GetIntervalDecimal; shift 0)",
-        "FMI 3.0 with clocks: the sampling instants are the ticks of the input clock "
-        "sample; b and impulse are clocked by it and computed in fmi3UpdateDiscreteStates."),
+        "In this clocked FMI 3.0 variant, instead: the sampling instants are the ticks of the "
+        "input clock sample; b and impulse are clocked by it (computed at the tick, readable "
+        "in Event Mode, committed by fmi3UpdateDiscreteStates) and held between ticks."),
     "ModalBeam": Clock(
         "kick", "triggered", "input",
         "pulse clock: at a tick the impulse input J changes each modal velocity by "
         "psi_i(xi_a)*J (triggered by the importer at the controller's sampling instants)",
-        "FMI 3.0 with clocks: the kick is a discrete state change in Event Mode at a tick "
-        "of the input clock kick (fmi3UpdateDiscreteStates); doStep only propagates."),
+        "In this clocked FMI 3.0 variant, instead: the kick is a discrete state change in "
+        "Event Mode at a tick of the input clock kick (committed by "
+        "fmi3UpdateDiscreteStates); doStep only propagates."),
 }
 
 _TIME_DESCRIPTION = "time tau of eq. (3) (dimensionless), the independent variable"
@@ -119,9 +122,19 @@ def variables3(model: str, n_modes: int, clocks: bool) -> list[Variable3]:
     return out
 
 
-def _generic(row: Variable) -> str:
-    """The row description with ``{i}``/``{xi}`` (any format spec) as the letters i, xi."""
-    text = re.sub(r"\{(i|xi)(?::[^}]*)?\}", r"\1", row.description)
+def _generic(row: Variable, clocked: bool = False) -> str:
+    """The row's description for the whole array: ``{i}`` as i = 1 ... M, ``{xi}`` (any
+    format spec) as xi_k at the profile points; the clocked variant's text where it differs."""
+    if clocked and row.clocked is not None:
+        text = row.clocked
+    else:
+        text = re.sub(r"\{i\}", "i", row.description)
+        text = re.sub(r"\{xi(?::[^}]*)?\}", "xi_k", text)
+        if row.shape == "modes":
+            text += " (element i = 1 ... M)"
+        elif row.shape == "profile":
+            points = ", ".join(f"{x:.1f}" for x in PROFILE_POINTS)
+            text += f" (element k = 1 ... {len(PROFILE_POINTS)} at xi_k = {points})"
     if row.allowed is not None:
         name = row.name if row.shape == "scalar" else f"{row.name}[i]"
         text += f"; allowed {row.allowed.describe(name)}"
@@ -280,7 +293,7 @@ def model_description3_xml(model: str, n_modes: int, token: str, clocks: bool) -
                 "max": str(n_modes)})
             continue
         attrib = {"name": row.name, "valueReference": str(var.value_reference),
-                  "description": _generic(row), "causality": row.causality,
+                  "description": _generic(row, var.clocked), "causality": row.causality,
                   "variability": "discrete" if var.clocked else row.variability}
         if var.clocked:
             attrib["clocks"] = str(vr[clock.name])  # type: ignore[union-attr]
