@@ -307,6 +307,9 @@ def test_the_fmi3_container_runs_the_clocked_fmus_without_ticking_them(fmusim, f
     free = _free(p, N)
     assert _rel(out["y"], free.y) <= 1e-12  # the beam decays freely
     assert np.count_nonzero(cc.sign(out["y"]) != iterate_map(p, N).bits) > 100
+    # asked for Event Mode anyway, the container refuses it
+    with pytest.raises(RuntimeError, match="CONTAINER_STATE_EVENT_MODE to call fmi3EnterStepMode"):
+        c3.run_fmusim3(fmu, p.Ts, 10, tmp_path, outputs=["y"], event_mode=True, fmusim=fmusim)
 
 
 def test_ecos_cannot_run_the_clocked_fmus(ecospy, fmi3_fmus):
