@@ -4,8 +4,9 @@
 #
 #   (a) fmusim, the FMI reference importer (Reference-FMUs v0.0.39, C), built from source
 #       into build/tools/fmusim by the build script of its sources (FMUSIM_SRC: the folder
-#       holding build.sh; by default the machines' shared tools folder beside the clone,
-#       below); skipped when build/tools/fmusim exists and is newer than this script;
+#       holding build.sh; by default the copy vendored in third_party/fmusim, see
+#       third_party/README.md); skipped when build/tools/fmusim exists and is newer than
+#       this script;
 #   (b) Debian's libtbb12, the oneTBB runtime ecospy's libecos links, with apt-get when
 #       dpkg-query does not list it as installed (the machines here are root).
 #
@@ -13,7 +14,7 @@
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
-src=${FMUSIM_SRC:-../shared/tools/fmusim}
+src=${FMUSIM_SRC:-third_party/fmusim}
 exe=build/tools/fmusim
 if [ -x "$exe" ] && [ "$exe" -nt scripts/crosstools.sh ]; then
   echo "crosstools: $exe is up to date"

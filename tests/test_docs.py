@@ -60,9 +60,8 @@ def test_nothing_in_the_repository_points_outside_it():
                            check=True).stdout.split()
     this = Path(__file__).resolve()
     outside = re.compile(r"\.\./shared|shared/(paper|tools|DESIGN)|DESIGN\.md|DESIGN §")
-    # the one exception: the overridable default folder of fmusim's sources, a build-time
-    # tool of these machines (issue #11), in the script that builds it
-    allowed = {("scripts/crosstools.sh", "src=${FMUSIM_SRC:-../shared/tools/fmusim}")}
+    # (fmusim's sources are vendored in third_party/fmusim: nothing outside is needed)
+    allowed: set[tuple[str, str]] = set()
     bad = []
     for name in files:
         path = ROOT / name
