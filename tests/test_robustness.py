@@ -1,0 +1,433 @@
+"""One robustness suite over every backend (issue #11 point 4, the guarantees of issue #10):
+pythonfmu FMI 2.0 (``pythonfmu2``), native FMI 2.0 (``native2``), native FMI 3.0 plain
+(``native3``) and clocked (``native3-clocked``), M = 2.
+
+The cases are written once (tests/robustness_cases.py) on a thin adapter per FMI version
+(raw ctypes on the FMU's shared library; the FMI 3.0 signatures read from the
+fmi3FunctionTypes.h the FMU ships). Every backend refuses the same bad input with the same
+status and the same message, the function names and the state names of its standard aside
+(fmi2GetReal ~ fmi3GetFloat64, StepComplete ~ StepMode, StepFailed ~ StepDiscarded). All
+cases of one backend run in one child process (tests/isolated.py; the child names each case
+on stderr before it runs it, so a crash fails the tests naming the case). Expected texts
+come from pdo_fmu.core.limits and from the FMI 2.0/3.0 standards (the state machines), not
+from the C code.
+
+Overlap with the FMI 2.0 suites (kept as they are): the parameter, input and step refusals
+repeat tests/test_fmu_errors.py and test_native_glue.py::test_initialisation_refusals_...
+for native2/pythonfmu2; the state-machine cases test_native_glue.py's SEQUENCES; the
+unknown-instance cases test_native_glue.py::test_a_freed_instance_...
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+from isolated import run_isolated
+
+from pdo_fmu.core.interface import expand
+from pdo_fmu.core.limits import LIMITS, TS_MAX
+
+OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
+BACKENDS = ["pythonfmu2", "native2", "native3", "native3-clocked"]
+FMI3 = ["native3", "native3-clocked"]
+MODELS = {"beam": "ModalBeam", "ctrl": "PulseController"}
+
+
+@pytest.fixture(scope="session")
+def fmu_paths(python_fmus, native_fmus, fmi3_fmus):
+    """Paths of the two FMUs (M = 2) by backend, each variant built once per session."""
+
+    def get(backend):
+        built = {"pythonfmu2": lambda: python_fmus(2), "native2": lambda: native_fmus(2),
+                 "native3": lambda: fmi3_fmus(2, False),
+                 "native3-clocked": lambda: fmi3_fmus(2, True)}[backend]()
+        return {"ModalBeam": str(built.beam), "PulseController": str(built.controller)}
+
+    return get
+
+
+# --------------------------------------------------------------------- normalisation
+_FUNCTIONS = {"GetReal": "GetFloat64", "SetReal": "SetFloat64", "GetInteger": "GetInt32",
+              "SetInteger": "SetInt32", "GetFMUstate": "GetFMUState",
+              "SetFMUstate": "SetFMUState", "DeSerializeFMUstate": "DeserializeFMUState",
+              "SerializeFMUstate": "SerializeFMUState"}
+_STATES = {"StepComplete": "StepMode", "StepFailed": "StepDiscarded"}
+
+
+def normal(line: str) -> str:
+    """A log line with FMI 2.0's function and state names written as FMI 3.0's."""
+    line = re.sub(r"\bfmi[23](\w+)", lambda m: "fmi3" + _FUNCTIONS.get(m.group(1), m.group(1)),
+                  line)
+    return re.sub(r"\b(StepComplete|StepFailed)\b", lambda m: _STATES[m.group(1)], line)
+
+
+def state_part(line: str) -> str:
+    """The part of a state-machine refusal both standards share: 'fmi3X is not allowed in
+    state S' (the allowed states and hints name the standard's functions)."""
+    return normal(line).partition(": allowed in")[0]
+
+
+def one_refusal(lines: list[str], text: str) -> bool:
+    """One refusal starting with ``text``; pythonfmu2 repeats it once more as the slave's
+    exception ("fmi2SetReal: ValueError: <the same text>")."""
+    return (len(lines) >= 1 and lines[0].startswith(text)
+            and all(line.endswith(lines[0]) and "Error: " in line for line in lines[1:])
+            and len(lines) <= 2)
+
+
+# -------------------------------------------------------------------- the case table
+def _limit_values():
+    """Every parameter row with values outside its limit (pdo_fmu.core.limits)."""
+    out = []
+    for which, model in MODELS.items():
+        for var in expand(model, 2):
+            if var.row.causality != "parameter":
+                continue
+            limit = LIMITS[var.row.limit]
+            if limit.choices is not None:
+                bad = [max(limit.choices) + 1]
+            elif limit.integer:
+                bad = [int(limit.lo) - 1, int(limit.hi) + 1]
+            else:
+                bad = [math.nan, math.inf, -math.inf, limit.hi * 2 if limit.hi else 1.0]
+                if limit.lo_open:
+                    bad.append(limit.lo)
+            out += [(which, var.name, var.row.limit, v) for v in bad]
+    return out
+
+
+INIT = {f"init {which} {name} = {value!r}": (which, name, limit, value)
+        for which, name, limit, value in _limit_values()}
+
+INPUTS = {  # (model, input, value, text after the name)
+    "impulse nan": ("beam", "impulse", math.nan, "impulse = nan is invalid: allowed a finite "
+                    "real number"),
+    "impulse -inf": ("beam", "impulse", -math.inf, "impulse = -inf is invalid: allowed a "
+                     "finite real number"),
+    "impulse 1e101": ("beam", "impulse", 1e101, "impulse = 1e+101 is invalid: allowed "
+                      "-1e+100 <= impulse <= 1e+100"),
+    "impulse -1e308": ("beam", "impulse", -1e308, "impulse = -1e+308 is invalid: allowed "
+                       "-1e+100 <= impulse <= 1e+100"),
+    "y inf": ("ctrl", "y", math.inf, "y = inf is invalid: allowed a finite real number"),
+    "y nan": ("ctrl", "y", math.nan, "y = nan is invalid: allowed a finite real number"),
+}
+
+STEP_TEXT = f"is invalid: allowed 0 < h <= {TS_MAX:g}"
+STEPS = {  # (model, h, text)
+    "h = 0": ("beam", 0.0, f"communication step size h = 0.0 {STEP_TEXT}"),
+    "h < 0": ("ctrl", -0.5, f"communication step size h = -0.5 {STEP_TEXT}"),
+    "h = 1.7e308": ("beam", 1.7e308, f"communication step size h = 1.7e+308 {STEP_TEXT}"),
+    "h = inf": ("ctrl", math.inf, f"communication step size h = inf {STEP_TEXT}"),
+    "h = nan": ("beam", math.nan, f"communication step size h = nan {STEP_TEXT}"),
+    "h just above 1e6": ("beam", 1e6 * (1 + 1e-15),
+                         f"communication step size h = {1e6 * (1 + 1e-15)!r} {STEP_TEXT}"),
+    "h across a sampling instant": ("ctrl", 0.6, "jumps across the next sampling instant"),
+}
+
+FIXED = {  # a fixed parameter after initialisation
+    "gamma": ("beam", "gamma", 0.3, "gamma = 0.3 is refused: gamma is a fixed parameter"),
+    "x0[2]": ("beam", "x0[2]", 0.5, "x0[2] = 0.5 is refused: x0[2] is a fixed parameter"),
+    "L": ("ctrl", "L", 2, "L = 2 is refused: L is a fixed parameter"),
+    "sigma": ("ctrl", "sigma", -1, "sigma = -1 is refused: sigma is a fixed parameter"),
+}
+
+WRONG_TYPE = {  # (model, name, the setter's type, phase)
+    "L with the Real setter": ("ctrl", "L", "Real", "init"),
+    "b_pre with the Real setter, after init": ("ctrl", "b_pre", "Real", "step"),
+    "gamma with the Integer setter": ("beam", "gamma", "Integer", "init"),
+    "impulse with the Integer setter": ("beam", "impulse", "Integer", "step"),
+}
+
+#: the states a common function is allowed in (FMI 2.0 §4.2.4, FMI 3.0 §4.2, co-simulation),
+#: with FMI 3.0's names; every other state of STATES refuses it naming the state
+ALLOWED = {
+    "DoStep": {"StepMode"},
+    "EnterInitializationMode": {"Instantiated"},
+    "ExitInitializationMode": {"InitializationMode"},
+    "Terminate": {"StepMode", "StepDiscarded", "EventMode"},
+    "SetParameter": {"Instantiated", "InitializationMode", "StepMode", "EventMode"},
+    "GetFloat64": {"InitializationMode", "StepMode", "StepDiscarded", "Terminated", "Error",
+                   "EventMode"},
+    "GetFMUState": {"Instantiated", "InitializationMode", "StepMode", "StepDiscarded",
+                    "Terminated", "Error", "EventMode"},
+}
+ALLOWED3 = {  # the FMI 3.0 functions without an FMI 2.0 counterpart
+    "EnterStepMode": {"EventMode"},
+    "EnterEventMode": {"StepMode"},
+    "UpdateDiscreteStates": {"EventMode"},
+    "SetClock": {"EventMode"},
+    "EnterConfigurationMode": {"Instantiated"},
+    "ExitConfigurationMode": set(),
+}
+STATES = ["Instantiated", "InitializationMode", "StepMode", "StepDiscarded", "Terminated",
+          "Error"]
+
+
+def _order_cases(backend):
+    states = STATES + (["EventMode"] if backend == "native3-clocked" else [])
+    ops = dict(ALLOWED)
+    if backend in FMI3:
+        ops.update(ALLOWED3)
+    return [(f"order {op} in {state}", model, op, state)
+            for op in ops for state in states for model in MODELS.values()
+            if not (op in ("SetClock", "UpdateDiscreteStates") and backend == "native3")]
+
+
+UNKNOWN = ["NULL", "freed", "garbage", "foreign"]
+
+
+def _cases(backend, paths):
+    cases = []
+    for label, (which, name, _, value) in INIT.items():
+        cases.append((label, MODELS[which], "case_init_param", (name, value)))
+    for label, (which, name, value, _) in INPUTS.items():
+        cases.append((label, MODELS[which], "case_set_input", (name, value)))
+    for label, (which, h, _) in STEPS.items():
+        cases.append((label, MODELS[which], "case_bad_step", (h,)))
+    for label, (which, name, value, _) in FIXED.items():
+        cases.append((f"fixed {label}", MODELS[which], "case_fixed_after_init", (name, value)))
+    for label, (which, name, as_type, phase) in WRONG_TYPE.items():
+        cases.append((label, MODELS[which], "case_wrong_type", (name, as_type, phase)))
+    for label, model, op, state in _order_cases(backend):
+        cases.append((f"{label} {model}", model, "case_order", (state, op)))
+    # another FMU's live instance: the controller's, handed to the beam's binary
+    for kind in UNKNOWN:
+        extra = (paths["PulseController"], backend) if kind == "foreign" else ()
+        cases.append((f"unknown {kind}", "ModalBeam", "case_unknown_instance", (kind, *extra)))
+    return cases
+
+
+@pytest.fixture(scope="session")
+def results(fmu_paths):
+    """All cases of a backend, computed in one child process (once per session)."""
+    cache = {}
+
+    def get(backend):
+        if backend not in cache:
+            paths = fmu_paths(backend)
+            cache[backend] = run_isolated("robustness_cases:run_cases", backend, paths,
+                                          _cases(backend, paths), timeout=300)
+        return cache[backend]
+
+    return get
+
+
+# ------------------------------------------------------------------------- the tests
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("label", sorted(INIT))
+def test_a_parameter_outside_its_limit_is_refused_at_initialisation(results, backend, label):
+    which, name, limit, value = INIT[label]
+    with pytest.raises(ValueError) as err:  # the reference: pdo_fmu.core.limits
+        LIMITS[limit].check(name, value)
+    r = results(backend)[label]
+    assert r["set"] == OK and r["status"] == ERROR, r
+    text = f"initialisation refused: {err.value}"
+    assert normal(r["lines"][0]) == text, r
+    # pythonfmu2 adds the slave's exception: "fmi2ExitInitializationMode: ValueError: <text>"
+    assert all(line.endswith(text) for line in r["lines"][1:]), r
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("label", sorted(INPUTS))
+def test_a_bad_input_is_refused_at_the_set_and_changes_nothing(results, backend, label):
+    *_, text = INPUTS[label]
+    r = results(backend)[label]
+    assert r["status"] == ERROR and r["unchanged"], r
+    assert one_refusal(r["lines"], text), r
+    assert r["next step"] == ERROR  # the instance is in Error: no step computed
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("label", sorted(STEPS))
+def test_a_bad_step_size_is_discarded_and_changes_nothing(results, backend, label):
+    *_, text = STEPS[label]
+    r = results(backend)[label]
+    if label == "h across a sampling instant" and backend == "native3-clocked":
+        # with clocks the importer ticks the instants (Event Mode): doStep only advances
+        assert (r["first"], r["status"], r["lines"]) == (OK, OK, []), r
+        return
+    assert r["first"] == OK and r["status"] == DISCARD and r["unchanged"], r
+    assert len(r["lines"]) == 1 and text in r["lines"][0], r
+    # after a discarded step (StepFailed / StepDiscarded) a step is refused, named
+    assert r["next"] == ERROR
+    assert state_part(r["next lines"][0]) == "fmi3DoStep is not allowed in state StepDiscarded"
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("label", sorted(FIXED))
+def test_a_fixed_parameter_is_refused_after_initialisation(results, backend, label):
+    *_, text = FIXED[label]
+    r = results(backend)[f"fixed {label}"]
+    assert r["status"] == ERROR and r["kept"] == (OK, True), r
+    if label == "x0[2]" and backend in FMI3:
+        # FMI 3.0 sets the array x0 whole: the refusal names its first element, unchanged
+        text = "x0[1] = 0.001 is refused: x0[1] is a fixed parameter"
+    assert one_refusal(r["lines"], text), r
+    assert r["next step"] == ERROR
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("label", sorted(WRONG_TYPE))
+def test_a_setter_of_another_type_is_refused_naming_the_variable(results, backend, label):
+    which, name, as_type, _ = WRONG_TYPE[label]
+    r = results(backend)[label]
+    assert r["status"] == ERROR, r
+    assert one_refusal(r["lines"], r["lines"][0][:1]) and name in r["lines"][0], r
+    setter = {"Real": "SetFloat64", "Integer": "SetInt32"}[as_type]
+    assert f"fmi3{setter}" in normal(r["lines"][0]), r
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_every_function_in_a_wrong_state_is_refused_naming_function_and_state(results,
+                                                                              backend):
+    res = results(backend)
+    allowed = {**ALLOWED, **ALLOWED3}
+    checked = 0
+    for label, model, op, state in _order_cases(backend):
+        r = res[f"{label} {model}"]
+        assert r["way"] == OK, (label, r)
+        refusal = [line for line in r["lines"] if "is not allowed in state" in line]
+        if state in allowed[op]:
+            assert not refusal, (label, model, r)
+        else:
+            function = f"fmi3{op}" if op not in ("SetParameter",) else "fmi3SetFloat64"
+            if op == "SetParameter" and model == "PulseController":
+                function = "fmi3SetFloat64"  # Ts
+            assert r["status"] == ERROR, (label, model, r)
+            if op == "EnterEventMode" and backend == "native3" and state == "StepMode":
+                assert any("eventModeUsed = true" in line for line in r["lines"]), r
+            else:
+                assert [state_part(line) for line in refusal] == [
+                    f"{function} is not allowed in state {state}"], (label, model, r)
+            checked += 1
+        # afterwards fmi3Reset (fmi2Reset), initialisation and a step work
+        assert r["recovered"] == OK, (label, model, r)
+    assert checked >= 40
+
+
+@pytest.mark.parametrize("backend", ["pythonfmu2", "native3", "native3-clocked"])
+def test_the_refusals_read_as_those_of_the_native_fmi2_fmus(results, backend):
+    # the same message, function and state names aside, for every case both backends have
+    mine, ref = results(backend), results("native2")
+    # where the FMI 3.0 variants differ by design (and the tests above say how)
+    differ = {"fixed x0[2]"} if backend in FMI3 else set()
+    if backend == "native3-clocked":
+        differ.add("h across a sampling instant")
+    compared = 0
+    for label, r in mine.items():
+        if label not in ref or "lines" not in r or label in differ or label in WRONG_TYPE:
+            continue  # (WRONG_TYPE: FMI 3.0 names the types of its own, Float64, Int32)
+
+        def first(lines):  # pythonfmu2 repeats a refusal as the slave's exception
+            return [state_part(line) if "is not allowed in state" in line else normal(line)
+                    for line in lines[:1]]
+
+        mine_, theirs = first(r["lines"]), first(ref[label]["lines"])
+        if backend == "pythonfmu2" and mine_ != theirs:
+            # its slave does not say when (time, step) an input was set or a step refused,
+            # nor list the step sizes that work: the native text holds its text whole
+            assert len(mine_) == len(theirs) == 1 and mine_[0].rstrip(")") in theirs[0], (
+                label, mine_, theirs)
+        else:
+            assert mine_ == theirs, (label, r, ref[label])
+        assert r.get("status") == ref[label].get("status"), (label, r, ref[label])
+        compared += 1
+    assert compared > 60
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("kind", UNKNOWN)
+def test_an_instance_not_of_this_binary_is_refused_unread(results, backend, kind):
+    # NULL, freed, a pointer to zeros, another FMU's live instance: every call fmi*Error,
+    # nothing logged (there is no logger of this instance to log through), no crash;
+    # afterwards a new instance works, and the other FMU's instance was not touched
+    r = results(backend)[f"unknown {kind}"]
+    assert set(r["statuses"].values()) == {ERROR}, r
+    assert r["lines"] == [] and r["after"] == OK, r
+    if kind == "foreign":
+        assert r["other after"] == OK, r
+
+
+# ------------------------------------------------------------- FMI 3.0 only: the API
+@pytest.fixture(scope="session")
+def fmi3_api(fmu_paths):
+    cache = {}
+
+    def get(backend, model, what):
+        key = backend, model, what
+        if key not in cache:
+            cache[key] = run_isolated(f"robustness_cases:{what}", backend,
+                                      fmu_paths(backend)[model], timeout=300)
+        return cache[key]
+
+    return get
+
+
+NOT_PROVIDED = [
+    "fmi3GetNumberOfVariableDependencies", "fmi3GetVariableDependencies",
+    "fmi3GetDirectionalDerivative", "fmi3GetAdjointDerivative", "fmi3GetOutputDerivatives",
+    "fmi3GetIntervalFraction", "fmi3GetShiftFraction", "fmi3SetIntervalDecimal",
+    "fmi3SetIntervalFraction", "fmi3SetShiftDecimal", "fmi3SetShiftFraction",
+    "fmi3EvaluateDiscreteStates", "fmi3EnterContinuousTimeMode", "fmi3CompletedIntegratorStep",
+    "fmi3SetTime", "fmi3SetContinuousStates", "fmi3GetContinuousStateDerivatives",
+    "fmi3GetEventIndicators", "fmi3GetContinuousStates", "fmi3GetNominalsOfContinuousStates",
+    "fmi3GetNumberOfEventIndicators", "fmi3GetNumberOfContinuousStates",
+    "fmi3ActivateModelPartition"]
+
+
+@pytest.mark.parametrize("backend", FMI3)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_every_fmi3_symbol_called_on_null_and_on_a_live_instance(fmi3_api, backend, which):
+    out = fmi3_api(backend, MODELS[which], "every_symbol")
+    exported, typed = out.pop("exported"), out.pop("typed")
+    assert len(exported) == 75 and sorted(exported) == typed  # every typedef is exported
+    assert set(out) == set(exported)
+    assert out.pop("fmi3GetVersion")["NULL"] == "3.0"
+    for name, r in out.items():
+        null, live = r["NULL"], r["live"]
+        if name.startswith("fmi3Instantiate"):
+            assert null == (False, []) and live == (False, []), (name, r)  # name NULL
+            continue
+        if name == "fmi3FreeInstance":
+            assert null == (None, []) and live == (None, []), r
+            continue
+        assert null == (ERROR, []), (name, null)  # unknown instance: refused unread
+        status, lines = live
+        assert status in (OK, ERROR), (name, live)
+        if status == ERROR:  # never silently: a line naming the function
+            assert len(lines) == 1 and name in lines[0], (name, live)
+        if name in NOT_PROVIDED:
+            assert status == ERROR and "is invalid: allowed never (" in lines[0], (name, live)
+    for name in ("fmi3InstantiateModelExchange", "fmi3InstantiateScheduledExecution"):
+        made, lines = out[name]["with logger"]
+        assert not made and lines == [f"{name} is invalid: allowed fmi3InstantiateCoSimulation"
+                                      " (this FMU is Co-Simulation only)"], (name, lines)
+
+
+@pytest.mark.parametrize("backend", FMI3)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_every_pointer_argument_null_is_refused_naming_the_parameter(fmi3_api, backend, which):
+    out = fmi3_api(backend, MODELS[which], "null_arguments")
+    pointers = {k: v for k, v in out.items() if "param" in v}
+    want = 19 if backend == "native3" else 27 if which == "beam" else 30
+    assert len(pointers) == want, sorted(pointers)
+    for label, r in pointers.items():
+        function = label.split()[0]
+        if label == "fmi3SerializedFMUStateSize FMUState":  # every state has the one size
+            assert r["status"] == OK, r
+            continue
+        assert r["valid"] == OK and r["status"] == ERROR, (label, r)
+        # the line names the function and the parameter (FMUstate: FMI 2.0's spelling)
+        assert len(r["lines"]) == 1, (label, r)
+        line = r["lines"][0].lower()
+        assert function.lower() in line and f"{r['param'].lower()}" in line, (label, r)
+        assert "= null is invalid" in line, (label, r)
+    assert out["fmi3InstantiateCoSimulation instanceName"] == {
+        "made": False, "lines": ["fmi3InstantiateCoSimulation refused: instanceName = NULL is "
+                                 "invalid: allowed a non-empty name"]}
+    token = out["fmi3InstantiateCoSimulation instantiationToken"]
+    assert not token["made"] and "instantiationToken" in token["lines"][0]
+    assert out["fmi3InstantiateCoSimulation token NULL, no logger"] == {"made": False}
+    assert out["no logger: a refusal"] == {"status": ERROR, "step": ERROR}
