@@ -927,3 +927,105 @@ def null_arguments(backend: str, path: str):
     out["no logger: a refusal"] = {"status": st, "step": a.step(c, 0.0, 0.1)}
     a.free(c)
     return out
+
+
+# ------------------------------------------------------- FMI 3.0: arrays, types, clocks
+def fmi3_specifics(backend: str, path: str):
+    """FMI 3.0 calls with wrong sizes, types, value references and clock use, each on a
+    fresh instance in the state named: label -> (status, lines)."""
+    a = open_fmu(backend, path)
+    model = a.model
+    out = {}
+
+    def attempt(label, state, call):
+        _mark(label)
+        c = a.new()
+        reach(a, c, state, model)
+        a.lines.clear()
+        st = call(c)
+        out[label] = (st, list(a.lines))
+        a.free(c)
+
+    f = a.f
+    first_array = next((v for v in a.vars if v.count > 1), None)
+    real = next(v for v in a.vars if v.kind == "elements" and v.row.type == "Real")
+    if first_array is not None:  # the beam: x0 (M = 2), u (11)
+        n = first_array.count
+        for label, nv in (("nValues too small", n - 1), ("nValues too large", n + 1),
+                          ("nValues 0", 0)):
+            for fn, state in (("fmi3GetFloat64", "StepMode"),
+                              ("fmi3SetFloat64", "InitializationMode")):
+                attempt(f"{fn} {first_array.name} {label}", state,
+                        lambda c, fn=fn, nv=nv: f[fn](c, (c_uint32 * 1)(
+                            first_array.value_reference), 1, (c_double * 16)(), nv))
+        u = a.by_name["u"]
+        attempt("fmi3GetFloat64 x and u together, nValues = 2 + 11", "StepMode",
+                lambda c: f["fmi3GetFloat64"](c, (c_uint32 * 2)(a.by_name["x"].value_reference,
+                                                                u.value_reference),
+                                              2, (c_double * 16)(), 13))
+        n_vr = a.by_name["n_modes"].value_reference
+        for m in (1, 3, 0, 2**63):
+            attempt(f"fmi3SetUInt64 n_modes = {m}", "Instantiated",
+                    lambda c, m=m: f["fmi3SetUInt64"](c, (c_uint32 * 1)(n_vr), 1,
+                                                      (c_uint64 * 1)(m), 1))
+        attempt("fmi3SetUInt64 n_modes = 2", "Instantiated",
+                lambda c: f["fmi3SetUInt64"](c, (c_uint32 * 1)(n_vr), 1, (c_uint64 * 1)(2), 1))
+        attempt("fmi3GetFloat64 n_modes", "StepMode",
+                lambda c: f["fmi3GetFloat64"](c, (c_uint32 * 1)(n_vr), 1, (c_double * 1)(), 1))
+        attempt("fmi3SetFloat64 x (an output)", "StepMode",
+                lambda c: f["fmi3SetFloat64"](c, (c_uint32 * 1)(a.by_name["x"].value_reference),
+                                              1, (c_double * 2)(), 2))
+    attempt("fmi3GetInt32 on a Float64", "StepMode",
+            lambda c: f["fmi3GetInt32"](c, (c_uint32 * 1)(real.value_reference), 1,
+                                        (ctypes.c_int32 * 1)(), 1))
+    attempt("fmi3GetUInt64 on a Float64", "StepMode",
+            lambda c: f["fmi3GetUInt64"](c, (c_uint32 * 1)(real.value_reference), 1,
+                                         (c_uint64 * 1)(), 1))
+    attempt("fmi3GetBoolean on a Float64", "StepMode",
+            lambda c: f["fmi3GetBoolean"](c, (c_uint32 * 1)(real.value_reference), 1,
+                                          (c_bool * 1)(), 1))
+    attempt("fmi3SetFloat64 time", "InitializationMode",
+            lambda c: f["fmi3SetFloat64"](c, (c_uint32 * 1)(0), 1, (c_double * 1)(1.0), 1))
+    for vr in (len(a.vars), 99, 2**32 - 1):
+        attempt(f"fmi3GetFloat64 vr {vr}", "StepMode",
+                lambda c, vr=vr: f["fmi3GetFloat64"](c, (c_uint32 * 1)(vr), 1,
+                                                     (c_double * 1)(), 1))
+    attempt("fmi3GetFloat64 time", "StepMode",
+            lambda c: f["fmi3GetFloat64"](c, (c_uint32 * 1)(0), 1, (c_double * 1)(), 1))
+    # clocks
+    interval = (c_double * 1)()
+    qual = (c_int * 1)()
+    clock_state = "EventMode" if a.clocked else "StepMode"
+    for vr in ((a.clock_vr,) if a.clocked else ()) + (1, 0):
+        attempt(f"fmi3SetClock vr {vr}", clock_state,
+                lambda c, vr=vr: f["fmi3SetClock"](c, (c_uint32 * 1)(vr), 1,
+                                                   (c_bool * 1)(True)))
+        attempt(f"fmi3GetIntervalDecimal vr {vr}", clock_state,
+                lambda c, vr=vr: f["fmi3GetIntervalDecimal"](c, (c_uint32 * 1)(vr), 1,
+                                                             interval, qual))
+        attempt(f"fmi3GetClock vr {vr}", clock_state,
+                lambda c, vr=vr: f["fmi3GetClock"](c, (c_uint32 * 1)(vr), 1, (c_bool * 1)()))
+    out["interval"] = interval[0]
+    # instantiation with the other eventModeUsed
+    a.lines.clear()
+    c = a.new(event_mode=not a.clocked)
+    made = c is not None
+    st = None
+    if made:  # (the plain variant with eventModeUsed = true: Event Mode after initialisation)
+        st = (a.enter_init(c) | a.exit_init(c) | a.f["fmi3EnterStepMode"](c)
+              | a.step(c, 0.0, _default_step(model)))
+        a.free(c)
+    out["eventModeUsed other"] = (made, st, list(a.lines))
+    return out
+
+
+def state_blobs(backend: str, paths: dict):
+    """Serialised states (default parameters) by model: after 5 steps of Ts/4 (0.1 for the
+    beam), and (clocked) one taken in Event Mode with the clock active."""
+    out = {}
+    for model, path in paths.items():
+        a = open_fmu(backend, path)
+        out[model] = state_blob(a, model, 5)
+        if a.clocked:
+            out[model, "event"] = state_blob(a, model, 4, event_mode_state=True)
+    return out

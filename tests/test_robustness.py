@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import math
 import re
+import struct
 
 import pytest
 from isolated import run_isolated
 
 from pdo_fmu.core.interface import expand
-from pdo_fmu.core.limits import LIMITS, TS_MAX
+from pdo_fmu.core.limits import LIMITS, MAX_DELAY, TS_MAX
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 BACKENDS = ["pythonfmu2", "native2", "native3", "native3-clocked"]
@@ -431,3 +432,283 @@ def test_every_pointer_argument_null_is_refused_naming_the_parameter(fmi3_api, b
     assert not token["made"] and "instantiationToken" in token["lines"][0]
     assert out["fmi3InstantiateCoSimulation token NULL, no logger"] == {"made": False}
     assert out["no logger: a refusal"] == {"status": ERROR, "step": ERROR}
+
+
+@pytest.mark.parametrize("backend", FMI3)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_fmi3_sizes_types_value_references_and_clocks_are_refused_with_a_message(
+        fmi3_api, backend, which):
+    from pdo_fmu.core.limits import default_Ts
+
+    out = fmi3_api(backend, MODELS[which], "fmi3_specifics")
+    clocked = backend == "native3-clocked"
+
+    def refused(label, *texts):
+        status, lines = out[label]
+        assert status == ERROR and len(lines) == 1, (label, out[label])
+        for text in texts:
+            assert text in lines[0], (label, lines)
+
+    if which == "beam":  # arrays: x0 has M = 2 elements, u 11
+        for nv in (1, 3, 0):
+            size = {1: "too small", 3: "too large", 0: "0"}[nv]
+            for fn in ("fmi3GetFloat64", "fmi3SetFloat64"):
+                refused(f"{fn} x0 nValues {size}", fn, f"nValues = {nv} is invalid: allowed 2")
+        assert out["fmi3GetFloat64 x and u together, nValues = 2 + 11"] == (OK, [])
+        for m in (1, 3, 0, 2**63):
+            refused(f"fmi3SetUInt64 n_modes = {m}", f"n_modes = {m} is invalid: allowed 2")
+        assert out["fmi3SetUInt64 n_modes = 2"] == (OK, [])
+        refused("fmi3GetFloat64 n_modes", "n_modes", "fmi3GetFloat64", "UInt64")
+        refused("fmi3SetFloat64 x (an output)", "(x) cannot be set")
+    first = "gamma" if which == "beam" else "Ts"
+    refused("fmi3GetInt32 on a Float64", f"({first})", "fmi3GetInt32", "Float64")
+    refused("fmi3GetUInt64 on a Float64", f"({first})", "fmi3GetUInt64", "Float64")
+    refused("fmi3GetBoolean on a Float64", "fmi3GetBoolean", "no Boolean variables")
+    refused("fmi3SetFloat64 time", "(time) cannot be set")
+    for vr in (99, 2**32 - 1):
+        refused(f"fmi3GetFloat64 vr {vr}", f"value reference {vr} is invalid for "
+                "fmi3GetFloat64: allowed 0 ... ")
+    assert out["fmi3GetFloat64 time"] == (OK, [])
+    # clocks: on the plain variant only refusals; on the clocked one only its own clock
+    for vr in (1, 0):
+        if clocked:
+            refused(f"fmi3SetClock vr {vr}", f"value reference {vr} is invalid for "
+                    "fmi3SetClock: allowed ")
+        else:
+            refused(f"fmi3SetClock vr {vr}", "fmi3SetClock is not allowed in state StepMode")
+        refused(f"fmi3GetIntervalDecimal vr {vr}", f"value reference {vr} is invalid for "
+                "fmi3GetIntervalDecimal")
+        refused(f"fmi3GetClock vr {vr}", "fmi3GetClock")
+    if clocked:
+        clock = next(k for k in out if k.startswith("fmi3SetClock vr ")
+                     and out[k] == (OK, []))
+        vr = int(clock.split()[-1])
+        refused(f"fmi3GetClock vr {vr}", "allowed only for output clocks")
+        if which == "ctrl":  # the fixed interval Ts (shift 0)
+            assert out[f"fmi3GetIntervalDecimal vr {vr}"] == (OK, [])
+            assert out["interval"] == default_Ts()
+        else:  # a triggered clock has no interval
+            refused(f"fmi3GetIntervalDecimal vr {vr}", "triggered")
+        made, st, lines = out["eventModeUsed other"]
+        assert (made, st) == (False, None) and len(lines) == 1, out["eventModeUsed other"]
+        assert "eventModeUsed = false is invalid for the clocked" in lines[0]
+    else:
+        # the plain variant (hasEventMode = false) instantiated with eventModeUsed = true:
+        # accepted; after initialisation in Event Mode, fmi3EnterStepMode, steps (no crash)
+        assert out["eventModeUsed other"] == (True, OK, []), out["eventModeUsed other"]
+
+
+# ---------------------------------------------------------------- FMU states, FMI 3.0
+HEADER = struct.Struct("<IIQQQ16sII")  # magic, format, size, checksum, GUID hash, model, counts
+
+
+def fnv1a(data: bytes) -> int:
+    """FNV-1a, 64 bit (the checksum of native_glue.c's state header), written here."""
+    h = 14695981039346656037
+    for byte in data:
+        h = ((h ^ byte) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def _layout3(model, clocked, m=2):
+    """The values of an FMI 3.0 state (native_glue.c snapshot): the FMI 2.0 layout with the
+    clock after the parameters; the clocked controller also keeps its tick's outputs (the
+    impulse J_n and the bit b, held between ticks)."""
+    params = [v.name for v in expand(model, m) if v.row.causality == "parameter"]
+    if model == "ModalBeam":
+        values = (["impulse"] + [f"x[{i}]" for i in range(1, m + 1)]
+                  + [f"xdot[{i}]" for i in range(1, m + 1)]
+                  + ["energy_injected", "energy_dissipated"])
+    else:
+        values = ["y", "head", "n", "phase"] + [f"delay[{k}]" for k in range(MAX_DELAY + 1)]
+        values += ["impulse", "b"] if clocked else []
+    return ["lifecycle", "built", "time", "steps"] + params + ["clock"] + values
+
+
+def _set_fields(blob, model, changes):
+    clocked = len(blob) == HEADER.size + 8 * len(_layout3(model, True)) != HEADER.size + 8 * len(
+        _layout3(model, False))
+    fields = _layout3(model, clocked)
+    out = bytearray(blob)
+    for name, value in changes.items():
+        struct.pack_into("<d", out, HEADER.size + 8 * fields.index(name), value)
+    struct.pack_into("<Q", out, 16, fnv1a(bytes(out[HEADER.size:])))  # a valid checksum
+    return bytes(out)
+
+
+def _header(blob, offset, fmt, value):
+    out = bytearray(blob)
+    struct.pack_into(fmt, out, offset, value)
+    return bytes(out)
+
+
+STEP_MODE, EVENT_MODE = 8.0, 1024.0  # the lifecycle bits of runtime.h (StepMode, EventMode)
+FIELDS = {  # field changes with a valid checksum -> the refusal names the field
+    "lifecycle 12345": ("beam", {"lifecycle": 12345.0}, "lifecycle state 12345.0 is invalid"),
+    "lifecycle two states": ("ctrl", {"lifecycle": 24.0}, "lifecycle state 24.0 is invalid"),
+    "lifecycle ConfigurationMode": ("beam", {"lifecycle": 2048.0},
+                                    "lifecycle state 2048.0 is invalid"),
+    "clock 1 in Step Mode": ("ctrl", {"clock": 1.0},
+                             "clock = 1.0 is invalid in state StepMode: allowed 0"),
+    "clock 0.5": ("beam", {"clock": 0.5}, "clock = 0.5 is invalid in state StepMode"),
+    "clock nan": ("beam", {"clock": math.nan}, "clock = nan is invalid"),
+    "built 0 after initialisation": ("beam", {"built": 0.0}, "built = 0.0 is invalid"),
+    "time inf": ("ctrl", {"time": math.inf}, "time = inf is invalid"),
+    "steps 0.5": ("beam", {"steps": 0.5}, "step count = 0.5 is invalid"),
+    "gamma nan": ("beam", {"gamma": math.nan}, "parameter gamma = nan is invalid"),
+    "xi_a 7": ("beam", {"xi_a": 7.0}, "parameter xi_a = 7.0 is invalid"),
+    "x0[2] 1e200": ("beam", {"x0[2]": 1e200}, "parameter x0[2] = 1e+200 is invalid"),
+    "L 2e9": ("ctrl", {"L": 2e9}, "parameter L = 2000000000 is invalid"),
+    "sigma 7": ("ctrl", {"sigma": 7.0}, "parameter sigma = 7 is invalid"),
+    "Ts 0": ("ctrl", {"Ts": 0.0}, "parameter Ts = 0.0 is invalid"),
+    "x[1] inf": ("beam", {"x[1]": math.inf}, "x[1] = inf is invalid"),
+    "xdot[2] nan": ("beam", {"xdot[2]": math.nan}, "xdot[2] = nan is invalid"),
+    "impulse 1e101": ("beam", {"impulse": 1e101}, "impulse = 1e+101 is invalid"),
+    "energy overflow": ("beam", {"x[2]": 1e300}, "the modal state has no finite energy"),
+    "y inf": ("ctrl", {"y": math.inf}, "y = inf is invalid"),
+    "phase nan": ("ctrl", {"phase": math.nan}, "phase = nan is invalid"),
+    "head 1e8": ("ctrl", {"head": 1e8}, "delay-line head = 100000000.0 is invalid"),
+    "bit beyond L": ("ctrl", {"delay[7]": 1.0}, "delay-line bit 7 = 1.0 is invalid"),
+}
+HEADERS = {  # (model, how, text)
+    "magic": ("beam", lambda b: b"XXXX" + b[4:], "not an FMU state of pdo-fmu"),
+    "format": ("ctrl", lambda b: _header(b, 4, "<I", 99), "state format 99 is invalid"),
+    "size field": ("beam", lambda b: _header(b, 8, "<Q", len(b) + 8),
+                   "is invalid: allowed"),
+    "checksum": ("ctrl", lambda b: _header(b, 16, "<Q", fnv1a(b[HEADER.size:]) ^ 1),
+                 "the state is corrupted"),
+    "guid hash": ("beam", lambda b: _header(b, 24, "<Q", fnv1a(b"{another}")),
+                  "a state of another FMU"),
+    "model name": ("ctrl", lambda b: _header(b, 32, "16s", b"ModalBeam"),
+                   "a state of another FMU"),
+    "parameter count": ("beam", lambda b: _header(b, 48, "<I", 99), "99 parameters"),
+    "value count": ("ctrl", lambda b: _header(b, 52, "<I", 3), "3 values"),
+    "payload bit": ("beam", lambda b: b[:-9] + bytes([b[-9] ^ 1]) + b[-8:],
+                    "the state is corrupted"),
+    "truncated by one byte": ("ctrl", lambda b: b[:-1], "truncated or padded"),
+    "truncated to a header fragment": ("beam", lambda b: b[:12], "shorter than a state header"),
+    "empty": ("ctrl", lambda b: b"", "shorter than a state header"),
+    "padded": ("beam", lambda b: b + b"\0" * 8, "truncated or padded"),
+}
+FOREIGN = {  # (target model, source backend, source model, text)
+    "the other model's": ("beam", None, "PulseController", "a state of another FMU"),
+    "the FMI 2.0 build's": ("ctrl", "native2", "PulseController", "a state of another FMU"),
+    "the other variant's": ("beam", "other", "ModalBeam", "a state of another FMU"),
+}
+
+
+@pytest.fixture(scope="session")
+def state_results(fmu_paths):
+    cache = {}
+
+    def get(backend):
+        if backend in cache:
+            return cache[backend]
+        other = "native3" if backend == "native3-clocked" else "native3-clocked"
+        blobs = {b: run_isolated("robustness_cases:state_blobs", b, fmu_paths(b))
+                 for b in (backend, other, "native2")}
+        own = blobs[backend]
+        cases = [("as is " + m, m, "case_deserialise", (own[m],)) for m in MODELS.values()]
+        for label, (which, changes, _) in FIELDS.items():
+            m = MODELS[which]
+            cases.append((label, m, "case_deserialise", (_set_fields(own[m], m, changes),)))
+        for label, (which, how, _) in HEADERS.items():
+            m = MODELS[which]
+            cases.append((label, m, "case_deserialise", (how(own[m]),)))
+        for label, (which, source, model, _) in FOREIGN.items():
+            src = blobs[other if source == "other" else source or backend]
+            cases.append((label, MODELS[which], "case_deserialise", (src[model],)))
+        if backend == "native3-clocked":
+            for m in MODELS.values():  # a state in Event Mode with the clock active
+                cases.append((f"event mode {m}", m, "case_deserialise", (own[m, "event"],)))
+                cases.append((f"event mode, clock 1, lifecycle StepMode {m}", m,
+                              "case_deserialise",
+                              (_set_fields(own[m, "event"], m, {"lifecycle": STEP_MODE}),)))
+        cases += [(f"round trip {m}", m, "case_state_round_trip", (5, 23))
+                  for m in MODELS.values()]
+        cache[backend] = (run_isolated("robustness_cases:run_cases", backend,
+                                       fmu_paths(backend), cases), own)
+        return cache[backend]
+
+    return get
+
+
+@pytest.mark.parametrize("backend", FMI3)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_fmi3_state_bytes_are_a_header_and_values_only(state_results, backend, which):
+    _, blobs = state_results(backend)
+    model = MODELS[which]
+    blob = blobs[model]
+    fields = _layout3(model, backend == "native3-clocked")
+    assert len(blob) == HEADER.size + 8 * len(fields)
+    magic, fmt, size, checksum, _, name, n_par, n_values = HEADER.unpack_from(blob)
+    assert (magic, fmt, size) == (int.from_bytes(b"PDOS", "little"), 2, len(blob))
+    assert checksum == fnv1a(blob[HEADER.size:]) and name.rstrip(b"\0") == model.encode()
+    assert n_par + n_values + 5 == len(fields)  # + lifecycle, built, time, steps, clock
+    values = dict(zip(fields, struct.unpack_from(f"<{len(fields)}d", blob, HEADER.size),
+                      strict=True))
+    assert values["lifecycle"] == STEP_MODE and values["built"] == 1 and values["steps"] == 5
+    assert values["clock"] == 0.0
+    if backend == "native3-clocked":
+        event = dict(zip(fields, struct.unpack_from(f"<{len(fields)}d", blobs[model, "event"],
+                                                    HEADER.size), strict=True))
+        assert event["lifecycle"] == EVENT_MODE and event["clock"] == 1.0
+
+
+@pytest.mark.parametrize("backend", FMI3)
+def test_fmi3_rollback_and_serialisation_are_bit_identical(state_results, backend):
+    res, _ = state_results(backend)
+    for model in MODELS.values():
+        r = res[f"round trip {model}"]
+        assert r["statuses"] == [OK] * 6, r["statuses"]
+        assert len(r["first"]) == 23 and r["first"][0] != r["first"][-1]
+        # get state, step, set state, the same steps again: bit for bit (hex of every
+        # scalar), and in a second instance from the serialised bytes
+        assert r["again"] == r["first"] and r["restored"] == r["first"], model
+        assert r["same bytes"], model
+
+
+@pytest.mark.parametrize("backend", FMI3)
+@pytest.mark.parametrize("label", sorted(FIELDS) + sorted(HEADERS) + sorted(FOREIGN))
+def test_a_tampered_or_foreign_fmi3_state_is_refused_and_changes_nothing(state_results,
+                                                                         backend, label):
+    res, _ = state_results(backend)
+    for m in MODELS.values():
+        assert res[f"as is {m}"]["status"] == OK and res[f"as is {m}"]["set"] == OK
+    text = {**{k: v[2] for k, v in FIELDS.items()}, **{k: v[2] for k, v in HEADERS.items()},
+            **{k: v[3] for k, v in FOREIGN.items()}}[label]
+    r = res[label]
+    assert r["status"] == ERROR, r
+    assert len(r["lines"]) == 1, r
+    assert r["lines"][0].startswith("fmi3DeserializeFMUState: the bytes are refused: "), r
+    assert text in r["lines"][0], r
+    assert all(r["unchanged"]) and r["recovered"] == OK, r
+
+
+def test_a_clocked_state_in_event_mode_restores_and_its_clock_flag_is_checked(state_results):
+    res, _ = state_results("native3-clocked")
+    for m in MODELS.values():
+        ok = res[f"event mode {m}"]
+        assert (ok["status"], ok["set"], ok["lines"]) == (OK, OK, []), ok
+        bad = res[f"event mode, clock 1, lifecycle StepMode {m}"]
+        assert bad["status"] == ERROR and all(bad["unchanged"]), bad
+        assert "clock = 1.0 is invalid in state StepMode: allowed 0" in bad["lines"][0], bad
+
+
+def test_an_fmi2_state_claiming_fmi3_event_mode_is_refused(fmu_paths):
+    # Event Mode is an FMI 3.0 state: the FMI 2.0 build refuses a state that claims it (the
+    # FMI 3.0 build restores it, test above; both decode with native_glue.c)
+    paths = fmu_paths("native2")
+    blob = run_isolated("robustness_cases:state_blobs", "native2", paths)["ModalBeam"]
+    fields = [f for f in _layout3("ModalBeam", False) if f != "clock"]  # FMI 2.0: no clock
+    out = bytearray(blob)
+    struct.pack_into("<d", out, HEADER.size + 8 * fields.index("lifecycle"), EVENT_MODE)
+    struct.pack_into("<Q", out, 16, fnv1a(bytes(out[HEADER.size:])))
+    res = run_isolated("robustness_cases:run_cases", "native2", paths,
+                       [("as is", "ModalBeam", "case_deserialise", (blob,)),
+                        ("event mode", "ModalBeam", "case_deserialise", (bytes(out),))])
+    assert res["as is"]["status"] == OK
+    r = res["event mode"]
+    assert r["status"] == ERROR and all(r["unchanged"]) and r["recovered"] == OK, r
+    assert "fmi2DeSerializeFMUstate: the bytes are refused: lifecycle state 1024.0 is invalid" \
+        in r["lines"][0], r
