@@ -15,7 +15,7 @@
 
 /* the states an FMU state may carry (what SetFMUState restores) */
 #define SNAPSHOT_STATES (Instantiated | InitializationMode | StepComplete | StepFailed \
-                         | StepCanceled | Terminated | Error | EventMode)
+                         | StepCanceled | Terminated | Error | (FMI_MAJOR == 3 ? EventMode : 0))
 
 /* a decoded FMU state: the lifecycle state and time of the runtime, and the Core */
 typedef struct {
@@ -327,7 +327,8 @@ values:;
     char why[256];
     Core *core = &d->core;
     memset(d, 0, sizeof *d);
-    int state = integral(v[0], 1, Fatal) ? (int)v[0] : 0;
+    /* up to EventMode, the highest bit of SNAPSHOT_STATES (Fatal cut off FMI 3.0's EventMode) */
+    int state = integral(v[0], 1, EventMode) ? (int)v[0] : 0;
     if (!(state & SNAPSHOT_STATES) || (state & (state - 1))) {
         snprintf(buf, n, "lifecycle state %s is invalid: allowed one of the states an FMU state "
                  "records", NUM(v[0]));
