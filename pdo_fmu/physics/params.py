@@ -3,8 +3,14 @@
 Conventions (docs/design.md §1): dimensionless time τ of eq. (3); the sample ratio
 of mode i is fᵢ = ω_d,ᵢ Ts / (2π) with ω_d,ᵢ = Ωᵢ²√(1 − ρᵢ²); given f₁ the
 sampling period is Ts = 2π f₁ / ω_d,₁. Then the contraction of eq. (14) is
-exactly αᵢ = exp(−γ Ts / 2) for every mode. The paper's "Ts = 1/fs" makes
+exactly αᵢ = exp(−γᵢ Ts / 2) for every mode (γᵢ = γ for the paper's single
+damping; with one damping per mode, αᵢ differ). The paper's "Ts = 1/fs" makes
 eq. (14) consistent only if fs is the *angular* sampling frequency 2π/Ts.
+
+Beyond the paper (issue #12, docs/model.md §10): a finite rectangular pulse of
+width δ·Ts (``pulse_width``), one damping γᵢ per mode (``gamma`` a sequence) and a
+comparator offset y₀ (``offset``); their defaults (δ = 0, scalar γ, y₀ = 0) give
+the paper's map, bit for bit.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from numpy.typing import NDArray
 
 from ..core.limits import (
     DEFAULTS,
+    LIMITS,
     STATE_LIMIT,
     TS_MAX,
     check,
@@ -38,7 +45,7 @@ from ..core.modes import cantilever_roots, mode_shapes
 from ..core.oscillator import to_map_coordinates
 from ..core.validation import check_real, check_real_vector
 
-__all__ = ["PDOParams", "PaperApproximations", "PAPER_F1", "paper_params"]
+__all__ = ["PDOParams", "PaperApproximations", "PAPER_F1", "paper_params", "pulse_factor"]
 
 Array = NDArray[np.float64]
 
@@ -65,9 +72,13 @@ class PDOParams:
     ----------
     n_modes : int
         Number of beam modes M, 1 ≤ M ≤ 100.
-    gamma : float
+    gamma : float or sequence of float
         Dimensionless damping γ of eq. (3), 0 ≤ γ < 2Ω₁² ≈ 7.032 (every mode
-        under-damped, ρᵢ < 1, which the map of eq. (13) needs).
+        under-damped, ρᵢ < 1, which the map of eq. (13) needs): one value for
+        every mode (the paper; kept as a float), or one value γᵢ per mode
+        (length M, each within the same range; mode i then obeys
+        ẍᵢ + γᵢẋᵢ + Ωᵢ⁴xᵢ = Fᵢ, a modal quality factor Qᵢ = Ωᵢ²/γᵢ). Ts from f₁
+        uses γ₁.
     f1 : float, optional
         Sample ratio of mode 1, f₁ = ω_d,₁Ts/(2π) (cycles of mode 1 per sample),
         0 < f₁ ≤ ω_d,₁·10⁶/(2π) ≈ 5.6·10⁵ (the largest Ts). Give either ``f1``
@@ -91,6 +102,13 @@ class PDOParams:
     b_pre : int
         The bits b₋L … b₋₁ before the start, −1, 0 or +1 (0 = no pulse);
         they drive the pulses at τ₁ … τ_L.
+    pulse_width : float
+        δ, the duration of each pulse as a fraction of Ts, 0 ≤ δ < 1: the pulse
+        starting at τₙ is the force Jₙ/(δTs) on [τₙ, τₙ + δTs), impulse Jₙ.
+        0 (default) is the paper's Dirac kick of eq. (8).
+    offset : float
+        Comparator offset y₀, |y₀| ≤ 10¹⁵⁰: bₙ = sgn(u(ξs, τₙ) − y₀), sgn(0) = +1
+        (eq. (10) with a threshold; 0 = the paper's ideal comparator).
 
     Raises
     ------
@@ -106,7 +124,7 @@ class PDOParams:
     """
 
     n_modes: int = int(DEFAULTS["n_modes"])
-    gamma: float = float(DEFAULTS["gamma"])
+    gamma: float | Sequence[float] = float(DEFAULTS["gamma"])
     f1: float | None = None
     Ts: float | None = None
     L: int = int(DEFAULTS["L"])
@@ -117,13 +135,15 @@ class PDOParams:
     x0: Sequence[float] | None = None
     xdot0: Sequence[float] | None = None
     b_pre: int = int(DEFAULTS["b_pre"])
+    pulse_width: float = float(DEFAULTS["pulse_width"])
+    offset: float = float(DEFAULTS["offset"])
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         m = int(check("n_modes", self.n_modes))
         set_(self, "n_modes", m)
-        set_(self, "gamma", check_gamma(self.gamma))
-        wd1 = omega_d1(self.gamma)
+        set_(self, "gamma", _check_gammas(self.gamma, m))
+        wd1 = omega_d1(self.gamma if isinstance(self.gamma, float) else self.gamma[0])
         if self.f1 is not None and self.Ts is not None:
             raise ValueError(
                 f"f1 = {self.f1!r} and Ts = {self.Ts!r} both given: allowed one of them "
@@ -150,8 +170,25 @@ class PDOParams:
         set_(self, "xdot0",
              check_real_vector("xdot0", _as_sequence("xdot0", xdot0), m, STATE_LIMIT))
         set_(self, "b_pre", check_b_pre(self.b_pre))
+        set_(self, "pulse_width", float(check("pulse_width", self.pulse_width)))
+        set_(self, "offset", float(check("offset", self.offset)))
 
     # ----------------------------------------------------------------- modes
+    @property
+    def per_mode_gamma(self) -> bool:
+        """Whether ``gamma`` was given per mode (a tuple) rather than as one float."""
+        return not isinstance(self.gamma, float)
+
+    @cached_property
+    def gamma_modes(self) -> Array:
+        """γᵢ of each mode, shape (M,) (all equal to γ for a scalar ``gamma``)."""
+        return np.array(self.gamma) if self.per_mode_gamma else np.full(self.n_modes, self.gamma)
+
+    @property
+    def _gamma(self) -> float | Array:
+        """γ as the formulas take it: the float (today's operations) or the (M,) array."""
+        return self.gamma_modes if self.per_mode_gamma else self.gamma  # type: ignore[return-value]
+
     @cached_property
     def Omega(self) -> Array:
         """Spatial frequencies Ωᵢ (eq. (5)), shape (M,)."""
@@ -164,13 +201,13 @@ class PDOParams:
 
     @cached_property
     def rho(self) -> Array:
-        """Damping ratios ρᵢ = γ/(2Ωᵢ²) (eq. (14))."""
-        return self.gamma / (2.0 * self.omega0)
+        """Damping ratios ρᵢ = γᵢ/(2Ωᵢ²) (eq. (14))."""
+        return self._gamma / (2.0 * self.omega0)
 
     @cached_property
     def omega_d(self) -> Array:
         """Damped angular frequencies ω_d,ᵢ = Ωᵢ²√(1 − ρᵢ²)."""
-        a = 0.5 * self.gamma
+        a = 0.5 * self._gamma
         return np.sqrt((self.omega0 - a) * (self.omega0 + a))
 
     @cached_property
@@ -206,13 +243,60 @@ class PDOParams:
 
     @cached_property
     def alpha(self) -> Array:
-        """Contraction factors αᵢ = exp(−γTs/2), equal for all modes (eq. (14))."""
+        """Contraction factors αᵢ = exp(−γᵢTs/2) (eq. (14)).
+
+        Equal for all modes with one γ (the paper's α₂ = α₁); with one γᵢ per mode
+        αᵢ/α₁ = exp(−(γᵢ − γ₁)Ts/2), so αᵢ = α₁ only where γᵢ = γ₁.
+        """
+        if self.per_mode_gamma:
+            gammas: tuple[float, ...] = self.gamma  # type: ignore[assignment]
+            return np.array([math.exp(-0.5 * g * self.Ts) for g in gammas])
         return np.full(self.n_modes, math.exp(-0.5 * self.gamma * self.Ts))
 
     @cached_property
     def zeta(self) -> Array:
         """Normalised increments ζᵢ = σF₀ᵢ/(Ωᵢ²√(1 − ρᵢ²)) (eq. (14))."""
         return self.sigma * self.F0_modes / self.omega_d
+
+    @cached_property
+    def rotation(self) -> NDArray[np.complex128]:
+        """αᵢ e^{2πifᵢ}, the free motion over Ts in the complex form of eq. (13)."""
+        return self.alpha * np.exp(2j * np.pi * self.f)
+
+    @cached_property
+    def pulse_response(self) -> NDArray[np.complex128]:
+        """P_δ per mode: z(τₙ₊₁) of the rectangular pulse of unit bit starting at τₙ.
+
+        In the complex coordinates zᵢ = xᵢ + ivᵢ of eq. (13) (λᵢ = −γᵢ/2 + iω_d,ᵢ,
+        d = δTs), the force ζ-normalised as ż = λz + iζᵢ/d on [0, d) gives, exactly,
+
+            P_δ = iζᵢ (e^{λTs} − e^{λ(Ts−d)})/(λd) = αᵢe^{2πifᵢ}·iζᵢ·(1 + g(−λd)),
+
+        g(w) = (eʷ − 1)/w − 1 (docs/model.md §10). δ = 0: P₀ = αᵢe^{2πifᵢ}·iζᵢ (the kick).
+        """
+        return self.rotation * 1j * self.zeta + self.pulse_correction
+
+    @cached_property
+    def pulse_correction(self) -> NDArray[np.complex128]:
+        """cᵢ = P_δ − αᵢe^{2πifᵢ}·iζᵢ, the middle coefficient of the affine map (0 for δ = 0).
+
+        w₍ₙ₊₁₎ = αR wₙ + cᵢ b₍ₙ₋L₋₁₎ + iζᵢ b₍ₙ₋L₎ (docs/model.md §10); cᵢ = O(δ).
+        """
+        if self.pulse_width == 0.0:
+            return np.zeros(self.n_modes, dtype=complex)
+        lam = -0.5 * self.gamma_modes + 1j * self.omega_d
+        return self.rotation * 1j * self.zeta * _expm1_ratio_minus_one(
+            -lam * self.pulse_width * self.Ts)
+
+    @cached_property
+    def pulse_centre_factor(self) -> NDArray[np.complex128]:
+        """sᵢ = sinh(λd/2)/(λd/2): the finite pulse acts as a kick iζᵢsᵢ at τₙ + d/2.
+
+        P_δ = e^{λ(Ts − d/2)}·iζᵢsᵢ exactly; sᵢ ≈ sinc(ω_d,ᵢ d/2) for light damping
+        (1 for δ = 0). Used by the energy rule (:mod:`pdo_fmu.physics.energy`).
+        """
+        return pulse_factor(-0.5 * self.gamma_modes + 1j * self.omega_d,
+                            self.pulse_width * self.Ts)
 
     def approximations(self) -> PaperApproximations:
         """The paper's approximations of eq. (16), for comparison with the exact values."""
@@ -228,15 +312,20 @@ class PDOParams:
     # ------------------------------------------------------- initial state
     def initial_map_state(self) -> tuple[Array, Array]:
         """(x, v) at τ₀ (post-pulse) in the coordinates of eq. (13)."""
-        return to_map_coordinates(np.array(self.x0), np.array(self.xdot0), self.omega0, self.gamma)
+        return to_map_coordinates(np.array(self.x0), np.array(self.xdot0), self.omega0,
+                                  self._gamma)
 
     def replace(self, **changes: object) -> PDOParams:
-        """A copy with some fields changed (f1/Ts: giving one drops the other)."""
+        """A copy with some fields changed (f1/Ts: giving one drops the other).
+
+        Changing ``n_modes`` drops x0/xdot0 (defaults for the new M); a per-mode
+        ``gamma`` must then be given again (its length is checked against M).
+        """
         values = {
             name: getattr(self, name)
             for name in (
                 "n_modes", "gamma", "f1", "L", "sigma", "F0", "xi_s", "xi_a", "x0",
-                "xdot0", "b_pre",
+                "xdot0", "b_pre", "pulse_width", "offset",
             )
         }
         if "Ts" in changes:
@@ -251,7 +340,7 @@ class PDOParams:
         """Parameters and derived constants as plain JSON-serialisable values."""
         return {
             "n_modes": self.n_modes,
-            "gamma": self.gamma,
+            "gamma": self.gamma if isinstance(self.gamma, float) else list(self.gamma),
             "f1": self.f1,
             "Ts": self.Ts,
             "L": self.L,
@@ -262,14 +351,64 @@ class PDOParams:
             "x0": list(self.x0),
             "xdot0": list(self.xdot0),
             "b_pre": self.b_pre,
+            "pulse_width": self.pulse_width,
+            "offset": self.offset,
             "Omega": self.Omega.tolist(),
+            "gamma_modes": self.gamma_modes.tolist(),
+            "omega_d": self.omega_d.tolist(),
             "f": self.f.tolist(),
             "rho": self.rho.tolist(),
             "alpha": self.alpha.tolist(),
             "zeta": self.zeta.tolist(),
             "psi_s": self.psi_s.tolist(),
             "psi_a": self.psi_a.tolist(),
+            "pulse_correction": [[c.real, c.imag] for c in self.pulse_correction.tolist()],
         }
+
+
+def _check_gammas(value: object, n_modes: int) -> float | tuple[float, ...]:
+    """γ as a float, or one γᵢ per mode (length M, each 0 ≤ γᵢ < 2Ω₁²) as a tuple."""
+    if isinstance(value, (str, bytes)) or np.ndim(value) == 0:  # type: ignore[arg-type]
+        return check_gamma(value)
+    if np.ndim(value) != 1:  # type: ignore[arg-type]
+        raise ValueError(f"gamma = {value!r} is invalid: allowed one finite real number or a "
+                         f"sequence of {n_modes} (one per mode)")
+    items = list(value)  # type: ignore[call-overload]
+    if len(items) != n_modes:
+        raise ValueError(f"gamma = {items!r} is invalid: allowed one number or a sequence of "
+                         f"exactly n_modes = {n_modes} (one per mode), not {len(items)}")
+    return tuple(float(LIMITS["gamma"].check(f"gamma[{k + 1}]", g)) for k, g in enumerate(items))
+
+
+def _expm1_ratio_minus_one(w: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """g(w) = (eʷ − 1)/w − 1 = Σ_{k≥1} wᵏ/(k+1)!, without cancellation for small |w|."""
+    w = np.asarray(w, dtype=complex)
+    out = np.empty_like(w)
+    small = np.abs(w) < 0.5
+    if np.any(small):
+        ws = w[small]
+        term = np.ones_like(ws)
+        total = np.zeros_like(ws)
+        for k in range(1, 30):  # |w|^29/30! < 1e-40: converged to rounding
+            term = term * ws / (k + 1)
+            total = total + term
+        out[small] = total
+    big = ~small
+    if np.any(big):
+        wb = w[big]
+        out[big] = (np.exp(wb) - 1.0) / wb - 1.0
+    return out
+
+
+def pulse_factor(lam: NDArray[np.complex128], d: float) -> NDArray[np.complex128]:
+    """sinh(λd/2)/(λd/2) per mode (1 for d = 0): the finite pulse's equivalent kick at its centre.
+
+    A constant force of impulse 1 on [0, d) moves z = x + iv of eq. (13) as a Dirac
+    kick of strength s at d/2: ∫₀ᵈ e^{λ(d−t)} dt/d = e^{λd/2}·s (docs/model.md §10).
+    """
+    u = 0.5 * np.asarray(lam, dtype=complex) * d
+    # sinh(u)/u = e^{−u}(e^{2u} − 1)/(2u) = e^{−u}(1 + g(2u))
+    return np.exp(-u) * (1.0 + _expm1_ratio_minus_one(2.0 * u))
 
 
 def _as_sequence(name: str, value: object) -> Sequence[object]:

@@ -12,6 +12,19 @@ zᵢ ← αᵢ e^{2πi fᵢ} zᵢ + i ζᵢ b, which is how it is computed here 
 multiply per mode and step). The impulse applied at τₙ is Jₙ = −σF₀b₍ₙ₋L₋₁₎
 (eq. (8)), J₀ = 0.
 
+Beyond the paper (issue #12, docs/model.md §10). A finite pulse of width δ·Ts
+(``PDOParams.pulse_width``) makes the map affine in the state convention
+wₙ = z(τₙ⁻) + iζ b₍ₙ₋L₋₁₎ (x: the true positions at τₙ; v − ζb₍ₙ₋L₋₁₎: the
+velocity coordinate just before the pulse starting at τₙ):
+
+    w₍ₙ₊₁₎ = αR wₙ + (P_δ − αR·iζ) b₍ₙ₋L₋₁₎ + iζ b₍ₙ₋L₎,
+
+with the exact P_δ of :attr:`PDOParams.pulse_response` (the middle coefficient is
+:attr:`PDOParams.pulse_correction`, 0 for δ = 0). A comparator offset y₀ makes the
+quantiser bₙ = sgn(u(ξs, τₙ) − y₀); per-mode γᵢ only change αᵢ, fᵢ, ζᵢ. A batch whose
+sets all have δ = 0 and y₀ = 0 runs exactly today's operations (same bits, same
+states); otherwise the general loop runs, with the extra terms only where needed.
+
 Two paths: :func:`iterate_map` records one whole trajectory;
 :func:`iterate_map_batch` runs many parameter sets at once (vectorised over the
 batch) and keeps only what sweeps need.
@@ -53,9 +66,12 @@ class MapTrajectory:
     t : ndarray, shape (N+1,)
         Sampling instants τₙ = n·Ts.
     x, v : ndarray, shape (N+1, M)
-        Modal positions and map velocities of eq. (13), **post-pulse** at τₙ.
+        Modal positions and map velocities of eq. (13), **post-pulse** at τₙ
+        (for δ > 0: x the true positions at τₙ, v the map state wₙ's velocity
+        coordinate, i.e. the state before the pulse plus the kick a Dirac pulse
+        would add, docs/model.md §10).
     bits : ndarray of int8, shape (N+1,)
-        bₙ = sgn(u(ξs, τₙ)).
+        bₙ = sgn(u(ξs, τₙ) − y₀) (y₀ = ``params.offset``, 0 by default).
     impulse : ndarray, shape (N+1,)
         Jₙ = −σF₀b₍ₙ₋L₋₁₎ applied at τₙ (J₀ = 0; b_pre before the start).
     """
@@ -73,7 +89,11 @@ class MapTrajectory:
         return self.x @ self.params.psi_s
 
     def v_pre(self) -> Array:
-        """Map velocities just **before** the pulse at τₙ (v₀ unchanged: no pulse at τ₀)."""
+        """Map velocities just **before** the pulse at τₙ (v₀ unchanged: no pulse at τ₀).
+
+        vₙ − ζ b₍ₙ₋L₋₁₎: for δ > 0 exactly the velocity coordinate of the true state
+        at τₙ, the instant the pulse starts (docs/model.md §10).
+        """
         return self.v - np.outer(self.impulse / (-self.params.sigma * self.params.F0),
                                  self.params.zeta)
 
@@ -125,13 +145,18 @@ def _stack(params: Sequence[PDOParams]) -> dict[str, np.ndarray]:
     alpha = np.array([p.alpha for p in params]).T
     f = np.array([p.f for p in params]).T
     x0, v0 = zip(*(p.initial_map_state() for p in params), strict=True)
-    return {
+    c = {
         "rot": alpha * np.exp(2j * np.pi * f),
         "zeta": np.array([p.zeta for p in params]).T.copy(),
         "psi_s": np.array([p.psi_s for p in params]).T.copy(),
         "z0": (np.array(x0) + 1j * np.array(v0)).T.copy(),
         "b_pre": np.array([float(p.b_pre) for p in params]),
     }
+    if any(p.pulse_width > 0.0 for p in params):
+        c["corr"] = np.array([p.pulse_correction for p in params]).T.copy()
+    if any(p.offset != 0.0 for p in params):
+        c["offset"] = np.array([p.offset for p in params])
+    return c
 
 
 def _run(
@@ -146,6 +171,8 @@ def _run(
     number of steps done. The loop body is a handful of in-place ufunc calls on
     (M, B) arrays.
     """
+    if "corr" in c or "offset" in c:
+        return _run_general(c, lag, n_steps, record_from, window_start, bits_from, progress)
     bits_from = record_from if bits_from is None else bits_from
     rot, zeta, psi_s = c["rot"], c["zeta"], c["psi_s"]
     z = c["z0"].copy()
@@ -210,6 +237,68 @@ def _run(
     return z, z_rec, bits_rec, x_max, x_min
 
 
+def _run_general(
+    c: dict[str, np.ndarray], lag: int, n_steps: int, record_from: int, window_start: int,
+    bits_from: int | None = None, progress: Callable[[int], None] | None = None,
+) -> tuple[np.ndarray, ...]:
+    """:func:`_run` with a finite pulse and/or a comparator offset (docs/model.md §10).
+
+    The step n-1 → n is wₙ = αR wₙ₋₁ + c b₍ₙ₋L₋₂₎ + iζ b₍ₙ₋L₋₁₎ (c = P_δ − αR·iζ,
+    ``c["corr"]``; absent when every δ = 0) and bₙ = sgn(Σψᵢ(ξs)xᵢ − y₀) (``c["offset"]``,
+    absent when every y₀ = 0). There is no pulse at τ₀, so b₍₋L₋₁₎ counts as 0.
+    """
+    bits_from = record_from if bits_from is None else bits_from
+    rot, zeta, psi_s = c["rot"], c["zeta"], c["psi_s"]
+    corr, y0 = c.get("corr"), c.get("offset")
+    z = c["z0"].copy()
+    n_modes, n_batch = z.shape
+    z_rec = np.empty((n_steps + 1 - record_from, n_modes, n_batch), dtype=complex)
+    bits_rec = np.empty((n_steps + 1 - bits_from, n_batch), dtype=np.int8)
+    ring = np.empty((lag + 1, n_batch))  # ring[k mod (L+1)] = b_k, k = n-L … n
+    ring[:] = c["b_pre"]
+    slots = list(ring)
+    prev = np.zeros(n_batch)  # b_{(n-1)-L-1}: the bit of the pulse that started at τ_{n-1}
+    zr, zi = z.real, z.imag
+    y = np.empty(n_batch)
+    tmp = np.empty((n_modes, n_batch))
+    ctmp = np.empty((n_modes, n_batch), dtype=complex)
+    x_max = np.full((n_modes, n_batch), -np.inf)
+    x_min = np.full((n_modes, n_batch), np.inf)
+    mul, add, sub, csign, reduce_ = np.multiply, np.add, np.subtract, np.copysign, np.add.reduce
+    chunk = max(1000, n_steps // 100)
+
+    def quantise(slot: np.ndarray) -> None:  # slot ← sgn(Σ ψᵢ(ξs) xᵢ − y₀), sgn(0) = +1
+        mul(zr, psi_s, tmp)
+        reduce_(tmp, 0, None, y, False, 0.0)
+        if y0 is not None:
+            sub(y, y0, y)
+        csign(1.0, y, slot)
+
+    for n in range(n_steps + 1):
+        slot = slots[n % (lag + 1)]  # holds b_{(n-1)-L}, drives the pulse at τ_n
+        if n:
+            mul(z, rot, z)  # free motion over Ts: α R(2πf)
+            if corr is not None:  # the rest of the finite pulse that started at τ_{n-1}
+                mul(corr, prev, ctmp)
+                add(z, ctmp, z)
+                np.copyto(prev, slot)
+            mul(zeta, slot, tmp)  # the kick part of the pulse starting at τ_n
+            add(zi, tmp, zi)
+        quantise(slot)
+        if n >= window_start:
+            np.maximum(x_max, zr, out=x_max)
+            np.minimum(x_min, zr, out=x_min)
+        if n >= record_from:
+            z_rec[n - record_from] = z
+        if n >= bits_from:
+            bits_rec[n - bits_from] = slot
+        if progress is not None and n % chunk == 0:
+            progress(n)
+    if progress is not None:
+        progress(n_steps)
+    return z, z_rec, bits_rec, x_max, x_min
+
+
 def iterate_map(params: PDOParams, n_steps: int) -> MapTrajectory:
     """Iterate the closed-form map of eq. (13) for one parameter set.
 
@@ -261,8 +350,9 @@ def iterate_map_batch(
 ) -> BatchResult:
     """Iterate eq. (13) for B parameter sets at once (vectorised over the batch).
 
-    All sets must share ``n_modes`` and ``L``; everything else (f₁ or Ts, γ,
-    σ, F₀, ξs, ξa, initial state, b_pre) may differ.
+    All sets must share ``n_modes`` and ``L``; everything else (f₁ or Ts, γ or
+    the γᵢ per mode, σ, F₀, ξs, ξa, initial state, b_pre, pulse width δ, offset
+    y₀) may differ.
 
     Parameters
     ----------
