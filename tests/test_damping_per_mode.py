@@ -96,3 +96,17 @@ def test_replace_with_new_n_modes_needs_a_new_gamma_sequence():
     with pytest.raises(ValueError, match=r"n_modes = 3"):
         p.replace(n_modes=3)
     assert p.replace(n_modes=3, gamma=(0.005, 0.01, 0.02)).alpha.shape == (3,)
+
+
+@pytest.mark.parametrize("f1, x0, mode, gamma", [(0.19, [1e-3, 0.0], 0, (0.01, 0.05)),
+                                                 (0.024, [0.0, 0.0], 1, (0.02, 0.005))])
+def test_energy_rule_radius_uses_the_dominant_modes_own_alpha(f1, x0, mode, gamma):
+    from pdo_fmu.physics.energy import predicted_radius
+
+    p = PDOParams(f1=f1, x0=x0, gamma=gamma)
+    amp = iterate_map_batch([p], 150_000, window=20_000).amplitude[0]
+    assert int(np.argmax(amp)) == mode
+    assert amp[mode] == pytest.approx(predicted_radius(p)[mode], rel=0.2)
+    # with the other mode's damping the prediction is off by far more
+    swapped = p.replace(gamma=gamma[::-1])
+    assert abs(predicted_radius(swapped)[mode] / amp[mode] - 1) > 0.5

@@ -127,3 +127,45 @@ def test_summary_and_replace_carry_the_new_fields():
     assert len(s["pulse_correction"]) == 2 and s["gamma_modes"] == [0.005, 0.02]
     q = p.replace(f1=0.1)
     assert (q.pulse_width, q.offset, q.gamma) == (0.25, 1e-5, (0.005, 0.02))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("delta", [0.5, 0.9])
+def test_energy_rule_with_the_pulse_centre_and_sinc_predicts_the_simulation(delta):
+    """(E5)–(E6): growth iff σψψ|s| sin(2πf(L+1+δ/2) − arg s) > 0, radius G/(1 − α²).
+
+    Single mode from x₀ = 1e−2 (≈ 17|ζ|: a finite pulse can make the ζ level a second
+    attractor near f₁ → ½, docs/model.md §10); f₁ off simple rationals (a locked bit
+    pattern is not phase-averaged), band edges |sin φ| < 0.35 left out.
+    """
+    from pdo_fmu.physics.energy import loop_phase, mode_grows, predicted_radius
+
+    f1s = np.linspace(0.021, 0.479, 40)
+    ps = [PDOParams(n_modes=1, f1=f, x0=[1e-2], pulse_width=delta, sigma=s)
+          for s in (1, -1) for f in f1s]
+    amp = iterate_map_batch(ps, 60_000, window=10_000).amplitude[:, 0]
+    checked = {True: 0, False: 0}
+    for p, a in zip(ps, amp, strict=True):
+        if abs(np.sin(loop_phase(p)[0])) < 0.35:
+            continue
+        grows = bool(mode_grows(p)[0])
+        checked[grows] += 1
+        if grows:
+            assert a == pytest.approx(predicted_radius(p)[0], rel=0.2), (p.f1, p.sigma)
+        else:
+            assert a < 10 * abs(p.zeta[0]), (p.f1, p.sigma)
+    assert checked[True] > 20 and checked[False] > 20
+
+
+def test_a_long_pulse_moves_the_band_edge_of_mode_one():
+    """Kick: σ = +1 sustains mode 1 up to f₁ = ½; with δ = 0.9 only up to f₁(1 + δ/2) = ½."""
+    from pdo_fmu.physics.energy import mode_grows
+
+    p = PDOParams(n_modes=1, f1=0.4, x0=[1e-2])
+    q = p.replace(pulse_width=0.9)
+    assert mode_grows(p)[0] and not mode_grows(q)[0]
+    amp = iterate_map_batch([p, q], 40_000, window=10_000).amplitude[:, 0]
+    assert amp[0] > 20 * abs(p.zeta[0]) and amp[1] < 10 * abs(q.zeta[0])
+    s = q.pulse_centre_factor[0]  # ≈ sinc(ω_d d/2), real for light damping
+    x = q.omega_d[0] * 0.9 * q.Ts / 2
+    assert abs(s - np.sin(x) / x) < 1e-3 and abs(s.imag) < 1e-3

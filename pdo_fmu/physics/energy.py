@@ -35,6 +35,26 @@ and the mode stays at the ζ-level set by the last term. At the tip
 (ψᵢ(1)² = 4 > 0) and L = 0, (E4) is σ sin(2πfᵢ) > 0: in the oversampled range
 0 < f₁ < ½ only σ = +1 sustains mode 1. With physical energy (E1) instead of
 rᵢ² the phase φᵢ gains the O(ρᵢ) shift arcsin ρᵢ; ρ₁ ≈ 7·10⁻⁴ in the paper.
+
+Per-mode damping and the finite pulse (issue #12, docs/model.md §10)
+-------------------------------------------------------------------
+With one γᵢ per mode the free motion contracts rᵢ² by αᵢ² = exp(−γᵢTs) per
+sample: α → αᵢ in (E3), and rᵢ* = Gᵢ/(1 − αᵢ²). The sign rule (E4) does not
+depend on the damping.
+
+A rectangular pulse of width d = δTs starting at τₙ moves zᵢ exactly as a Dirac
+kick iζᵢsᵢ at the pulse centre τₙ + d/2 (λᵢ = −γᵢ/2 + iω_d,ᵢ):
+
+    ∫₀ᵈ e^{λ(d−t)} dt/d = e^{λd/2} sᵢ,     sᵢ = sinh(λᵢd/2)/(λᵢd/2),            (E5)
+
+so (E2) holds with ζᵢ → ζᵢsᵢ and the phase of the loop is measured to the centre
+and turned by the phase of sᵢ (Re(conj(z) iζs) = |ζs| r sin(θ − arg s)):
+
+    φᵢ = 2πfᵢ(L + 1 + δ/2) − arg sᵢ,   Gᵢ = (4/π) αᵢ |ζᵢsᵢ| σ sgn(ψᵢ(ξa)ψᵢ(ξs)) sin φᵢ .  (E6)
+
+For light damping sᵢ ≈ sinc(ω_d,ᵢd/2) is real: |sᵢ| < 1 (the pulse's spectrum
+rolls off at the mode), and sᵢ < 0 (arg sᵢ = π, the band flips) where the pulse
+is longer than one period of the mode, fᵢδ > 1. δ = 0 gives sᵢ = 1 and (E3)–(E4).
 """
 
 from __future__ import annotations
@@ -68,25 +88,43 @@ def pulse_energy(xdot_pre: Array, psi_a: Array, impulse: float) -> Array:
 
 
 def loop_phase(params: PDOParams) -> Array:
-    """φᵢ = 2πfᵢ(L + 1), the phase of mode i across the loop delay (radians)."""
+    """φᵢ = 2πfᵢ(L + 1), the phase of mode i across the loop delay (radians).
+
+    For a finite pulse (δ > 0) the phase to the pulse centre turned by the phase of
+    the pulse factor sᵢ, 2πfᵢ(L + 1 + δ/2) − arg sᵢ, eq. (E6).
+    """
+    if params.pulse_width > 0.0:
+        return (2.0 * np.pi * params.f * (params.L + 1 + 0.5 * params.pulse_width)
+                - np.angle(params.pulse_centre_factor))
     return 2.0 * np.pi * params.f * (params.L + 1)
 
 
+def _pulse_magnitude(params: PDOParams) -> Array | float:
+    """|sᵢ| of eq. (E5) (1 for the Dirac kick)."""
+    return np.abs(params.pulse_centre_factor) if params.pulse_width > 0.0 else 1.0
+
+
 def growth_indicator(params: PDOParams) -> Array:
-    """σ ψᵢ(ξa) ψᵢ(ξs) sin(2πfᵢ(L+1)) per mode; mode i can grow iff it is > 0 (E4)."""
-    return params.sigma * params.psi_a * params.psi_s * np.sin(loop_phase(params))
+    """σ ψᵢ(ξa) ψᵢ(ξs) sin(2πfᵢ(L+1)) per mode; mode i can grow iff it is > 0 (E4).
+
+    For δ > 0: σψᵢ(ξa)ψᵢ(ξs)|sᵢ| sin φᵢ with φᵢ of eq. (E6).
+    """
+    g = params.sigma * params.psi_a * params.psi_s * np.sin(loop_phase(params))
+    return g * _pulse_magnitude(params) if params.pulse_width > 0.0 else g
 
 
 def linear_gain(params: PDOParams) -> Array:
-    """Gᵢ of eq. (E3): the mean growth of rᵢ² per sample per unit radius."""
+    """Gᵢ of eq. (E3) (per-mode αᵢ; (E6) for δ > 0): the mean growth of rᵢ² per sample
+    per unit radius."""
     sign = params.sigma * np.sign(params.psi_a * params.psi_s)
-    return (
+    gain = (
         4.0 / np.pi
         * params.alpha
         * np.abs(params.zeta)
         * sign
         * np.sin(loop_phase(params))
     )
+    return gain * _pulse_magnitude(params) if params.pulse_width > 0.0 else gain
 
 
 def mode_grows(params: PDOParams) -> NDArray[np.bool_]:
@@ -95,7 +133,7 @@ def mode_grows(params: PDOParams) -> NDArray[np.bool_]:
 
 
 def predicted_radius(params: PDOParams) -> Array:
-    """Single-mode limit-cycle radius rᵢ* = Gᵢ/(1 − α²) of (E3) (0 where Gᵢ ≤ 0).
+    """Single-mode limit-cycle radius rᵢ* = Gᵢ/(1 − αᵢ²) of (E3) (0 where Gᵢ ≤ 0).
 
     Valid for rᵢ* ≫ |ζᵢ| and for the mode that dominates the bitstream; ``inf``
     for γ = 0 with Gᵢ > 0 (no damping: the amplitude grows without bound).
