@@ -481,7 +481,7 @@ def reach(a, c, state, model):
     if state == "Terminated":
         return st | a.terminate(c)
     if state == "Error":
-        first = "gamma" if model == "ModalBeam" else "Ts"
+        first = "xi_s" if model == "ModalBeam" else "Ts"
         return st | (a.set(c, first, 0.25) ^ ERROR)
     raise AssertionError(state)
 
@@ -489,7 +489,7 @@ def reach(a, c, state, model):
 def call_op(a, c, op, model):
     """One abstract call (named by its FMI 3.0 function) through the adapter."""
     h = _default_step(model)
-    first = "gamma" if model == "ModalBeam" else "Ts"
+    first = "xi_s" if model == "ModalBeam" else "Ts"
     if op == "DoStep":
         return a.step(c, 0.0, h)
     if op == "EnterInitializationMode":
@@ -841,7 +841,8 @@ def null_arguments(backend: str, path: str):
     the parameter in fmi3FunctionTypes.h). Then instantiation with NULL strings/logger."""
     a = open_fmu(backend, path)
     model = a.model
-    vr1 = (c_uint32 * 1)(1)
+    vr1 = (c_uint32 * 1)(next(v.value_reference for v in a.vars if v.kind == "elements"
+                              and v.row.type == "Real" and v.count == 1))  # a scalar
     dbl = (c_double * 1)()
     i32 = (ctypes.c_int32 * 1)()
     u64 = (c_uint64 * 1)(2)
@@ -923,7 +924,7 @@ def null_arguments(backend: str, path: str):
                                            None, 0, None, None, None)
     out["fmi3InstantiateCoSimulation token NULL, no logger"] = {"made": c is not None}
     c = a.new(logger=False)  # no logger: a refusal has nowhere to go, and must not crash
-    st = ready(a, c) | a.set(c, "gamma" if model == "ModalBeam" else "Ts", 0.3)
+    st = ready(a, c) | a.set(c, "xi_s" if model == "ModalBeam" else "Ts", 0.3)
     out["no logger: a refusal"] = {"status": st, "step": a.step(c, 0.0, 0.1)}
     a.free(c)
     return out
@@ -947,7 +948,7 @@ def fmi3_specifics(backend: str, path: str):
         a.free(c)
 
     f = a.f
-    first_array = next((v for v in a.vars if v.count > 1), None)
+    first_array = a.by_name.get("x0")  # the beam's array parameter (M = 2 elements)
     real = next(v for v in a.vars if v.kind == "elements" and v.row.type == "Real")
     if first_array is not None:  # the beam: x0 (M = 2), u (11)
         n = first_array.count

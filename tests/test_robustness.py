@@ -128,7 +128,7 @@ STEPS = {  # (model, h, text)
 }
 
 FIXED = {  # a fixed parameter after initialisation
-    "gamma": ("beam", "gamma", 0.3, "gamma = 0.3 is refused: gamma is a fixed parameter"),
+    "xi_a": ("beam", "xi_a", 0.3, "xi_a = 0.3 is refused: xi_a is a fixed parameter"),
     "x0[2]": ("beam", "x0[2]", 0.5, "x0[2] = 0.5 is refused: x0[2] is a fixed parameter"),
     "L": ("ctrl", "L", 2, "L = 2 is refused: L is a fixed parameter"),
     "sigma": ("ctrl", "sigma", -1, "sigma = -1 is refused: sigma is a fixed parameter"),
@@ -137,7 +137,7 @@ FIXED = {  # a fixed parameter after initialisation
 WRONG_TYPE = {  # (model, name, the setter's type, phase)
     "L with the Real setter": ("ctrl", "L", "Real", "init"),
     "b_pre with the Real setter, after init": ("ctrl", "b_pre", "Real", "step"),
-    "gamma with the Integer setter": ("beam", "gamma", "Integer", "init"),
+    "xi_s with the Integer setter": ("beam", "xi_s", "Integer", "init"),
     "impulse with the Integer setter": ("beam", "impulse", "Integer", "step"),
 }
 
@@ -460,7 +460,9 @@ def test_fmi3_sizes_types_value_references_and_clocks_are_refused_with_a_message
         assert out["fmi3SetUInt64 n_modes = 2"] == (OK, [])
         refused("fmi3GetFloat64 n_modes", "n_modes", "fmi3GetFloat64", "UInt64")
         refused("fmi3SetFloat64 x (an output)", "(x) cannot be set")
-    first = "gamma" if which == "beam" else "Ts"
+    from pdo_fmu.core.interface import TABLE
+
+    first = next(row.name for row in TABLE[MODELS[which]] if row.type == "Real")
     refused("fmi3GetInt32 on a Float64", f"({first})", "fmi3GetInt32", "Float64")
     refused("fmi3GetUInt64 on a Float64", f"({first})", "fmi3GetUInt64", "Float64")
     refused("fmi3GetBoolean on a Float64", "fmi3GetBoolean", "no Boolean variables")
@@ -555,7 +557,7 @@ FIELDS = {  # field changes with a valid checksum -> the refusal names the field
     "built 0 after initialisation": ("beam", {"built": 0.0}, "built = 0.0 is invalid"),
     "time inf": ("ctrl", {"time": math.inf}, "time = inf is invalid"),
     "steps 0.5": ("beam", {"steps": 0.5}, "step count = 0.5 is invalid"),
-    "gamma nan": ("beam", {"gamma": math.nan}, "parameter gamma = nan is invalid"),
+    "xi_s nan": ("beam", {"xi_s": math.nan}, "parameter xi_s = nan is invalid"),
     "xi_a 7": ("beam", {"xi_a": 7.0}, "parameter xi_a = 7.0 is invalid"),
     "x0[2] 1e200": ("beam", {"x0[2]": 1e200}, "parameter x0[2] = 1e+200 is invalid"),
     "L 2e9": ("ctrl", {"L": 2e9}, "parameter L = 2000000000 is invalid"),
@@ -712,3 +714,57 @@ def test_an_fmi2_state_claiming_fmi3_event_mode_is_refused(fmu_paths):
     assert r["status"] == ERROR and all(r["unchanged"]) and r["recovered"] == OK, r
     assert "fmi2DeSerializeFMUstate: the bytes are refused: lifecycle state 1024.0 is invalid" \
         in r["lines"][0], r
+
+
+# ------------------------------------------------------ random call sequences (FMI 3.0)
+def _sequences():
+    from hypothesis import strategies as st
+    from robustness_cases import ACTIONS
+
+    call = st.tuples(st.sampled_from(ACTIONS), st.integers(0, 60), st.integers(0, 60))
+    start = [("EnterInitializationMode", 0, 0), ("ExitInitializationMode", 0, 0)]
+    # half of the sequences start from a good initialisation, to reach the later states
+    sequence = st.builds(lambda init, calls: (start if init else []) + calls, st.booleans(),
+                         st.lists(call, min_size=10, max_size=30))
+    return st.lists(sequence, min_size=25, max_size=25)
+
+
+@pytest.mark.parametrize("backend", FMI3)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_random_call_sequences_never_crash_and_error_is_sticky(fmu_paths, backend, which):
+    """Random fmi3 calls with random (also bad) arguments on one instance per sequence, in a
+    child process (hypothesis, derandomised by the profile of conftest.py; 4 examples of 25
+    sequences of 10 to 32 calls): the process never crashes, every status is OK, Warning,
+    Discard or Error, every Discard and Error is logged, and after an Error only the calls
+    FMI 3.0 allows then succeed (getters, FMU-state calls, fmi3Reset) until fmi3Reset or an
+    fmi3SetFMUState restores the instance."""
+    from hypothesis import given, settings
+    from robustness_cases import AFTER_ERROR
+
+    path = fmu_paths(backend)[MODELS[which]]
+    seen = {"calls": 0, "errors": 0, "ok after error": 0}
+
+    @settings(max_examples=4, database=None)
+    @given(_sequences())
+    def check(sequences):
+        logs = run_isolated("robustness_cases:random_sequences", backend, path, sequences,
+                            timeout=120)
+        for seq, log in zip(sequences, logs, strict=True):
+            failed = False
+            for (action, status, logged), call in zip(log, seq, strict=True):
+                seen["calls"] += 1
+                assert action == call[0]
+                assert status in (OK, WARNING, DISCARD, ERROR), (call, status, log)
+                if status >= DISCARD:
+                    assert logged, (call, status, log)
+                if failed and status == OK:
+                    assert action in AFTER_ERROR, (call, log)
+                    seen["ok after error"] += 1
+                if status == ERROR:
+                    failed = True
+                    seen["errors"] += 1
+                elif status == OK and action in ("Reset", "SetFMUState"):
+                    failed = False  # (a state taken in Error restores Error: not tracked)
+
+    check()
+    assert seen["calls"] > 500 and seen["errors"] > 50 and seen["ok after error"] > 10, seen
