@@ -176,6 +176,12 @@ def _add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = Fals
                               "--f1)" + (no or f"; allowed {LIMITS['Ts'].describe('Ts')}"))
         else:
             _loop_option(g, row, sweep)
+    g.add_argument("--pulse-width", type=float, default=None,
+                   help="pulse width delta as a fraction of Ts: the force J/(delta*Ts) on "
+                   "[tau_n, tau_n + delta*Ts), impulse J (0 = the paper's kick; with a "
+                   "physical beam give --pulse-duration in s instead); allowed "
+                   f"{LIMITS['pulse_width'].describe('pulse_width')} (default "
+                   f"{DEFAULTS['pulse_width']})")
     g.add_argument("--steps", type=_count, default=steps,
                    help="number of samples (default %(default)s)")
     si = p.add_argument_group(
@@ -186,15 +192,28 @@ def _add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = Fals
     si.add_argument("--E", type=float, help="Young's modulus (Pa)")
     si.add_argument("--density", type=float, help="density (kg/m^3)")
     si.add_argument("--c", type=float, help="viscous damping per length (N*s/m^2)")
-    si.add_argument("--Q", type=float, help="quality factor of mode 1 (instead of --c)")
+    si.add_argument("--Q", type=_q_factors,
+                    help="quality factor of mode 1 (gamma = Omega_1^2/Q for every mode), or "
+                    "one per mode, comma-separated (gamma_i = Omega_i^2/Q_i; as many as "
+                    "--modes); instead of --c")
     si.add_argument("--fs", type=float, help="sampling frequency (Hz)")
     si.add_argument("--impulse", type=float, help="impulse per pulse (N*s)")
-    si.add_argument("--force", type=float, help="pulse force (N), with --pulse-duration")
-    si.add_argument("--pulse-duration", type=float, help="pulse duration (s)")
+    si.add_argument("--force", type=float, help="pulse force (N), with --pulse-duration "
+                    "(impulse force*duration)")
+    si.add_argument("--pulse-duration", type=float,
+                    help="pulse duration d (s), 0 <= d < 1/fs: a finite pulse of width "
+                    "delta = d*fs, the force impulse/d for the time d (without it: the "
+                    "paper's kick)")
 
 
 _SI = ("length", "width", "thickness", "E", "density", "c", "Q", "fs", "impulse", "force",
        "pulse_duration")
+
+
+def _q_factors(text: str) -> float | tuple[float, ...]:
+    """--Q: one quality factor (mode 1) or one per mode, comma-separated."""
+    values = _floats(text)
+    return values[0] if len(values) == 1 else tuple(values)
 
 
 def _physical_beam(args: argparse.Namespace) -> PhysicalBeam | None:
@@ -208,6 +227,10 @@ def _physical_beam(args: argparse.Namespace) -> PhysicalBeam | None:
         raise ValueError(f"--{missing[0].replace('_', '-')} = None is invalid: a physical "
                          "beam needs --length, --width, --thickness, --E, --density, --fs, "
                          "--c or --Q, and --impulse (or --force and --pulse-duration)")
+    if isinstance(args.Q, tuple) and len(args.Q) != args.modes:
+        raise ValueError(f"--Q = {_csv_numbers(args.Q)} is invalid: allowed one quality factor "
+                         f"or one per mode ({args.modes} with --modes {args.modes}), not "
+                         f"{len(args.Q)}")
     clash = [k for k in _SI_DERIVED if getattr(args, k) is not None]
     if clash:
         raise ValueError(f"--{clash[0]} = {getattr(args, clash[0])!r} is invalid with a "
@@ -221,6 +244,8 @@ def _params(args: argparse.Namespace) -> PDOParams:
     given = {row.name: getattr(args, row.name) for row in _loop_rows()}
     loop = {k: v for k, v in given.items() if v is not None and k not in _SI_DERIVED}
     loop["n_modes"] = args.modes
+    if getattr(args, "pulse_width", None) is not None:
+        loop["pulse_width"] = args.pulse_width
     beam = _physical_beam(args)
     args.physical_beam = beam
     if beam is not None:
@@ -236,13 +261,36 @@ def _si_block(args: argparse.Namespace, p: PDOParams, amp: np.ndarray) -> dict[s
     if beam is None:
         return {}
     block = {**beam.summary(p.n_modes), "sampling_period_s": beam.to_seconds(p.Ts),
+             "pulse_duration_s": beam.to_seconds(p.pulse_width * p.Ts),
              "amplitudes_m": [float(beam.to_metres(a)) for a in amp],
-             "F0": p.F0}
+             "F0": p.F0, "warnings": _validity(args, beam, p, amp)}
+    gamma = np.atleast_1d(np.asarray(beam.gamma, dtype=float))
     print(f"physical beam: T = {beam.time_scale:.6g} s per unit of tau, gamma = "
-          f"{beam.gamma:.6g}, f_modes = "
+          f"{_csv_numbers(gamma.round(12).tolist())}, f_modes = "
           f"{np.array2string(beam.natural_frequencies_hz(p.n_modes), precision=6)} Hz; "
           f"amplitudes {np.array2string(np.array(block['amplitudes_m']), precision=4)} m")
     return {"si": block}
+
+
+def _validity(args: argparse.Namespace, beam: PhysicalBeam, p: PDOParams,
+              amp: np.ndarray) -> list[str]:
+    """The model-validity warnings of an SI run (physics/units.py), each printed as a line.
+
+    The tip amplitude is bounded by Σ|ψᵢ(1)|Aᵢ of the modal amplitudes (eq. (4)).
+    """
+    import warnings
+
+    from .core.modes import mode_shapes
+
+    tip = float(np.abs(mode_shapes(1.0, p.n_modes)) @ np.asarray(amp, dtype=float))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        found = beam.check_validity(p, n_steps=getattr(args, "steps", None),
+                                    tip_amplitude=tip)
+    del caught  # printed here instead, one line each
+    for text in found:
+        print(f"warning: {text}", file=sys.stderr)
+    return found
 
 
 def build_parser() -> argparse.ArgumentParser:

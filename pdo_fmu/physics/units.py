@@ -12,13 +12,33 @@ that F = f l³/EI. A point pulse of impulse P (N·s) at x_a, f = P δ(x − x_a)
     F₀ = P l² / (EI · T)                                                (eq. (8))
 
 Mode i rings at Ωᵢ²/(2πT) Hz; its quality factor is Qᵢ = Ωᵢ²/γ (ρᵢ = γ/(2Ωᵢ²)),
-so a measured Q of mode 1 gives γ = Ω₁²/Q₁. A sampling frequency fs (Hz) gives
-Ts = 1/(fs·T). A rectangular cross-section has A = b h and I = b h³/12.
+so a measured Q of mode 1 gives γ = Ω₁²/Q₁, and one measured Qᵢ per mode gives
+one damping γᵢ = Ωᵢ²/Qᵢ per mode (issue #12). A sampling frequency fs (Hz) gives
+Ts = 1/(fs·T). A rectangular cross-section has A = b h and I = b h³/12. A pulse
+of duration d (s) is the finite pulse of width δ = d·fs (a fraction of 1/fs).
+
+Validity (:meth:`PhysicalBeam.check_validity`, :class:`ModelValidityWarning`): the
+model is linear Euler–Bernoulli with M modes driven by short pulses and is read in
+a steady state; a result outside those assumptions gets a warning (never a refusal):
+
+* tip amplitude above ``TIP_AMPLITUDE_LIMIT`` = 5 % of the length: the linear
+  curvature w'' neglects the factor (1 + w'²)^{−3/2} ≈ 1 − 1.5w'², and the tip slope
+  of mode 1 is ψ₁'(1)/ψ₁(1) ≈ 1.38 times the tip deflection over l; at 5 % that is a
+  slope of 0.069 rad and a 0.7 % curvature error, growing quadratically beyond;
+* a pulse lasting more than ``PULSE_PERIOD_LIMIT`` = 0.1 periods of the highest
+  modelled mode (δ·f_M > 0.1): the map stays exact, but the pulse no longer acts as
+  a kick on mode M (its drive falls as sinc(πδf_M), 0.984 at 0.1, and turns sign
+  beyond one period), so the paper's kick results do not carry over;
+* a run shorter than ``DECAY_TIMES_MIN`` = 5 decay times 2/γᵢ of the slowest-decaying
+  mode (N·Ts·min γᵢ/2 < 5; e^{−5} < 1 %): the start has not died out, amplitudes and
+  the loop state may not be the steady state (a small f₁ means a small Ts).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +48,23 @@ from ..core.modes import cantilever_roots
 from ..core.validation import check_real
 from .params import PDOParams
 
-__all__ = ["PhysicalBeam"]
+__all__ = ["PhysicalBeam", "ModelValidityWarning", "TIP_AMPLITUDE_LIMIT",
+           "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN"]
+
+#: Largest tip amplitude, as a fraction of the length, of the linear beam (module docstring).
+TIP_AMPLITUDE_LIMIT = 0.05
+#: Largest pulse duration in periods of the highest modelled mode, δ·f_M, of a "short" pulse.
+PULSE_PERIOD_LIMIT = 0.1
+#: Fewest decay times 2/γᵢ (of the slowest-decaying mode) a run should cover.
+DECAY_TIMES_MIN = 5.0
+
+
+class ModelValidityWarning(UserWarning):
+    """A result outside the model's assumptions (linear beam, short pulse, steady state).
+
+    Issued by :meth:`PhysicalBeam.check_validity`; ``pdo-fmu`` prints each as a
+    ``warning:`` line and lists them under ``"warnings"`` in its JSON summary.
+    """
 
 
 @dataclass(frozen=True)
@@ -45,8 +81,10 @@ class PhysicalBeam:
         ρ in kg/m³ (> 0).
     damping : float, optional
         Viscous damping per unit length c in N·s/m² (≥ 0). Give this or ``q_factor``.
-    q_factor : float, optional
-        Quality factor Q₁ of mode 1, > ½ (mode 1 under-damped: ρ₁ = 1/(2Q₁) < 1).
+    q_factor : float or sequence of float, optional
+        Quality factor Q₁ of mode 1, > ½ (mode 1 under-damped: ρ₁ = 1/(2Q₁) < 1),
+        giving one γ = Ω₁²/Q₁ for every mode; or one Qᵢ per mode (each > ½), giving
+        γᵢ = Ωᵢ²/Qᵢ (the loop's n_modes must then equal their number).
 
     Raises
     ------
@@ -66,7 +104,7 @@ class PhysicalBeam:
     youngs_modulus: float
     density: float
     damping: float | None = None
-    q_factor: float | None = None
+    q_factor: float | Sequence[float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("length", "width", "thickness", "youngs_modulus", "density"):
@@ -78,9 +116,17 @@ class PhysicalBeam:
                 "of them (c in N*s/m^2, or the quality factor of mode 1)")
         if self.damping is not None:
             object.__setattr__(self, "damping", check_real("damping", self.damping, 0.0, 1e30))
-        else:
+        elif isinstance(self.q_factor, (str, bytes)) or np.ndim(self.q_factor) == 0:
             object.__setattr__(self, "q_factor",
                                check_real("q_factor", self.q_factor, 0.5, 1e30, lo_open=True))
+        else:
+            qs = list(self.q_factor)  # type: ignore[arg-type]
+            if not qs or np.ndim(self.q_factor) != 1:
+                raise ValueError(f"q_factor = {self.q_factor!r} is invalid: allowed one number "
+                                 "or one per mode")
+            object.__setattr__(self, "q_factor", tuple(
+                check_real(f"q_factor[{k + 1}]", q, 0.5, 1e30, lo_open=True)
+                for k, q in enumerate(qs)))
 
     # ------------------------------------------------------------- geometry
     @property
@@ -109,11 +155,17 @@ class PhysicalBeam:
         return self.length**2 * math.sqrt(self.mass_per_length / self.bending_stiffness)
 
     @property
-    def gamma(self) -> float:
-        """Dimensionless damping γ = c l²/√(ρA·EI) (eq. (3)), or Ω₁²/Q₁."""
+    def gamma(self) -> float | tuple[float, ...]:
+        """Dimensionless damping γ = c l²/√(ρA·EI) (eq. (3)), or Ω₁²/Q₁.
+
+        With one Qᵢ per mode: the tuple γᵢ = Ωᵢ²/Qᵢ (eq. (6) with one damping per mode).
+        """
         if self.damping is not None:
             return self.damping * self.length**2 / math.sqrt(
                 self.mass_per_length * self.bending_stiffness)
+        if isinstance(self.q_factor, tuple):
+            w2 = cantilever_roots(len(self.q_factor)) ** 2
+            return tuple(float(w) / q for w, q in zip(w2, self.q_factor, strict=True))
         return float(cantilever_roots(1)[0] ** 2) / float(self.q_factor)  # type: ignore[arg-type]
 
     # ---------------------------------------------------------- conversions
@@ -149,24 +201,102 @@ class PhysicalBeam:
             fs in Hz (> 0); Ts = 1/(fs·T).
         impulse : float, optional
             Impulse per pulse P in N·s; or give ``force`` (N) and ``pulse_duration`` (s),
-            P = force·duration (a pulse short against the periods of the modes).
+            P = force·duration.
+        pulse_duration : float, optional
+            Duration d of each pulse in s, 0 ≤ d < 1/fs: the finite pulse of width
+            δ = d·fs (issue #12; the force P/d for the time d). Without it the pulse is
+            the paper's kick (δ = 0).
         **loop
-            Other PDOParams fields (n_modes, L, sigma, xi_s, xi_a, x0, xdot0, b_pre).
+            Other PDOParams fields (n_modes, L, sigma, xi_s, xi_a, x0, xdot0, b_pre, offset).
+
+        Raises
+        ------
+        ValueError
+            A pulse_duration not shorter than the sampling period 1/fs (naming both).
         """
         fs = check_real("sampling_frequency", sampling_frequency, 0.0, 1e30, lo_open=True)
+        width = 0.0
+        if pulse_duration is not None:
+            d = check_real("pulse_duration", pulse_duration, 0.0, 1e30)
+            if not d * fs < 1.0:
+                raise ValueError(
+                    f"pulse_duration = {d!r} s is invalid with sampling_frequency = {fs!r} Hz: "
+                    f"allowed 0 <= pulse_duration < 1/fs = {1.0 / fs!r} s (a pulse ends before "
+                    "the next one starts)")
+            width = d * fs
         if impulse is None:
             if force is None or pulse_duration is None:
                 raise ValueError("impulse = None is invalid: allowed an impulse in N*s, or "
                                  "both force (N) and pulse_duration (s)")
             impulse = (check_real("force", force, 0.0, 1e30, lo_open=True)
                        * check_real("pulse_duration", pulse_duration, 0.0, 1e30, lo_open=True))
+        if "pulse_width" in loop and width:
+            raise ValueError(f"pulse_width = {loop['pulse_width']!r} is invalid with "
+                             f"pulse_duration = {pulse_duration!r} s: allowed one of them")
+        if width:
+            loop["pulse_width"] = width
         return PDOParams(gamma=self.gamma, Ts=1.0 / (fs * self.time_scale),
                          F0=self.F0_from_impulse(impulse), **loop)  # type: ignore[arg-type]
+
+    def check_validity(self, params: PDOParams, *, n_steps: int | None = None,
+                       tip_amplitude: float | None = None, warn: bool = True) -> list[str]:
+        """Where a run leaves the model's assumptions (module docstring); warnings only.
+
+        Parameters
+        ----------
+        params : PDOParams
+            The loop (e.g. from :meth:`pdo_params`).
+        n_steps : int, optional
+            Samples of the run: checks that it covers ``DECAY_TIMES_MIN`` decay times.
+        tip_amplitude : float, optional
+            Largest tip deflection |u(1)| of the run (dimensionless, u = w/l): checked
+            against ``TIP_AMPLITUDE_LIMIT``.
+        warn : bool
+            Issue each finding as a :class:`ModelValidityWarning` (default).
+
+        Returns
+        -------
+        list of str
+            One message per finding (empty: within the assumptions).
+        """
+        found = []
+        if tip_amplitude is not None and abs(tip_amplitude) > TIP_AMPLITUDE_LIMIT:
+            found.append(
+                f"tip amplitude {abs(tip_amplitude) * self.length:.3g} m is "
+                f"{abs(tip_amplitude):.3g} of the length {self.length:.3g} m, above "
+                f"{TIP_AMPLITUDE_LIMIT:g}: the linear Euler-Bernoulli beam (small slopes, "
+                "curvature error ~1.5*slope^2) may not hold")
+        periods = params.pulse_width * float(params.f[-1])
+        if periods > PULSE_PERIOD_LIMIT:
+            t_mode = 2.0 * math.pi / float(params.omega_d[-1]) * self.time_scale
+            found.append(
+                f"pulse duration {params.pulse_width * params.Ts * self.time_scale:.3g} s is "
+                f"{periods:.3g} periods ({t_mode:.3g} s) of mode {params.n_modes}, the highest "
+                f"modelled, above {PULSE_PERIOD_LIMIT:g}: the pulse is not short against it "
+                "(not a kick; the map still integrates it exactly)")
+        if n_steps is not None:
+            g_min = float(params.gamma_modes.min())
+            covered = n_steps * params.Ts * g_min / 2.0
+            if covered < DECAY_TIMES_MIN:
+                found.append(
+                    f"the run covers {covered:.3g} decay times 2/gamma_i of the slowest-"
+                    f"decaying mode ({n_steps} samples of {params.Ts * self.time_scale:.3g} s), "
+                    f"fewer than {DECAY_TIMES_MIN:g}: the result may not be the steady state "
+                    "(more --steps)")
+        if warn:
+            for text in found:
+                warnings.warn(text, ModelValidityWarning, stacklevel=2)
+        return found
 
     def summary(self, n_modes: int = 2) -> dict[str, object]:
         """Derived SI and dimensionless quantities, JSON-ready."""
         return {"length_m": self.length, "width_m": self.width, "thickness_m": self.thickness,
                 "youngs_modulus_Pa": self.youngs_modulus, "density_kg_m3": self.density,
-                "damping_Ns_m2": self.damping, "q_factor_mode1": self.q_factor,
-                "time_scale_s": self.time_scale, "gamma": self.gamma,
+                "damping_Ns_m2": self.damping,
+                "q_factor_mode1": (self.q_factor[0] if isinstance(self.q_factor, tuple)
+                                   else self.q_factor),
+                "q_factors": (list(self.q_factor) if isinstance(self.q_factor, tuple)
+                              else None),
+                "time_scale_s": self.time_scale,
+                "gamma": list(self.gamma) if isinstance(self.gamma, tuple) else self.gamma,
                 "natural_frequencies_Hz": self.natural_frequencies_hz(n_modes).tolist()}
