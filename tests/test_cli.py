@@ -343,3 +343,25 @@ def test_sweep_says_that_it_replaces_the_f1_of_a_physical_beam(tmp_path, capsys)
                   "--out", str(tmp_path)])
     assert status == 0
     assert "--fs = 1000000.0 Hz sets f1 =" in capsys.readouterr().err
+
+
+def test_issue12_loop_options_are_the_api(tmp_path):
+    from pdo_fmu.cli import run
+
+    out = tmp_path / "t.csv"
+    assert run(["map", "--pulse-width", "0.3", "--offset", "2e-4", "--steps", "300",
+                "--csv", str(out)]) == 0
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    ref = iterate_map(PDOParams(pulse_width=0.3, offset=2e-4), 300)
+    assert np.array_equal(data["b"], ref.bits) and np.array_equal(data["x1"], ref.x[:, 0])
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--pulse-width", "1"], "pulse_width = 1.0 is invalid: allowed 0 <= pulse_width < 1"),
+    (["--pulse-width", "-0.1"], "pulse_width = -0.1 is invalid"),
+    (["--offset", "inf"], "offset = inf is invalid: allowed -1e+150 <= offset <= 1e+150"),
+])
+def test_issue12_bad_options_exit_2_naming_them(args, needle):
+    r = subprocess.run([sys.executable, "-m", "pdo_fmu.cli", "map", *args],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and needle in r.stderr, r.stderr

@@ -279,7 +279,7 @@ class PhysicalBeam:
             covered = n_steps * params.Ts * g_min / 2.0
             if covered < DECAY_TIMES_MIN:
                 found.append(
-                    f"the run covers {covered:.3g} decay times 2/gamma_i of the slowest-"
+                    f"the run covers {covered:.4g} decay times 2/gamma_i of the slowest-"
                     f"decaying mode ({n_steps} samples of {params.Ts * self.time_scale:.3g} s), "
                     f"fewer than {DECAY_TIMES_MIN:g}: the result may not be the steady state "
                     "(more --steps)")
