@@ -9,6 +9,8 @@ imports its own bundled copy of the physics core.
 
 import importlib
 
+from pythonfmu.enums import Fmi2Status
+
 # --- build configuration (rewritten by pdo_fmu.fmi.build) ---
 N_MODES = 2
 CORE = "pdo_fmu.core"
@@ -32,11 +34,16 @@ class ModalBeam(_slave.TableSlave):
     }
 
     def build_model(self, v):
-        return _beam.BeamModel(N_MODES, v["gamma"], v["xi_s"], v["xi_a"], v["x0"], v["xdot0"])
+        return _beam.BeamModel(N_MODES, v["gamma"], v["xi_s"], v["xi_a"], v["x0"], v["xdot0"],
+                               v["pulse_duration"])
 
     def do_step(self, current_time, step_size):
         if self.step_problem(step_size) is not None:
             return False
-        self.model.step(self.inputs["impulse"], step_size)
+        try:  # a refused pulse (overlap, not finite) leaves the model unchanged: Discard
+            self.model.step(self.inputs["impulse"], step_size)
+        except ValueError as err:
+            self.log(str(err), Fmi2Status.error)
+            return False
         self.time = current_time + step_size
         return True

@@ -27,7 +27,8 @@ class PulseController(_slave.TableSlave):
     description = _interface.MODELS[MODEL]
 
     def build_model(self, v):
-        return _controller.PulseControllerModel(v["Ts"], v["L"], v["sigma"], v["F0"], v["b_pre"])
+        return _controller.PulseControllerModel(v["Ts"], v["L"], v["sigma"], v["F0"], v["b_pre"],
+                                                v["offset"])
 
     def apply_input(self, name, value):
         self.model.y = value  # b = sgn(y) answers at once (direct feedthrough)

@@ -30,7 +30,8 @@ from .limits import STEP_MAX
 
 _TYPES = {"Real": Real, "Integer": Integer}
 #: Serialised FMU states: format name and version (bump the version when the layout changes).
-STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 1
+#: Version 2: the beam's state carries the active pulse (issue #12).
+STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 2
 
 
 def _guid_hash(guid):

@@ -75,7 +75,7 @@ def instance_logs(beam_path):
     bad = LoadedFMU(beam_path, "bad_one")
     raised = None
     try:
-        bad.initialize({**beam_parameters(PDOParams()), "gamma": 100.0})
+        bad.initialize({**beam_parameters(PDOParams()), "gamma[1]": 100.0})
     except FMICallException as err:
         raised = str(err)
     report = {"raised": raised, "bad": bad.messages(), "good": good.messages(),

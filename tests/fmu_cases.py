@@ -346,7 +346,7 @@ def tampered_state(beam_path, ctrl_path, target, path, value):
         fmu = beam if target == "beam" else ctrl
         fmu.initialize({})
         fmu.fmu.doStep(0.0, 0.1 if target == "beam" else fmu.fmu.getReal([fmu.vr["Ts"]])[0])
-        first = fmu.vr["gamma" if target == "beam" else "Ts"]
+        first = fmu.vr["gamma[1]" if target == "beam" else "Ts"]
         before = fmu.fmu.getReal([first])[0]
         blob = bytes(fmu.fmu.serializeFMUstate(fmu.fmu.getFMUstate()))
         head, _, body = blob.partition(b"\n")

@@ -37,8 +37,9 @@ def test_capabilities_and_variables(fmu_dirs):
                 assert sv.get("variability") == "discrete", sv.get("name")
     beam = model_description(built.beam)
     names = [sv.get("name") for sv in beam.find("ModelVariables")]
-    for name in ["gamma", "xi_s", "xi_a", "x0[3]", "xdot0[1]", "impulse", "y", "u_tip",
-                 "x[1]", "xdot[3]", "v[2]", "energy", "u[1]", "u[11]", "n_modes"]:
+    for name in ["gamma[1]", "gamma[3]", "xi_s", "xi_a", "pulse_duration", "x0[3]",
+                 "xdot0[1]", "impulse", "y", "u_tip", "x[1]", "xdot[3]", "v[2]", "energy",
+                 "u[1]", "u[11]", "n_modes"]:
         assert name in names, name
     n_modes = beam.find("ModelVariables")[names.index("n_modes")]
     assert n_modes.get("causality") == "calculatedParameter"
@@ -123,5 +124,6 @@ def test_ssp_holds_the_loop_and_the_paper_case(fmu_dirs):
     values = {p.get("name"): p[0].get("value") for p in ssd.iterfind(".//ssv:Parameter", ns)}
     p = PDOParams()
     assert float(values["Ts"]) == p.Ts and values["Ts"] == repr(p.Ts)
-    assert values["sigma"] == "1" and float(values["gamma"]) == 0.005
+    assert values["sigma"] == "1" and float(values["gamma[1]"]) == 0.005
+    assert float(values["gamma[2]"]) == 0.005 and float(values["offset"]) == 0.0
     assert ssd.find("ssd:DefaultExperiment", ns) is not None

@@ -39,7 +39,7 @@ M = int(DEFAULTS["n_modes"])
 MO_NAME = {"M": "n_modes"}
 #: parameters every source must state (f1 exists only where f1 is an input)
 PARAMETERS = ("n_modes", "gamma", "f1", "Ts", "L", "sigma", "F0", "xi_s", "xi_a", "x0",
-              "xdot0", "b_pre")
+              "xdot0", "b_pre", "pulse_width", "offset")
 
 
 # ----------------------------------------------------------- independent numbers
@@ -65,7 +65,14 @@ def expected() -> dict[str, object]:
     out["Ts"] = default_Ts()
     out["x0"] = tuple(default_x0(M))
     out["xdot0"] = tuple(default_xdot0(M))
+    out["pulse_duration"] = DEFAULTS["pulse_duration"]  # the FMUs' δ·Ts
     return out
+
+
+def one_for_every_mode(values: tuple) -> object:
+    """A per-mode gamma whose M elements are one value: that value (as PDOParams states it);
+    else the tuple (which then differs from the scalar default)."""
+    return values[0] if len(set(values)) == 1 and len(values) == M else values
 
 
 def compare(source: str, values: dict[str, object], required=PARAMETERS) -> list[str]:
@@ -108,7 +115,8 @@ def from_cli() -> dict[str, object]:
 
 #: CLI option dest → parameter, for the "(default …)" of the help texts
 CLI_DEST = {"modes": "n_modes", "f1": "f1", "gamma": "gamma", "L": "L", "sigma": "sigma",
-            "F0": "F0", "xi_s": "xi_s", "xi_a": "xi_a", "b_pre": "b_pre", "Ts": "Ts"}
+            "F0": "F0", "xi_s": "xi_s", "xi_a": "xi_a", "b_pre": "b_pre", "Ts": "Ts",
+            "offset": "offset", "pulse_width": "pulse_width"}
 
 
 def from_cli_help() -> dict[str, object]:
@@ -136,10 +144,11 @@ def from_model_description(beam: Path, controller: Path) -> dict[str, object]:
             if v.causality == "parameter":
                 starts[v.name] = int(v.start) if v.type == "Integer" else float(v.start)
     out: dict[str, object] = {}
-    for name in ("x0", "xdot0"):
+    for name in ("x0", "xdot0", "gamma"):
         keys = sorted((k for k in starts if k.startswith(name + "[")),
                       key=lambda k: int(k[len(name) + 1:-1]))
         out[name] = tuple(starts.pop(k) for k in keys)
+    out["gamma"] = one_for_every_mode(out["gamma"])  # type: ignore[arg-type]
     out["n_modes"] = len(out["x0"])  # a build-time constant: the number of modes built
     out.update(starts)
     return out
@@ -163,14 +172,15 @@ def native_md(tmp_path_factory):
 
 # --------------------------------------------------------------- Modelica text
 _DECL = re.compile(
-    r"^\s*parameter\s+(?P<type>Integer|Real)\s+(?P<name>\w+)(?:\[(?P<dims>[^\]]*)\])?\s*"
+    r"^\s*(?P<final>final\s+)?parameter\s+(?P<type>Integer|Real)\s+(?P<name>\w+)(?:\[(?P<dims>[^\]]*)\])?\s*"
     r"(?:\((?P<attrs>[^()]*)\))?\s*=\s*(?P<value>[^\"]*?)\s*\"", flags=re.M | re.S)
 
 
-def declarations(component: str) -> dict[str, dict[str, str]]:
-    """Every non-final parameter declaration of a component: type, attrs, value text."""
+def declarations(component: str, final: bool = False) -> dict[str, dict[str, str]]:
+    """Every non-final parameter declaration of a component: type, attrs, value text
+    (with ``final``: the final ones too, e.g. the derived pulse_width = pulse_duration/Ts)."""
     text = COMPONENTS[component].read_text().split("\nequation", 1)[0]
-    return {d["name"]: d.groupdict() for d in _DECL.finditer(text)}
+    return {d["name"]: d.groupdict() for d in _DECL.finditer(text) if final or not d["final"]}
 
 
 def attribute(attrs: str | None, key: str) -> str | None:
@@ -198,6 +208,8 @@ def from_modelica() -> dict[str, object]:
         for name, decl in declarations(component).items():
             key = MO_NAME.get(name, name)
             value = evaluate(decl["value"], M)
+            if key == "gamma":
+                value = one_for_every_mode(value)  # type: ignore[arg-type]
             if key in out and out[key] != value:
                 raise AssertionError(f"{name}: {component} has {value!r}, the other "
                                      f"component {out[key]!r}")
@@ -221,7 +233,9 @@ def test_cli_help_announces_the_defaults():
     assert not bad, "\n".join(bad)
 
 
-FMU_PARAMETERS = tuple(k for k in PARAMETERS if k != "f1")  # the FMUs take Ts
+#: the FMUs take Ts, and the pulse width as the beam's pulse_duration δ·Ts
+FMU_PARAMETERS = tuple(k for k in PARAMETERS if k not in ("f1", "pulse_width")) + (
+    "pulse_duration",)
 
 
 def test_pythonfmu_model_description_starts(python_md):
@@ -251,10 +265,11 @@ def runtime_parameters(beam: str, controller: str) -> dict[str, object]:
                     get = fmu.fmu.getInteger if v.type == "Integer" else fmu.fmu.getReal
                     values[v.name] = get([v.valueReference])[0]
     out: dict[str, object] = {}
-    for name in ("x0", "xdot0"):
+    for name in ("x0", "xdot0", "gamma"):
         keys = sorted((k for k in values if k.startswith(name + "[")),
                       key=lambda k: int(k[len(name) + 1:-1]))
         out[name] = tuple(values.pop(k) for k in keys)
+    out["gamma"] = one_for_every_mode(out["gamma"])  # type: ignore[arg-type]
     out.update(values)
     return out
 
@@ -366,7 +381,7 @@ def test_modelica_asserts_cover_every_limit():
 
 @pytest.mark.parametrize("component", COMPONENTS)
 def test_modelica_assert_bounds_equal_limits(component):
-    decls = declarations(component)
+    decls = declarations(component, final=True)
     bad = []
     for key, got in asserted_limits(component).items():
         lim = LIMITS[key]

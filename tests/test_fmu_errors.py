@@ -19,12 +19,12 @@ NAN, INF = math.nan, math.inf
 
 # (target, action, call expected to fail, status, text the log must contain)
 CASES = {
-    "gamma_nan": ("beam", ("param", "gamma", NAN), "init", 3,
-                 "gamma = nan is invalid: allowed 0 <= gamma < 7.03"),
-    "gamma_negative": ("beam", ("param", "gamma", -0.1), "init", 3,
-                      "gamma = -0.1 is invalid: allowed 0 <= gamma"),
-    "gamma_overdamped": ("beam", ("param", "gamma", 8.0), "init", 3,
-                        "gamma = 8.0 is invalid: allowed 0 <= gamma < 7.03"),
+    "gamma_nan": ("beam", ("param", "gamma[1]", NAN), "init", 3,
+                 "gamma[1] = nan is invalid: allowed 0 <= gamma[1] < 7.03"),
+    "gamma_negative": ("beam", ("param", "gamma[2]", -0.1), "init", 3,
+                      "gamma[2] = -0.1 is invalid: allowed 0 <= gamma[2]"),
+    "gamma_overdamped": ("beam", ("param", "gamma[1]", 8.0), "init", 3,
+                        "gamma[1] = 8.0 is invalid: allowed 0 <= gamma[1] < 7.03"),
     "xi_s_zero": ("beam", ("param", "xi_s", 0.0), "init", 3,
                  "xi_s = 0.0 is invalid: allowed 0 < xi_s <= 1"),
     "xi_a_beyond_tip": ("beam", ("param", "xi_a", 1.5), "init", 3,
@@ -43,8 +43,8 @@ CASES = {
     "L_set_as_real": ("ctrl", ("setReal_on_integer", "L"), "set", 3,
                      "L = 1.0 set with fmi2SetReal is refused: L (value reference 1) is of "
                      "type Integer, allowed only with fmi2SetInteger"),
-    "gamma_after_init": ("beam", ("after_init", "gamma", 0.3), "set", 3,
-                        "gamma = 0.3 is refused: gamma is a fixed parameter"),
+    "gamma_after_init": ("beam", ("after_init", "gamma[1]", 0.3), "set", 3,
+                        "gamma[1] = 0.3 is refused: gamma[1] is a fixed parameter"),
     "L_after_init": ("ctrl", ("after_init", "L", 2), "set", 3,
                     "L = 2 is refused: L is a fixed parameter"),
     "impulse_nan": ("beam", ("input", "impulse", NAN), "set", 3,

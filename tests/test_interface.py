@@ -30,10 +30,11 @@ def test_readme_check_can_fail():
 @pytest.mark.parametrize("m", [1, 2, 7])
 def test_expanded_beam_variables_are_contiguous_per_array(m):
     names = [v.name for v in expand("ModalBeam", m)]
-    # independent count: 3 scalar parameters, 2 arrays of M parameters, n_modes, impulse,
-    # y, u_tip, 3 arrays of M outputs, 3 energies, 11 profile points
-    assert len(names) == 3 + 2 * m + 1 + 1 + 2 + 3 * m + 3 + 11
-    for base in ("x0", "xdot0", "x", "xdot", "v"):
+    # independent count: 3 scalar parameters (xi_s, xi_a, pulse_duration), 3 arrays of M
+    # parameters (gamma, x0, xdot0), n_modes, impulse, y, u_tip, 3 arrays of M outputs,
+    # 3 energies, 11 profile points
+    assert len(names) == 3 + 3 * m + 1 + 1 + 2 + 3 * m + 3 + 11
+    for base in ("gamma", "x0", "xdot0", "x", "xdot", "v"):
         refs = [names.index(f"{base}[{i + 1}]") for i in range(m)]
         assert refs == list(range(refs[0], refs[0] + m))
     assert [v.value_reference for v in expand("ModalBeam", m)] == list(range(len(names)))
@@ -46,8 +47,14 @@ def test_parameter_rows_are_pdoparams_fields_with_its_defaults():
             if row.causality != "parameter":
                 continue
             assert row.limit in LIMITS, row.name
-            expected = getattr(p, row.name)
             start = row.start(p.n_modes) if callable(row.start) else row.start
+            if row.name == "gamma":  # per mode in the FMUs: PDOParams' one γ for every mode
+                assert start == (p.gamma,) * p.n_modes == (DEFAULTS["gamma"],) * p.n_modes
+                continue
+            if row.name == "pulse_duration":  # the FMUs' δ·Ts (issue #12)
+                assert start == p.pulse_width * p.Ts == DEFAULTS["pulse_duration"]
+                continue
+            expected = getattr(p, row.name)
             assert start == expected, row.name
             if row.name in DEFAULTS:
                 assert start == DEFAULTS[row.name]

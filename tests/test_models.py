@@ -96,8 +96,14 @@ def test_package_conventions():
 INVALID = [
     ("beam(xi_s = 0)", "xi_s = 0 is invalid: allowed 0 < xi_s <= 1"),
     ("beam(xi_a = 1.5)", "xi_a = 1.5 is invalid: allowed 0 < xi_a <= 1"),
-    ("beam(gamma = 7.5)", "gamma = 7.5 is invalid: allowed 0 <= gamma < 2*Omega_1^2"),
-    ("beam(gamma = -0.1)", "gamma = -0.1 is invalid"),
+    ("beam(gamma = {7.5, 0.005})", "gamma[1] = 7.5 is invalid: allowed 0 <= gamma[i] < "
+     "2*Omega_1^2"),
+    ("beam(gamma = {0.005, -0.1})", "gamma[2] = -0.1 is invalid"),
+    ("beam(pulse_duration = -0.1)", "pulse_duration = -0.1 is invalid: allowed 0 <= "
+     "pulse_duration <= 1e6"),
+    ("beam(pulse_duration = 0.4)", "pulse_width = 1.178"),  # d = 0.4 > Ts = 0.3395...
+    ("controller(offset = 2e150)", "offset = 2e150 is invalid: allowed -1e150 <= offset <= "
+     "1e150"),
     ("beam(x0 = {2e150, 0})", "x0[1] = 2e150 is invalid: allowed -1e150 <= x0[i] <= 1e150"),
     ("beam(xdot0 = {0, -2e150})", "xdot0[2] = -2e150 is invalid"),
     # (M = 101 is not run: rumoca needs minutes for 101 modes; its bounds: test_defaults)

@@ -107,8 +107,10 @@ def test_controller_with_the_largest_finite_input_stays_finite(native_fmus):
 # refused with a message and nothing changed (initialisation, set or step)
 EXTREMES = [
     ({"x0[1]": 1e150, "xdot0[2]": -1e150}, [1e-3, 1.0, 1e6]),
-    ({"gamma": 0.0, "x0[2]": 1e150, "xdot0[1]": 1e150}, [1e6, 1e6, 1e-300]),
-    ({"gamma": 2 * float(cantilever_roots(1)[0]) ** 2 * (1 - 1e-15), "x0[1]": -1e150},
+    ({"gamma[1]": 0.0, "gamma[2]": 0.0, "x0[2]": 1e150, "xdot0[1]": 1e150},
+     [1e6, 1e6, 1e-300]),
+    ({"gamma[1]": 2 * float(cantilever_roots(1)[0]) ** 2 * (1 - 1e-15),
+      "gamma[2]": 2 * float(cantilever_roots(1)[0]) ** 2 * (1 - 1e-15), "x0[1]": -1e150},
      [1e6, 3.0, 1e-9]),
 ]
 
@@ -148,7 +150,7 @@ def _layout(model, m=2):
     if model == "ModalBeam":
         values = (["impulse"] + [f"x[{i}]" for i in range(1, m + 1)]
                   + [f"xdot[{i}]" for i in range(1, m + 1)]
-                  + ["energy_injected", "energy_dissipated"])
+                  + ["energy_injected", "energy_dissipated", "pulse_force", "pulse_left"])
     else:
         values = ["y", "head", "n", "phase"] + [f"delay[{k}]" for k in range(MAX_DELAY + 1)]
     return ["lifecycle", "built", "time", "steps"] + params + values
@@ -202,7 +204,13 @@ TAMPERED = {  # field changes with a valid checksum -> the refusal names the fie
     "built = 0 after initialisation": ("beam", {"built": 0.0}, "built = 0.0 is invalid"),
     "time = inf": ("beam", {"time": math.inf}, "time = inf is invalid"),
     "steps = 0.5": ("beam", {"steps": 0.5}, "step count = 0.5 is invalid"),
-    "beam gamma = nan": ("beam", {"gamma": math.nan}, "parameter gamma = nan is invalid"),
+    "beam gamma = nan": ("beam", {"gamma[2]": math.nan}, "parameter gamma[2] = nan is invalid"),
+    "beam pulse_left > d": ("beam", {"pulse_left": 0.5, "pulse_force": 1.0},
+                            "pulse_left = 0.5 is invalid: allowed 0 <= pulse_left <= 0.0"),
+    "beam pulse_force = inf": ("beam", {"pulse_force": math.inf},
+                               "pulse_force = inf is invalid"),
+    "beam pulse_force alone": ("beam", {"pulse_force": 1.0},
+                               "allowed both 0 (no pulse) or neither"),
     "beam xi_a = 7": ("beam", {"xi_a": 7.0}, "parameter xi_a = 7.0 is invalid"),
     "beam x[1] = inf": ("beam", {"x[1]": math.inf}, "x[1] = inf is invalid"),
     "beam xdot[2] = nan": ("beam", {"xdot[2]": math.nan}, "xdot[2] = nan is invalid"),

@@ -43,7 +43,8 @@ SEQUENCES = {
                  ("setupExperiment",)], 3, "fmi2SetupExperiment", "StepComplete"),
     "setReal of a parameter after terminate": (
         "beam", [("setupExperiment",), ("enterInitializationMode",), ("exitInitializationMode",),
-                 ("terminate",), ("setReal", ["gamma"], [0.01])], 4, "fmi2SetReal", "Terminated"),
+                 ("terminate",), ("setReal", ["gamma[1]"], [0.01])], 4, "fmi2SetReal",
+        "Terminated"),
     "setInteger after terminate": (
         "ctrl", [("setupExperiment",), ("enterInitializationMode",), ("exitInitializationMode",),
                  ("terminate",), ("setInteger", ["L"], [2])], 4, "fmi2SetInteger", "Terminated"),
@@ -403,6 +404,6 @@ def test_config_h_is_the_table(m):
     # the controller's config.h does not depend on M
     assert config_header("PulseController", m, "g") == config_header("PulseController", 2, "g")
     # the parameter descriptors: gamma's upper bound is 2*Omega_1^2, open (eq. (14))
-    row = re.search(r'\{"gamma", 0u, TYPE_REAL, (\S+), 1, 1, 0, 1, (\S+), (\S+), 0,', beam)
+    row = re.search(r'\{"gamma\[1\]", 0u, TYPE_REAL, (\S+), 1, 1, 0, 1, (\S+), (\S+), 0,', beam)
     assert float.fromhex(row.group(1)) == 0.005 and float.fromhex(row.group(2)) == 0.0
     assert float.fromhex(row.group(3)) == 2.0 * float(cantilever_roots(1)[0]) ** 2

@@ -9,11 +9,13 @@ model PulseController "1-bit quantiser and delay line of the Pulsed Digital Osci
     "Pulse strength F0 of eq. (8), 0 < F0 <= 1e100 (impulse per pulse)";
   parameter Integer b_pre(min = -1, max = 1) = 0
     "Bits before the start: -1, 0 (no pulse) or 1";
+  parameter Real offset(min = -1e150, max = 1e150, unit = "1") = 0.0
+    "Comparator offset y0: b = sgn(y - y0) (sgn(0) = +1), |y0| <= 1e150";
   Interfaces.RealInput y(unit = "1") "Sensed deflection, sampled at every sampling instant";
   Interfaces.RealOutput impulse(start = 0, fixed = true, unit = "1")
     "Impulse J_n = -sigma*F0*b_(n-L-1) of the last sampling instant (J_0 = 0)";
   Interfaces.IntegerOutput b(start = 1, fixed = true)
-    "Bit sgn(y) of the last sampling instant (+1 for y >= 0): the bitstream";
+    "Bit sgn(y - offset) of the last sampling instant (+1 for y >= offset): the bitstream";
 protected
   discrete Integer d[L + 1](start = fill(b_pre, L + 1), each fixed = true)
     "Delay line, newest bit first: b_(n-1) ... b_(n-L-1)";
@@ -25,14 +27,17 @@ equation
   assert(F0 > 0 and F0 <= 1e100, "F0 = " + String(F0) + " is invalid: allowed 0 < F0 <= 1e100");
   assert(b_pre == -1 or b_pre == 0 or b_pre == 1, "b_pre = " + String(b_pre)
     + " is invalid: allowed one of -1, 0, 1");
+  assert(offset >= -1e150 and offset <= 1e150, "offset = " + String(offset)
+    + " is invalid: allowed -1e150 <= offset <= 1e150");
   when sample(0, Ts) then
-    b = if y >= 0 then 1 else -1;
+    b = if y >= offset then 1 else -1;
     impulse = if time < 0.5*Ts then 0.0 else -sigma*F0*pre(d[L + 1]);
     d = cat(1, {b}, pre(d[1:L]));
   end when;
   annotation (Documentation(info="<html>
 <p>At every sampling instant &tau;<sub>n</sub> = nTs the controller samples
-b<sub>n</sub> = sgn(y) with sgn(0) = +1 (eq. (10)) and outputs the impulse of
+b<sub>n</sub> = sgn(y &minus; y<sub>0</sub>) with sgn(0) = +1 (eq. (10); y<sub>0</sub> the
+comparator offset <code>offset</code>, 0 by default) and outputs the impulse of
 eq. (8), J<sub>n</sub> = &minus;&sigma;F<sub>0</sub>b<sub>n&minus;L&minus;1</sub>: L+1
 samples of loop delay (Fig. 1). J<sub>0</sub> = 0 (the initial state of the beam is the
 state after the pulse at &tau;<sub>0</sub>); the bits before the start,
@@ -50,6 +55,7 @@ its value and the allowed range):</p>
 <tr><td>sigma</td><td>+1</td><td>&minus;1 or +1</td></tr>
 <tr><td>F0</td><td>10<sup>&minus;3</sup></td><td>0 &lt; F<sub>0</sub> &le; 10<sup>100</sup></td></tr>
 <tr><td>b_pre</td><td>0</td><td>&minus;1, 0 (no pulse) or +1</td></tr>
+<tr><td>offset</td><td>0</td><td>|y<sub>0</sub>| &le; 10<sup>150</sup></td></tr>
 </table>
 <p>Difference to the FMU PulseController: here <code>impulse</code> and <code>b</code>
 are discrete and hold their value between instants (the beam uses the impulse only at

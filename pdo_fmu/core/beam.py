@@ -1,14 +1,23 @@
-"""The modal beam with delta-kick input, as stepped by the ``ModalBeam`` FMU (docs/design.md §2).
+"""The modal beam with delta-kick or finite-pulse input, as stepped by the ``ModalBeam`` FMU.
 
 State: modal positions xᵢ and velocities ẋᵢ (eq. (6)). One step of length h:
 apply the current impulse J as a velocity jump ẋᵢ += ψᵢ(ξa)J (eqs. (7)–(8)),
 then the exact free motion over h (:mod:`pdo_fmu.core.oscillator`). Outputs are
-read at communication points, **before** the impulse of that point.
+read at communication points, **before** the impulse of that point
+(docs/design.md §2).
+
+With ``pulse_duration`` d > 0 (issue #12) an impulse J does not jump the velocity:
+it starts a rectangular force J/d on [t, t + d) (modal force ψᵢ(ξa)J/d) that the
+steps integrate exactly (:func:`~pdo_fmu.core.oscillator.forced_response_coefficients`),
+across as many steps as it spans; a pulse ending inside a step is split there. The
+state then also holds the active pulse's force and the time it has left. An impulse
+arriving while a pulse still acts is refused.
+
+Each mode may have its own damping γᵢ (``gamma`` a scalar or one value per mode).
 
 The per-step work is plain Python floats (the FMU steps one sample at a time,
 where numpy's per-call overhead would dominate); the transition coefficients
-come from :func:`pdo_fmu.core.oscillator.free_response_coefficients` and are cached
-per step size.
+come from :mod:`pdo_fmu.core.oscillator` and are cached per segment length.
 """
 
 from __future__ import annotations
@@ -18,9 +27,21 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .limits import PROFILE_POINTS, STATE_LIMIT, check, check_gamma, check_position
+from .limits import (
+    IMPULSE_LIMIT,
+    LIMITS,
+    PROFILE_POINTS,
+    STATE_LIMIT,
+    check,
+    check_gamma,
+    check_position,
+)
 from .modes import cantilever_roots, mode_shapes
-from .oscillator import dissipation_form, free_response_coefficients
+from .oscillator import (
+    dissipation_form,
+    forced_response_coefficients,
+    free_response_coefficients,
+)
 from .validation import check_real, check_real_vector
 
 __all__ = ["BeamModel", "PROFILE_POINTS"]
@@ -35,12 +56,15 @@ class BeamModel:
     ----------
     n_modes : int
         Number of modes M (1 … 100).
-    gamma : float
-        Damping γ, 0 ≤ γ < 2Ω₁² (eq. (3)).
+    gamma : float or sequence of float
+        Damping γ, 0 ≤ γ < 2Ω₁² (eq. (3)): one for every mode, or γᵢ per mode
+        (M values, each in that range).
     xi_s, xi_a : float
         Sensing and actuation points, 0 < ξ ≤ 1.
     x0, xdot0 : sequence of float
         Modal state at the start time.
+    pulse_duration : float
+        Duration d of the force an impulse starts, 0 ≤ d ≤ 10⁶ (0: the delta kick).
 
     Raises
     ------
@@ -51,15 +75,17 @@ class BeamModel:
     def __init__(
         self,
         n_modes: int,
-        gamma: float,
+        gamma: float | Sequence[float],
         xi_s: float,
         xi_a: float,
         x0: Sequence[float],
         xdot0: Sequence[float],
+        pulse_duration: float = 0.0,
     ) -> None:
         m = int(check("n_modes", n_modes))
         self.n_modes = m
-        self.gamma = check_gamma(gamma)
+        self.gamma = _check_gammas(gamma, m)
+        self.pulse_duration = float(check("pulse_duration", pulse_duration))
         self.xi_s = check_position("xi_s", xi_s)
         self.xi_a = check_position("xi_a", xi_a)
         self.x = list(check_real_vector("x0", x0, m, STATE_LIMIT))
@@ -67,7 +93,8 @@ class BeamModel:
         omega = cantilever_roots(m)
         self._omega0_arr = omega**2
         self.omega0 = self._omega0_arr.tolist()
-        a = 0.5 * self.gamma
+        self._gamma_arr = np.array(self.gamma)
+        a = 0.5 * self._gamma_arr
         self._omega_d_list = np.sqrt((self._omega0_arr - a) * (self._omega0_arr + a)).tolist()
         self.psi_s = mode_shapes(self.xi_s, m).tolist()
         self.psi_a = mode_shapes(self.xi_a, m).tolist()
@@ -75,7 +102,10 @@ class BeamModel:
         self.psi_profile = mode_shapes(np.array(PROFILE_POINTS), m).T.tolist()  # [k][i]
         self.energy_injected = 0.0
         self.energy_dissipated = 0.0
+        self.pulse_force = 0.0  # J/d of the active pulse (0: none)
+        self.pulse_left = 0.0  # time the active pulse still acts (0: none)
         self._coeffs: dict[float, list[tuple[float, ...]]] = {}
+        self._forced: dict[float, list[tuple[float, ...]]] = {}
         problem = self.energy_problem()
         if problem is not None:
             raise ValueError(problem)
@@ -100,12 +130,25 @@ class BeamModel:
         """Per mode: the transition matrix Φ(h) and the dissipation form over h."""
         c = self._coeffs.get(h)
         if c is None:
-            phi = free_response_coefficients(h, self._omega0_arr, self.gamma)
-            q = dissipation_form(h, self._omega0_arr, self.gamma)
+            phi = free_response_coefficients(h, self._omega0_arr, self._gamma_arr)
+            q = dissipation_form(h, self._omega0_arr, self._gamma_arr)
             c = list(zip(*(a.tolist() for a in (*phi, *q)), strict=True))
             if len(self._coeffs) >= _CACHE_SIZE:
                 self._coeffs.pop(next(iter(self._coeffs)))
             self._coeffs[h] = c
+        return c
+
+    def _forced_coefficients(self, h: float) -> list[tuple[float, ...]]:
+        """Per mode: Φ(h), the forced response (g₁, g₂) and the dissipation form over h."""
+        c = self._forced.get(h)
+        if c is None:
+            phi = free_response_coefficients(h, self._omega0_arr, self._gamma_arr)
+            g = forced_response_coefficients(h, self._omega0_arr, self._gamma_arr)
+            q = dissipation_form(h, self._omega0_arr, self._gamma_arr)
+            c = list(zip(*(a.tolist() for a in (*phi, *g, *q)), strict=True))
+            if len(self._forced) >= _CACHE_SIZE:
+                self._forced.pop(next(iter(self._forced)))
+            self._forced[h] = c
         return c
 
     def kick(self, impulse: float) -> None:
@@ -132,10 +175,85 @@ class BeamModel:
         self.energy_dissipated += lost
 
     def step(self, impulse: float, h: float) -> None:
-        """One communication step: kick with ``impulse``, then move freely over ``h``."""
+        """One communication step: kick with ``impulse``, then move freely over ``h``.
+
+        With ``pulse_duration`` d > 0 a nonzero ``impulse`` starts the force J/d
+        instead, integrated exactly over this and the following steps.
+
+        Raises
+        ------
+        ValueError
+            For an impulse while a pulse still acts (:meth:`pulse_problem`) or a
+            result that would not be finite; the state is unchanged.
+        """
+        if self.pulse_duration > 0.0:
+            self._step_pulsed(impulse, h)
+            return
         if impulse != 0.0:
             self.kick(impulse)
         self.advance(h)
+
+    def pulse_problem(self, impulse: float) -> str | None:
+        """Why ``impulse`` cannot start a pulse now, or None (always None for d = 0)."""
+        if impulse == 0.0 or self.pulse_duration == 0.0:
+            return None
+        d = self.pulse_duration
+        if self.pulse_left > 0.0:
+            return (f"impulse = {impulse!r} is refused: the previous pulse (pulse_duration = "
+                    f"{d!r}) still acts for {self.pulse_left!r}; allowed impulse = 0 until it "
+                    "has ended (pulses must not overlap: pulse_duration shorter than the time "
+                    "between impulses)")
+        if not math.isfinite(impulse / d):
+            return (f"impulse = {impulse!r} with pulse_duration = {d!r} is refused: the force "
+                    f"impulse/pulse_duration = {impulse / d!r} is not finite; allowed a finite "
+                    "force")
+        return None
+
+    def _step_pulsed(self, impulse: float, h: float) -> None:
+        """A step with d > 0: the forced segment of the active pulse, then free motion."""
+        problem = self.pulse_problem(impulse)
+        if problem is not None:
+            raise ValueError(problem)
+        force, left = self.pulse_force, self.pulse_left
+        if impulse != 0.0:
+            force = impulse / self.pulse_duration
+            left = self.pulse_duration if force != 0.0 else 0.0
+        if left == 0.0:
+            self.advance(h)
+            return
+        seg = left if left < h else h
+        x, xdot, psi_a = list(self.x), list(self.xdot), self.psi_a
+        lost = gain = 0.0
+        omega0 = self.omega0
+        for i, (p11, p12, p21, p22, g1, g2, q_xx, q_xv, q_vv) in enumerate(
+                self._forced_coefficients(seg)):
+            fi = psi_a[i] * force
+            xi, vi = x[i], xdot[i]
+            shifted = xi - fi / (omega0[i] * omega0[i])  # x − f/ω₀²: free motion
+            lost += (q_xx * shifted + q_xv * vi) * shifted + q_vv * vi * vi
+            xn = p11 * xi + p12 * vi + g1 * fi
+            xdot[i] = p21 * xi + p22 * vi + g2 * fi
+            gain += fi * (xn - xi)  # work of the constant force
+            x[i] = xn
+        rest = h - seg
+        if rest > 0.0:
+            for i, (p11, p12, p21, p22, q_xx, q_xv, q_vv) in enumerate(self._coefficients(rest)):
+                xi, vi = x[i], xdot[i]
+                lost += (q_xx * xi + q_xv * vi) * xi + q_vv * vi * vi
+                x[i] = p11 * xi + p12 * vi
+                xdot[i] = p21 * xi + p22 * vi
+        e_inj, e_dis = self.energy_injected + gain, self.energy_dissipated + lost
+        energy = sum(0.5 * (v * v + (w * u) * (w * u)) for u, v, w in zip(x, xdot, omega0,
+                                                                       strict=True))
+        if not (math.isfinite(energy) and math.isfinite(e_inj) and math.isfinite(e_dis)):
+            raise ValueError(
+                f"with impulse = {impulse!r} and h = {h!r} the result would not be finite "
+                f"(energy = {energy!r}, energy_injected = {e_inj!r}, energy_dissipated = "
+                f"{e_dis!r}): allowed a step whose state stays finite")
+        left -= seg
+        self.x, self.xdot = x, xdot
+        self.energy_injected, self.energy_dissipated = e_inj, e_dis
+        self.pulse_force, self.pulse_left = (force, left) if left > 0.0 else (0.0, 0.0)
 
     # ------------------------------------------------------------- outputs
     def deflection_at(self, psi: Sequence[float]) -> float:
@@ -161,7 +279,7 @@ class BeamModel:
 
     def v(self, i: int) -> float:
         """Map velocity vᵢ = −(a xᵢ + ẋᵢ)/ω_d,ᵢ of eq. (13) (0-based i), current state."""
-        return -(0.5 * self.gamma * self.x[i] + self.xdot[i]) / self._omega_d_list[i]
+        return -(0.5 * self.gamma[i] * self.x[i] + self.xdot[i]) / self._omega_d_list[i]
 
     @property
     def energy(self) -> float:
@@ -180,6 +298,8 @@ class BeamModel:
             "xdot": list(self.xdot),
             "energy_injected": self.energy_injected,
             "energy_dissipated": self.energy_dissipated,
+            "pulse_force": self.pulse_force,
+            "pulse_left": self.pulse_left,
         }
 
     def set_state(self, state: dict[str, object]) -> None:
@@ -195,9 +315,35 @@ class BeamModel:
         xdot = list(check_real_vector("xdot", state["xdot"], m, STATE_LIMIT))  # type: ignore[arg-type]
         e_inj = check_real("energy_injected", state["energy_injected"])
         e_dis = check_real("energy_dissipated", state["energy_dissipated"])
+        force, left = self._check_pulse(state["pulse_force"], state["pulse_left"])
         energy = sum(0.5 * (v * v + (w * u) * (w * u)) for u, v, w in zip(x, xdot, self.omega0,
                                                                        strict=True))
         if not math.isfinite(energy):
             raise ValueError(f"x = {x!r}, xdot = {xdot!r} is invalid: the energy is {energy!r}, "
                              "allowed states whose energy is finite")
         self.x, self.xdot, self.energy_injected, self.energy_dissipated = x, xdot, e_inj, e_dis
+        self.pulse_force, self.pulse_left = force, left
+
+    def _check_pulse(self, force: object, left: object) -> tuple[float, float]:
+        """The active pulse of a state: 0 ≤ left ≤ d, |force·d| ≤ IMPULSE_LIMIT, both 0 or none."""
+        d = self.pulse_duration
+        force = check_real("pulse_force", force)
+        left = check_real("pulse_left", left, 0.0, d)
+        if (force == 0.0) != (left == 0.0):
+            raise ValueError(f"pulse_force = {force!r}, pulse_left = {left!r} is invalid: "
+                             "allowed both 0 (no pulse) or neither")
+        if not abs(force * d) <= IMPULSE_LIMIT:
+            raise ValueError(f"pulse_force = {force!r} is invalid: allowed |pulse_force * "
+                             f"pulse_duration| <= {IMPULSE_LIMIT!r} (pulse_duration = {d!r})")
+        return force, left
+
+
+def _check_gammas(gamma: object, n_modes: int) -> list[float]:
+    """γᵢ per mode from one γ (every mode) or M values, each 0 ≤ γᵢ < 2Ω₁²."""
+    if isinstance(gamma, (list, tuple, np.ndarray)):
+        values = list(gamma)
+        if len(values) != n_modes:
+            raise ValueError(f"gamma = {values!r} is invalid: allowed one value or "
+                             f"{n_modes} values (one per mode, M = {n_modes})")
+        return [float(LIMITS["gamma"].check(f"gamma[{i + 1}]", g)) for i, g in enumerate(values)]
+    return [check_gamma(gamma)] * n_modes

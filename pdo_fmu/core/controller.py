@@ -3,9 +3,10 @@
 Semantics (docs/design.md §1–2): at a sampling instant τₙ the controller outputs the
 impulse Jₙ = −σF₀b₍ₙ₋L₋₁₎ (J₀ = 0: the initial state is post-pulse; the bits
 before the start are ``b_pre``) and, when the step from τₙ begins, samples
-bₙ = sgn(y) with sgn(0) = +1 into its delay line of L + 1 bits. Between sampling
-instants the impulse output is 0. The bit output b = sgn(y) of the current input
-is for monitoring (direct feedthrough); the impulse does not depend on y at the
+bₙ = sgn(y − y₀) with sgn(0) = +1 into its delay line of L + 1 bits (y₀ the
+comparator offset ``offset``, issue #12; y₀ = 0 compares y itself, no subtraction).
+Between sampling instants the impulse output is 0. The bit output b = sgn(y − y₀)
+of the current input is for monitoring (direct feedthrough); the impulse does not depend on y at the
 same instant, so the closed loop has no algebraic loop.
 
 Communication steps may be Ts/k (k ≥ 1 integer). Sampling instants are counted
@@ -18,7 +19,15 @@ from __future__ import annotations
 
 from collections import deque
 
-from .limits import STEP_TOLERANCE, check_b_pre, check_F0, check_L, check_sigma, check_Ts
+from .limits import (
+    STEP_TOLERANCE,
+    check,
+    check_b_pre,
+    check_F0,
+    check_L,
+    check_sigma,
+    check_Ts,
+)
 from .validation import check_int, check_real
 
 __all__ = ["PulseControllerModel", "STEP_TOLERANCE", "quantise"]
@@ -45,6 +54,8 @@ class PulseControllerModel:
         Pulse strength (> 0).
     b_pre : int
         Bits before the start, −1, 0 or 1.
+    offset : float
+        Comparator offset y₀, |y₀| ≤ 10¹⁵⁰: bₙ = sgn(y − y₀).
 
     Raises
     ------
@@ -52,8 +63,10 @@ class PulseControllerModel:
         Naming the parameter, its value and the allowed range.
     """
 
-    def __init__(self, Ts: float, L: int, sigma: int, F0: float, b_pre: int) -> None:
+    def __init__(self, Ts: float, L: int, sigma: int, F0: float, b_pre: int,
+                 offset: float = 0.0) -> None:
         self.Ts = check_Ts(Ts)
+        self.offset = float(check("offset", offset))
         self.L = check_L(L)
         self.sigma = check_sigma(sigma)
         self.F0 = check_F0(F0)
@@ -76,10 +89,16 @@ class PulseControllerModel:
             return 0.0
         return -self.sigma * self.F0 * self.delay[0]
 
+    def bit(self) -> int:
+        """sgn(y − y₀) of the current input (y₀ = 0: sgn(y), no subtraction)."""
+        if self.offset == 0.0:
+            return quantise(self.y)
+        return quantise(self.y - self.offset)
+
     @property
     def b(self) -> int:
-        """sgn of the current input (monitoring output)."""
-        return quantise(self.y)
+        """sgn(y − y₀) of the current input (monitoring output)."""
+        return self.bit()
 
     def check_step(self, h: float) -> str | None:
         """Why a step of length h is not allowed now, or None if it is."""
@@ -96,7 +115,7 @@ class PulseControllerModel:
     def step(self, h: float) -> None:
         """Advance by h (checked with :meth:`check_step` first)."""
         if self.phase == 0.0:  # at a sampling instant: sample b_n
-            self.delay.append(quantise(self.y))
+            self.delay.append(self.bit())
         phase = self.phase + h
         if abs(phase - self.Ts) <= STEP_TOLERANCE * self.Ts:
             self.n += 1

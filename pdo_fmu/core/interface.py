@@ -39,11 +39,14 @@ MODELS: dict[str, str] = {
     "ModalBeam": (
         "Clamped-free MEMS cantilever, M modal oscillators (eq. (6)) with delta-kick input: "
         "at the start of every doStep the input impulse J changes each modal velocity by "
-        "psi_i(xi_a)*J, then the exact free motion follows. Outputs are taken before the "
-        "impulse of the communication point. Dimensionless units of eq. (3)."
+        "psi_i(xi_a)*J, then the exact free motion follows (with pulse_duration d > 0: J "
+        "starts a constant force J/d for the time d instead, integrated exactly over the "
+        "following steps). Outputs are taken before the impulse of the communication point. "
+        "Dimensionless units of eq. (3)."
     ),
     "PulseController": (
-        "Pulsed Digital Oscillator controller: 1-bit quantiser b = sgn(y) (sgn(0) = +1) and a "
+        "Pulsed Digital Oscillator controller: 1-bit quantiser b = sgn(y - offset) (sgn(0) = +1) "
+        "and a "
         "delay line of L+1 samples; at sampling instant n the impulse output is "
         "J_n = -sigma*F0*b_(n-L-1) (J_0 = 0, bits before the start = b_pre), 0 between "
         "instants. Communication steps Ts/k. Dimensionless units of eq. (3)."
@@ -111,6 +114,11 @@ class ScalarVariable:
 
 
 
+def _default_gamma(n_modes: int) -> tuple[float, ...]:
+    """Default damping of every mode, γᵢ = DEFAULTS["gamma"] (eq. (3))."""
+    return (float(DEFAULTS["gamma"]),) * n_modes
+
+
 def _real(name: str, causality: str, description: str, **kw: object) -> Variable:
     variability = "fixed" if "arameter" in causality else "continuous"
     return Variable(name, "Real", causality, variability, description, **kw)  # type: ignore[arg-type]
@@ -122,8 +130,8 @@ _OUT = "output"
 #: The interface of every FMU, in value-reference order.
 TABLE: dict[str, tuple[Variable, ...]] = {
     "ModalBeam": (
-        _real("gamma", _PARAM, "damping gamma of eq. (3), below 2*Omega_1^2 (every mode "
-              "under-damped)", start=DEFAULTS["gamma"], limit="gamma"),
+        _real("gamma", _PARAM, "damping gamma_{i} of mode {i} (eq. (3)), below 2*Omega_1^2 "
+              "(every mode under-damped)", shape="modes", start=_default_gamma, limit="gamma"),
         _real("xi_s", _PARAM, "sensing point xi_s on the beam (1 = tip)",
               start=DEFAULTS["xi_s"], limit="xi_s"),
         _real("xi_a", _PARAM, "actuation point xi_a on the beam (1 = tip)",
@@ -132,6 +140,10 @@ TABLE: dict[str, tuple[Variable, ...]] = {
               "absent pulse there)", shape="modes", start=default_x0, limit="x0"),
         _real("xdot0", _PARAM, "initial velocity of mode {i}", shape="modes",
               start=default_xdot0, limit="xdot0"),
+        _real("pulse_duration", _PARAM, "duration d of the force an impulse starts: J/d on "
+              "[t, t + d) (0 = delta kick; the loop's pulse width delta*Ts, shorter than the "
+              "time between impulses)", start=DEFAULTS["pulse_duration"],
+              limit="pulse_duration"),
         Variable("n_modes", "Integer", "calculatedParameter", "fixed",
                  "number of beam modes M, fixed when the FMU was built"),
         _real("impulse", "input", "pulse impulse J applied at the start of the next doStep "
@@ -162,16 +174,19 @@ TABLE: dict[str, tuple[Variable, ...]] = {
               start=DEFAULTS["F0"], limit="F0"),
         Variable("b_pre", "Integer", _PARAM, "fixed", "bits before the start, b_-L ... b_-1 "
                  "(0 = no pulse)", start=DEFAULTS["b_pre"], limit="b_pre"),
+        _real("offset", _PARAM, "comparator offset y0: b = sgn(y - y0)",
+              start=DEFAULTS["offset"], limit="offset"),
         _real("y", "input", "sensed deflection u(xi_s), sampled at each sampling instant",
               start=0.0),
         _real("impulse", _OUT, "impulse J_n at a sampling instant, 0 at other "
               "communication points (no direct feedthrough)",
               clocked="impulse J_n = -sigma*F0*b_(n-L-1) of the last tick n of the clock sample "
               "(J_0 = 0), held between ticks"),
-        Variable("b", "Integer", _OUT, "discrete", "bit sgn(y) of the current input (+1 for "
-                 "y >= 0): the PDO bitstream", depends_on=("y",),
-                 clocked="bit b_n = sgn(y) sampled at the last tick n of the clock sample (+1 "
-                 "for y >= 0; +1 before the first tick): the PDO bitstream, held between ticks"),
+        Variable("b", "Integer", _OUT, "discrete", "bit sgn(y - offset) of the current input "
+                 "(+1 for y >= offset): the PDO bitstream", depends_on=("y",),
+                 clocked="bit b_n = sgn(y - offset) sampled at the last tick n of the clock "
+                 "sample (+1 for y >= offset; +1 before the first tick): the PDO bitstream, "
+                 "held between ticks"),
     ),
 }
 

@@ -48,6 +48,10 @@ PROFILE_POINTS = tuple(k / 10 for k in range(11))
 STEP_TOLERANCE = 1e-6
 
 #: Scalar defaults of the loop (dimensionless, eq. (3)); x0/xdot0 per mode below.
+#: ``pulse_width`` δ is the pulse's duration as a fraction of Ts (0: the paper's kick),
+#: ``pulse_duration`` the same as a time (δ·Ts, the beam FMU's parameter), ``offset`` the
+#: comparator offset y₀ (bₙ = sgn(u(ξs, τₙ) − y₀)); ``gamma`` is also the default of every
+#: mode's own damping γᵢ.
 DEFAULTS: dict[str, float | int] = {
     "n_modes": 2,
     "gamma": 0.005,
@@ -58,6 +62,9 @@ DEFAULTS: dict[str, float | int] = {
     "xi_s": 1.0,
     "xi_a": 1.0,
     "b_pre": 0,
+    "pulse_width": 0.0,
+    "offset": 0.0,
+    "pulse_duration": 0.0,
 }
 
 
@@ -128,6 +135,9 @@ LIMITS: dict[str, Limit] = {
     "b_pre": Limit(choices=(-1, 0, 1)),
     "x0": Limit(-STATE_LIMIT, STATE_LIMIT),
     "xdot0": Limit(-STATE_LIMIT, STATE_LIMIT),
+    "pulse_width": Limit(0.0, 1.0, hi_open=True),
+    "pulse_duration": Limit(0.0, STEP_MAX),
+    "offset": Limit(-STATE_LIMIT, STATE_LIMIT),
 }
 
 

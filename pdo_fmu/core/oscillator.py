@@ -29,7 +29,9 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "free_response_coefficients",
+    "forced_response_coefficients",
     "propagate",
+    "propagate_forced",
     "kick",
     "to_map_coordinates",
     "from_map_coordinates",
@@ -113,6 +115,64 @@ def propagate(
     x = np.asarray(x, dtype=float)
     xdot = np.asarray(xdot, dtype=float)
     return p11 * x + p12 * xdot, p21 * x + p22 * xdot
+
+
+def forced_response_coefficients(
+    h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike
+) -> tuple[Array, Array]:
+    """Response over h to a constant force f from rest: Δx = g₁·f, Δẋ = g₂·f (eq. (6)).
+
+    The motion under ẍ + γẋ + ω₀²x = f (f constant, the finite pulse of issue #12
+    over one segment) is the free motion of x − f/ω₀² (:func:`propagate`) shifted
+    back, so that
+
+        x(h) = Φ₁₁x₀ + Φ₁₂ẋ₀ + g₁f,   ẋ(h) = Φ₂₁x₀ + Φ₂₂ẋ₀ + g₂f,
+
+    with g₂ = Φ₁₂ = s (the impulse response) and g₁ = ∫₀ʰ s dτ = (1 − Φ₁₁)/ω₀².
+    1 − Φ₁₁ is evaluated as −expm1(−ah)·cos(ω_d h) + 2 sin²(ω_d h/2) − a s, whose
+    first two terms carry no cancellation for small h. Under-damped modes only.
+
+    Parameters
+    ----------
+    h : array_like
+        Segment length in τ (h ≥ 0).
+    omega0 : array_like
+        ω₀ = Ωᵢ² per mode.
+    gamma : array_like
+        Damping γᵢ of eq. (1) (per mode or one for all).
+
+    Returns
+    -------
+    g1, g2 : ndarray
+        Position and velocity response per unit force.
+    """
+    h = np.asarray(h, dtype=float)
+    w0 = np.asarray(omega0, dtype=float)
+    g = np.asarray(gamma, dtype=float)
+    wd = _damped_frequency(w0, g)
+    a = 0.5 * g
+    h, w0, a, wd = np.broadcast_arrays(h, w0, a, wd)
+    decay = np.exp(-a * h)
+    s = decay * np.sin(wd * h) / wd
+    half = np.sin(0.5 * wd * h)
+    one_minus_p11 = -np.expm1(-a * h) * np.cos(wd * h) + 2.0 * half * half - a * s
+    return one_minus_p11 / (w0 * w0), s
+
+
+def propagate_forced(
+    x: ArrayLike, xdot: ArrayLike, h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike,
+    force: ArrayLike,
+) -> tuple[Array, Array]:
+    """Exact motion of eq. (6) over h under a constant modal force fᵢ (``force``).
+
+    See :func:`forced_response_coefficients`; ``force = 0`` is :func:`propagate`.
+    """
+    p11, p12, p21, p22 = free_response_coefficients(h, omega0, gamma)
+    g1, g2 = forced_response_coefficients(h, omega0, gamma)
+    x = np.asarray(x, dtype=float)
+    xdot = np.asarray(xdot, dtype=float)
+    f = np.asarray(force, dtype=float)
+    return p11 * x + p12 * xdot + g1 * f, p21 * x + p22 * xdot + g2 * f
 
 
 def kick(xdot: ArrayLike, psi_a: ArrayLike, impulse: float) -> Array:

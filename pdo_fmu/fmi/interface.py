@@ -22,15 +22,29 @@ def parameter_values(model: str, p: PDOParams) -> dict[str, float | int]:
     Dimensionless values of eq. (3) (γ, Ts, F₀ of eq. (8), ξs, ξa, the modal start of
     eq. (6)); docs/design.md §2–3.
 
-    Table rows are named after the :class:`PDOParams` fields they carry.
+    Table rows are named after the :class:`PDOParams` fields they carry, except
+    ``gamma[i]`` (γᵢ of mode i: the one γ for every mode, or the i-th of a
+    per-mode tuple) and ``pulse_duration`` (d = δ·Ts, the pulse width as a time;
+    issue #12). Fields a PDOParams does not have take the table's start.
     """
     values: dict[str, float | int] = {}
     for var in expand(model, p.n_modes):
         if var.row.causality != "parameter":
             continue
-        value = getattr(p, var.base)
-        values[var.name] = value if var.index is None else value[var.index]
+        values[var.name] = _parameter_value(p, var)
     return values
+
+
+def _parameter_value(p: PDOParams, var: ScalarVariable) -> float | int:
+    if var.base == "pulse_duration":
+        width = getattr(p, "pulse_width", 0.0)
+        return float(width) * p.Ts if width else 0.0
+    value = getattr(p, var.base, var.start)
+    if var.index is None:
+        return value  # type: ignore[return-value]
+    if isinstance(value, (int, float)):  # one value for every element (a scalar gamma)
+        return value
+    return value[var.index]  # type: ignore[index]
 
 
 def connectors(model: str, n_modes: int) -> list[tuple[str, str, str]]:

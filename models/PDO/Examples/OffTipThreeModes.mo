@@ -3,7 +3,7 @@ model OffTipThreeModes "Closed loop with three modes, sensing at xi = 0.7 and ac
   parameter Real f1(unit = "1") = 0.11 "Sample ratio of mode 1";
   parameter Real gamma(unit = "1") = 0.005 "Damping";
   parameter Real Ts(unit = "1") = PDO.Functions.samplingPeriod(f1, gamma) "Sampling period";
-  PDO.ModalBeam beam(M = 3, gamma = gamma, xi_s = 0.7, xi_a = 0.45, Ts = Ts,
+  PDO.ModalBeam beam(M = 3, gamma = fill(gamma, 3), xi_s = 0.7, xi_a = 0.45, Ts = Ts,
     x0 = {1e-3, -2e-4, 1e-4}) "Three-mode cantilever";
   PDO.PulseController controller(Ts = Ts, L = 1, sigma = -1, F0 = 1e-3, b_pre = 1)
     "Two samples of loop delay, loop sign -1, pre-history +1";

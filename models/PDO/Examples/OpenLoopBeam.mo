@@ -2,7 +2,7 @@ within PDO.Examples;
 model OpenLoopBeam "Two-mode beam driven by a given periodic impulse train (no feedback)"
   parameter Real Ts(unit = "1") = 0.33953365357471865 "Sampling period";
   parameter Real pattern[5](each unit = "1") = {1e-3, 1e-3, -1e-3, 0, -1e-3} "Impulses, repeated every 5 samples";
-  PDO.ModalBeam beam(M = 2, gamma = 0.005, xi_s = 1, xi_a = 0.8, Ts = Ts, x0 = {0, 0})
+  PDO.ModalBeam beam(M = 2, gamma = {0.005, 0.005}, xi_s = 1, xi_a = 0.8, Ts = Ts, x0 = {0, 0})
     "Two-mode cantilever, at rest, kicked at xi = 0.8";
   discrete Real J(start = 0, fixed = true, unit = "1") "Impulse of the last sampling instant";
   discrete Integer n(start = 0, fixed = true) "Index of the last sampling instant";

@@ -3,7 +3,7 @@ model PaperFig5 "Closed loop of the paper's Fig. 5: gamma = 0.005, f1 = 0.024, t
   parameter Real f1(unit = "1") = 0.024 "Sample ratio of mode 1";
   parameter Real gamma(unit = "1") = 0.005 "Damping";
   parameter Real Ts(unit = "1") = PDO.Functions.samplingPeriod(f1, gamma) "Sampling period";
-  PDO.ModalBeam beam(M = 2, gamma = gamma, xi_s = 1, xi_a = 1, Ts = Ts, x0 = {0, 0})
+  PDO.ModalBeam beam(M = 2, gamma = fill(gamma, 2), xi_s = 1, xi_a = 1, Ts = Ts, x0 = {0, 0})
     "Two-mode cantilever, starting at rest";
   PDO.PulseController controller(Ts = Ts, L = 0, sigma = 1, F0 = 1e-3, b_pre = 0)
     "Quantiser and delay line, loop sign +1";

@@ -9,6 +9,12 @@
  * motion over h follows, as a 2x2 propagator per mode with the dissipated
  * energy as a quadratic form of the state at the start of the step
  * (pdo_fmu.core.oscillator.dissipation_form); both are cached for the last h.
+ * Each mode has its own damping gamma_i. With pulse_duration d > 0 (issue #12) the
+ * impulse starts a constant force J/d instead (modal force psi_i(xi_a) J/d) acting for
+ * the time d: each step integrates its forced segment exactly (the free motion of
+ * x - f/Omega_i^4 shifted back, pdo_fmu.core.oscillator.forced_response_coefficients;
+ * work f dx, dissipation the quadratic form of the shifted state), then moves freely
+ * over the rest; an impulse while a pulse still acts is refused.
  * Units: dimensionless time and deflection of eq. (3), docs/design.md §1.
  * The arithmetic is that of pdo_fmu.core.beam term by term, so results agree
  * with the pythonfmu build to rounding (tests/test_native.py).
@@ -28,7 +34,9 @@ __asm__(".symver pow,pow@GLIBC_2.2.5");
 #endif
 
 struct ModelData {
-    double gamma;
+    double gamma[N_MODES];                            /* damping gamma_i per mode */
+    double duration;                                  /* pulse_duration d (0: kick) */
+    double pulse_force, pulse_left;                   /* J/d of the active pulse, time left */
     double impulse;                                   /* input J */
     double x[N_MODES], xdot[N_MODES];                 /* modal state */
     double e_inj, e_dis;
@@ -55,15 +63,16 @@ static void mode_shapes(double xi, double *psi) {
 }
 
 /* the 2x2 propagator phi and the dissipation form q over h, for every mode */
-static void coefficients(ModelData *m, double h) {
-    double a = 0.5 * m->gamma, decay = exp(-a * h);
+static void coefficients_at(const ModelData *m, double h, double phi[N_MODES][4],
+                            double q[N_MODES][3]) {
     for (int i = 0; i < N_MODES; i++) {
+        double a = 0.5 * m->gamma[i], decay = exp(-a * h);
         double w0 = m->omega0[i], wd = m->wd[i];
         double cs = decay * cos(wd * h), sn = decay * sin(wd * h) / wd;
-        m->phi[i][0] = cs + a * sn;
-        m->phi[i][1] = sn;
-        m->phi[i][2] = -(w0 * w0) * sn;
-        m->phi[i][3] = cs - a * sn;
+        phi[i][0] = cs + a * sn;
+        phi[i][1] = sn;
+        phi[i][2] = -(w0 * w0) * sn;
+        phi[i][3] = cs - a * sn;
         /* dissipation form (pdo_fmu.core.oscillator.dissipation_form) */
         double i0 = a > 0.0 ? -expm1(-2.0 * a * h) / (2.0 * a) : h;
         double em = expm1(-2.0 * a * h);
@@ -73,11 +82,29 @@ static void coefficients(ModelData *m, double h) {
         double cr = -2.0 * a, ci = 2.0 * wd, den = cr * cr + ci * ci;
         double i_c = (gr * cr + gi * ci) / den, i_s = (gi * cr - gr * ci) / den;
         double bx = -w0 * w0 / wd, bv = -a / wd;
-        m->q[i][0] = m->gamma * 0.5 * bx * bx * (i0 - i_c);
-        m->q[i][1] = m->gamma * (bx * bv * (i0 - i_c) + bx * i_s);
-        m->q[i][2] = m->gamma * (0.5 * (1.0 + bv * bv) * i0 + 0.5 * (1.0 - bv * bv) * i_c + bv * i_s);
+        double g = m->gamma[i]; /* the association of today's code (its bits) */
+        q[i][0] = g * 0.5 * bx * bx * (i0 - i_c);
+        q[i][1] = g * (bx * bv * (i0 - i_c) + bx * i_s);
+        q[i][2] = g * (0.5 * (1.0 + bv * bv) * i0 + 0.5 * (1.0 - bv * bv) * i_c + bv * i_s);
     }
+}
+
+static void coefficients(ModelData *m, double h) {
+    coefficients_at(m, h, m->phi, m->q);
     m->h_cached = h;
+}
+
+/* the response to a unit constant force over h from rest: dx = g[0] f, dxdot = g[1] f
+ * (pdo_fmu.core.oscillator.forced_response_coefficients) */
+static void forced_at(const ModelData *m, double h, double g[N_MODES][2]) {
+    for (int i = 0; i < N_MODES; i++) {
+        double a = 0.5 * m->gamma[i], decay = exp(-a * h);
+        double w0 = m->omega0[i], wd = m->wd[i];
+        double sn = decay * sin(wd * h) / wd, half = sin(0.5 * wd * h);
+        double one_minus_p11 = -expm1(-a * h) * cos(wd * h) + 2.0 * half * half - a * sn;
+        g[i][0] = one_minus_p11 / (w0 * w0);
+        g[i][1] = sn;
+    }
 }
 
 static double dot(const double *p, const double *x) {
@@ -87,9 +114,11 @@ static double dot(const double *p, const double *x) {
 }
 
 void model_build(ModelData *m, const double *par) {
-    m->gamma = par[P_GAMMA];
-    double a = 0.5 * m->gamma;
+    m->duration = par[P_PULSE_DURATION];
+    m->pulse_force = m->pulse_left = 0.0;
     for (int i = 0; i < N_MODES; i++) {
+        m->gamma[i] = par[P_GAMMA + i];
+        double a = 0.5 * m->gamma[i];
         m->omega0[i] = OMEGA[i] * OMEGA[i];
         m->wd[i] = sqrt((m->omega0[i] - a) * (m->omega0[i] + a));
         m->x[i] = par[P_X0 + i];
@@ -122,7 +151,7 @@ int model_get_real(const ModelData *m, unsigned vr, double *v) {
     else if (vr >= VR_V && vr < VR_V + N_MODES) {
         /* map velocity of eq. (13) */
         unsigned i = vr - VR_V;
-        *v = -(0.5 * m->gamma * m->x[i] + m->xdot[i]) / m->wd[i];
+        *v = -(0.5 * m->gamma[i] * m->x[i] + m->xdot[i]) / m->wd[i];
     } else if (vr == VR_ENERGY) *v = energy_of(m, m->x, m->xdot);
     else if (vr == VR_ENERGY_INJECTED) *v = m->e_inj;
     else if (vr == VR_ENERGY_DISSIPATED) *v = m->e_dis;
@@ -184,36 +213,106 @@ static int not_finite(const ModelData *m, const char *what, double h, double e, 
     return 1;
 }
 
-/* Plain builds: the kick of the impulse input at the start of every step, then the exact
- * free motion over h. Clocked builds (FMI 3.0): the kick is the tick's discrete change
- * (model_tick), the step is the free motion only. Either way the same operations in the
- * same order, so both give the same bits. */
+/* why an impulse J cannot start a pulse now (d > 0 only): one still acts, or J/d is not
+ * finite; 0 if it can (pdo_fmu.core.beam.BeamModel.pulse_problem, the same text) */
+static int pulse_problem(const ModelData *m, char *why, size_t n) {
+    if (m->impulse == 0.0 || m->duration == 0.0) return 0;
+    if (m->pulse_left > 0.0) {
+        snprintf(why, n, "impulse = %s is refused: the previous pulse (pulse_duration = %s) "
+                 "still acts for %s; allowed impulse = 0 until it has ended (pulses must not "
+                 "overlap: pulse_duration shorter than the time between impulses)",
+                 PDO_REPR(m->impulse), PDO_REPR(m->duration), PDO_REPR(m->pulse_left));
+        return 1;
+    }
+    if (!isfinite(m->impulse / m->duration)) {
+        snprintf(why, n, "impulse = %s with pulse_duration = %s is refused: the force "
+                 "impulse/pulse_duration = %s is not finite; allowed a finite force",
+                 PDO_REPR(m->impulse), PDO_REPR(m->duration),
+                 PDO_REPR(m->impulse / m->duration));
+        return 1;
+    }
+    return 0;
+}
+
+/* the pulse the impulse starts (d > 0, J != 0): force J/d for the time d */
+static void start_pulse(const ModelData *m, double *force, double *left) {
+    *force = m->impulse / m->duration;
+    *left = *force != 0.0 ? m->duration : 0.0;
+}
+
+/* Plain builds: the kick of the impulse input at the start of every step (d > 0: the start
+ * of its pulse), then the exact motion over h. Clocked builds (FMI 3.0): the kick (or the
+ * start of the pulse) is the tick's discrete change (model_tick), the step is the motion
+ * only. Either way the same operations in the same order, so both give the same bits. */
 int model_do_step(ModelData *m, double h, char *why, size_t n) {
     /* computed aside, taken over only when every result is finite */
     double x[N_MODES], xdot[N_MODES], e_inj = m->e_inj;
+    double force = m->pulse_force, left = m->pulse_left;
     for (int i = 0; i < N_MODES; i++) xdot[i] = m->xdot[i];
 #if !CLOCKED
-    kick(m, xdot, &e_inj);
+    if (m->duration == 0.0) kick(m, xdot, &e_inj);
+    else if (m->impulse != 0.0) {
+        if (pulse_problem(m, why, n)) return 1;
+        start_pulse(m, &force, &left);
+    }
 #endif
-    if (h != m->h_cached) coefficients(m, h); /* a cache of h only, finite for h <= STEP_MAX */
     double lost = 0.0;
-    for (int i = 0; i < N_MODES; i++) {
-        double xi = m->x[i], vi = xdot[i];
-        lost += (m->q[i][0] * xi + m->q[i][1] * vi) * xi + m->q[i][2] * vi * vi;
-        x[i] = m->phi[i][0] * xi + m->phi[i][1] * vi;
-        xdot[i] = m->phi[i][2] * xi + m->phi[i][3] * vi;
+    if (left == 0.0) {
+        if (h != m->h_cached) coefficients(m, h); /* a cache of h only, finite for h <= STEP_MAX */
+        for (int i = 0; i < N_MODES; i++) {
+            double xi = m->x[i], vi = xdot[i];
+            lost += (m->q[i][0] * xi + m->q[i][1] * vi) * xi + m->q[i][2] * vi * vi;
+            x[i] = m->phi[i][0] * xi + m->phi[i][1] * vi;
+            xdot[i] = m->phi[i][2] * xi + m->phi[i][3] * vi;
+        }
+    } else {
+        /* the forced segment of the active pulse, then the free rest of the step */
+        double seg = left < h ? left : h, rest = h - seg, gain = 0.0;
+        double phi[N_MODES][4], q[N_MODES][3], g[N_MODES][2];
+        coefficients_at(m, seg, phi, q);
+        forced_at(m, seg, g);
+        for (int i = 0; i < N_MODES; i++) {
+            double fi = m->psi_a[i] * force, xi = m->x[i], vi = xdot[i];
+            double shifted = xi - fi / (m->omega0[i] * m->omega0[i]); /* x - f/omega0^2 */
+            lost += (q[i][0] * shifted + q[i][1] * vi) * shifted + q[i][2] * vi * vi;
+            double xn = phi[i][0] * xi + phi[i][1] * vi + g[i][0] * fi;
+            xdot[i] = phi[i][2] * xi + phi[i][3] * vi + g[i][1] * fi;
+            gain += fi * (xn - xi); /* work of the constant force */
+            x[i] = xn;
+        }
+        if (rest > 0.0) {
+            if (rest != m->h_cached) coefficients(m, rest);
+            for (int i = 0; i < N_MODES; i++) {
+                double xi = x[i], vi = xdot[i];
+                lost += (m->q[i][0] * xi + m->q[i][1] * vi) * xi + m->q[i][2] * vi * vi;
+                x[i] = m->phi[i][0] * xi + m->phi[i][1] * vi;
+                xdot[i] = m->phi[i][2] * xi + m->phi[i][3] * vi;
+            }
+        }
+        e_inj += gain;
+        left -= seg;
+        if (!(left > 0.0)) force = left = 0.0;
     }
     double e_dis = m->e_dis + lost, e = energy_of(m, x, xdot);
     if (not_finite(m, " and h = ", h, e, e_inj, e_dis, why, n)) return 1;
     for (int i = 0; i < N_MODES; i++) { m->x[i] = x[i]; m->xdot[i] = xdot[i]; }
     m->e_inj = e_inj;
     m->e_dis = e_dis;
+    m->pulse_force = force;
+    m->pulse_left = left;
     return 0;
 }
 
 #if CLOCKED
-/* the tick of the input clock `kick`: the velocity jump of the impulse input */
+/* the tick of the input clock `kick`: the velocity jump of the impulse input (d > 0: the
+ * start of its pulse, integrated by the following steps) */
 int model_tick(ModelData *m, char *why, size_t n) {
+    if (m->duration > 0.0) {
+        if (m->impulse == 0.0) return 0;
+        if (pulse_problem(m, why, n)) return 1;
+        start_pulse(m, &m->pulse_force, &m->pulse_left);
+        return 0;
+    }
     double xdot[N_MODES], e_inj = m->e_inj;
     for (int i = 0; i < N_MODES; i++) xdot[i] = m->xdot[i];
     kick(m, xdot, &e_inj);
@@ -224,14 +323,17 @@ int model_tick(ModelData *m, char *why, size_t n) {
 }
 #endif
 
-/* the state: impulse, x[M], xdot[M], energy_injected, energy_dissipated */
-const unsigned MODEL_N_VALUES = 3 + 2 * N_MODES;
+/* the state: impulse, x[M], xdot[M], energy_injected, energy_dissipated, then the active
+ * pulse: its force J/d and the time it has left (both 0: none) */
+const unsigned MODEL_N_VALUES = 5 + 2 * N_MODES;
 
 void model_save(const ModelData *m, double *v) {
     v[0] = m->impulse;
     for (int i = 0; i < N_MODES; i++) { v[1 + i] = m->x[i]; v[1 + N_MODES + i] = m->xdot[i]; }
     v[1 + 2 * N_MODES] = m->e_inj;
     v[2 + 2 * N_MODES] = m->e_dis;
+    v[3 + 2 * N_MODES] = m->pulse_force;
+    v[4 + 2 * N_MODES] = m->pulse_left;
 }
 
 int model_load(ModelData *m, const double *v, char *why, size_t n) {
@@ -240,7 +342,7 @@ int model_load(ModelData *m, const double *v, char *why, size_t n) {
                  "number)", PDO_REPR(v[0]), -IMPULSE_MAX, IMPULSE_MAX);
         return 1;
     }
-    for (unsigned k = 1; k < MODEL_N_VALUES; k++)
+    for (unsigned k = 1; k < 3 + 2 * N_MODES; k++)
         if (!isfinite(v[k])) {
             const char *what = k <= N_MODES ? "x" : k <= 2 * N_MODES ? "xdot"
                                : k == 1 + 2 * N_MODES ? "energy_injected" : "energy_dissipated";
@@ -253,9 +355,34 @@ int model_load(ModelData *m, const double *v, char *why, size_t n) {
                          PDO_REPR(v[k]));
             return 1;
         }
+    /* the active pulse (pdo_fmu.core.beam.BeamModel._check_pulse, the same text) */
+    double force = v[3 + 2 * N_MODES], left = v[4 + 2 * N_MODES];
+    if (!isfinite(force)) {
+        snprintf(why, n, "pulse_force = %s is invalid: allowed a finite real number",
+                 PDO_REPR(force));
+        return 1;
+    }
+    if (!(left >= 0.0 && left <= m->duration)) {
+        snprintf(why, n, "pulse_left = %s is invalid: allowed 0 <= pulse_left <= %s (a finite "
+                 "real number)", PDO_REPR(left), PDO_REPR(m->duration));
+        return 1;
+    }
+    if ((force == 0.0) != (left == 0.0)) {
+        snprintf(why, n, "pulse_force = %s, pulse_left = %s is invalid: allowed both 0 (no "
+                 "pulse) or neither", PDO_REPR(force), PDO_REPR(left));
+        return 1;
+    }
+    if (!(fabs(force * m->duration) <= IMPULSE_MAX)) {
+        snprintf(why, n, "pulse_force = %s is invalid: allowed |pulse_force * pulse_duration| "
+                 "<= %s (pulse_duration = %s)", PDO_REPR(force), PDO_REPR(IMPULSE_MAX),
+                 PDO_REPR(m->duration));
+        return 1;
+    }
     m->impulse = v[0];
     for (int i = 0; i < N_MODES; i++) { m->x[i] = v[1 + i]; m->xdot[i] = v[1 + N_MODES + i]; }
     m->e_inj = v[1 + 2 * N_MODES];
     m->e_dis = v[2 + 2 * N_MODES];
+    m->pulse_force = force;
+    m->pulse_left = left;
     return 0;
 }

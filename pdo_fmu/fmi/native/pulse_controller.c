@@ -4,10 +4,11 @@
  * MAX_DELAY and STEP_TOLERANCE come from the generated config.h).
  *
  * At sampling instant n (every Ts, counted from the step sizes with relative
- * tolerance STEP_TOLERANCE) the bit b_n = sgn(y) is sampled into a ring of
+ * tolerance STEP_TOLERANCE) the bit b_n = sgn(y - y0) (y0 the comparator offset
+ * `offset`, issue #12; y0 = 0 compares y itself, no subtraction) is sampled into a ring of
  * L+1 bits and the impulse output is J_n = -sigma F0 b_(n-L-1) (eq. (8);
  * J_0 = 0, bits before the start = b_pre), 0 between instants; the bit output
- * b = sgn(y) answers the current input at once (direct feedthrough).
+ * b = sgn(y - y0) answers the current input at once (direct feedthrough).
  * docs/design.md §1 (sgn(0) = +1) and §3 (communication steps Ts/k).
  */
 #include <math.h>
@@ -17,7 +18,7 @@
 #include "quantise.h"
 
 struct ModelData {
-    double Ts, F0;
+    double Ts, F0, offset;
     int L, sigma;
     double y;                   /* input */
     int delay[MAX_DELAY + 1];   /* ring of L+1 bits: oldest at head */
@@ -35,6 +36,7 @@ const size_t MODEL_DATA_SIZE = sizeof(ModelData);
 void model_build(ModelData *m, const double *par) {
     m->Ts = par[P_TS];
     m->F0 = par[P_F0];
+    m->offset = par[P_OFFSET];
     m->L = (int)par[P_L];
     m->sigma = (int)par[P_SIGMA];
     int b_pre = (int)par[P_B_PRE];
@@ -61,9 +63,14 @@ static double impulse_now(const ModelData *m) {
 #endif
 }
 
-/* sample b_n = sgn(y) into the ring, dropping b_(n-L-1) */
+/* sgn(y - y0) of the current input (y0 = 0: sgn(y), no subtraction) */
+static int bit_of(const ModelData *m) {
+    return m->offset == 0.0 ? quantise(m->y) : quantise(m->y - m->offset);
+}
+
+/* sample b_n = sgn(y - y0) into the ring, dropping b_(n-L-1) */
 static void sample(ModelData *m) {
-    m->delay[m->head] = quantise(m->y);
+    m->delay[m->head] = bit_of(m);
     m->head = (m->head + 1) % (m->L + 1);
 }
 
@@ -79,7 +86,7 @@ int model_get_integer(const ModelData *m, unsigned vr, int *v) {
 #if CLOCKED
     *v = m->bit; /* clocked by `sample`: the bit of the last tick */
 #else
-    *v = quantise(m->y); /* direct feedthrough */
+    *v = bit_of(m); /* direct feedthrough */
 #endif
     return 0;
 }
@@ -103,11 +110,11 @@ int model_do_step(ModelData *m, double h, char *why, size_t n) {
     return 0;
 }
 
-/* tick n of `sample`: J_n from the ring, then b_n = sgn(y) sampled into it */
+/* tick n of `sample`: J_n from the ring, then b_n = sgn(y - y0) sampled into it */
 int model_tick(ModelData *m, char *why, size_t n) {
     (void)why; (void)n;
     m->j = pulse(m);
-    m->bit = quantise(m->y);
+    m->bit = bit_of(m);
     sample(m);
     m->n += 1;
     return 0;
