@@ -124,19 +124,8 @@ _SI_DERIVED = ("gamma", "f1", "Ts", "F0")
 
 
 def _loop_rows() -> list[Variable]:
-    """The parameter rows of both FMUs' interface table: one CLI option each.
-
-    Except the beam's ``pulse_duration`` (δ·Ts as a time): the loop gives the pulse
-    as ``--pulse-width`` δ, a physical beam as the SI ``--pulse-duration`` (seconds).
-    """
-    return [row for model in TABLE for row in TABLE[model]
-            if row.causality == "parameter" and row.name != "pulse_duration"]
-
-
-def _one_or_per_mode(text: str) -> float | tuple[float, ...]:
-    """One number (every mode) or a comma-separated list (one per mode), e.g. --gamma."""
-    values = _floats(text)
-    return values[0] if len(values) == 1 else tuple(values)
+    """The parameter rows of both FMUs' interface table: one CLI option each."""
+    return [row for model in TABLE for row in TABLE[model] if row.causality == "parameter"]
 
 
 def _flag(name: str) -> str:
@@ -147,12 +136,6 @@ def _loop_option(g: argparse._ActionsContainer, row: Variable, sweep: bool) -> N
     """One option from a table row: type, help and announced default from the row."""
     text = row.description.replace("{i}", "i")
     allowed = row.allowed.describe(row.name) if row.allowed else ""
-    if row.shape == "modes" and row.name not in ("x0", "xdot0"):  # gamma: one or per mode
-        g.add_argument(_flag(row.name), type=_one_or_per_mode, default=None,
-                       help=f"{text}; one value for every mode or one per mode, comma-"
-                       f"separated; allowed {allowed} (default "
-                       f"{row.start(1)[0]})")  # type: ignore[operator]
-        return
     if row.shape == "modes":
         if sweep and row.name == "x0":
             g.add_argument("--x0", type=_floats,
@@ -405,6 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "studies.demo.PAPER_CASES)")
     d.add_argument("--fmu-dir", type=Path, help="use the FMUs in this folder (default: build)")
     d.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+    _add_fidelity_parser(sub)
     return parser
 
 
@@ -729,6 +713,111 @@ _COMMANDS = {"map": _cmd_map, "sweep": _cmd_sweep, "spectrum": _cmd_spectrum,
              "build": _cmd_build, "simulate": _cmd_simulate, "verify": _cmd_verify,
              "crosscheck": _cmd_crosscheck, "demo": _cmd_demo}
 _LOADS_FMUS = {"simulate", "verify", "demo", "spectrum", "crosscheck"}
+
+
+# --- fidelity: the M-mode map against the beam PDE (issue #12 point 4) --------------------
+def _add_fidelity_parser(sub: argparse._SubParsersAction) -> None:
+    """``pdo-fmu fidelity``: loop options as for simulate, the models' sizes, --accuracy."""
+    from .studies.fidelity import DEFAULT_ELEMENTS, DEFAULT_GALERKIN_MODES, MAP_MODES
+
+    f = sub.add_parser("fidelity", help="modal truncation measured: the M-mode map against "
+                       "a Galerkin (hundreds of modes) and a finite-element beam model")
+    _add_loop_options(f, MAP_STEPS)
+    f.add_argument("--accuracy", type=float, default=1e-3,
+                   help="requested open-loop tip accuracy, relative to the tip amplitude: "
+                   "report the M it needs (default %(default)s)")
+    f.add_argument("--map-modes", type=_floats, default=tuple(MAP_MODES),
+                   help="truncations M of the map, comma-separated (default "
+                   f"{_csv_numbers(MAP_MODES)})")
+    f.add_argument("--galerkin-modes", type=_count, default=DEFAULT_GALERKIN_MODES,
+                   help="modes K of the reference Galerkin model (default %(default)s)")
+    f.add_argument("--elements", type=_count, default=DEFAULT_ELEMENTS,
+                   help="cubic Hermite elements of the FE model (default %(default)s)")
+    f.add_argument("--bits", choices=("reference", "map"), default="reference",
+                   help="open-loop bitstream: the reference's own closed loop or the map's "
+                   "(default %(default)s)")
+    f.add_argument("--out", type=Path, default=Path("out"),
+                   help="output folder for fidelity.json and fidelity.png (default "
+                   "%(default)s)")
+    f.add_argument("--json", action="store_true", help="print a JSON summary as last line")
+
+
+def _cmd_fidelity(args: argparse.Namespace) -> dict[str, object]:
+    import time
+
+    from tqdm import tqdm
+
+    from .studies.fidelity import fidelity, plot_fidelity
+    from .studies.figures import case_label
+
+    p = _params(args)
+    modes = []
+    for m in args.map_modes:
+        if m != int(m):
+            raise ValueError(f"--map-modes = {_csv_numbers(args.map_modes)!r} is invalid: "
+                             "allowed whole numbers 1 ... 100")
+        modes.append(int(m))
+    bars: dict[str, tqdm] = {}
+
+    def progress(stage: str, done: int, total: int) -> None:
+        if stage not in bars:
+            for bar in bars.values():
+                bar.close()
+            bars[stage] = tqdm(total=total, unit="step", desc=stage, disable=None,
+                               file=sys.stderr)
+        bars[stage].update(done - bars[stage].n)
+
+    t0 = time.perf_counter()
+    try:
+        result = fidelity(p, args.steps, map_modes=modes, galerkin_modes=args.galerkin_modes,
+                          elements=args.elements, accuracy=args.accuracy,
+                          bits_from=args.bits, progress=progress)
+    finally:
+        for bar in bars.values():
+            bar.close()
+    seconds = time.perf_counter() - t0
+    result["seconds"] = seconds
+    json_path = args.out / "fidelity.json"
+    json_path.write_text(json.dumps(result, indent=1) + "\n")
+    png = plot_fidelity(result, args.out / "fidelity.png",
+                        f"{case_label(p)}: {args.steps} samples, open loop "
+                        f"(bits of the {args.bits})")
+    ol = result["open_loop"]
+    print(f"{args.steps} samples in {seconds:.1f} s; reference {result['reference']}, "
+          f"{result['fe']}; tip amplitude {ol['tip_amplitude']:.6g}")
+    print("open-loop tip error / amplitude (max over the last quarter):")
+    for m, e in ol["map"].items():
+        print(f"  M = {m:>3}: {e['max_rel']:.3e} (rms {e['rms_rel']:.3e})")
+    slope = ol["slope_rms_rel"]
+    fit = "-" if slope is None else f"M^{slope:.2f}"
+    print(f"  {result['fe']} vs {result['reference']}: {ol['fe_vs_reference']['max_rel']:.3e}"
+          f"; fitted decay (rms, 10 <= M <= K/4): {fit}")
+    cl = result["closed_loop"]
+    print("closed loop (own bits): tip amplitude, bit agreement with the reference (window):")
+    for name, c in cl.items():
+        print(f"  {name:>16}: {c['tip_amplitude']:.6g} ({c['tip_amplitude_rel_error']:+.2e}),"
+              f" bits {c['bits']['fraction_window']:.4f}")
+    needed = result["modes_needed"]
+    if needed is None:
+        print(f"no M <= {args.galerkin_modes} reaches the accuracy {args.accuracy:g}")
+    else:
+        note = "" if result["modes_needed_resolved"] else (
+            f" (above K/4 = {args.galerkin_modes / 4:g}: near the reference's own "
+            "truncation, raise --galerkin-modes)")
+        print(f"modes needed for a tip accuracy {args.accuracy:g}: M = {needed}{note}")
+    print(f"wrote {json_path}, {png}")
+    return {"command": "fidelity", "json": str(json_path), "figure": str(png),
+            **{k: result[k] for k in ("n_samples", "reference", "fe", "accuracy",
+                                      "modes_needed", "modes_needed_resolved", "seconds")},
+            "open_loop_max_rel": {m: e["max_rel"] for m, e in ol["map"].items()},
+            "fe_vs_reference_max_rel": ol["fe_vs_reference"]["max_rel"],
+            "slope_rms_rel": ol["slope_rms_rel"],
+            "closed_loop": {k: {"tip_amplitude": c["tip_amplitude"],
+                                "bit_agreement": c["bits"]["fraction_window"]}
+                            for k, c in cl.items()}}
+
+
+_COMMANDS["fidelity"] = _cmd_fidelity
 
 
 def _suggest_options(sub: argparse.ArgumentParser, unknown: Sequence[str]) -> str:
