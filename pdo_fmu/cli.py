@@ -124,8 +124,19 @@ _SI_DERIVED = ("gamma", "f1", "Ts", "F0")
 
 
 def _loop_rows() -> list[Variable]:
-    """The parameter rows of both FMUs' interface table: one CLI option each."""
-    return [row for model in TABLE for row in TABLE[model] if row.causality == "parameter"]
+    """The parameter rows of both FMUs' interface table: one CLI option each.
+
+    Except the beam's ``pulse_duration`` (δ·Ts as a time): the loop gives the pulse
+    as ``--pulse-width`` δ, a physical beam as the SI ``--pulse-duration`` (seconds).
+    """
+    return [row for model in TABLE for row in TABLE[model]
+            if row.causality == "parameter" and row.name != "pulse_duration"]
+
+
+def _one_or_per_mode(text: str) -> float | tuple[float, ...]:
+    """One number (every mode) or a comma-separated list (one per mode), e.g. --gamma."""
+    values = _floats(text)
+    return values[0] if len(values) == 1 else tuple(values)
 
 
 def _flag(name: str) -> str:
@@ -136,6 +147,12 @@ def _loop_option(g: argparse._ActionsContainer, row: Variable, sweep: bool) -> N
     """One option from a table row: type, help and announced default from the row."""
     text = row.description.replace("{i}", "i")
     allowed = row.allowed.describe(row.name) if row.allowed else ""
+    if row.shape == "modes" and row.name not in ("x0", "xdot0"):  # gamma: one or per mode
+        g.add_argument(_flag(row.name), type=_one_or_per_mode, default=None,
+                       help=f"{text}; one value for every mode or one per mode, comma-"
+                       f"separated; allowed {allowed} (default "
+                       f"{row.start(1)[0]})")  # type: ignore[operator]
+        return
     if row.shape == "modes":
         if sweep and row.name == "x0":
             g.add_argument("--x0", type=_floats,
