@@ -797,8 +797,8 @@ def _cmd_fidelity(args: argparse.Namespace) -> dict[str, object]:
     json_path = args.out / "fidelity.json"
     json_path.write_text(json.dumps(result, indent=1) + "\n")
     png = plot_fidelity(result, args.out / "fidelity.png",
-                        f"{case_label(p)}: {args.steps} samples, open loop "
-                        f"(bits of the {args.bits})")
+                        f"{case_label(p)}\n{args.steps} samples, open loop, the bits of "
+                        f"the {args.bits}; window: the last quarter")
     ol = result["open_loop"]
     print(f"{args.steps} samples in {seconds:.1f} s; reference {result['reference']}, "
           f"{result['fe']}; tip amplitude {ol['tip_amplitude']:.6g}")
@@ -809,6 +809,10 @@ def _cmd_fidelity(args: argparse.Namespace) -> dict[str, object]:
     fit = "-" if slope is None else f"M^{slope:.2f}"
     print(f"  {result['fe']} vs {result['reference']}: {ol['fe_vs_reference']['max_rel']:.3e}"
           f"; fitted decay (rms, 10 <= M <= K/4): {fit}")
+    for top in ol["strongest_modes_above_10"][:1]:
+        print(f"  largest mode above 10: {top['mode']} (alias {top['alias']:.4f} of the "
+              f"sampling, {top['over_white']:.2g} x its white-bit level, rms "
+              f"{top['rms_rel']:.2e})")
     cl = result["closed_loop"]
     print("closed loop (own bits): tip amplitude, bit agreement with the reference (window):")
     for name, c in cl.items():

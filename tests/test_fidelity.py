@@ -258,3 +258,38 @@ def test_cli_fidelity_refuses_bad_input(tmp_path):
     assert r.returncode == 2 and "--map-modes = '1,2.5' is invalid" in r.stderr
     r = _cli("fidelity", "--steps", "10", "--galerkin-modes", "10", "--out", str(tmp_path))
     assert r.returncode == 2 and "galerkin_modes = 10 is invalid" in r.stderr
+
+
+def _shares(p, n, k):
+    ref = F.galerkin_model(p, k)
+    x0, xd0 = F._initial(ref, p)
+    own = F.run_loop(ref, p, n, x0, xd0)
+    run = F.run_loop(ref, p, n, x0, xd0, bits=own.bits, dense=True)
+    count = n + 1 - run.window_start
+    wd = np.sqrt((ref.omega0 - 0.5 * p.gamma) * (ref.omega0 + 0.5 * p.gamma))
+    alpha = math.exp(-0.5 * p.gamma * p.Ts)
+    white = np.sqrt((ref.phi_a * ref.phi_tip * p.F0 / wd) ** 2 / (2 * (1 - alpha**2)))
+    return (np.sqrt(run.mode_sq / count), white, (wd * p.Ts / (2 * np.pi)) % 1.0,
+            np.sqrt(run.tail_error_sq / count))
+
+
+def test_fig4_tail_modes_sit_on_the_bitstream_line_of_mode_1():
+    # the bits follow mode 1: their spectrum has its line at ±f₁ (mod 1); the high modes
+    # whose alias falls there are driven hardest (README, "How many modes?")
+    p = FIG4
+    share, _, alias, _ = _shares(p, 10000, 100)
+    top = np.argsort(share[10:])[::-1][:5] + 10
+    dist = np.minimum(np.abs(alias[top] - p.f1), np.abs(alias[top] - (1 - p.f1)))
+    assert np.all(dist < 0.02), (top + 1, alias[top])
+
+
+def test_fig5_plateau_is_mode_112_on_the_third_harmonic_of_mode_2():
+    # Fig. 5 from rest: mode 2 dominates (f₂ = 0.1504); mode 112's alias 0.5487 = 1 − 3f₂
+    # sits on the bitstream's third harmonic: driven ~15x above the white-bit level, it
+    # holds the tail error flat from M ≈ 40 until M = 112
+    p = paper_params(0.024)
+    share, white, alias, rms = _shares(p, 60000, 120)
+    assert int(np.argmax(share[10:])) + 11 == 112
+    assert abs(alias[111] - (1 - 3 * p.f[1])) < 2e-3
+    assert share[111] > 5 * white[111]
+    assert rms[39] / rms[110] < 2.0 and rms[111] / rms[110] < 0.2

@@ -287,6 +287,8 @@ class LoopRun:
     tail_error_max, tail_error_sq : ndarray, shape (K,), optional
         Open loop with ``dense=True``: for every truncation M = 1 … K the largest
         |Σᵢ>M φᵢ(1)xᵢ(τₙ)| and the sum of its squares over the window n ≥ ``window_start``.
+    mode_sq : ndarray, shape (K,), optional
+        With ``dense=True``: Σₙ (φᵢ(1)xᵢ(τₙ))² over the window, each mode's own share.
     """
 
     tip: Array
@@ -295,6 +297,7 @@ class LoopRun:
     window_start: int
     tail_error_max: Array | None = None
     tail_error_sq: Array | None = None
+    mode_sq: Array | None = None
 
 
 def _transition(omega0: Array, gamma: float, h: float) -> tuple[Array, Array, Array, Array]:
@@ -369,6 +372,7 @@ def run_loop(
     win = (n + 1) - max(1, (n + 1) // 4) if window_start is None else window_start
     emax = np.zeros(k) if dense else None
     esq = np.zeros(k) if dense else None
+    msq = np.zeros(k) if dense else None
     phi_s, phi_a, phi_tip = model.phi_s, model.phi_a, model.phi_tip
     chunk = max(1000, n // 100)
 
@@ -384,6 +388,7 @@ def run_loop(
             err[-1] = 0.0
             np.maximum(emax, np.abs(err), out=emax)
             esq[:] += err * err  # type: ignore[index]
+            msq[:] += c * c  # type: ignore[index]
 
     drive = own if bits is None else np.asarray(bits)
     sample(0)
@@ -406,7 +411,7 @@ def run_loop(
     if progress is not None:
         progress(n)
     return LoopRun(tip, own if bits is None else np.asarray(bits, dtype=np.int8), xrec, win,
-                   emax, esq)
+                   emax, esq, msq)
 
 
 def map_open_loop(params: PDOParams, bits: NDArray[np.int8]) -> Array:
@@ -520,8 +525,10 @@ def fidelity(
     dict
         JSON-serialisable: ``open_loop`` (tip error per M of the map, the dense curve for
         M = 1 … K from the Galerkin model's partial sums, the FE model's error, the fitted
-        decay exponent), ``closed_loop`` (tip and modal amplitudes, bit agreement with the
-        reference, per model), ``modes_needed``.
+        decay exponent, the white-bit baseline, and the modes > 10 with the largest share:
+        their alias ``(ω_d,ᵢTs/2π) mod 1`` and their amplitude over the white-bit level —
+        resonant ones sit on a line of the bitstream), ``closed_loop`` (tip and modal
+        amplitudes, bit agreement with the reference, per model), ``modes_needed``.
     """
     n = check_int("n_samples", n_samples, 1, 10**7)
     kref = check_int("galerkin_modes", galerkin_modes, 1, MAX_GALERKIN_MODES)
@@ -573,6 +580,18 @@ def fidelity(
         per_m[str(m)] = e
     dense_max = open_ref.tail_error_max / scale  # type: ignore[operator]
     dense_rms = np.sqrt(open_ref.tail_error_sq / count) / scale  # type: ignore[operator]
+    # White-bit baseline: independent random bits give E xᵢ² = (φᵢ(ξa)F₀/ω_d,ᵢ)²/(2(1 − α²))
+    # per mode (α = e^{−γTs/2}); the tail Σ_{i>M} φᵢ(1)² E xᵢ² ∝ M⁻³ (README, "How many modes?")
+    alpha = math.exp(-0.5 * ref.gamma * float(params.Ts))
+    wd = np.sqrt((ref.omega0 - 0.5 * ref.gamma) * (ref.omega0 + 0.5 * ref.gamma))
+    white = (ref.phi_a * ref.phi_tip * params.F0 / wd) ** 2 / (2.0 * (1.0 - alpha**2))
+    white_tail = np.append(np.sqrt(np.cumsum(white[::-1])[::-1][1:]), 0.0) / scale
+    share = np.sqrt(open_ref.mode_sq / count) / scale  # type: ignore[operator]
+    amplification = share / np.sqrt(white) * scale
+    alias = (wd * float(params.Ts) / (2.0 * np.pi)) % 1.0
+    top = [int(i) for i in np.argsort(share[10:])[::-1][:6] + 10]
+    strongest = [{"mode": i + 1, "rms_rel": float(share[i]), "alias": float(alias[i]),
+                  "over_white": float(amplification[i])} for i in top]
     ms = np.arange(1, kref + 1, dtype=float)
     envelope = np.maximum.accumulate(dense_max[::-1])[::-1]  # max over every M' ≥ M
     fe_err = err(open_fe.tip)
@@ -608,6 +627,8 @@ def fidelity(
             "dense_M": ms.astype(int).tolist(),
             "dense_max_rel": dense_max.tolist(),
             "dense_rms_rel": dense_rms.tolist(),
+            "white_bits_estimate_rel": white_tail.tolist(),
+            "strongest_modes_above_10": strongest,
             "slope_max_rel": _fit_slope(ms, dense_max),
             "slope_rms_rel": _fit_slope(ms, dense_rms),
         },
@@ -637,12 +658,9 @@ def plot_fidelity(result: dict[str, object], path: str | Path, title: str) -> Pa
     pts = [(int(k), v["max_rel"]) for k, v in ol["map"].items()]
     ax.loglog([p[0] for p in pts], [p[1] for p in pts], "o", color="tab:red", ms=6,
               label="M-mode map, eq. (13) (max)")
-    slope = ol["slope_rms_rel"]
-    if slope is not None:
-        fit = (m >= 10) & (m <= (m[-1] + 1) / 4)
-        c = np.exp(np.mean(np.log(drms[fit]) - slope * np.log(m[fit])))
-        ax.loglog(m[m >= 3], 3 * c * m[m >= 3] ** slope, "--", color="0.3", lw=0.9,
-                  label=f"∝ M^{slope:.2f} (fit of the rms, 10 ≤ M ≤ K/4)")
+    white = np.array(ol["white_bits_estimate_rel"])[:-1]
+    ax.loglog(m, white, "--", color="0.3", lw=0.9,
+              label="rms if the bits were white (∝ M^-3/2)")
     ax.axhline(ol["fe_vs_reference"]["max_rel"], color="tab:green", ls="--", lw=1,
                label=f"{result['fe']} vs reference (max)")
     ax.axhline(result["accuracy"], color="0.4", ls=":", lw=1,
