@@ -1012,7 +1012,7 @@ def fmi3_specifics(backend: str, path: str):
     c = a.new(event_mode=not a.clocked)
     made = c is not None
     st = None
-    if made:  # (the plain variant with eventModeUsed = true: Event Mode after initialisation)
+    if made:  # (refused by both variants: never made)
         st = (a.enter_init(c) | a.exit_init(c) | a.f["fmi3EnterStepMode"](c)
               | a.step(c, 0.0, _default_step(model)))
         a.free(c)

@@ -420,7 +420,7 @@ def test_every_pointer_argument_null_is_refused_naming_the_parameter(fmi3_api, b
             assert r["status"] == OK, r
             continue
         assert r["valid"] == OK and r["status"] == ERROR, (label, r)
-        # the line names the function and the parameter (FMUstate: FMI 2.0's spelling)
+        # the line names the function and the parameter (FMUState, FMI 3.0's spelling)
         assert len(r["lines"]) == 1, (label, r)
         line = r["lines"][0].lower()
         assert function.lower() in line and f"{r['param'].lower()}" in line, (label, r)
@@ -496,8 +496,12 @@ def test_fmi3_sizes_types_value_references_and_clocks_are_refused_with_a_message
         assert "eventModeUsed = false is invalid for the clocked" in lines[0]
     else:
         # the plain variant (hasEventMode = false) instantiated with eventModeUsed = true:
-        # accepted; after initialisation in Event Mode, fmi3EnterStepMode, steps (no crash)
-        assert out["eventModeUsed other"] == (True, OK, []), out["eventModeUsed other"]
+        # refused (FMI 3.0, fmi3InstantiateCoSimulation: eventModeUsed may be true only if
+        # hasEventMode is), pointing to the clocked variant
+        made, st, lines = out["eventModeUsed other"]
+        assert (made, st) == (False, None) and len(lines) == 1, out["eventModeUsed other"]
+        assert "eventModeUsed = true is invalid for the plain" in lines[0]
+        assert "--clocks" in lines[0]
 
 
 # ---------------------------------------------------------------- FMU states, FMI 3.0
@@ -520,7 +524,8 @@ def _layout3(model, clocked, m=2):
     if model == "ModalBeam":
         values = (["impulse"] + [f"x[{i}]" for i in range(1, m + 1)]
                   + [f"xdot[{i}]" for i in range(1, m + 1)]
-                  + ["energy_injected", "energy_dissipated"])
+                  + ["energy_injected", "energy_dissipated"]
+                  + ["pulse_force", "pulse_left"])  # the finite pulse acting (issue #12)
     else:
         values = ["y", "head", "n", "phase"] + [f"delay[{k}]" for k in range(MAX_DELAY + 1)]
         values += ["impulse", "b"] if clocked else []

@@ -27,7 +27,8 @@ const RtApi RT_API2 = {
     "allowed only fmi2Reset, the getters and fmi2FreeInstance",
     "allowed fmi2SetFMUstate, fmi2Terminate or fmi2Reset",
     RT_NOT_OURS,
-    "fmi2GetFMUstate"};
+    "fmi2GetFMUstate",
+    "FMUstate"};
 
 /* the importer's fmi2CallbackLogger, our text as the argument of "%s" */
 static void emit2(const RtInstance *rt, int status, const char *category, const char *text) {

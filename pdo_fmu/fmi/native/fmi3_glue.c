@@ -58,7 +58,8 @@ static const RtApi API3 = {
     "allowed only fmi3Reset, the getters and fmi3FreeInstance",
     "allowed fmi3SetFMUState, fmi3Terminate or fmi3Reset",
     NOT_OURS,
-    "fmi3GetFMUState"};
+    "fmi3GetFMUState",
+    "FMUState"};
 
 /* ---------------------------------------------------------------- state masks (CS) */
 #define LIVE (Instantiated | InitializationMode | EventMode | StepMode | StepDiscarded \
@@ -123,7 +124,7 @@ fmi3Instance fmi3InstantiateCoSimulation(
     if (!token || strcmp(token, MODEL_GUID) != 0) {
         snprintf(text, sizeof text, "fmi3InstantiateCoSimulation refused: instantiationToken = "
                  "%.200s is invalid: allowed %s (the token of this FMU's modelDescription.xml)",
-                 token ? token : "NULL", MODEL_GUID);
+                 !token ? "NULL" : token[0] ? token : "\"\"", MODEL_GUID);
         refuse(env, logMessage, text);
         return NULL;
     }
@@ -134,7 +135,16 @@ fmi3Instance fmi3InstantiateCoSimulation(
         refuse(env, logMessage, text);
         return NULL;
     }
-#if CLOCKED
+#if !CLOCKED
+    /* FMI 3.0: eventModeUsed may be true only if hasEventMode is (here false) */
+    if (eventModeUsed) {
+        snprintf(text, sizeof text, "fmi3InstantiateCoSimulation refused: eventModeUsed = true "
+                 "is invalid for the plain %s (hasEventMode = false): allowed false (for Event "
+                 "Mode and clocks use the FMU built with --clocks)", MODEL_NAME);
+        refuse(env, logMessage, text);
+        return NULL;
+    }
+#else
     if (!eventModeUsed) {
         snprintf(text, sizeof text, "fmi3InstantiateCoSimulation refused: eventModeUsed = false "
                  "is invalid for the clocked %s: allowed true (its sampling instants are clock "
@@ -432,18 +442,23 @@ static const char *type3(const Variable3Desc *v) {
     }
 }
 
+/* "a Float64", "an Int32" */
+static const char *article(const char *type) {
+    return strchr("AEIOUaeiou", type[0]) ? "an" : "a";
+}
+
 /* the FMI 3.0 variable at vr if it is of `type` (else a refusal naming what it is) */
 static const Variable3Desc *typed(Instance *c, const char *function, fmi3ValueReference vr,
                                   const char *type) {
     const Variable3Desc *v = variable3(vr);
     if (!v) {
-        fail(c, "value reference %u is invalid for %s: allowed 0 ... %d (a %s variable)", vr,
-             function, N_VARIABLES3 - 1, type);
+        fail(c, "value reference %u is invalid for %s: allowed 0 ... %d (%s %s variable)", vr,
+             function, N_VARIABLES3 - 1, article(type), type);
         return NULL;
     }
     if (strcmp(type3(v), type) != 0) {
-        fail(c, "value reference %u (%s) is invalid for %s: allowed a %s variable (%s is %s)",
-             vr, v->name, function, type, v->name, type3(v));
+        fail(c, "value reference %u (%s) is invalid for %s: allowed %s %s variable (%s is %s)",
+             vr, v->name, function, article(type), type, v->name, type3(v));
         return NULL;
     }
     return v;

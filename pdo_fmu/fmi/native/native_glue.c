@@ -395,10 +395,11 @@ values:;
 static RtBox *new_box(Instance *c) { return rt_box_new(&c->rt, STATE_BYTES); }
 
 int ng_get_state(Instance *c, const char *fn, void **state) {
-    RT_NOT_NULL(state, fn, "FMUstate");
+    RT_NOT_NULL(state, fn, c->rt.api->state_arg);
     RtBox *s = NULL;
     if (*state && !(s = rt_box_find(&c->rt, *state))) /* a state of ours is overwritten */
-        return fail(c, "%s: *FMUstate = %p %s (or NULL)", fn, *state, c->rt.api->not_ours);
+        return fail(c, "%s: *%s = %p %s (or NULL)", fn, c->rt.api->state_arg, *state,
+                    c->rt.api->not_ours);
     if (!s && !(s = new_box(c))) return fail(c, "%s: out of memory", fn);
     snapshot(c, s->bytes);
     *state = s;
@@ -409,7 +410,7 @@ int ng_set_state(Instance *c, const char *fn, void *state) {
     if (!state) return fail(c, "%s is invalid with a null state: allowed a state from %s", fn,
                             c->rt.api->get_state);
     RtBox *s = rt_box_find(&c->rt, state);
-    if (!s) return fail(c, "%s: FMUstate = %p %s", fn, state, c->rt.api->not_ours);
+    if (!s) return fail(c, "%s: %s = %p %s", fn, c->rt.api->state_arg, state, c->rt.api->not_ours);
     char why[512];
     Decoded d;
     if (decode_state(c, s->bytes, STATE_BYTES, &d, why, sizeof why))
@@ -430,7 +431,7 @@ int ng_set_state(Instance *c, const char *fn, void *state) {
 int ng_free_state(Instance *c, const char *fn, void **state) {
     if (!state || !*state) return RT_OK;
     RtBox *s = rt_box_find(&c->rt, *state);
-    if (!s) return fail(c, "%s: *FMUstate = %p %s (nothing is freed)", fn, *state,
+    if (!s) return fail(c, "%s: *%s = %p %s (nothing is freed)", fn, c->rt.api->state_arg, *state,
                         c->rt.api->not_ours);
     rt_box_drop(&c->rt, s);
     *state = NULL;
@@ -440,16 +441,16 @@ int ng_free_state(Instance *c, const char *fn, void **state) {
 int ng_state_size(Instance *c, const char *fn, void *state, size_t *size) {
     RT_NOT_NULL(size, fn, "size");
     if (state && !rt_box_find(&c->rt, state))
-        return fail(c, "%s: FMUstate = %p %s", fn, state, c->rt.api->not_ours);
+        return fail(c, "%s: %s = %p %s", fn, c->rt.api->state_arg, state, c->rt.api->not_ours);
     *size = STATE_BYTES;
     return RT_OK;
 }
 
 int ng_serialize(Instance *c, const char *fn, void *state, unsigned char *bytes, size_t size) {
-    RT_NOT_NULL(state, fn, "FMUstate");
+    RT_NOT_NULL(state, fn, c->rt.api->state_arg);
     RT_NOT_NULL(bytes, fn, "serializedState[]");
     RtBox *s = rt_box_find(&c->rt, state);
-    if (!s) return fail(c, "%s: FMUstate = %p %s", fn, state, c->rt.api->not_ours);
+    if (!s) return fail(c, "%s: %s = %p %s", fn, c->rt.api->state_arg, state, c->rt.api->not_ours);
     if (size < STATE_BYTES)
         return fail(c, "%s size = %zu is invalid: allowed %zu", fn, size, (size_t)STATE_BYTES);
     memcpy(bytes, s->bytes, STATE_BYTES);
@@ -459,7 +460,7 @@ int ng_serialize(Instance *c, const char *fn, void *state, unsigned char *bytes,
 int ng_deserialize(Instance *c, const char *fn, const unsigned char *bytes, size_t size,
                    void **state) {
     RT_NOT_NULL(bytes, fn, "serializedState[]");
-    RT_NOT_NULL(state, fn, "FMUstate");
+    RT_NOT_NULL(state, fn, c->rt.api->state_arg);
     char why[512];
     Decoded d;
     RtBox *reuse = *state ? rt_box_find(&c->rt, *state) : NULL;

@@ -50,6 +50,7 @@ typedef struct {
     const char *hint_step_failed;     /* what is allowed after a discarded step */
     const char *not_ours;             /* the text of a foreign FMU-state handle */
     const char *get_state;            /* the name of GetFMUState */
+    const char *state_arg;            /* the name of its FMU-state argument */
 } RtApi;
 
 /* ------------------------------------------------------------ FMU-state handles */
