@@ -55,7 +55,7 @@ def test_other_loops_get_their_columns_and_their_parameters_in_the_readme(
         for stated in (f"M = {n_modes}", "gamma = 0.02", "f1 = 0.3", "L = 2", "sigma = -1",
                        "xi_s = 0.8", "F0 = 0.002", "b_pre = 1", "200 sampling periods"):
             assert stated in text, (stated, text)
-    assert beam["starts"] == {"gamma": 0.02, "xi_s": 0.8}
+    assert beam["starts"] == {**{f"gamma[{i + 1}]": 0.02 for i in range(n_modes)}, "xi_s": 0.8}
     assert set(ctrl["starts"]) == {"Ts", "L", "sigma", "F0", "b_pre"}
     assert ctrl["starts"]["Ts"] == PDOParams(**kwargs).Ts
     _replay_matches(case)

@@ -35,7 +35,7 @@ CASES = {
     # the header: bytes of another model, build or format, or cut short, are refused whole
     "header_model": ("beam", ["header", "model"], "PulseController", "not a state of this"),
     "header_guid": ("ctrl", ["header", "guid"], "0" * 16, "not a state of this"),
-    "header_version": ("beam", ["header", "version"], 2, "not a state of this"),
+    "header_version": ("beam", ["header", "version"], 1, "not a state of this"),
     "header_size": ("ctrl", ["header", "size"], 3, "not a state of this"),
     "header_modes": ("beam", ["header", "n_modes"], 3, "not a state of this"),
 }

@@ -112,10 +112,10 @@ def test_a_c_host_without_python_matches_fmpy(native_fmus, tmp_path):
                     str(HERE / "c_host" / "pdo_host.c"), "-ldl"], check=True)
     # the host assumes the value references of the M = 2 layout: check them
     with zipfile.ZipFile(built.beam) as z:
-        assert 'name="y" valueReference="9"' in z.read("modelDescription.xml").decode()
+        assert 'name="y" valueReference="11"' in z.read("modelDescription.xml").decode()
     with zipfile.ZipFile(built.controller) as z:
         xml = z.read("modelDescription.xml").decode()
-        for name, vr in (("y", 5), ("impulse", 6), ("b", 7)):
+        for name, vr in (("y", 6), ("impulse", 7), ("b", 8)):
             assert f'name="{name}" valueReference="{vr}"' in xml
     beam_dir = unzip(built.beam, tmp_path / "beam")
     ctrl_dir = unzip(built.controller, tmp_path / "ctrl")

@@ -210,7 +210,8 @@ TAMPERED = {  # field changes with a valid checksum -> the refusal names the fie
     "beam pulse_force = inf": ("beam", {"pulse_force": math.inf},
                                "pulse_force = inf is invalid"),
     "beam pulse_force alone": ("beam", {"pulse_force": 1.0},
-                               "allowed both 0 (no pulse) or neither"),
+                               "pulse_force = 1.0, pulse_left = 0.0 is invalid: allowed both 0 "
+                               "(no pulse) or neither"),
     "beam xi_a = 7": ("beam", {"xi_a": 7.0}, "parameter xi_a = 7.0 is invalid"),
     "beam x[1] = inf": ("beam", {"x[1]": math.inf}, "x[1] = inf is invalid"),
     "beam xdot[2] = nan": ("beam", {"xdot[2]": math.nan}, "xdot[2] = nan is invalid"),

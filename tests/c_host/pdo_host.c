@@ -97,9 +97,9 @@ int main(int argc, char **argv) {
     Fmu beam = load(argv[1], "ModalBeam", &cb);
     Fmu ctrl = load(argv[2], "PulseController", &cb);
     /* value references: the interface table's layout for M = 2 (checked by the test) */
-    const fmi2ValueReference b_y = (fmi2ValueReference)atoi(getenv("VR_BEAM_Y") ? getenv("VR_BEAM_Y") : "9");
+    const fmi2ValueReference b_y = (fmi2ValueReference)atoi(getenv("VR_BEAM_Y") ? getenv("VR_BEAM_Y") : "11");
     const fmi2ValueReference b_imp = b_y - 1, b_x1 = b_y + 2;
-    const fmi2ValueReference c_y = 5, c_imp = 6, c_b = 7;
+    const fmi2ValueReference c_y = 6, c_imp = 7, c_b = 8;
     uint64_t hash = 1469598103934665603ull;
     long ones = 0;
     struct timespec t0, t1;
