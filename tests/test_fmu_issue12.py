@@ -138,6 +138,46 @@ def test_an_impulse_during_a_pulse_is_discarded(variant, python_fmus, native_fmu
             "acts for 0.15") in text, text
 
 
+def overlap_case_clocked(beam_path: str, d: float, h: float):
+    """The clocked beam: the pulse starts at a tick of ``kick``; a tick while it acts."""
+    from fmpy.fmi1 import FMICallException
+
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    out = {}
+    with LoadedFMU(beam_path) as beam:
+        beam.initialize({"pulse_duration": d})  # now in Event Mode
+        f, kick, vi, vx = beam.fmu, beam.vr["kick"], beam.vr["impulse"], beam.vr["x"]
+        f.setClock([kick], [True])
+        f.setFloat64([vi], [1e-3])
+        f.updateDiscreteStates()
+        f.enterStepMode()
+        f.doStep(0.0, h)
+        out["after_first"] = list(f.getFloat64([vx], nValues=2))
+        f.enterEventMode()
+        f.setClock([kick], [True])
+        f.setFloat64([vi], [-1e-3])
+        try:
+            f.updateDiscreteStates()
+            out["second"] = "accepted"
+        except FMICallException as err:
+            out["second"] = err.status
+        out["after_refusal"] = list(f.getFloat64([vx], nValues=2))
+        out["log"] = [m[2] for m in beam.messages()]
+    return out
+
+
+def test_a_tick_during_a_pulse_is_refused_by_the_clocked_beam(fmi3_fmus):
+    r = run_isolated("test_fmu_issue12:overlap_case_clocked", str(fmi3_fmus(2, True).beam),
+                     0.25, 0.1)
+    assert r["second"] == 3  # the glue's refusal of a tick: fmi3Error, state unchanged
+    assert r["after_refusal"] == r["after_first"]
+    text = " | ".join(r["log"])
+    assert ("the tick of clock kick at t = 0.1 is refused (the state is unchanged): impulse = "
+            "-0.001 is refused: the previous pulse (pulse_duration = 0.25) still acts for "
+            "0.15") in text, text
+
+
 def test_modelica_finite_pulse_example_matches_the_map():
     """models/PDO/Examples/FinitePulse (rumoca): δ = 0.3, γ = (0.005, 0.02), y₀ = 1e−4."""
     rumoca = pytest.importorskip("rumoca")
