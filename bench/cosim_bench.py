@@ -37,8 +37,9 @@ def main() -> None:
         built = build_fmus(Path(tmp) / "real", 2)
         trivial = {}
         for name in ("trivial_beam", "trivial_controller"):
-            trivial[name] = FmuBuilder.build_FMU(HERE / "trivial" / f"{name}.py",
-                                                 dest=Path(tmp) / "trivial")
+            trivial[name] = FmuBuilder.build_FMU(
+                HERE / "trivial" / f"{name}.py", dest=Path(tmp) / "trivial",
+                project_files={HERE / "trivial" / "trivial_common.py"})
         pairs = {"ours": (built.beam, built.controller),
                  "trivial": (trivial["trivial_beam"], trivial["trivial_controller"])}
         for beam, ctrl in pairs.values():  # warm-up: one-off imports and caches
