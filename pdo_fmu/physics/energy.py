@@ -55,6 +55,38 @@ and turned by the phase of sᵢ (Re(conj(z) iζs) = |ζs| r sin(θ − arg s)):
 For light damping sᵢ ≈ sinc(ω_d,ᵢd/2) is real: |sᵢ| < 1 (the pulse's spectrum
 rolls off at the mode), and sᵢ < 0 (arg sᵢ = π, the band flips) where the pulse
 is longer than one period of the mode, fᵢδ > 1. δ = 0 gives sᵢ = 1 and (E3)–(E4).
+
+The latched loop and the comparator offset
+------------------------------------------
+With a constant bit b the map is a contracting affine map with the fixed point
+wᵢ* = (cᵢ + iζᵢ) b/(1 − αᵢe^{2πifᵢ}) (cᵢ = 0 for the kick), where the sensed
+deflection is y* = b·Y,
+
+    Y = Σᵢ ψᵢ(ξs) Re[(cᵢ + iζᵢ)/(1 − αᵢe^{2πifᵢ})]                              (E7)
+
+(for the kick and one mode, −(ζ/2)ψ(ξs) cot(πf) for γ → 0: the static deflection
+of the mean force). The latched state b is self-consistent, and then stable (the
+map contracts), iff sgn(bY − y₀) = b: with y₀ = 0 only where Y and b agree, and
+for |y₀| > |Y| always (b = −sgn y₀). A comparator offset above the latch level |Y|
+therefore gives every loop a stable latched state: started from rest, where the
+first bits are −sgn(y₀) and the pulse train cannot lift u(ξs) past y₀, the loop
+never starts; a running oscillation of amplitude A ≫ |y₀| keeps going. From rest
+(x = ẋ = 0, b_pre = 0) the constant train b = −sgn y₀ gives wₙ = b Wₙ, Wₙ the partial
+sums of (E7)'s series (the c part one sample late), so the loop stays latched iff
+
+    |y₀| > R = −minₙ Σᵢ ψᵢ(ξs) Re Wᵢ,ₙ      (R ≥ |Y|: the ring-up overshoots)      (E8)
+
+(strictly for y₀ > 0; y₀ = −R still latches, sgn(0) = +1).
+
+A running oscillation of mode i with the offset: the bit is sgn(cos θ − q') with
+q' = y₀/(ψᵢ(ξs) rᵢ), and ⟨sin(θ + φ) sgn(cos θ − q')⟩ = (2/π) sin φ √(1 − q'²),
+so Gᵢ → Gᵢ√(1 − q'²). With q = y₀/(ψᵢ(ξs) rᵢ*(0)) (the offset over the sensed
+amplitude at y₀ = 0) the limit cycle u = rᵢ*(y₀)/rᵢ*(0) solves u⁴ − u² + q² = 0:
+
+    u = √((1 + √(1 − 4q²))/2)   for |q| ≤ ½,   no oscillation for |q| > ½.      (E9)
+
+The oscillation shrinks only by 1 − u ≈ q²/2 (2 % at q = 0.2) and then stops at
+half its amplitude: beyond |q| = ½ only the latched state remains.
 """
 
 from __future__ import annotations
@@ -71,6 +103,10 @@ __all__ = [
     "linear_gain",
     "mode_grows",
     "predicted_radius",
+    "latch_level",
+    "latch_bits",
+    "rest_latch_offset",
+    "offset_amplitude_factor",
 ]
 
 Array = NDArray[np.float64]
@@ -143,3 +179,48 @@ def predicted_radius(params: PDOParams) -> Array:
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(gain > 0.0, gain / loss, 0.0)
 
+
+
+def latch_level(params: PDOParams) -> float:
+    """Y of eq. (E7): the sensed deflection of the constant-bit (+1) fixed point of the map."""
+    w = (params.pulse_correction + 1j * params.zeta) / (1.0 - params.rotation)
+    return float(params.psi_s @ w.real)
+
+
+def latch_bits(params: PDOParams) -> list[int]:
+    """The constant bits b = ±1 whose latched state is self-consistent (E7), with the offset.
+
+    b is self-consistent iff sgn(b·Y − y₀) = b (sgn(0) = +1); an empty list means the
+    loop cannot latch.
+    """
+    y = latch_level(params)
+    return [b for b in (1, -1) if (1 if b * y - params.offset >= 0.0 else -1) == b]
+
+
+def rest_latch_offset(params: PDOParams, n_steps: int) -> float:
+    """R of eq. (E8): from rest, an offset |y₀| > R keeps the loop latched for n_steps samples.
+
+    The sensed deflection of the constant unit-bit pulse train from rest at its
+    samples, y = Σψᵢ(ξs)Re Wᵢ,ₙ with Wₙ = Σₖ₌₀ⁿ⁻¹ (αR)ᵏ iζ + Σₖ₌₀ⁿ⁻² (αR)ᵏ c (the part c
+    of a finite pulse arrives one sample after its start; every shift by the L + 1
+    delay and b_pre = 0 drops out), and R = −min over n = 0 … n_steps (≥ 0).
+    """
+    n = np.arange(n_steps + 1)[:, None]
+    rot = params.rotation
+    # the kick part iζb enters wₙ with the pulse, the rest c b one sample later
+    w = (1j * params.zeta * (1.0 - rot**n)
+         + params.pulse_correction * (1.0 - rot ** np.maximum(n - 1, 0))) / (1.0 - rot)
+    return float(max(0.0, -(w.real @ params.psi_s).min()))
+
+
+def offset_amplitude_factor(q: float | Array) -> Array:
+    """u of eq. (E9): the limit-cycle radius with an offset over the radius without it.
+
+    ``q`` is y₀ over the sensed amplitude ψᵢ(ξs)rᵢ* at y₀ = 0; ``nan`` where |q| > ½
+    (the oscillation cannot be sustained; the loop latches).
+    """
+    q = np.asarray(q, dtype=float)
+    disc = 1.0 - 4.0 * q * q
+    with np.errstate(invalid="ignore"):
+        return np.where(disc >= 0.0, np.sqrt(0.5 * (1.0 + np.sqrt(np.maximum(disc, 0.0)))),
+                        np.nan)

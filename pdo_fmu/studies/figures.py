@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ..core.modes import mode_shapes
 
 __all__ = ["plot_limit_cycles_and_profile", "plot_sweep", "plot_spectrum", "plot_tip_motion",
-           "animate_profile", "case_label", "TAU_LABEL"]
+           "plot_offset_sweep", "animate_profile", "case_label", "TAU_LABEL"]
 
 _COLORS = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
 #: the time axis of every figure (eq. (3))
@@ -36,8 +36,13 @@ def case_label(p, with_f1: bool = True) -> str:
     ``with_f1=False`` leaves f₁ out (a sweep varies it).
     """
     f1 = f"f₁ = {p.f1:.4g}, " if with_f1 else ""
-    return (f"M = {p.n_modes}, {f1}γ = {p.gamma:g}, L = {p.L}, σ = {p.sigma:+d}, "
-            f"ξs = {p.xi_s:g}, ξa = {p.xi_a:g}")
+    gamma = (f"γ = {p.gamma:g}" if isinstance(p.gamma, float)
+             else "γᵢ = " + ", ".join(f"{g:g}" for g in p.gamma))
+    extra = "".join(text for on, text in (
+        (getattr(p, "pulse_width", 0.0) > 0.0, f", δ = {getattr(p, 'pulse_width', 0.0):g}"),
+        (getattr(p, "offset", 0.0) != 0.0, f", y₀ = {getattr(p, 'offset', 0.0):g}")) if on)
+    return (f"M = {p.n_modes}, {f1}{gamma}, L = {p.L}, σ = {p.sigma:+d}, "
+            f"ξs = {p.xi_s:g}, ξa = {p.xi_a:g}{extra}")
 
 
 def _figure(**kwargs: object) -> Figure:
@@ -188,6 +193,89 @@ def plot_sweep(result, path: str | Path, title: str) -> Path:
     ax2.set_xlabel("f₁ (mode-1 cycles per sample)")
     ax2.set_title("(b) steady-state amplitudes and loop state, first start")
     ax2.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_offset_sweep(result, path: str | Path, title: str) -> Path:
+    """The comparator-offset sweep (:func:`pdo_fmu.studies.sweep.offset_sweep`).
+
+    (a) from rest and (b) from the running y₀ = 0 oscillation: the outcome at each f₁
+    (mode 1 or 2 dominant, latched, chattering) against the offset as a fraction of the
+    sensed amplitude (log axis, fractions > 0), with the latch level R/Ā of eq. (E8)
+    in (a) and the limit |q| = ½ of eq. (E9) in (b); (c) the amplitude of the dominant
+    mode over its y₀ = 0 value against the fraction (median and range over the f₁ that
+    still oscillate) with eq. (E9).
+    """
+    from matplotlib.colors import ListedColormap
+
+    from ..physics.energy import offset_amplitude_factor
+    from .sweep import STATES
+
+    f1 = np.asarray(result.f1)
+    keep = result.fractions > 0
+    fr = result.fractions[keep]
+    # outcome codes: 0 mode 1, 1 mode 2, 2 higher mode, 3 latched, 4 chattering
+    dom, state = result.dominant[keep], result.state[keep]
+    code = np.where(state == STATES.index("latched"), 3,
+                    np.where(state == STATES.index("chattering"), 4,
+                             np.clip(dom - 1, 0, 2))).astype(float)
+    cmap = ListedColormap(["tab:blue", "tab:red", "tab:green", "0.25", "tab:orange"])
+    names = ["mode 1 dominates", "mode 2 dominates", "higher mode dominates", "latched",
+             "chattering"]
+    # cell edges: midpoints in log(fraction) and in f1
+    lf = np.log(fr)
+    ye = np.exp(np.concatenate([[lf[0] - 0.5 * (lf[1] - lf[0]) if lf.size > 1 else lf[0] - 0.5],
+                                0.5 * (lf[1:] + lf[:-1]),
+                                [lf[-1] + 0.5 * (lf[-1] - lf[-2]) if lf.size > 1
+                                 else lf[-1] + 0.5]]))
+    xe = np.concatenate([[f1[0] - 0.5 * (f1[1] - f1[0])], 0.5 * (f1[1:] + f1[:-1]),
+                         [f1[-1] + 0.5 * (f1[-1] - f1[-2])]]) if f1.size > 1 else \
+        np.array([f1[0] - 0.005, f1[0] + 0.005])
+    fig = _figure(figsize=(12.5, 10.0), layout="constrained")
+    ax1, ax2, ax3 = fig.subplots(3, 1)
+    rest, running = 0, len(result.labels) - 1
+    for ax, s, label in ((ax1, rest, "(a) from " + result.labels[rest]),
+                         (ax2, running, "(b) from the running oscillation")):
+        ax.pcolormesh(xe, ye, code[:, s], cmap=cmap, vmin=-0.5, vmax=4.5, shading="flat")
+        ax.set_yscale("log")
+        ax.set_ylabel("offset y₀ / sensed amplitude")
+        ax.set_xlabel("f₁ (mode-1 cycles per sample)")
+        ax.set_title(label)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ax1.plot(f1, result.rest_latch / result.sensed_amplitude, "--", color="gold", lw=1.8,
+                 label="latch level R/Ā from rest, eq. (E8): latched above")
+    ax1.set_ylim(ye[0], ye[-1])
+    ax2.axhline(0.5, color="gold", ls="--", lw=1.8, label="|q| = ½: no oscillation above, eq. (E9)")
+    ax2.set_ylim(ye[0], ye[-1])
+    for k, name in enumerate(names):
+        if np.any(code == k):
+            ax1.plot([], [], "s", color=cmap(k), ms=9, label=name)
+    for ax in (ax1, ax2):
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    # (c) amplitude of the dominant mode relative to y₀ = 0, running start
+    ref = int(np.argmin(np.abs(result.fractions)))
+    a0 = result.amplitude[ref, running]  # (P, M)
+    d0 = np.argmax(a0, axis=1)
+    ratios = []
+    for k in np.flatnonzero(keep):
+        a = result.amplitude[k, running][np.arange(f1.size), d0] / a0[np.arange(f1.size), d0]
+        ok = result.state[k, running] == STATES.index("oscillating")
+        ratios.append(a[ok] if np.any(ok) else np.array([np.nan]))
+    med = [float(np.median(r)) for r in ratios]
+    ax3.plot(fr, med, "ko", label="median over f₁ (oscillating points)")
+    ax3.vlines(fr, [np.nanmin(r) for r in ratios], [np.nanmax(r) for r in ratios], color="k",
+               lw=1, label="range over f₁")
+    q = np.geomspace(max(fr.min(), 1e-4), 0.5, 200)
+    ax3.plot(q, offset_amplitude_factor(q), "-", color="tab:purple",
+             label="eq. (E9): √((1 + √(1 − 4q²))/2)")
+    ax3.set_xscale("log")
+    ax3.set_xlim(ye[0], ye[-1])
+    ax3.set_xlabel("offset y₀ / sensed amplitude q")
+    ax3.set_ylabel("A(y₀) / A(0), dominant mode")
+    ax3.set_title("(c) amplitude of the running oscillation against the offset")
+    ax3.grid(alpha=0.3, which="both")
+    ax3.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     fig.suptitle(title)
     return _save(fig, path)
 

@@ -7,7 +7,14 @@ final window (docs/design.md §4). The loop state tells a sustained oscillation 
 latched (constant bits) or chattering (ζ-level) loop. The PDO can be bistable:
 which mode wins may depend on the start, so a sweep over several starts marks
 the f₁ where they disagree. The linear gain bands of the energy rule
-(:mod:`pdo_fmu.physics.energy`, eq. (E4)) are returned for shading.
+(:mod:`pdo_fmu.physics.energy`, eq. (E4); (E6) with a finite pulse, per-mode αᵢ
+with one γᵢ per mode) are returned for shading. The base parameters carry the
+pulse width δ, the γᵢ and the comparator offset y₀ into every point.
+
+:func:`offset_sweep` repeats the sweep with a comparator offset that is a given
+fraction of each point's own sensed amplitude at y₀ = 0 (docs/model.md §10,
+README "Comparator offset"): how a few % shift the mode-dominance map and where
+the loop latches.
 """
 
 from __future__ import annotations
@@ -27,8 +34,8 @@ from ..physics.params import PDOParams
 from ..physics.pdo_map import iterate_map_batch
 from .analysis import loop_state
 
-__all__ = ["SweepResult", "sweep", "STATES", "DEFAULT_STEPS", "DEFAULT_F1_MIN", "DEFAULT_F1_MAX",
-           "DEFAULT_POINTS", "default_starts"]
+__all__ = ["SweepResult", "sweep", "OffsetSweepResult", "offset_sweep", "STATES",
+           "DEFAULT_STEPS", "DEFAULT_F1_MIN", "DEFAULT_F1_MAX", "DEFAULT_POINTS", "default_starts"]
 
 #: loop states, coded 0, 1, 2 in the arrays
 STATES = ("oscillating", "latched", "chattering")
@@ -126,7 +133,8 @@ class SweepResult:
         Ts and so 1 − α ≈ γTs/2 are small); run more steps there.
         """
         ts = np.array([self.base.replace(f1=float(f)).Ts for f in self.f1])
-        return self.n_steps * -np.expm1(-0.5 * self.base.gamma * ts)
+        # the slowest-decaying mode (smallest γᵢ) sets the settling time
+        return self.n_steps * -np.expm1(-0.5 * float(self.base.gamma_modes.min()) * ts)
 
     def summary(self) -> dict[str, object]:
         """Counts per loop state, then per dominant mode among the oscillating points.
@@ -186,15 +194,145 @@ def sweep(
         raise ValueError("starts = [] is invalid: allowed at least one initial condition")
     params = [base.replace(f1=float(f), x0=list(x0), xdot0=[0.0] * base.n_modes)
               for x0 in starts for f in f1s]
-    res = iterate_map_batch(params, n, window=win, bits_last=win, progress=progress)
     s, p, m = len(starts), f1s.size, base.n_modes
-    amp = res.amplitude.reshape(s, p, m)
-    codes = {name: k for k, name in enumerate(STATES)}
-    state = np.array([codes[loop_state(res.amplitude[k], params[k].zeta, res.bits_tail[:, k])]
-                      for k in range(len(params))]).reshape(s, p)
-    # a dominant mode only where the loop oscillates (0 = none, docs/design.md §4)
-    dominant = np.where(state == codes["oscillating"], np.argmax(amp, axis=2) + 1, 0)
+    amp, state, dominant = _classify(params, n, win, (s, p, m), progress)
     growth = np.array([growth_indicator(q) for q in params[:p]])
     return SweepResult(f1=f1s, starts=[tuple(float(v) for v in x0) for x0 in starts],
                        amplitude=amp, dominant=dominant, state=state, growth=growth,
                        base=base, n_steps=n, window=win)
+
+
+def _classify(params: list[PDOParams], n: int, win: int, shape: tuple[int, ...],
+              progress: Callable[[int], None] | None = None
+              ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+    """Amplitudes (shape + (M,)), loop-state codes and dominant modes of a batch run."""
+    res = iterate_map_batch(params, n, window=win, bits_last=win, progress=progress)
+    m = params[0].n_modes
+    amp = res.amplitude.reshape(*shape[:-1], m)
+    codes = {name: k for k, name in enumerate(STATES)}
+    state = np.array([codes[loop_state(res.amplitude[k], params[k].zeta, res.bits_tail[:, k])]
+                      for k in range(len(params))]).reshape(shape[:-1])
+    # a dominant mode only where the loop oscillates (0 = none, docs/design.md §4)
+    dominant = np.where(state == codes["oscillating"], np.argmax(amp, axis=-1) + 1, 0)
+    return amp, state, dominant
+
+
+@dataclass(frozen=True)
+class OffsetSweepResult:
+    """Mode dominance over f₁ for comparator offsets of given fractions of the amplitude.
+
+    Attributes
+    ----------
+    f1 : ndarray, shape (P,)
+    labels : list of str
+        One per start: the given starts ("x0 = (…)"), then "running" — the limit
+        cycle the first start reached with y₀ = 0, continued with the offset.
+    fractions : ndarray, shape (F,)
+        y₀ / Ā: the offset as a fraction of the sensed amplitude Ā at y₀ = 0.
+    sensed_amplitude : ndarray, shape (P,)
+        Ā = Σᵢ |ψᵢ(ξs)| Aᵢ of the first start's y₀ = 0 run (an upper bound of the
+        half peak-to-peak of u(ξs)).
+    rest_latch : ndarray, shape (P,)
+        R of eq. (E8) (:func:`pdo_fmu.physics.energy.rest_latch_offset`): from rest
+        the loop stays latched iff |y₀| > R.
+    amplitude : ndarray, shape (F, S, P, M)
+    dominant, state : ndarray of int, shape (F, S, P)
+        As in :class:`SweepResult`.
+    base : PDOParams
+    n_steps, window : int
+    """
+
+    f1: NDArray[np.float64]
+    labels: list[str]
+    fractions: NDArray[np.float64]
+    sensed_amplitude: NDArray[np.float64]
+    rest_latch: NDArray[np.float64]
+    amplitude: NDArray[np.float64]
+    dominant: NDArray[np.int64]
+    state: NDArray[np.int64]
+    base: PDOParams
+    n_steps: int
+    window: int
+
+    @property
+    def offset(self) -> NDArray[np.float64]:
+        """The offsets y₀ run, shape (F, P) (fraction × Ā)."""
+        return self.fractions[:, None] * self.sensed_amplitude[None]
+
+    def summary(self) -> dict[str, object]:
+        """Per fraction and start: loop states, dominant modes, the points whose outcome
+        differs from the smallest |fraction| (normally 0), and the f₁ where it latches."""
+        ref = int(np.argmin(np.abs(self.fractions)))
+        rows = []
+        for k, frac in enumerate(self.fractions):
+            for s, label in enumerate(self.labels):
+                st, dom = self.state[k, s], self.dominant[k, s]
+                changed = (st != self.state[ref, s]) | (dom != self.dominant[ref, s])
+                rows.append({
+                    "fraction": float(frac), "start": label,
+                    "states": {name: int(np.count_nonzero(st == c))
+                               for c, name in enumerate(STATES)},
+                    "dominant": {f"mode_{i + 1}": int(np.count_nonzero(dom == i + 1))
+                                 for i in range(self.amplitude.shape[-1])},
+                    "changed_vs_reference": int(np.count_nonzero(changed)),
+                    "latched_f1": self.f1[st == STATES.index("latched")].tolist()[:50],
+                })
+        return {"points": len(self.f1), "n_steps": self.n_steps, "window": self.window,
+                "rows": rows}
+
+
+def offset_sweep(
+    f1: Sequence[float] | NDArray[np.float64],
+    base: PDOParams,
+    fractions: Sequence[float],
+    starts: Sequence[Sequence[float]],
+    n_steps: int = DEFAULT_STEPS,
+    *,
+    window: int | None = None,
+) -> OffsetSweepResult:
+    """The sweep of :func:`sweep` with an offset y₀ = fraction × the sensed amplitude at y₀ = 0.
+
+    Every f₁ first runs with y₀ = 0 (``base.offset`` is replaced) from the first start;
+    its sensed amplitude Ā = Σ|ψᵢ(ξs)|Aᵢ scales the offsets at that f₁, so "3 %" means
+    3 % of that point's own oscillation. Each fraction then runs from every start and
+    from the running oscillation (the y₀ = 0 final state of the first start), all in
+    one batch.
+
+    Parameters
+    ----------
+    f1, base, starts, n_steps, window
+        As for :func:`sweep`.
+    fractions : sequence of float
+        Offsets as fractions of Ā (e.g. 0, 0.01, 0.03, 0.05; negative: below zero).
+    """
+    from ..physics.energy import rest_latch_offset
+
+    fr = np.array([check_real("fraction", f, -1e6, 1e6) for f in fractions])
+    if fr.size == 0:
+        raise ValueError("fractions = [] is invalid: allowed at least one offset fraction")
+    f1s = np.array([check_real("f1", f, 0.0, 1e6, lo_open=True) for f in f1])
+    n = check_int("n_steps", n_steps, 1, 10**9)
+    win = max(1, (n + 1) // 4) if window is None else check_int("window", window, 1, n + 1)
+    if len(starts) == 0:
+        raise ValueError("starts = [] is invalid: allowed at least one initial condition")
+    zero = [base.replace(f1=float(f), x0=list(starts[0]), xdot0=[0.0] * base.n_modes,
+                         offset=0.0) for f in f1s]
+    res = iterate_map_batch(zero, n, window=win)
+    sensed = res.amplitude @ np.abs(base.psi_s)  # (P,)
+    running = []
+    for j, p in enumerate(zero):  # the final map state as (x, ẋ) (docs/model.md §6)
+        xdot = -(0.5 * p.gamma_modes * res.x[j] + p.omega_d * res.v[j])
+        running.append((res.x[j].tolist(), xdot.tolist()))
+    # per start s: the state at each f₁ (the given starts, then the running oscillation)
+    begins = [[(list(x0), [0.0] * base.n_modes)] * f1s.size for x0 in starts] + [running]
+    params = [base.replace(f1=float(f), x0=begin[j][0], xdot0=begin[j][1],
+                           offset=float(frac * sensed[j]))
+              for frac in fr for begin in begins for j, f in enumerate(f1s)]
+    shape = (fr.size, len(begins), f1s.size, base.n_modes)
+    amp, state, dominant = _classify(params, n, win, shape)
+    labels = [f"x0 = ({', '.join(f'{v:g}' for v in x0)})" for x0 in starts] + [
+        "running (the y0 = 0 limit cycle of the first start)"]
+    reach = np.array([rest_latch_offset(p, n) for p in zero])
+    return OffsetSweepResult(f1=f1s, labels=labels, fractions=fr, sensed_amplitude=sensed,
+                             rest_latch=reach, amplitude=amp, dominant=dominant, state=state,
+                             base=base, n_steps=n, window=win)
