@@ -34,6 +34,10 @@ FIGURES: dict[str, tuple[list[str], str]] = {
                            "--out", "{tmp}/spectrum"], "spectrum/spectrum.png"),
     "tip_motion.png": (["simulate", "--fmu-dir", "{fmus}", "--substeps", "16", "--steps", "20000",
                         "--plot", "{tmp}/tip_motion.png"], "tip_motion.png"),
+    "fidelity_fig4.png": (["fidelity", "--f1", "0.19", "--x0", "1e-3,0", "--steps", "10000",
+                           "--out", "{tmp}/fidelity4"], "fidelity4/fidelity.png"),
+    "fidelity_fig5.png": (["fidelity", "--f1", "0.024", "--x0", "0,0", "--steps", "60000",
+                           "--out", "{tmp}/fidelity5"], "fidelity5/fidelity.png"),
 }
 
 
