@@ -78,3 +78,58 @@ def test_offset_is_validated():
     with pytest.raises(ValueError, match=r"offset = inf is invalid: allowed -1e\+150 <= "
                                          r"offset <= 1e\+150"):
         PDOParams(offset=float("inf"))
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(pulse_width=0.6), dict(L=1),
+                                dict(gamma=(0.005, 0.05))])
+def test_from_rest_the_loop_latches_exactly_above_the_latch_offset(kw):
+    """(E8): from rest, |y₀| > R keeps every bit at −sgn y₀; just below R the loop starts."""
+    from pdo_fmu.physics.energy import rest_latch_offset
+    from pdo_fmu.physics.params import paper_params
+
+    for f1 in (0.011, 0.09, 0.19, 0.33, 0.47):
+        p = paper_params(f1).replace(**kw)
+        r = rest_latch_offset(p, 20_000)
+        ps = [p.replace(offset=s * r * k) for k in (0.999, 1.001) for s in (1, -1)]
+        bits = iterate_map_batch(ps, 20_000, bits_last=20_001).bits_tail
+        constant = [bool(np.all(bits[:, j] == bits[0, j])) for j in range(4)]
+        assert constant == [False, False, True, True], (f1, kw)
+        assert bits[0, 2] == -1 and bits[0, 3] == 1  # b = −sgn y₀
+
+
+def test_latch_level_is_the_fixed_point_of_the_constant_bit_map():
+    from pdo_fmu.physics.energy import latch_bits, latch_level
+
+    p = PDOParams(n_modes=1, f1=0.19, pulse_width=0.3)
+    tr = iterate_map(p.replace(offset=1.0), 80_000)  # far above: latched at b = −1
+    assert np.all(tr.bits == -1)
+    y_end = float(tr.y[-1])
+    assert y_end == pytest.approx(-latch_level(p), rel=1e-9)
+    # kick, one mode, γ → 0: Y = −(ζ/2)ψ(ξs)cot(πf)
+    q = PDOParams(n_modes=1, f1=0.19, gamma=0.0)
+    assert latch_level(q) == pytest.approx(-q.zeta[0] / 2 * 2.0 / math.tan(math.pi * q.f[0]),
+                                           rel=1e-12)
+    assert latch_bits(q) == [] and latch_bits(q.replace(offset=0.5)) == [-1]
+    # σ = −1 (the paper's sign with eq. (8) as printed): Y > 0, both latched states exist
+    assert latch_level(q.replace(sigma=-1)) > 0 and latch_bits(q.replace(sigma=-1)) == [1, -1]
+
+
+@pytest.mark.slow
+def test_a_running_oscillation_shrinks_as_eq_e9_and_stops_above_half():
+    from pdo_fmu.physics.energy import offset_amplitude_factor
+    from pdo_fmu.studies.sweep import STATES, offset_sweep
+
+    f1 = np.linspace(0.071, 0.421, 6)
+    fr = [0.0, 0.2, 0.3, 0.4, 0.6]
+    res = offset_sweep(f1, PDOParams(), fr, [(0.0, 0.0)], 120_000)
+    running = len(res.labels) - 1
+    a0 = res.amplitude[0, running, :, 0]
+    for k, q in enumerate(fr[1:4], start=1):
+        assert np.all(res.state[k, running] == STATES.index("oscillating"))
+        ratio = res.amplitude[k, running, :, 0] / a0
+        assert np.median(ratio) == pytest.approx(float(offset_amplitude_factor(q)), abs=0.02)
+    assert np.all(res.state[4, running] == STATES.index("latched"))  # q = 0.6 > ½
+    # from rest: latched exactly where the offset exceeds R of (E8)
+    assert np.array_equal(res.state[:, 0] == STATES.index("latched"),
+                          res.offset > res.rest_latch[None])
+    assert np.isnan(offset_amplitude_factor(0.51))
