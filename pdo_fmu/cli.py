@@ -379,6 +379,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="initial modal positions of one start, velocities 0 (repeatable; "
                    "--x0 adds one more; default without either: rest and "
                    f"{_csv_numbers(default_starts(3)[1])},...)")
+    w.add_argument("--offset-fractions", type=_floats,
+                   help="the comparator-offset study instead: offsets y0 = each fraction "
+                   "(comma-separated, e.g. 0,0.001,0.01,0.1,0.3) of the sensed amplitude at "
+                   "y0 = 0 of every f1, from the first start and from the running "
+                   "oscillation; writes offset_sweep.png and offset_sweep.json")
     w.add_argument("--out", type=Path, default=Path("out"),
                    help="output folder (default %(default)s)")
     w.add_argument("--json", action="store_true", help="print a JSON summary as last line")
@@ -674,6 +679,8 @@ def _cmd_sweep(args: argparse.Namespace) -> dict[str, object]:
     starts = ([args.x0] if args.x0 is not None else []) + (args.starts or [])
     starts = starts or default_starts(m)
     f1 = np.linspace(lo, hi, points)
+    if args.offset_fractions is not None:
+        return _offset_study(args, base, f1, starts)
     t0 = time.perf_counter()
     with tqdm(total=args.steps, unit="step", desc=f"sweep {points} x {len(starts)} sets",
               disable=None, file=sys.stderr) as bar:
@@ -698,6 +705,40 @@ def _cmd_sweep(args: argparse.Namespace) -> dict[str, object]:
         print(f"note: {summary['f1_with_fewer_than_5_decay_times']} values of f1 ran for fewer "
               "than 5 decay times 1/(1-alpha) (small f1): raise --steps there")
     print(f"wrote {csv_path}, {npz_path}, {png}")
+    return summary
+
+
+def _offset_study(args: argparse.Namespace, base: PDOParams, f1: np.ndarray,
+                  starts: list) -> dict[str, object]:
+    """``sweep --offset-fractions``: studies.sweep.offset_sweep, its figure and JSON."""
+    import time
+
+    from .studies.figures import case_label, plot_offset_sweep
+    from .studies.sweep import offset_sweep
+
+    if base.offset != 0.0:
+        raise ValueError(f"--offset = {base.offset!r} is invalid with --offset-fractions: "
+                         "allowed only 0 (the study sets the offset of every point)")
+    t0 = time.perf_counter()
+    print(f"offset study: {len(args.offset_fractions)} fractions x {len(f1)} values of f1 "
+          f"x 2 starts, {args.steps} samples each ...", file=sys.stderr)
+    result = offset_sweep(f1, base, args.offset_fractions, starts[:1], args.steps)
+    seconds = time.perf_counter() - t0
+    args.out.mkdir(parents=True, exist_ok=True)
+    png = plot_offset_sweep(result, args.out / "offset_sweep.png",
+                            f"comparator offset y₀: {case_label(base, with_f1=False)}, "
+                            f"{len(f1)} values of f₁, {args.steps} samples each")
+    summary = {"command": "sweep", "study": "offset", "params": base.summary(),
+               "seconds": seconds, **result.summary(),
+               "f1": result.f1.tolist(), "sensed_amplitude": result.sensed_amplitude.tolist(),
+               "rest_latch_offset": result.rest_latch.tolist(), "figure": str(png)}
+    path = args.out / "offset_sweep.json"
+    path.write_text(json.dumps(summary, indent=1))
+    for row in summary["rows"]:  # type: ignore[union-attr]
+        states = ", ".join(f"{k} {v}" for k, v in row["states"].items())
+        print(f"y0 = {row['fraction']:g} x amplitude, {row['start']}: {states}")
+    print(f"wrote {png}, {path}")
+    summary["json"] = str(path)
     return summary
 
 
@@ -789,6 +830,8 @@ def _cmd_fidelity(args: argparse.Namespace) -> dict[str, object]:
         result = fidelity(p, args.steps, map_modes=modes, galerkin_modes=args.galerkin_modes,
                           elements=args.elements, accuracy=args.accuracy,
                           bits_from=args.bits, progress=progress)
+    except ModuleNotFoundError as err:  # scipy missing: a set-up problem, not a bug (exit 2)
+        raise ValueError(str(err)) from None
     finally:
         for bar in bars.values():
             bar.close()

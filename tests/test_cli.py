@@ -365,3 +365,18 @@ def test_issue12_bad_options_exit_2_naming_them(args, needle):
     r = subprocess.run([sys.executable, "-m", "pdo_fmu.cli", "map", *args],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and needle in r.stderr, r.stderr
+
+
+def test_sweep_offset_fractions_runs_the_offset_study(tmp_path):
+    from pdo_fmu.cli import run
+
+    assert run(["sweep", "--offset-fractions", "0,0.01,0.6", "--f1-min", "0.12", "--f1-max",
+                "0.36", "--points", "3", "--steps",
+                "20000", "--start", "0,0", "--out", str(tmp_path)]) == 0
+    s = json.loads((tmp_path / "offset_sweep.json").read_text())
+    assert (tmp_path / "offset_sweep.png").is_file()
+    rows = {(r["fraction"], r["start"].split(" ")[0]): r["states"] for r in s["rows"]}
+    assert rows[(0.0, "x0")]["oscillating"] == 3 and rows[(0.6, "running")]["latched"] == 3
+    assert len(s["rest_latch_offset"]) == 3
+    assert run(["sweep", "--offset-fractions", "0.1", "--offset", "1e-3", "--points", "2",
+                "--out", str(tmp_path)]) == 2
