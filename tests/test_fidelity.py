@@ -293,3 +293,19 @@ def test_fig5_plateau_is_mode_112_on_the_third_harmonic_of_mode_2():
     assert abs(alias[111] - (1 - 3 * p.f[1])) < 2e-3
     assert share[111] > 5 * white[111]
     assert rms[39] / rms[110] < 2.0 and rms[111] / rms[110] < 0.2
+
+
+def test_cli_fidelity_without_scipy_says_so(tmp_path):
+    # scipy is not a dependency of the package (only of its tests): a clear exit 2
+    code = ("import sys\n"
+            "class Block:\n"
+            "    def find_spec(self, name, path=None, target=None):\n"
+            "        if name.split('.')[0] == 'scipy':\n"
+            "            raise ImportError('blocked')\n"
+            "sys.meta_path.insert(0, Block())\n"
+            "from pdo_fmu.cli import run\n"
+            f"sys.exit(run(['fidelity', '--steps', '10', '--out', {str(tmp_path)!r}]))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert "needs scipy, which is not installed" in r.stderr

@@ -239,7 +239,12 @@ def finite_element_model(params: PDOParams, n_elements: int = DEFAULT_ELEMENTS
     φ(ξa)F, the FE form of eq. (6)) and signed like the analytic ones, φⱼ(1) having the
     sign of ψⱼ(1) = 2(−1)ʲ⁺¹, so that FE and modal amplitudes compare mode by mode.
     """
-    from scipy.linalg import cholesky, solve_triangular, svd
+    try:
+        from scipy.linalg import cholesky, solve_triangular, svd
+    except ImportError as err:  # scipy is not a dependency of the core package
+        raise ModuleNotFoundError(
+            "the finite-element model needs scipy, which is not installed: "
+            "pip install scipy (or pdo-fmu[test])") from err
 
     n = check_int("n_elements", n_elements, 1, MAX_ELEMENTS)
     g, m = fe_factors(n)
