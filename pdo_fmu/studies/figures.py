@@ -259,13 +259,15 @@ def plot_offset_sweep(result, path: str | Path, title: str) -> Path:
     d0 = np.argmax(a0, axis=1)
     ratios = []
     for k in np.flatnonzero(keep):
-        a = result.amplitude[k, running][np.arange(f1.size), d0] / a0[np.arange(f1.size), d0]
-        ok = result.state[k, running] == STATES.index("oscillating")
+        with np.errstate(divide="ignore", invalid="ignore"):  # a0 = 0 where y₀ = 0 latches
+            a = (result.amplitude[k, running][np.arange(f1.size), d0]
+                 / a0[np.arange(f1.size), d0])
+        ok = (result.state[k, running] == STATES.index("oscillating")) & np.isfinite(a)
         ratios.append(a[ok] if np.any(ok) else np.array([np.nan]))
-    med = [float(np.median(r)) for r in ratios]
+    med = [float(np.median(r)) for r in ratios]  # nan where nothing oscillates
     ax3.plot(fr, med, "ko", label="median over f₁ (oscillating points)")
-    ax3.vlines(fr, [np.nanmin(r) for r in ratios], [np.nanmax(r) for r in ratios], color="k",
-               lw=1, label="range over f₁")
+    ax3.vlines(fr, [float(r.min()) for r in ratios], [float(r.max()) for r in ratios],
+               color="k", lw=1, label="range over f₁")
     q = np.geomspace(max(fr.min(), 1e-4), 0.5, 200)
     ax3.plot(q, offset_amplitude_factor(q), "-", color="tab:purple",
              label="eq. (E9): √((1 + √(1 − 4q²))/2)")
