@@ -38,6 +38,11 @@ FIGURES: dict[str, tuple[list[str], str]] = {
                            "--out", "{tmp}/fidelity4"], "fidelity4/fidelity.png"),
     "fidelity_fig5.png": (["fidelity", "--f1", "0.024", "--x0", "0,0", "--steps", "60000",
                            "--out", "{tmp}/fidelity5"], "fidelity5/fidelity.png"),
+    "offset_sweep.png": (["sweep", "--offset-fractions",
+                          "0,0.001,0.002,0.005,0.01,0.02,0.05,0.1,0.2,0.3,0.4,0.45,0.55",
+                          "--start", "0,0", "--f1-min", "0.01", "--f1-max", "0.49",
+                          "--points", "66", "--steps", "150000", "--out", "{tmp}/offset"],
+                         "offset/offset_sweep.png"),
 }
 
 
