@@ -55,8 +55,10 @@ def test_schema_check_can_fail(tmp_path):
     assert not _schema("SystemStructureDescription.xsd").validate(doc)
 
 
-def test_connectors_and_bindings_follow_the_table(tmp_path):
-    p = PDOParams(n_modes=3, L=1, sigma=-1, xi_s=0.5)
+@pytest.mark.parametrize("extra", [{}, dict(gamma=(0.005, 0.01, 0.02), pulse_width=0.3,
+                                           offset=1e-4)])  # issue #12: per mode, d = δ·Ts
+def test_connectors_and_bindings_follow_the_table(tmp_path, extra):
+    p = PDOParams(n_modes=3, L=1, sigma=-1, xi_s=0.5, **extra)
     doc = lxml_etree.fromstring(_ssd(tmp_path, p))
     ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
           "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
@@ -68,6 +70,11 @@ def test_connectors_and_bindings_follow_the_table(tmp_path):
         params = [v for v in expand(model, 3) if v.row.causality == "parameter"]
         assert list(bound) == [v.name for v in params]
         for v in params:
-            want = getattr(p, v.base) if v.index is None else getattr(p, v.base)[v.index]
+            if v.base == "gamma":  # per mode in the FMUs: γᵢ, or the one γ for every mode
+                want = p.gamma[v.index] if p.per_mode_gamma else p.gamma
+            elif v.base == "pulse_duration":  # δ·Ts
+                want = p.pulse_width * p.Ts
+            else:
+                want = getattr(p, v.base) if v.index is None else getattr(p, v.base)[v.index]
             value = bound[v.name][0].get("value")
             assert (int(value) if v.row.type == "Integer" else float(value)) == want, v.name
