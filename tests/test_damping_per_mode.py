@@ -110,3 +110,18 @@ def test_energy_rule_radius_uses_the_dominant_modes_own_alpha(f1, x0, mode, gamm
     # with the other mode's damping the prediction is off by far more
     swapped = p.replace(gamma=gamma[::-1])
     assert abs(predicted_radius(swapped)[mode] / amp[mode] - 1) > 0.5
+
+
+def test_sweep_carries_per_mode_gamma_pulse_width_and_offset():
+    from pdo_fmu.physics.energy import growth_indicator
+    from pdo_fmu.studies.sweep import sweep
+
+    base = PDOParams(gamma=(0.05, 0.005), pulse_width=0.4, offset=1e-5)
+    res = sweep([0.1, 0.3], base, [(1e-2, 0.0)], 2000)
+    q = base.replace(f1=0.3)
+    assert np.array_equal(res.growth[1], growth_indicator(q))
+    # the slowest-decaying mode (γ₂ = 0.005) sets the decay times covered
+    assert res.decay_times[1] == pytest.approx(2000 * (1 - math.exp(-0.005 * q.Ts / 2)),
+                                               rel=1e-12)
+    single = iterate_map_batch([q.replace(x0=[1e-2, 0.0], xdot0=[0.0, 0.0])], 2000)
+    assert np.array_equal(res.amplitude[0, 1], single.amplitude[0])
