@@ -60,15 +60,16 @@ def test_fmpy_validates_the_fmi3_description(tmp_path, model, clocks, n_modes):
 
 
 def test_controller_value_references_and_types_of_the_contract(tmp_path):
-    # the contract: 0 time, row r -> r + 1 in TABLE order (Ts L sigma F0 b_pre y impulse b),
-    # the clock last; Real -> Float64, Integer -> Int32
+    # the contract: 0 time, row r -> r + 1 in TABLE order (Ts L sigma F0 b_pre offset y
+    # impulse b), the clock last; Real -> Float64, Integer -> Int32
     expected = {"time": (0, "Float64"), "Ts": (1, "Float64"), "L": (2, "Int32"),
                 "sigma": (3, "Int32"), "F0": (4, "Float64"), "b_pre": (5, "Int32"),
-                "y": (6, "Float64"), "impulse": (7, "Float64"), "b": (8, "Int32")}
+                "offset": (6, "Float64"), "y": (7, "Float64"), "impulse": (8, "Float64"),
+                "b": (9, "Int32")}
     for clocks in (False, True):
         md = read(tmp_path, model_description3_xml("PulseController", 2, "{t}", clocks))
         got = {v.name: (v.valueReference, v.type) for v in md.modelVariables}
-        want = dict(expected, **({"sample": (9, "Clock")} if clocks else {}))
+        want = dict(expected, **({"sample": (10, "Clock")} if clocks else {}))
         assert got == want
 
 
@@ -87,11 +88,12 @@ def test_beam_arrays_dimensions_and_structural_parameter(tmp_path, n_modes):
         "UInt64", "structuralParameter", "fixed", str(n_modes))
     xml = model_description3_xml("ModalBeam", n_modes, "{t}", False).decode()
     assert f'start="{n_modes}" min="{n_modes}" max="{n_modes}"' in xml  # M is fixed when built
-    for name in ("x0", "xdot0", "x", "xdot", "v"):
+    per_mode = ("gamma", "x0", "xdot0", "x", "xdot", "v")  # gamma per mode: issue #12
+    for name in per_mode:
         assert v[name].shape == (n_modes,)
         assert [d.valueReference for d in v[name].dimensions] == [m.valueReference]
     assert v["u"].shape == (11,) and v["u"].dimensions[0].start == 11  # the 11 profile points
-    scalars = [name for name in names if name not in ("x0", "xdot0", "x", "xdot", "v", "u")]
+    scalars = [name for name in names if name not in (*per_mode, "u")]
     assert all(v[name].shape == () for name in scalars)
     assert v["time"].causality == "independent" and v["time"].valueReference == 0
     assert {x.type for x in md.modelVariables} == {"Float64", "UInt64"}  # no Integer row left
