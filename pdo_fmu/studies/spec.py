@@ -523,14 +523,14 @@ def _parse_vary(t: dict[str, Any], base: dict[str, Any], si: bool) -> tuple[Vari
             raise SpecError(key, spec, f"a parameter of this {'SI' if si else 'dimensionless'} "
                             f"study: one of {', '.join(names)} (unknown parameter)")
         spec = _table(key, spec)
+        if not si and (name == "Ts" and "Ts" not in base or name == "f1" and "Ts" in base):
+            other = "f1" if name == "Ts" else "Ts"
+            raise SpecError(key, spec, f"the rate the base gives (vary base.{other}, or give "
+                            f"base.{name})")
         nominal = _nominal(name, base, si)
         if isinstance(nominal, list):
             raise SpecError(key, spec, f"a scalar base.{name} (it is given per mode: "
                             f"{nominal!r})")
-        if name == "Ts" and "Ts" not in base or name == "f1" and "Ts" in base:
-            other = "f1" if name == "Ts" else "Ts"
-            raise SpecError(key, spec, f"the rate the base gives (vary base.{other}, or give "
-                            f"base.{name})")
         if si and name in ("impulse", "force") and name not in base:
             raise SpecError(key, spec, f"a parameter of the base (base.{name} is not given)")
         limit = _LOOP.get(name) or _SI[name]
@@ -594,6 +594,7 @@ def _parse_one(key: str, name: str, spec: dict[str, Any], nominal: float,
             if not low < high:
                 raise SpecError(f"{key}.high", high, f"high > low = {low!r}")
         v = Varied(name, "uniform", nominal, low=low, high=high, stream=stream)
+        fields = ("half_width", "half_width") if has_hw else ("low", "high")
     else:
         sd = _number(f"{key}.sd", spec["sd"])
         if not sd > 0:
@@ -615,7 +616,8 @@ def _parse_one(key: str, name: str, spec: dict[str, Any], nominal: float,
                                 f"{mass:.3g})")
             trunc = (lo, hi)
         v = Varied(name, dist, nominal, scale=scale, truncate=trunc, stream=stream)
-    _check_support(key, v, limit)
+        fields = ("truncate", "truncate")
+    _check_support(key, v, limit, fields)
     return v
 
 
@@ -632,19 +634,22 @@ def _mass(dist: str, nominal: float, scale: float, lo: float, hi: float) -> floa
     return cdf(hi) - cdf(lo)
 
 
-def _check_support(key: str, v: Varied, limit: Limit) -> None:
-    """Every value the distribution can draw lies within the parameter's limit."""
+def _check_support(key: str, v: Varied, limit: Limit, fields: tuple[str, str]) -> None:
+    """Every value the distribution can draw lies within the parameter's limit.
+
+    ``fields`` names the spec field that sets the lower and the upper end.
+    """
     lo, hi = v.support()
+    if v.kind == "lognormal" and v.truncate is None:
+        lo = -math.inf  # approaches 0, never reaches it: checked in sds of ln below
     allowed = limit.describe(v.name)
     for end, x in (("lower", lo), ("upper", hi)):
         if math.isfinite(x):
             try:
                 limit.check(v.name, x)
             except ValueError:
-                what = "truncate" if v.truncate is not None else (
-                    "low/high" if v.kind == "uniform" and v.low != v.nominal - (
-                        v.high - v.low) / 2 else "half_width" if v.kind == "uniform" else "")
-                raise SpecError(f"{key}.{what}" if what else key, x, f"a distribution "
+                what = fields[0 if end == "lower" else 1]
+                raise SpecError(f"{key}.{what}", x, f"a distribution "
                                 f"within {allowed} (its {end} end {x!r} is outside)") from None
             continue
         # an unbounded end (normal, lognormal's upper): the limit must be SAFE_SDS away

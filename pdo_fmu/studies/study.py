@@ -180,7 +180,8 @@ def wilson_interval(k: int, n: int, z: float = _Z95) -> tuple[float, float]:
     den = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / den
     half = z / den * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n))
-    return (max(0.0, centre - half), min(1.0, centre + half))
+    # exact ends for 0/n and n/n (the formula gives them up to rounding)
+    return (0.0 if k == 0 else max(0.0, centre - half), 1.0 if k == n else min(1.0, centre + half))
 
 
 def _ranks(x: Array) -> Array:
@@ -214,14 +215,21 @@ def summarise(study: Study, data: dict[str, NDArray[Any]]) -> dict[str, Any]:
         rho = spearman(x, (~passed).astype(float))
         med = float(np.median(x))
         below, above = passed[x < med], passed[x >= med]
+        _, ys, _, _ = _binned_yield(x, passed, v.kind == "grid")
         params.append({
             "name": v.name, "distribution": v.describe(), "nominal": v.nominal,
             "min": float(x.min()), "max": float(x.max()),
             "spearman_with_failure": rho, "median": med,
             "yield_below_median": float(below.mean()) if below.size else None,
             "yield_at_or_above_median": float(above.mean()) if above.size else None,
+            "yield_by_bin": ys.tolist(),
+            "yield_range": float(ys.max() - ys.min()),
         })
-    ranking = sorted(params, key=lambda q: -abs(q["spearman_with_failure"] or 0.0))
+    # influence: the spread of the yield over the deciles of the parameter (catches a
+    # two-sided window, e.g. an amplitude band, that a rank correlation averages out);
+    # ties by |Spearman|
+    ranking = sorted(params, key=lambda q: (-q["yield_range"],
+                                            -abs(q["spearman_with_failure"] or 0.0)))
     states = {s: int(np.sum(data["state"] == c)) for c, s in enumerate(STATES)}
     dom = {str(m): int(np.sum(data["dominant"] == m)) for m in range(1, study.n_modes + 1)}
     return {
@@ -230,8 +238,11 @@ def summarise(study: Study, data: dict[str, NDArray[Any]]) -> dict[str, Any]:
         "criterion": study.criterion.describe(),
         "parameters": params,
         "ranking": [q["name"] for q in ranking],
-        "influence_measure": "Spearman rank correlation of the value with failure "
-                             "(+: larger values fail more); yield below/above the median",
+        "influence_measure": "ranked by yield_range, the largest minus the smallest yield "
+                             "over the parameter's deciles (grid: its values); "
+                             "spearman_with_failure: the rank correlation of the value with "
+                             "failure (+: larger values fail more); yield below/above the "
+                             "median",
         "states": states, "dominant_mode": dom,
         "engine": study.canonical["engine"], "steps": study.steps, "window": study.window,
         "seed": study.seed,
@@ -377,16 +388,16 @@ def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
 
 
 # --------------------------------------------------------------------------- the study
-def run_study(spec: str | Path | Study, out: str | Path, *, workers: int | None = None,
+def run_study(spec: str | Path | dict[str, Any] | Study, out: str | Path, *, workers: int | None = None,
               scheduler: str | None = None, resume: bool = False,
               progress: bool = True) -> dict[str, Any]:
     """Run a design study and write its results into ``out``.
 
     Parameters
     ----------
-    spec : path, TOML text or Study
+    spec : path, TOML text, dict or Study
         The study spec (:mod:`pdo_fmu.studies.spec`); a path is read, a str holding
-        a ``[`` table is parsed as TOML text.
+        a ``[`` table and a newline is parsed as TOML text, a dict as parsed TOML.
     out : path
         Output folder (created): study.json, chunks/, samples.csv/npz, summary.json, PNGs.
     workers : int, optional
@@ -414,7 +425,7 @@ def run_study(spec: str | Path | Study, out: str | Path, *, workers: int | None 
     """
     if isinstance(spec, Study):
         study = spec
-    elif isinstance(spec, str) and "[" in spec and "\n" in spec:
+    elif isinstance(spec, dict) or (isinstance(spec, str) and "[" in spec and "\n" in spec):
         study = parse_spec(spec)
     else:
         study = load_spec(spec)
@@ -579,13 +590,24 @@ def plot_study(study: Study, data: dict[str, NDArray[Any]], summary: dict[str, A
         mode = study.criterion.mode or 1
         xs, ys_ = x_all[:, cols[0]], data["amplitude"][:, mode - 1]
         ax.set_ylabel(f"A{mode} (dimensionless, half peak-to-peak)")
-    ax.scatter(xs[passed], ys_[passed], s=4, color="0.7", label=f"pass ({passed.sum()})")
-    ax.scatter(xs[~passed], ys_[~passed], s=6, color="tab:red",
-               label=f"fail ({(~passed).sum()})")
+    crit = study.criterion
+    regime = data["state"] == STATES.index(crit.state)  # the intended state and mode
+    if crit.mode is not None:
+        regime &= data["dominant"] == crit.mode
+    band = ~passed & regime  # only the amplitude band failed
+    ax.scatter(xs[passed], ys_[passed], s=4, color="0.75", label=f"pass ({passed.sum()})")
+    ax.scatter(xs[~regime], ys_[~regime], s=7, color="tab:red",
+               label=f"fail: state/mode ({(~regime).sum()})")
+    if band.any():
+        ax.scatter(xs[band], ys_[band], s=7, color="tab:orange",
+                   label=f"fail: amplitude band ({band.sum()})")
     ax.set_xlabel(_label(study, ranking[0]))
     ax.ticklabel_format(style="sci", scilimits=(-3, 4))
     ax.legend(fontsize=7, loc="best")
-    ax.set_title("failures in the two most influential parameters\n" + title, fontsize=7)
+    ax.set_title(f"failures in the two most influential parameters\n{summary['n_samples']} "
+                 f"samples, yield {summary['yield']:.1%} [{summary['yield_ci95'][0]:.1%}, "
+                 f"{summary['yield_ci95'][1]:.1%}] (95 %)\npass: {summary['criterion']}",
+                 fontsize=7)
     files["failures_png"] = str(_save(fig, out / "failures.png"))
     return files
 
