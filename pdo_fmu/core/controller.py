@@ -115,7 +115,8 @@ class PulseControllerModel:
     def step(self, h: float) -> None:
         """Advance by h (checked with :meth:`check_step` first)."""
         if self.phase == 0.0:  # at a sampling instant: sample b_n
-            self.delay.append(self.bit())
+            offset = self.offset  # inlined bit(): this is on every sampling instant
+            self.delay.append(quantise(self.y if offset == 0.0 else self.y - offset))
         phase = self.phase + h
         if abs(phase - self.Ts) <= STEP_TOLERANCE * self.Ts:
             self.n += 1
