@@ -129,7 +129,6 @@ MISTAKES = [
 @pytest.mark.parametrize("path, value, key, allowed", MISTAKES,
                          ids=[f"{m[0]}={m[1]!r}"[:40] for m in MISTAKES])
 def test_each_mistake_is_refused_naming_its_key(path, value, key, allowed):
-    s = _set(spec(), path, value) and spec()
     s = spec()
     _set(s, path, value)
     with pytest.raises(SpecError) as err:
@@ -406,7 +405,7 @@ def _chunk_files(out: Path) -> list[Path]:
 
 
 @pytest.mark.slow
-def test_killed_study_resumes_with_every_sample_once(tmp_path):
+def test_killed_study_resumes_with_every_sample_once(tmp_path, capsys):
     spec_file = tmp_path / "kill.toml"
     spec_file.write_text(KILL_SPEC)
     out = tmp_path / "killed"
@@ -425,8 +424,12 @@ def test_killed_study_resumes_with_every_sample_once(tmp_path):
     done = _chunk_files(out)
     assert 3 <= len(done) < 14 and not (out / "samples.npz").exists()
     stamps = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in done}
-    s = run_study(spec_file, out, workers=0, progress=False, resume=True)
-    assert s["run"]["chunks_resumed"] == len(done)
+    from pdo_fmu.cli import run
+
+    assert run(["study", str(spec_file), "--out", str(out), "--resume", "--workers", "0",
+                "--no-progress"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["run"]["chunks_resumed"] == len(done) and s["n_samples"] == 14
     # finished chunks were not recomputed (the files are the same, untouched)
     assert all((out / "chunks" / n).stat().st_ino == ino
                and (out / "chunks" / n).stat().st_mtime_ns == mt

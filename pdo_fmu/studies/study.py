@@ -388,8 +388,8 @@ def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
 
 
 # --------------------------------------------------------------------------- the study
-def run_study(spec: str | Path | dict[str, Any] | Study, out: str | Path, *, workers: int | None = None,
-              scheduler: str | None = None, resume: bool = False,
+def run_study(spec: str | Path | dict[str, Any] | Study, out: str | Path, *,
+              workers: int | None = None, scheduler: str | None = None, resume: bool = False,
               progress: bool = True) -> dict[str, Any]:
     """Run a design study and write its results into ``out``.
 
