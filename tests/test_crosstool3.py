@@ -63,9 +63,11 @@ def alone(n_modes: int) -> PDOParams:
 #: Loop cases with the FMUs' default x0 (1e-3, 0): ecos sets scalars only and the container
 #: cannot set the array x0 (its size is the structural parameter n_modes), so the loop
 #: cases differ from the defaults in scalars only. fig4: every FMU default (the paper's
-#: Fig. 4 case); scalars: every scalar parameter moved (L = 2, sigma = -1, off-tip, b_pre).
-LOOP = {"fig4": {}, "scalars": dict(gamma=0.01, f1=0.3, L=2, sigma=-1, F0=2e-3, xi_s=0.8,
-                                    xi_a=0.9, b_pre=-1)}
+#: Fig. 4 case); scalars: every scalar parameter moved (L = 2, sigma = -1, off-tip, b_pre;
+#: the offset stays 0: the tests compare sgn(y) with the bits). gamma is an array over the
+#: modes since issue #12, like x0: it keeps its default 0.005 here (so does the case's map).
+LOOP = {"fig4": {}, "scalars": dict(f1=0.3, L=2, sigma=-1, F0=2e-3, xi_s=0.8, xi_a=0.9,
+                                    b_pre=-1)}
 
 
 def _rel(a, b):
