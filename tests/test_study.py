@@ -505,3 +505,27 @@ def test_cli_study_smoke(tmp_path, capsys):
                          capture_output=True, text=True, check=True).stdout
     for flag in ("--out", "--workers", "--scheduler", "--resume"):
         assert flag in out
+
+
+@pytest.mark.slow
+def test_an_invalid_sample_found_in_a_task_is_reported_with_its_key(tmp_path, monkeypatch):
+    # beyond the samples checked up front, a task's own check raises the same SpecError,
+    # across the process boundary of a Dask worker (picklable with its key)
+    import pickle
+
+    from pdo_fmu.studies import spec as spec_module
+
+    err = SpecError("vary.f1.sd", -1.0, "sd > 0")
+    back = pickle.loads(pickle.dumps(err))
+    assert back.key == "vary.f1.sd" and str(back) == str(err)
+    text = KILL_SPEC.replace("chunk = 1", "chunk = 7").replace(
+        '[vary.f1]\ndist = "normal"\nsd = 0.01\nrelative = true',
+        '[vary.xi_a]\ndist = "uniform"\nlow = 0.5\nhigh = 1.5')
+    with pytest.raises(SpecError) as caught:  # high = 1.5 > 1: refused by the support check
+        parse_spec(text)
+    assert caught.value.key == "vary.xi_a.high"
+    study = parse_spec(text.replace("high = 1.5", "high = 1.0"))
+    object.__setattr__(study.varied[0], "high", 1.5)  # a loop the spec check cannot see
+    monkeypatch.setattr(spec_module, "CHECKED_SAMPLES", 0)  # nothing checked up front
+    with pytest.raises(SpecError, match=r"^vary = \{xi_a = 1\.\d+\}.*sample \d+ gives xi_a"):
+        run_study(study, tmp_path / "o", workers=1, progress=False)

@@ -69,6 +69,8 @@ STATES = ("oscillating", "latched", "chattering")
 MAX_SAMPLES = 10**7
 MAX_STEPS = 10**9
 MAX_CHUNK = 100_000
+#: samples whose loop is built before a study starts (all of a study up to this size)
+CHECKED_SAMPLES = 50_000
 #: an unbounded distribution (normal, lognormal) needs no truncation when the
 #: parameter's limit lies at least this many standard deviations from the nominal
 #: (probability below 1e-15); closer, ``truncate`` is required
@@ -121,7 +123,11 @@ class SpecError(ValueError):
 
     def __init__(self, key: str, value: object, allowed: str) -> None:
         self.key = key
+        self._parts = (key, value, allowed)
         super().__init__(f"{key} = {_show(value)} is invalid: allowed {allowed}")
+
+    def __reduce__(self) -> tuple[type, tuple[str, object, str]]:  # raised in a Dask worker
+        return (SpecError, self._parts)
 
 
 def _show(value: object) -> str:
@@ -346,6 +352,18 @@ class Study:
         """The PDOParams of one input row (None: the nominal loop)."""
         return loop_params(self.values(row), self.si)
 
+    def sample_params(self, indices: range, rows: NDArray[np.float64]) -> list[PDOParams]:
+        """The loops of samples ``indices`` (their input ``rows``); SpecError for an invalid one."""
+        out = []
+        for i, row in zip(indices, rows, strict=True):
+            try:
+                out.append(self.params(row))
+            except ValueError as err:
+                drawn = {v.name: float(x) for v, x in zip(self.varied, row, strict=True)}
+                raise SpecError("vary", drawn, f"values giving a valid loop: sample {i} "
+                                f"gives {err}") from None
+        return out
+
     def length_m(self, row: NDArray[np.float64] | None = None) -> float | None:
         """The beam length l in m of one sample (SI studies; None otherwise)."""
         return float(self.values(row)["length"]) if self.si else None
@@ -354,17 +372,14 @@ class Study:
         return float(self.values(row)["fs"]) if self.si else None
 
     def check_samples(self, indices: range | None = None) -> None:
-        """Build every sample's loop (parameters only, nothing runs): the first invalid one
-        raises a SpecError naming the varied keys and the sample."""
-        indices = range(self.n_samples) if indices is None else indices
-        rows = self.inputs(indices)
-        for i, row in zip(indices, rows, strict=True):
-            try:
-                self.params(row)
-            except ValueError as err:
-                drawn = {v.name: float(x) for v, x in zip(self.varied, row, strict=True)}
-                raise SpecError("vary", drawn, f"values giving a valid loop: sample {i} "
-                                f"gives {err}") from None
+        """Build each sample's loop (parameters only, nothing runs): the first invalid one
+        raises a SpecError naming the varied keys and the sample.
+
+        Default: the first :data:`CHECKED_SAMPLES` samples (all of a study up to that size;
+        ~0.3 ms each); the tasks build every sample's loop again and raise the same error.
+        """
+        indices = range(min(self.n_samples, CHECKED_SAMPLES)) if indices is None else indices
+        self.sample_params(indices, self.inputs(indices))
 
 
 # --------------------------------------------------------------------------- loop

@@ -157,7 +157,7 @@ def run_chunk(study: Study, k: int, fmus: tuple[str, str] | None = None) -> dict
     """Simulate chunk ``k`` of a study (the task a worker runs); arrays, one row per sample."""
     idx = study.chunk_indices(k)
     rows = study.inputs(idx)
-    params = [study.params(r) for r in rows]
+    params = study.sample_params(idx, rows)
     if study.engine.kind == "map":
         amp, bits = _map_chunk(study, rows, params)
     else:
@@ -437,7 +437,7 @@ def run_study(spec: str | Path | dict[str, Any] | Study, out: str | Path, *,
         raise ValueError(f"workers = {workers!r} is invalid with scheduler = {scheduler!r}: "
                          "allowed one of them (the cluster has its own workers)")
     out = Path(out)
-    study.check_samples()  # every sample's loop is valid, before anything runs
+    study.check_samples()  # the samples' loops are valid, before anything runs
     out.mkdir(parents=True, exist_ok=True)
     _prepare(study, out, resume)
     done = {k for k in range(study.n_chunks) if _read_chunk(study, out, k) is not None}
