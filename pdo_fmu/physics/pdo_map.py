@@ -28,11 +28,24 @@ states); otherwise the general loop runs, with the extra terms only where needed
 Two paths: :func:`iterate_map` records one whole trajectory;
 :func:`iterate_map_batch` runs many parameter sets at once (vectorised over the
 batch) and keeps only what sweeps need.
+
+Two loops run them, with the same results bit for bit: the compiled kernel
+(pdo_fmu/physics/_kernel.c, a C extension built by ``pip install``) and the numpy
+loop below (the reference, and the fallback when the extension is missing).
+:data:`KERNEL` says which one runs ("compiled" or "numpy"), :data:`KERNEL_INFO`
+why; ``PDO_FMU_KERNEL=numpy`` in the environment forces the numpy loop,
+``PDO_FMU_KERNEL=compiled`` makes a missing extension an ImportError. Both paths
+(δ = 0 / y₀ = 0 and the affine finite-pulse / offset loop) are compiled. Before
+the kernel is used, a self-check at import runs it against the numpy loop on a
+few small chaotic batches: it must reproduce numpy's rounding (its complex
+multiply is fused, fma-based, on x86-64-v3 and up) bit for bit, else
+:data:`KERNEL` is "numpy".
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -42,7 +55,8 @@ from numpy.typing import NDArray
 from ..core.validation import check_int
 from .params import PDOParams
 
-__all__ = ["MapTrajectory", "BatchResult", "iterate_map", "iterate_map_batch", "sgn"]
+__all__ = ["MapTrajectory", "BatchResult", "iterate_map", "iterate_map_batch", "sgn",
+           "KERNEL", "KERNEL_INFO"]
 
 Array = NDArray[np.float64]
 
@@ -162,6 +176,7 @@ def _stack(params: Sequence[PDOParams]) -> dict[str, np.ndarray]:
 def _run(
     c: dict[str, np.ndarray], lag: int, n_steps: int, record_from: int, window_start: int,
     bits_from: int | None = None, progress: Callable[[int], None] | None = None,
+    kernel: str | None = None,
 ) -> tuple[np.ndarray, ...]:
     """Iterate eq. (13) on the constants ``c`` of :func:`_stack`.
 
@@ -169,8 +184,11 @@ def _run(
     the bits for n ≥ ``bits_from`` (default: ``record_from``) and the extremes of
     x over n ≥ ``window_start``. ``progress`` is called now and then with the
     number of steps done. The loop body is a handful of in-place ufunc calls on
-    (M, B) arrays.
+    (M, B) arrays. ``kernel``: "compiled" runs :func:`_run_compiled` instead
+    (default :data:`KERNEL`); what follows is the numpy reference.
     """
+    if (KERNEL if kernel is None else kernel) == "compiled":
+        return _run_compiled(c, lag, n_steps, record_from, window_start, bits_from, progress)
     if "corr" in c or "offset" in c:
         return _run_general(c, lag, n_steps, record_from, window_start, bits_from, progress)
     bits_from = record_from if bits_from is None else bits_from
@@ -299,7 +317,142 @@ def _run_general(
     return z, z_rec, bits_rec, x_max, x_min
 
 
-def iterate_map(params: PDOParams, n_steps: int) -> MapTrajectory:
+def _run_compiled(
+    c: dict[str, np.ndarray], lag: int, n_steps: int, record_from: int, window_start: int,
+    bits_from: int | None = None, progress: Callable[[int], None] | None = None,
+    fused: int | None = None, split: bool = False,
+) -> tuple[np.ndarray, ...]:
+    """:func:`_run` / :func:`_run_general` in the compiled kernel (same returns, same bits).
+
+    The arrays are allocated here with numpy and filled in place by
+    ``_kernel.run`` (buffer protocol, the GIL released), in chunks of steps so that
+    ``progress`` is called and Ctrl-C acts between them. ``fused``: numpy's complex
+    multiply variant (1 fused, 0 not; default the one the import-time probe found).
+    ``split``: the recorded states as real x and v, shape (2, K, M, B), instead of z (K, M, B).
+    """
+    if _kernel is None:
+        raise RuntimeError(f"the compiled kernel is not available: {KERNEL_INFO}")
+    bits_from = record_from if bits_from is None else bits_from
+    rot = np.ascontiguousarray(c["rot"], dtype=np.complex128)
+    zeta = np.ascontiguousarray(c["zeta"], dtype=np.float64)
+    psi_s = np.ascontiguousarray(c["psi_s"], dtype=np.float64)
+    corr, y0 = c.get("corr"), c.get("offset")
+    flags = _FUSED if fused is None else fused
+    if corr is not None:
+        corr = np.ascontiguousarray(corr, dtype=np.complex128)
+        flags |= 2
+    if y0 is not None:
+        y0 = np.ascontiguousarray(y0, dtype=np.float64)
+        flags |= 4
+    z = np.array(c["z0"], dtype=np.complex128, order="C")
+    n_modes, n_batch = z.shape
+    ring = np.empty((lag + 1, n_batch))  # ring[k mod (L+1)] = b_k, as in _run
+    ring[:] = c["b_pre"]
+    prev = np.zeros(n_batch)
+    x_max = np.full((n_modes, n_batch), -np.inf)
+    x_min = np.full((n_modes, n_batch), np.inf)
+    if split:
+        z_rec = np.empty((2, n_steps + 1 - record_from, n_modes, n_batch))
+        flags |= 8
+    else:
+        z_rec = np.empty((n_steps + 1 - record_from, n_modes, n_batch), dtype=complex)
+    bits_rec = np.empty((n_steps + 1 - bits_from, n_batch), dtype=np.int8)
+    chunk = max(1000, n_steps // 100)
+    for lo in range(0, n_steps + 1, chunk):
+        hi = min(lo + chunk, n_steps + 1)
+        _kernel.run(rot, zeta, psi_s, corr, y0, z, ring, prev, x_max, x_min, z_rec, bits_rec,
+                    n_modes, n_batch, lag, lo, hi, n_steps, record_from, window_start,
+                    bits_from, flags)
+        if progress is not None:
+            progress(hi - 1)
+    return z, z_rec, bits_rec, x_max, x_min
+
+
+def _probe_constants(n_modes: int, n_batch: int, general: bool) -> dict[str, np.ndarray]:
+    """Constants of a small chaotic batch for the import-time self-check (fixed seed)."""
+    rng = np.random.default_rng(20261215)
+    shape = (n_modes, n_batch)
+    c = {
+        "rot": (1.0 - rng.uniform(0.0, 1e-3, shape)) * np.exp(2j * np.pi * rng.random(shape)),
+        "zeta": rng.uniform(0.01, 0.1, shape),
+        "psi_s": rng.uniform(-2.0, 2.0, shape),
+        "z0": 0.1 * (rng.standard_normal(shape) + 1j * rng.standard_normal(shape)),
+        "b_pre": rng.choice([-1.0, 0.0, 1.0], n_batch),
+    }
+    if general:
+        c["corr"] = 0.01 * (rng.standard_normal(shape) + 1j * rng.standard_normal(shape))
+        c["offset"] = rng.uniform(-0.01, 0.01, n_batch)
+    return c
+
+
+def _self_check(fused: int) -> bool:
+    """Whether the compiled kernel with complex-multiply variant ``fused`` gives numpy's bits.
+
+    Covers the single-run loop (B = 1, numpy's pairwise sum for M ≥ 8), the narrow and
+    the wide blocks with a tail, both paths (plain and finite pulse + offset).
+    """
+    for n_modes, n_batch, general, lag in ((9, 1, False, 0), (2, 1, True, 1), (3, 5, False, 1),
+                                           (2, 70, True, 0)):
+        c = _probe_constants(n_modes, n_batch, general)
+        ref = _run(c, lag, 48, 0, 10, 0, kernel="numpy")
+        got = _run_compiled(c, lag, 48, 0, 10, 0, fused=fused)
+        if any(a.tobytes() != b.tobytes() for a, b in zip(ref, got, strict=True)):
+            return False
+    return True
+
+
+def _load_kernel() -> tuple[object, int, str, str]:
+    """The extension module, numpy's complex-multiply variant, KERNEL and KERNEL_INFO."""
+    choice = os.environ.get("PDO_FMU_KERNEL", "").strip().lower() or "auto"
+    if choice not in ("auto", "compiled", "numpy"):
+        raise ValueError(f"PDO_FMU_KERNEL = {choice!r} is invalid: allowed auto, compiled, numpy")
+    if choice == "numpy":
+        return None, 0, "numpy", "PDO_FMU_KERNEL=numpy: the numpy loop runs"
+    try:
+        from . import _kernel as ext
+    except ImportError as exc:
+        if choice == "compiled":
+            raise ImportError(f"PDO_FMU_KERNEL=compiled but the extension "
+                              f"pdo_fmu.physics._kernel is not built ({exc}): reinstall with a "
+                              f"C compiler (pip install -e .)") from exc
+        return None, 0, "numpy", (f"the compiled kernel pdo_fmu.physics._kernel is not built "
+                                  f"({exc}); the numpy loop runs")
+    global _kernel
+    _kernel = ext
+    try:
+        for fused, name in ((1, "fused"), (0, "unfused")):
+            if _self_check(fused):
+                return ext, fused, "compiled", (f"compiled kernel {ext.__file__} (numpy's "
+                                                f"complex multiply: {name})")
+    finally:
+        _kernel = None
+    info = ("the compiled kernel does not reproduce the numpy loop's bits on this machine "
+            "(self-check failed); the numpy loop runs")
+    if choice == "compiled":
+        raise ImportError(f"PDO_FMU_KERNEL=compiled but {info}")
+    return None, 0, "numpy", info
+
+
+def _check_kernel(kernel: str | None) -> str:
+    if kernel is None:
+        return KERNEL
+    if kernel not in ("compiled", "numpy"):
+        raise ValueError(f"kernel = {kernel!r} is invalid: allowed None, 'compiled', 'numpy'")
+    if kernel == "compiled" and _kernel is None:
+        raise ValueError(f"kernel = 'compiled' is not available: {KERNEL_INFO}")
+    return kernel
+
+
+_kernel = None
+_FUSED = 0
+KERNEL = "numpy"
+_kernel, _FUSED, KERNEL, KERNEL_INFO = _load_kernel()
+#: KERNEL: the loop that runs the map, "compiled" (pdo_fmu/physics/_kernel.c) or "numpy".
+#: KERNEL_INFO: why (the extension's file and numpy's complex-multiply variant, or the
+#: reason the numpy loop runs).
+
+
+def iterate_map(params: PDOParams, n_steps: int, *, kernel: str | None = None) -> MapTrajectory:
     """Iterate the closed-form map of eq. (13) for one parameter set.
 
     Parameters
@@ -308,6 +461,8 @@ def iterate_map(params: PDOParams, n_steps: int) -> MapTrajectory:
         The loop (M modes, L, σ, ξs, ξa, initial state, b_pre …).
     n_steps : int
         Number of map steps N ≥ 0 (samples τ₀ … τ_N).
+    kernel : {"compiled", "numpy"}, optional
+        The loop that runs it (default :data:`KERNEL`); the same bits either way.
 
     Returns
     -------
@@ -321,7 +476,14 @@ def iterate_map(params: PDOParams, n_steps: int) -> MapTrajectory:
     [1, 1, -1, -1, 1, 1, 1, -1]
     """
     n = check_int("n_steps", n_steps, 0, MAX_STEPS)
-    _, z_rec, bits_rec, _, _ = _run(_stack([params]), params.L, n, 0, n + 1)
+    if _check_kernel(kernel) == "compiled":  # x and v written by the kernel: no copies
+        _, xv, bits_rec, _, _ = _run_compiled(_stack([params]), params.L, n, 0, n + 1,
+                                              split=True)
+        x, v = xv[0, :, :, 0], xv[1, :, :, 0]
+    else:
+        _, z_rec, bits_rec, _, _ = _run(_stack([params]), params.L, n, 0, n + 1, kernel="numpy")
+        x = np.ascontiguousarray(z_rec[:, :, 0].real)
+        v = np.ascontiguousarray(z_rec[:, :, 0].imag)
     bits = bits_rec[:, 0]
     impulse = np.zeros(n + 1)
     if n:
@@ -331,8 +493,8 @@ def iterate_map(params: PDOParams, n_steps: int) -> MapTrajectory:
     return MapTrajectory(
         params=params,
         t=np.arange(n + 1) * params.Ts,
-        x=np.ascontiguousarray(z_rec[:, :, 0].real),
-        v=np.ascontiguousarray(z_rec[:, :, 0].imag),
+        x=x,
+        v=v,
         bits=bits,
         impulse=impulse,
     )
@@ -347,6 +509,7 @@ def iterate_map_batch(
     bits_last: int | None = None,
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
+    kernel: str | None = None,
 ) -> BatchResult:
     """Iterate eq. (13) for B parameter sets at once (vectorised over the batch).
 
@@ -372,6 +535,8 @@ def iterate_map_batch(
         sets are independent, so the result is the same for any value.
     progress : callable, optional
         Called now and then with the number of steps done (one process only).
+    kernel : {"compiled", "numpy"}, optional
+        The loop that runs it (default :data:`KERNEL`); the same bits either way.
 
     Returns
     -------
@@ -385,16 +550,17 @@ def iterate_map_batch(
     k = check_int("record_last", record_last, 0, n + 1)
     kb = k if bits_last is None else check_int("bits_last", bits_last, 0, n + 1)
     jobs = min(check_int("workers", workers, 1, 64), len(params))
+    kernel = _check_kernel(kernel)
     params = list(params)
     _stack(params)  # refuse a mixed batch here, not in a worker
     if jobs == 1:
-        return _batch(params, n, win, k, kb, progress)
+        return _batch(params, n, win, k, kb, progress, kernel)
     bounds = np.linspace(0, len(params), jobs + 1).astype(int)
     chunks = [params[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     with ctx.Pool(jobs) as pool:
-        parts = pool.starmap(_batch, [(c, n, win, k, kb) for c in chunks])
+        parts = pool.starmap(_batch, [(c, n, win, k, kb, None, kernel) for c in chunks])
     return BatchResult(
         x=np.concatenate([r.x for r in parts]),
         v=np.concatenate([r.v for r in parts]),
@@ -408,9 +574,10 @@ def iterate_map_batch(
 
 
 def _batch(params: list[PDOParams], n: int, win: int, k: int, kb: int,
-           progress: Callable[[int], None] | None = None) -> BatchResult:
+           progress: Callable[[int], None] | None = None,
+           kernel: str | None = None) -> BatchResult:
     z, z_rec, bits_rec, x_max, x_min = _run(_stack(params), params[0].L, n, n + 1 - k,
-                                            n + 1 - win, n + 1 - kb, progress)
+                                            n + 1 - win, n + 1 - kb, progress, kernel)
     tail = z_rec.transpose(0, 2, 1)  # (K, B, M)
     return BatchResult(
         x=z.real.T.copy(),
