@@ -4,8 +4,10 @@ Sub-commands: ``map`` (the closed-form map of eq. (13)), ``build`` (the two
 FMUs and PDO.ssp; ``--fmi 3 [--clocks]`` for the native FMI 3.0 variants),
 ``simulate`` (FMU co-simulation), ``verify`` (co-simulation against the map;
 exit 1 on disagreement; both with ``--fmi 3 [--clocks]``), ``sweep`` (mode dominance over f₁),
-``spectrum`` (the bitstream), ``crosscheck`` and ``demo`` (the paper's two
-cases). ``--json`` prints a machine-readable summary as the last line of output.
+``spectrum`` (the bitstream), ``crosscheck``, ``demo`` (the paper's two
+cases), ``fidelity`` (the M-mode map against a beam PDE: finite elements and
+a Galerkin model) and ``study`` (Monte Carlo / grid studies from a TOML spec
+on Dask). ``--json`` prints a machine-readable summary as the last line of output.
 ``pdo-fmu`` alone prints the list of commands (exit 2), ``--version`` the
 version; a mistyped command or option gets the closest one suggested.
 
