@@ -18,9 +18,10 @@
  * Rounding of numpy's operations, replicated here:
  *  - complex multiply a*b: numpy's SIMD loop (x86-64-v3 and up) computes
  *    re = fma(ar, br, -(ai*bi)), im = fma(ar, bi, ai*br) (npyv_muladdsub);
- *    without FMA re = ar*br - ai*bi, im = ar*bi + ai*br. Python probes numpy
- *    once and passes the variant (flag FUSED); the probe runs this kernel
- *    against the numpy loop on a small chaotic batch before it is used.
+ *    without FMA re = ar*br - ai*bi, im = ar*bi + ai*br - and so does numpy
+ *    2.4 for an array of one element (M = B = 1: another loop). Python probes
+ *    numpy once and passes the variants (flags FUSED, FUSED1): the probe runs
+ *    this kernel against the numpy loop on small chaotic batches before use.
  *  - np.add.reduce over the modes with initial +0.0: for B > 1 the modes are
  *    added in order, y = ((0 + t0) + t1) + ...; for B = 1 the axis is
  *    contiguous and numpy uses its pairwise summation (different for M >= 8),
@@ -44,6 +45,7 @@
 #define FLAG_CORR 2
 #define FLAG_OFFSET 4
 #define FLAG_SPLIT 8 /* z_rec as (2, n_rec, M, B) doubles: the x, then the v of each state */
+#define FLAG_FUSED1 16 /* FLAG_FUSED for M = B = 1 (numpy multiplies one element unfused) */
 
 #if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__) && !defined(PDO_NO_CLONES)
 #define PDO_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
@@ -105,7 +107,8 @@ PDO_INLINE void run_block(const Map *m, Py_ssize_t b0, Py_ssize_t nb, const int 
                           double *restrict work)
 {
     const Py_ssize_t M = m->M, B = m->B, L1 = m->L + 1;
-    const int fused = m->flags & FLAG_FUSED, has_corr = m->flags & FLAG_CORR,
+    const int fused = (M * B == 1) ? (m->flags & FLAG_FUSED1) : (m->flags & FLAG_FUSED),
+              has_corr = m->flags & FLAG_CORR,
               has_y0 = m->flags & FLAG_OFFSET;
     /* B = 1: numpy sums a contiguous axis pairwise; the same as in order for M < 8 */
     const int pairwise = (B == 1 && M >= 8), split = m->flags & FLAG_SPLIT;
@@ -308,7 +311,8 @@ PyDoc_STRVAR(run_doc,
 "Steps n_lo ... n_hi-1 of the PDO map, eq. (13), in place (docs/design.md §1).\n\n"
 "Every array is a C-contiguous numpy array as pdo_map._run_compiled allocates it\n"
 "(mode-major (M, B), complex128 interleaved); corr / offset are read only when\n"
-"flags has 2 / 4; flags & 1 selects numpy's fused complex multiply; flags & 8\n"
+"flags has 2 / 4; flags & 1 selects numpy's fused complex multiply (& 16: the\n"
+"same for M = B = 1); flags & 8\n"
 "records z_rec as (2, n_rec, M, B) doubles (x, then v). The GIL is\n"
 "released while it runs.");
 
@@ -324,12 +328,12 @@ static PyObject *kernel_run(PyObject *self, PyObject *args)
         return NULL;
     if (M < 1 || B < 1 || L < 0 || n_steps < 0 || n_lo < 0 || n_lo > n_hi ||
         n_hi > n_steps + 1 || rec_from < 0 || rec_from > n_steps + 1 || win_from < 0 ||
-        bits_from < 0 || bits_from > n_steps + 1 || flags < 0 || flags > 15) {
+        bits_from < 0 || bits_from > n_steps + 1 || flags < 0 || flags > 31) {
         PyErr_Format(PyExc_ValueError,
                      "invalid sizes: n_modes = %zd (>= 1), n_batch = %zd (>= 1), lag = %zd "
                      "(>= 0), steps %zd ... %zd of n_steps = %zd (0 <= n_lo <= n_hi <= "
                      "n_steps + 1), record_from = %zd, window_start = %zd, bits_from = %zd "
-                     "(0 ... n_steps + 1), flags = %d (0 ... 15)",
+                     "(0 ... n_steps + 1), flags = %d (0 ... 31)",
                      M, B, L, n_lo, n_hi, n_steps, rec_from, win_from, bits_from, flags);
         return NULL;
     }

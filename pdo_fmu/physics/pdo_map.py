@@ -327,7 +327,8 @@ def _run_compiled(
     The arrays are allocated here with numpy and filled in place by
     ``_kernel.run`` (buffer protocol, the GIL released), in chunks of steps so that
     ``progress`` is called and Ctrl-C acts between them. ``fused``: numpy's complex
-    multiply variant (1 fused, 0 not; default the one the import-time probe found).
+    multiply variants (flags 1: fused for M·B > 1, 16: fused for M = B = 1; default
+    the ones the import-time self-check found).
     ``split``: the recorded states as real x and v, shape (2, K, M, B), instead of z (K, M, B).
     """
     if _kernel is None:
@@ -385,18 +386,25 @@ def _probe_constants(n_modes: int, n_batch: int, general: bool) -> dict[str, np.
     return c
 
 
-def _self_check(fused: int) -> bool:
-    """Whether the compiled kernel with complex-multiply variant ``fused`` gives numpy's bits.
+_PROBES = ((9, 1, False, 0), (2, 1, True, 1), (3, 5, False, 1), (2, 70, True, 0),
+           (1, 1, False, 0), (1, 1, True, 2))
 
-    Covers the single-run loop (B = 1, numpy's pairwise sum for M ≥ 8), the narrow and
-    the wide blocks with a tail, both paths (plain and finite pulse + offset).
+
+def _self_check(fused: int, _refs: dict | None = None) -> bool:
+    """Whether the compiled kernel with complex-multiply variants ``fused`` gives numpy's bits.
+
+    Covers one element (M = B = 1: numpy multiplies it unfused), the single-run loop
+    (B = 1, numpy's pairwise sum for M ≥ 8), the narrow and the wide blocks with a tail,
+    both paths (plain and finite pulse + offset).
     """
-    for n_modes, n_batch, general, lag in ((9, 1, False, 0), (2, 1, True, 1), (3, 5, False, 1),
-                                           (2, 70, True, 0)):
+    refs = {} if _refs is None else _refs
+    for probe in _PROBES:
+        n_modes, n_batch, general, lag = probe
         c = _probe_constants(n_modes, n_batch, general)
-        ref = _run(c, lag, 48, 0, 10, 0, kernel="numpy")
+        if probe not in refs:
+            refs[probe] = _run(c, lag, 48, 0, 10, 0, kernel="numpy")
         got = _run_compiled(c, lag, 48, 0, 10, 0, fused=fused)
-        if any(a.tobytes() != b.tobytes() for a, b in zip(ref, got, strict=True)):
+        if any(a.tobytes() != b.tobytes() for a, b in zip(refs[probe], got, strict=True)):
             return False
     return True
 
@@ -419,11 +427,14 @@ def _load_kernel() -> tuple[object, int, str, str]:
                                   f"({exc}); the numpy loop runs")
     global _kernel
     _kernel = ext
+    refs: dict = {}
+    names = {0: "unfused", 1: "fused"}
     try:
-        for fused, name in ((1, "fused"), (0, "unfused")):
-            if _self_check(fused):
-                return ext, fused, "compiled", (f"compiled kernel {ext.__file__} (numpy's "
-                                                f"complex multiply: {name})")
+        for fused in (1, 17, 0, 16):  # x86-64-v3 and up first: fused but for one element
+            if _self_check(fused, refs):
+                return ext, fused, "compiled", (
+                    f"compiled kernel {ext.__file__} (numpy's complex multiply: "
+                    f"{names[fused & 1]}, {names[fused >> 4]} for one element)")
     finally:
         _kernel = None
     info = ("the compiled kernel does not reproduce the numpy loop's bits on this machine "
