@@ -101,6 +101,26 @@ static double pairwise_sum(const double *a, Py_ssize_t n)
     }
 }
 
+/* numpy's complex multiply x*y -> (re, im), in its two roundings */
+#define FMA_MUL(xr, xi, yr, yi, re, im) do { re = fma(xr, yr, -((xi) * (yi))); \
+    im = fma(xr, yi, (xi) * (yr)); } while (0)
+#define PLAIN_MUL(xr, xi, yr, yi, re, im) do { re = (xr) * (yr) - (xi) * (yi); \
+    im = (xr) * (yi) + (xi) * (yr); } while (0)
+/* one mode, all W runs: z <- alpha R(2 pi f) z; [z <- z + corr * (prev + 0i)]; v <- v + zeta b */
+#define MODE_STEP(MUL, CORR) do { \
+    for (int w = 0; w < W; w++) { \
+        double re, im; \
+        MUL(a[w], b[w], c[w], d[w], re, im); \
+        if (CORR) { \
+            double tr, ti; \
+            MUL(p[w], q[w], prev[w], 0.0, tr, ti); \
+            re = re + tr; \
+            im = im + ti; \
+        } \
+        a[w] = re; \
+        b[w] = im + e[w] * slot[w]; \
+    } } while (0)
+
 /* One block of W runs (columns b0 ... b0+nb-1, nb <= W; the rest padding),
  * steps n_lo ... n_hi-1. W is a compile-time constant in every caller. */
 PDO_INLINE void run_block(const Map *m, Py_ssize_t b0, Py_ssize_t nb, const int W,
@@ -152,68 +172,36 @@ PDO_INLINE void run_block(const Map *m, Py_ssize_t b0, Py_ssize_t nb, const int 
     Py_ssize_t s = m->n_lo % L1;
     for (Py_ssize_t n = m->n_lo; n < m->n_hi; n++, s = (s + 1 == L1 ? 0 : s + 1)) {
         double *restrict slot = ring + s * W; /* b_{(n-1)-L}: drives the pulse at tau_n */
-        if (n) {
-            /* free motion over Ts: z <- alpha R(2 pi f) z (numpy's complex multiply) */
-            for (Py_ssize_t i = 0; i < M; i++) {
-                double *restrict a = zr + i * W, *restrict b = zi + i * W;
-                const double *restrict c = rr + i * W, *restrict d = ri + i * W;
-                if (fused) {
-                    for (int w = 0; w < W; w++) {
-                        const double ar = a[w], ai = b[w];
-                        a[w] = fma(ar, c[w], -(ai * d[w]));
-                        b[w] = fma(ar, d[w], ai * c[w]);
-                    }
-                } else {
-                    for (int w = 0; w < W; w++) {
-                        const double ar = a[w], ai = b[w];
-                        a[w] = ar * c[w] - ai * d[w];
-                        b[w] = ar * d[w] + ai * c[w];
-                    }
-                }
-            }
-            if (has_corr) { /* the rest of the finite pulse that started at tau_{n-1} */
-                for (Py_ssize_t i = 0; i < M; i++) {
-                    double *restrict a = zr + i * W, *restrict b = zi + i * W;
-                    const double *restrict c = cr + i * W, *restrict d = ci + i * W;
-                    /* corr * (prev + 0i), then z + that */
-                    if (fused) {
-                        for (int w = 0; w < W; w++) {
-                            const double p = prev[w];
-                            const double tr = fma(c[w], p, -(d[w] * 0.0));
-                            const double ti = fma(c[w], 0.0, d[w] * p);
-                            a[w] = a[w] + tr;
-                            b[w] = b[w] + ti;
-                        }
-                    } else {
-                        for (int w = 0; w < W; w++) {
-                            const double p = prev[w];
-                            const double tr = c[w] * p - d[w] * 0.0;
-                            const double ti = c[w] * 0.0 + d[w] * p;
-                            a[w] = a[w] + tr;
-                            b[w] = b[w] + ti;
-                        }
-                    }
-                }
-                for (int w = 0; w < W; w++) prev[w] = slot[w];
-            }
-            /* the (kick part of the) pulse starting at tau_n: v += zeta b_{n-1-L} */
-            for (Py_ssize_t i = 0; i < M; i++) {
-                double *restrict b = zi + i * W;
-                const double *restrict e = ze + i * W;
-                for (int w = 0; w < W; w++) b[w] = b[w] + e[w] * slot[w];
-            }
-        }
-        /* b_n = sgn(sum_i psi_i(xi_s) x_i - y0), sgn(0) = +1; replaces b_{n-1-L} */
-        if (pairwise) {
-            for (Py_ssize_t i = 0; i < M; i++) t[i] = ps[i * W] * zr[i * W];
-            y[0] = 0.0 + pairwise_sum(t, M);
-        } else {
+        /* The step n-1 -> n of every mode, then b_n = sgn(sum_i psi_i(xi_s) x_i - y0),
+         * sgn(0) = +1, replacing b_{n-1-L}. One pass over the W runs per mode (each mode's
+         * operations in numpy's order: free motion, the rest of the finite pulse, the kick,
+         * then its term of the sum - the modes summed in order 0 ... M-1). */
+        if (!pairwise)
             for (int w = 0; w < W; w++) y[w] = 0.0;
-            for (Py_ssize_t i = 0; i < M; i++) {
-                const double *restrict a = zr + i * W, *restrict c = ps + i * W;
-                for (int w = 0; w < W; w++) y[w] = y[w] + c[w] * a[w];
+        for (Py_ssize_t i = 0; i < M; i++) {
+            double *restrict a = zr + i * W, *restrict b = zi + i * W;
+            const double *restrict c = rr + i * W, *restrict d = ri + i * W;
+            const double *restrict e = ze + i * W, *restrict g = ps + i * W;
+            const double *restrict p = cr + i * W, *restrict q = ci + i * W;
+            if (!n) {
+                /* tau_0: no step, the first bit only */
+            } else if (fused && has_corr) {
+                MODE_STEP(FMA_MUL, 1);
+            } else if (fused) {
+                MODE_STEP(FMA_MUL, 0);
+            } else if (has_corr) {
+                MODE_STEP(PLAIN_MUL, 1);
+            } else {
+                MODE_STEP(PLAIN_MUL, 0);
             }
+            if (pairwise)
+                t[i] = g[0] * a[0];
+            else
+                for (int w = 0; w < W; w++) y[w] = y[w] + g[w] * a[w];
         }
+        if (n && has_corr)
+            for (int w = 0; w < W; w++) prev[w] = slot[w];
+        if (pairwise) y[0] = 0.0 + pairwise_sum(t, M);
         if (has_y0)
             for (int w = 0; w < W; w++) y[w] = y[w] - y0[w];
         for (int w = 0; w < W; w++) slot[w] = copysign(1.0, y[w]);
