@@ -282,3 +282,17 @@ def test_a_fresh_wheel_build_compiles_the_extension(tmp_path):
         assert pdo_map._self_check(pdo_map._FUSED)
     finally:
         pdo_map._kernel = saved
+
+
+@pytest.mark.parametrize("kernel", ["compiled", "numpy"])
+@pytest.mark.parametrize("kw", [dict(), dict(L=3, b_pre=-1, sigma=-1), dict(L=2, b_pre=0)])
+def test_trajectory_times_and_impulses(kernel, kw):
+    """t = n·Ts and Jₙ = −σF₀ b₍ₙ₋L₋₁₎ (b_pre before the start, J₀ = 0), written out here."""
+    p = PDOParams(n_modes=2, f1=0.19, **kw)
+    for n in (0, 1, 2, 3, 4, 10, 500):
+        tr = iterate_map(p, n, kernel=kernel)
+        expect = [0.0] + [-p.sigma * p.F0 * (p.b_pre if k - p.L - 1 < 0 else
+                                             float(tr.bits[k - p.L - 1]))
+                          for k in range(1, n + 1)]
+        assert same(tr.impulse, np.array(expect)), n
+        assert same(tr.t, np.array([k * p.Ts for k in range(n + 1)])), n

@@ -496,14 +496,18 @@ def iterate_map(params: PDOParams, n_steps: int, *, kernel: str | None = None) -
         x = np.ascontiguousarray(z_rec[:, :, 0].real)
         v = np.ascontiguousarray(z_rec[:, :, 0].imag)
     bits = bits_rec[:, 0]
-    impulse = np.zeros(n + 1)
-    if n:
-        # delayed[j] = b_{j-L-1}: the pre-history b_pre, then the bits
-        delayed = np.concatenate([np.full(params.L + 1, params.b_pre, dtype=float), bits[:-1]])
-        impulse[1:] = -params.sigma * params.F0 * delayed[1 : n + 1]
+    # impulse[k] = -σF₀ b_{k-L-1} (J₀ = 0): the pre-history b_pre for k ≤ L, then the bits
+    # (written in place: a long trajectory's time goes into touching fresh memory)
+    impulse = np.empty(n + 1)
+    impulse[0] = 0.0
+    j = min(params.L, n)
+    impulse[1 : j + 1] = -params.sigma * params.F0 * float(params.b_pre)
+    np.multiply(bits[: n - j], -params.sigma * params.F0, out=impulse[j + 1 :])
+    t = np.arange(n + 1, dtype=np.float64)
+    t *= params.Ts
     return MapTrajectory(
         params=params,
-        t=np.arange(n + 1) * params.Ts,
+        t=t,
         x=x,
         v=v,
         bits=bits,
