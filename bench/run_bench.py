@@ -1,15 +1,19 @@
 """Benchmarks (``make bench``): figures into bench/results.json and bench/results.md.
 
-The closed-form map (single trajectory, batch, f₁ sweep) and the closed-loop
+The closed-form map (bench/map_bench.py: single trajectory, batch, the paper's f₁
+sweep, a 10 000-sample design study on 1 and 2 workers) and the closed-loop
 co-simulation through fmpy (pythonfmu and native FMUs, the master and a lean
 loop, libcosim, the C host). Every ratio is to a reference measured in the same
-run: our pythonfmu pair to a do-nothing pythonfmu pair with the same variables
+run: the map's to a plain scalar C loop of the same map (bench/ref_map.c), our
+pythonfmu pair to a do-nothing pythonfmu pair with the same variables
 (bench/trivial/), the native pair to the pythonfmu pair.
 
 Measured, never asserted: the test suite only checks that this script runs
 (``--quick``); ``targets`` in the results says which targets this run met.
-Targets on the 2-core machine: batch ≥ 5e7 mode-steps/s, the 500-point ×
-200,000-step f₁ sweep ≤ 10 s, pythonfmu pair ≤ 1.5 × the do-nothing pair,
+Targets on the 2-core machine: single trajectory (M = 2) ≥ 3e7 steps/s and ≥ 0.15
+× the C loop; batch ≥ 5e8 mode-steps/s in one process and ≥ 1 × the C loop; the
+500-point × 200,000-step f₁ sweep ≤ 1 s; the 10 000 × 200 000-step study in
+minutes (≤ 600 s on 2 workers); pythonfmu pair ≤ 1.5 × the do-nothing pair,
 native pair ≤ 10 µs/step in fmpy (our master and the lean loop), ≤ 0.1 µs/step
 in the C host.
 """
@@ -25,28 +29,25 @@ import sys
 import time
 from pathlib import Path
 
+import map_bench  # bench/map_bench.py: this script's folder is first on sys.path
 import numpy as np
-
-from pdo_fmu import PDOParams, iterate_map, iterate_map_batch
-
-
-def best_of(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def targets(r: dict) -> list[dict[str, object]]:
     """The targets with this run's figures; ``met`` says whether each holds."""
     c, n, b, w = r["cosim"], r["native"], r["batch"], r["f1_sweep"]
+    s, st = r["single_trajectory"], r["study"]
     rows = [
+        (f"single trajectory, M = 2, {s['steps']} steps", s["steps_per_s"], ">=", 3e7,
+         "steps/s"),
+        ("single trajectory / plain scalar C loop", s["ratio_to_reference"], ">=", 0.15, "x"),
         (f"batch map, {b['sets']} sets x {b['steps']} steps, M = 2, one process",
-         b["mode_steps_per_s"], ">=", 5e7, "mode-steps/s"),
-        (f"f1 sweep, {w['points']} points x {w['steps']} steps, one process",
-         w["seconds"], "<=", 10.0, "s"),
+         b["mode_steps_per_s"], ">=", 5e8, "mode-steps/s"),
+        ("batch map / plain scalar C loop", b["ratio_to_reference"], ">=", 1.0, "x"),
+        (f"f1 sweep, {w['points']} points x {w['starts']} starts x {w['steps']} steps, "
+         "one process", w["seconds"], "<=", 1.0, "s"),
+        (f"study, {st['samples']} map samples x {st['steps']} steps, 2 workers",
+         st["seconds_2_workers"], "<=", 600.0, "s"),
         ("pythonfmu pair / do-nothing pythonfmu pair, our fmpy master",
          c["ratio"], "<=", 1.5, "x"),
         ("native pair, our fmpy master", n["native_master_us"], "<=", 10.0, "us/step"),
@@ -64,6 +65,7 @@ def markdown(r: dict) -> str:
     """bench/results.md: the figures of one run as tables."""
     m, c, n = r["machine"], r["cosim"], r["native"]
     s, b, w = r["single_trajectory"], r["batch"], r["f1_sweep"]
+    ref, st = r["map"]["reference"], r["study"]
     lines = [
         "# Benchmark results (`make bench`)",
         "",
@@ -86,14 +88,36 @@ def markdown(r: dict) -> str:
         "",
         "## Closed-form map",
         "",
-        "| benchmark | result |",
-        "| --- | --- |",
-        f"| single trajectory, M = 2, {s['steps']} steps | {s['steps_per_s']:.3g} steps/s |",
-        f"| batch, {b['sets']} sets x {b['steps']} steps, M = 2 | "
-        f"{b['mode_steps_per_s']:.3g} mode-steps/s (2 workers: "
-        f"{b['mode_steps_per_s_2_workers']:.3g}) |",
-        f"| f1 sweep, {w['points']} points x {w['steps']} steps | {w['seconds']:.2f} s "
-        f"(2 workers: {w['seconds_2_workers']:.2f} s) |",
+        f"Kernel: {r['map']['kernel']} ({r['map']['kernel_info']}). The reference: "
+        f"{ref['what']}, measured in this run: one run {ref['single_steps_per_s']:.3g} "
+        f"steps/s, {ref['batch_sets']} runs x {ref['batch_steps']} steps "
+        f"{ref['batch_mode_steps_per_s']:.3g} mode-steps/s.",
+        "",
+        "| benchmark | result | / C loop | numpy loop |",
+        "| --- | --- | --- | --- |",
+        f"| single trajectory, M = 2, {s['steps']} steps | {s['steps_per_s']:.3g} steps/s | "
+        f"{s['ratio_to_reference']:.2f} | {s['numpy_steps_per_s']:.3g} steps/s |",
+        f"| batch, {b['sets']} sets x {b['steps']} steps, M = 2, one process | "
+        f"{b['mode_steps_per_s']:.3g} mode-steps/s | {b['ratio_to_reference']:.2f} | "
+        f"{b['numpy_mode_steps_per_s']:.3g} mode-steps/s |",
+        f"| the same batch, 2 worker processes | {b['mode_steps_per_s_2_workers']:.3g} "
+        "mode-steps/s | | |",
+        f"| f1 sweep (pdo_fmu.studies.sweep), {w['points']} points x {w['starts']} starts x "
+        f"{w['steps']} steps | {w['seconds']:.2f} s | | |",
+        "",
+        f"Design study ({st['spec']}): {st['samples']} map samples x {st['steps']} steps, "
+        f"M = {st['n_modes']}, chunks of {st['chunk']}, through run_study on a LocalCluster "
+        "(wall time including the cluster's start):",
+        "",
+        "| workers | seconds | samples/s | speedup | efficiency |",
+        "| --- | --- | --- | --- | --- |",
+        f"| 1 | {st['seconds_1_worker']:.1f} | {st['samples'] / st['seconds_1_worker']:.0f} | "
+        "1.00 | 1.00 |",
+        f"| 2 | {st['seconds_2_workers']:.1f} | {st['samples_per_s_2_workers']:.0f} | "
+        f"{st['speedup']:.2f} | {st['efficiency']:.2f} |",
+        "",
+        f"Same samples.csv from 1 and 2 workers: "
+        f"{'yes' if st['same_samples_csv_1_and_2_workers'] else '**no**'}.",
         "",
         f"## Closed-loop co-simulation, M = 2, {c['steps']} steps (us/step)",
         "",
@@ -141,9 +165,6 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="tiny sizes: check the script runs")
     args = ap.parse_args()
     q = args.quick
-    single_steps = 2_000 if q else 200_000
-    batch_sets, batch_steps = (20, 500) if q else (500, 20_000)
-    sweep_points, sweep_steps = (20, 1_000) if q else (500, 200_000)
     repeat = 1 if q else 5  # best of 5: the least disturbed run on a shared VM
 
     results: dict[str, object] = {
@@ -157,32 +178,10 @@ def main() -> None:
         "quick": q,
     }
 
-    p = PDOParams(n_modes=2, f1=0.19)
-    t = best_of(lambda: iterate_map(p, single_steps), repeat)
-    results["single_trajectory"] = {
-        "n_modes": 2, "steps": single_steps, "seconds": t, "steps_per_s": single_steps / t,
-    }
-
-    params = [PDOParams(n_modes=2, f1=f) for f in np.linspace(0.001, 0.499, batch_sets)]
-    t = best_of(lambda: iterate_map_batch(params, batch_steps), repeat)
-    t2 = best_of(lambda: iterate_map_batch(params, batch_steps, workers=2), repeat)
-    results["batch"] = {
-        "n_modes": 2, "sets": batch_sets, "steps": batch_steps,
-        "seconds": t, "mode_steps_per_s": 2 * batch_sets * batch_steps / t,
-        "seconds_2_workers": t2, "mode_steps_per_s_2_workers": 2 * batch_sets * batch_steps / t2,
-        "target_mode_steps_per_s": 5e7,
-    }
-
-    sweep = [PDOParams(n_modes=2, f1=f) for f in np.linspace(0.001, 0.499, sweep_points)]
-    sweep_times = {}
-    for w in (1, 2):
-        t0 = time.perf_counter()
-        iterate_map_batch(sweep, sweep_steps, window=sweep_steps // 4, workers=w)
-        sweep_times[w] = time.perf_counter() - t0
-    results["f1_sweep"] = {
-        "points": sweep_points, "steps": sweep_steps, "seconds": sweep_times[1],
-        "seconds_2_workers": sweep_times[2], "target_seconds": 10.0,
-    }
+    mp = map_bench.run(q, repeat)
+    for key in ("single_trajectory", "batch", "f1_sweep", "study"):
+        results[key] = mp.pop(key)
+    results["map"] = mp  # the kernel and the C reference
 
     # closed-loop co-simulation through fmpy (its own process: pythonfmu exit-time abort)
     cosim_steps = 5_000 if q else 20_000  # enough steps that N − 0 steps is not noise
@@ -205,11 +204,19 @@ def main() -> None:
     md = args.out.with_suffix(".md")
     md.write_text(markdown(results))
     s, b, w = results["single_trajectory"], results["batch"], results["f1_sweep"]
-    print(f"single trajectory (M=2): {s['steps_per_s']:.3g} steps/s")
-    print(f"batch ({batch_sets} sets, M=2): {b['mode_steps_per_s']:.3g} mode-steps/s in one "
-          f"process, {b['mode_steps_per_s_2_workers']:.3g} with 2 workers (target 5e7)")
-    print(f"f1 sweep {sweep_points} x {sweep_steps} steps: {w['seconds']:.2f} s in one process, "
-          f"{w['seconds_2_workers']:.2f} s with 2 workers (target 10 s)")
+    st, ref = results["study"], results["map"]["reference"]
+    print(f"map kernel: {results['map']['kernel']}; plain C loop: "
+          f"{ref['single_steps_per_s']:.3g} steps/s (one run), "
+          f"{ref['batch_mode_steps_per_s']:.3g} mode-steps/s (batch)")
+    print(f"single trajectory (M=2): {s['steps_per_s']:.3g} steps/s "
+          f"({s['ratio_to_reference']:.2f} x the C loop)")
+    print(f"batch ({b['sets']} sets, M=2): {b['mode_steps_per_s']:.3g} mode-steps/s in one "
+          f"process ({b['ratio_to_reference']:.2f} x the C loop), "
+          f"{b['mode_steps_per_s_2_workers']:.3g} with 2 workers")
+    print(f"f1 sweep {w['points']} x {w['starts']} starts x {w['steps']} steps: "
+          f"{w['seconds']:.2f} s")
+    print(f"study {st['samples']} x {st['steps']} steps: {st['seconds_1_worker']:.1f} s on 1 "
+          f"worker, {st['seconds_2_workers']:.1f} s on 2 (efficiency {st['efficiency']:.2f})")
     c = results["cosim"]
     print(f"co-simulation (fmpy, M=2, {c['steps']} steps): {c['ours_us_per_step']:.1f} us/step; "
           f"trivial pythonfmu pair {c['trivial_us_per_step']:.1f} us/step; ratio "

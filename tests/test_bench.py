@@ -23,7 +23,20 @@ def test_bench_quick_writes_results(tmp_path):
     assert n["ratio_master_native_to_pythonfmu"] == (n["native_master_us"]
                                                      / n["pythonfmu_master_us"])
     targets = {t["what"]: t for t in res["targets"]}
-    assert len(targets) == 7
+    assert len(targets) == 11
+    # the map's figures, each beside the plain scalar C loop measured in the same run
+    ref, s, b = res["map"]["reference"], res["single_trajectory"], res["batch"]
+    assert res["map"]["kernel"] in ("compiled", "numpy")
+    assert ref["single_steps_per_s"] > 0 and ref["batch_mode_steps_per_s"] > 0
+    assert s["ratio_to_reference"] == s["steps_per_s"] / ref["single_steps_per_s"]
+    assert b["ratio_to_reference"] == b["mode_steps_per_s"] / ref["batch_mode_steps_per_s"]
+    ratio_t = targets["batch map / plain scalar C loop"]
+    assert ratio_t["measured"] == b["ratio_to_reference"] and ratio_t["target"] == 1.0
+    assert targets["single trajectory / plain scalar C loop"]["target"] == 0.15
+    st = res["study"]
+    assert st["samples"] > 0 and st["seconds_1_worker"] > 0 and st["seconds_2_workers"] > 0
+    assert st["efficiency"] == st["seconds_1_worker"] / (2 * st["seconds_2_workers"])
+    assert st["same_samples_csv_1_and_2_workers"] is True  # determinism across workers
     clocked = targets["native FMI 3.0 pair, clocked / plain, our fmpy master"]
     assert clocked["measured"] == n["native3_clocked_master_us"] / n["native3_master_us"]
     assert clocked["target"] == 2.0
