@@ -296,7 +296,7 @@ def test_fig5_plateau_is_mode_112_on_the_third_harmonic_of_mode_2():
 
 
 def test_cli_fidelity_without_scipy_says_so(tmp_path):
-    # scipy is not a dependency of the package (only of its tests): a clear exit 2
+    # scipy is a dependency, but a broken or trimmed environment gets a clear exit 2
     code = ("import sys\n"
             "class Block:\n"
             "    def find_spec(self, name, path=None, target=None):\n"

@@ -244,7 +244,7 @@ def finite_element_model(params: PDOParams, n_elements: int = DEFAULT_ELEMENTS
     except ImportError as err:  # scipy is not a dependency of the core package
         raise ModuleNotFoundError(
             "the finite-element model needs scipy, which is not installed: "
-            "pip install scipy (or pdo-fmu[test])") from err
+            "pip install scipy (a dependency of pdo-fmu)") from err
 
     n = check_int("n_elements", n_elements, 1, MAX_ELEMENTS)
     g, m = fe_factors(n)
