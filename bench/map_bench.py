@@ -112,7 +112,8 @@ def run(quick: bool, repeat: int) -> dict[str, object]:
     batch_sets, batch_steps = (20, 500) if quick else (500, 20_000)
     sweep_points, sweep_steps = (20, 1_000) if quick else (500, 200_000)
     study = (40, 2_000, 500, 10) if quick else (10_000, 200_000, 50_000, 250)
-    r: dict[str, object] = {"kernel": pdo_map.KERNEL, "kernel_info": pdo_map.KERNEL_INFO}
+    info = pdo_map.KERNEL_INFO.replace(str(ROOT) + "/", "")  # no machine path in the results
+    r: dict[str, object] = {"kernel": pdo_map.KERNEL, "kernel_info": info}
 
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
