@@ -141,6 +141,18 @@ def test_each_mistake_is_refused_naming_its_key(path, value, key, allowed):
         assert repr(value) in text or str(value) in text, text
 
 
+def test_a_distribution_outside_the_limit_shows_the_spec_value_and_the_end():
+    # xi_a = 0.95 +- 0.1: the error names half_width with the value the spec gives (0.1),
+    # the end it leads to (1.05) in the text - not the end as if it were the key's value
+    s = spec()
+    s["vary"]["xi_a"] = {"dist": "uniform", "half_width": 0.1}
+    with pytest.raises(SpecError) as err:
+        parse_spec(s)
+    text = str(err.value)
+    assert text.startswith("vary.xi_a.half_width = 0.1 is invalid: allowed"), text
+    assert "upper end 1.05" in text, text
+
+
 ENGINE_MISTAKES = [
     ({"kind": "fmu", "backend": "java"}, "engine.backend", "'native'"),
     ({"kind": "fmu", "fmi": 4}, "engine.fmi", "2 or 3"),

@@ -632,7 +632,7 @@ def _parse_one(key: str, name: str, spec: dict[str, Any], nominal: float,
             trunc = (lo, hi)
         v = Varied(name, dist, nominal, scale=scale, truncate=trunc, stream=stream)
         fields = ("truncate", "truncate")
-    _check_support(key, v, limit, fields)
+    _check_support(key, v, limit, fields, spec)
     return v
 
 
@@ -649,10 +649,13 @@ def _mass(dist: str, nominal: float, scale: float, lo: float, hi: float) -> floa
     return cdf(hi) - cdf(lo)
 
 
-def _check_support(key: str, v: Varied, limit: Limit, fields: tuple[str, str]) -> None:
+def _check_support(key: str, v: Varied, limit: Limit, fields: tuple[str, str],
+                   spec: Mapping[str, Any]) -> None:
     """Every value the distribution can draw lies within the parameter's limit.
 
-    ``fields`` names the spec field that sets the lower and the upper end.
+    ``fields`` names the spec field that sets the lower and the upper end; an error
+    shows that field's value as the spec gives it (e.g. ``half_width = 0.5``), the end it
+    leads to in the text.
     """
     lo, hi = v.support()
     if v.kind == "lognormal" and v.truncate is None:
@@ -664,7 +667,7 @@ def _check_support(key: str, v: Varied, limit: Limit, fields: tuple[str, str]) -
                 limit.check(v.name, x)
             except ValueError:
                 what = fields[0 if end == "lower" else 1]
-                raise SpecError(f"{key}.{what}", x, f"a distribution "
+                raise SpecError(f"{key}.{what}", spec.get(what, x), f"a distribution "
                                 f"within {allowed} (its {end} end {x!r} is outside)") from None
             continue
         # an unbounded end (normal, lognormal's upper): the limit must be SAFE_SDS away
