@@ -40,6 +40,9 @@
 #ifdef __clang__
 #pragma STDC FP_CONTRACT OFF
 #endif
+#if defined(_MSC_VER) && !defined(__clang__)
+#define restrict __restrict
+#endif
 
 #define FLAG_FUSED 1
 #define FLAG_CORR 2
@@ -47,7 +50,10 @@
 #define FLAG_SPLIT 8 /* z_rec as (2, n_rec, M, B) doubles: the x, then the v of each state */
 #define FLAG_FUSED1 16 /* FLAG_FUSED for M = B = 1 (numpy multiplies one element unfused) */
 
-#if defined(__GNUC__) && defined(__x86_64__) && defined(__linux__) && !defined(PDO_NO_CLONES)
+/* run-time selected variants (GCC >= 11 on x86-64 Linux: the x86-64-v* levels, ifunc);
+ * elsewhere one portable build. All of them compute the same bits. */
+#if defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 11 && defined(__x86_64__) && \
+    defined(__linux__) && !defined(PDO_NO_CLONES)
 #define PDO_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define PDO_CLONES
