@@ -541,3 +541,16 @@ def test_an_invalid_sample_found_in_a_task_is_reported_with_its_key(tmp_path, mo
     monkeypatch.setattr(spec_module, "CHECKED_SAMPLES", 0)  # nothing checked up front
     with pytest.raises(SpecError, match=r"^vary = \{xi_a = 1\.\d+\}.*sample \d+ gives xi_a"):
         run_study(study, tmp_path / "o", workers=1, progress=False)
+
+
+def test_a_lone_sample_in_its_batch_gives_the_same_bits_as_in_a_larger_batch(tmp_path):
+    # numpy rounds a batch of one differently (an unfused complex multiply of a one-element
+    # array for M = 1): chunks of one sample must still give the results of larger chunks
+    s = spec(base={"n_modes": 1}, vary={"f1": SPEC["vary"]["f1"]},
+             criterion={"mode": 1, "amplitude": [0.1, 1.0]})
+    s.setdefault("run", {}).update(samples=5, steps=2000, window=500)
+    one = dict(s, run=dict(s["run"], chunk=1))
+    five = dict(s, run=dict(s["run"], chunk=5))
+    run_study(one, tmp_path / "one", workers=0, progress=False)
+    run_study(five, tmp_path / "five", workers=0, progress=False)
+    assert_same(load(tmp_path / "one"), load(tmp_path / "five"))

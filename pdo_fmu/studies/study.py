@@ -127,7 +127,12 @@ def _map_chunk(study: Study, rows: Array, params: list[Any]
     for j, p in enumerate(params):  # the batch map's code path depends on the whole batch
         groups.setdefault((p.L, p.pulse_width > 0.0, p.offset != 0.0), []).append(j)
     for members in groups.values():
-        res = iterate_map_batch([params[j] for j in members], study.steps,
+        batch = [params[j] for j in members]
+        # numpy rounds a batch of one differently from a batch of two or more (its complex
+        # multiply of a one-element array is not fused; a one-column sum over many modes is
+        # pairwise): a lone sample runs beside a copy of itself, so that its result is that
+        # of any batch, whatever the chunking
+        res = iterate_map_batch(batch * 2 if len(batch) == 1 else batch, study.steps,
                                 window=study.window, bits_last=study.window)
         for col, j in enumerate(members):
             amp[j] = res.amplitude[col]
