@@ -12,6 +12,7 @@ import copy
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -488,6 +489,20 @@ def test_killed_worker_process_is_rescheduled(tmp_path):
     data = load(out)
     assert np.array_equal(data["index"], np.arange(14))
     assert_same(data, load(ref))
+
+
+@pytest.mark.parametrize("address", ["nonsense", "tcp://127.0.0.1:1"])
+def test_a_scheduler_that_cannot_be_reached_is_refused_by_name(tmp_path, address):
+    # before: "missing port number in address 'nonsense'" (no key), and for a closed port
+    # an OSError the CLI reported as an internal error (a bug in pdo-fmu)
+    import dask.distributed  # loads distributed's config before it is overridden
+
+    spec_file = tmp_path / "s.toml"
+    spec_file.write_text(KILL_SPEC)
+    with dask.config.set({"distributed.comm.timeouts.connect": "2s"}), \
+            pytest.raises(ValueError, match=r"^scheduler = '" + re.escape(address)
+                          + r"' is invalid: allowed the address of a running Dask scheduler"):
+        run_study(spec_file, tmp_path / "out", scheduler=address, progress=False)
 
 
 def test_cli_study_smoke(tmp_path, capsys):

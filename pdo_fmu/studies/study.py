@@ -373,7 +373,12 @@ def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
 
     with contextlib.ExitStack() as stack:
         if scheduler is not None:
-            client = stack.enter_context(Client(scheduler, set_as_default=False))
+            try:
+                client = stack.enter_context(Client(scheduler, set_as_default=False))
+            except (OSError, ValueError, TypeError) as err:  # unreachable, or no address
+                raise ValueError(f"scheduler = {scheduler!r} is invalid: allowed the address "
+                                 "of a running Dask scheduler, tcp://HOST:PORT "
+                                 f"({type(err).__name__}: {err})") from None
             how = {"mode": "scheduler", "scheduler": scheduler,
                    "workers": len(client.scheduler_info().get("workers", {}))}
         else:
