@@ -494,15 +494,39 @@ def test_killed_worker_process_is_rescheduled(tmp_path):
 @pytest.mark.parametrize("address", ["nonsense", "tcp://127.0.0.1:1"])
 def test_a_scheduler_that_cannot_be_reached_is_refused_by_name(tmp_path, address):
     # before: "missing port number in address 'nonsense'" (no key), and for a closed port
-    # an OSError the CLI reported as an internal error (a bug in pdo-fmu)
-    import dask.distributed  # loads distributed's config before it is overridden
-
+    # an OSError the CLI reported as an internal error (a bug in pdo-fmu). The CLI in a
+    # process of its own: one dask Client per process, as a user runs it (a second failing
+    # Client in one process can trip over distributed's loop runner)
     spec_file = tmp_path / "s.toml"
     spec_file.write_text(KILL_SPEC)
-    with dask.config.set({"distributed.comm.timeouts.connect": "2s"}), \
-            pytest.raises(ValueError, match=r"^scheduler = '" + re.escape(address)
-                          + r"' is invalid: allowed the address of a running Dask scheduler"):
-        run_study(spec_file, tmp_path / "out", scheduler=address, progress=False)
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
+    r = subprocess.run([sys.executable, "-m", "pdo_fmu.cli", "study", str(spec_file),
+                        "--out", str(tmp_path / "out"), "--scheduler", address,
+                        "--no-progress"], cwd=ROOT, env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert re.search(r"error: scheduler = '" + re.escape(address) + r"' is invalid: allowed "
+                     r"the address of a running Dask scheduler", r.stderr), r.stderr
+    assert "internal error" not in r.stderr
+
+
+def test_resume_recomputes_a_corrupted_chunk_file(tmp_path):
+    # a chunk file cut short (or overwritten) is not a finished chunk: --resume computes it
+    # again instead of stopping with numpy's BadZipFile (the old code: an internal error)
+    spec_file = tmp_path / "s.toml"
+    spec_file.write_text(KILL_SPEC.replace("steps = 40000", "steps = 2000")
+                         .replace("window = 5000", "window = 500"))
+    ref, out = tmp_path / "ref", tmp_path / "out"
+    run_study(spec_file, ref, workers=0, progress=False)
+    run_study(spec_file, out, workers=0, progress=False)
+    files = _chunk_files(out)
+    files[1].write_bytes(files[1].read_bytes()[:50])  # a zip header and nothing else
+    files[2].write_bytes(b"not a chunk")
+    s = run_study(spec_file, out, workers=0, resume=True, progress=False)
+    assert s["run"]["chunks_resumed"] == len(files) - 2
+    data = load(out)
+    assert np.array_equal(data["index"], np.arange(14))
+    assert_same(data, load(ref))
 
 
 def test_cli_study_smoke(tmp_path, capsys):

@@ -45,6 +45,7 @@ import logging
 import math
 import os
 import time
+import zipfile
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -279,10 +280,10 @@ def _read_chunk(study: Study, out: Path, k: int) -> dict[str, NDArray[Any]] | No
     if not path.exists():
         return None
     try:
-        with np.load(path) as z:
+        with open(path, "rb") as fh, np.load(fh) as z:  # fh: closed also when np.load fails
             data = {name: z[name] for name in z.files}
-    except (OSError, ValueError, EOFError):
-        return None
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
+        return None  # unreadable (truncated, foreign): computed again
     idx = study.chunk_indices(k)
     if not np.array_equal(data.get("index"), np.arange(idx.start, idx.stop)):
         return None
