@@ -117,6 +117,15 @@ def test_pulse_duration_is_a_finite_pulse_shorter_than_the_sampling_period():
             beam.pdo_params(1e6, impulse=1e-12, pulse_duration=d)
 
 
+def test_impulse_and_force_together_are_refused():
+    # before, --impulse with --force (and --pulse-duration) silently ignored the force
+    beam = PhysicalBeam(**SI, q_factor=1000.0)
+    for extra in ({}, {"pulse_duration": 0.1e-6}):
+        with pytest.raises(ValueError, match=r"^force = 5e-06 N is invalid with impulse = "
+                                             r"1e-12 N\*s: allowed one of them"):
+            beam.pdo_params(1e6, impulse=1e-12, force=5e-6, **extra)
+
+
 def test_validity_warnings_each_with_its_threshold():
     import warnings
 

@@ -212,7 +212,8 @@ class PhysicalBeam:
         Raises
         ------
         ValueError
-            A pulse_duration not shorter than the sampling period 1/fs (naming both).
+            A pulse_duration not shorter than the sampling period 1/fs (naming both);
+            both impulse and force given, or neither (nor force with pulse_duration).
         """
         fs = check_real("sampling_frequency", sampling_frequency, 0.0, 1e30, lo_open=True)
         width = 0.0
@@ -224,6 +225,9 @@ class PhysicalBeam:
                     f"allowed 0 <= pulse_duration < 1/fs = {1.0 / fs!r} s (a pulse ends before "
                     "the next one starts)")
             width = d * fs
+        if impulse is not None and force is not None:  # one would be silently ignored
+            raise ValueError(f"force = {force!r} N is invalid with impulse = {impulse!r} N*s: "
+                             "allowed one of them (the impulse is force*pulse_duration)")
         if impulse is None:
             if force is None or pulse_duration is None:
                 raise ValueError("impulse = None is invalid: allowed an impulse in N*s, or "
