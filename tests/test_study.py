@@ -464,7 +464,7 @@ def test_killed_worker_process_is_rescheduled(tmp_path):
     out = tmp_path / "worker"
     killed: list[int] = []
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster, set_as_default=False) as client:
         pids = list(client.run(os.getpid).values())
         assert len(pids) == 2
@@ -593,3 +593,24 @@ def test_a_lone_sample_in_its_batch_gives_the_same_bits_as_in_a_larger_batch(tmp
     run_study(one, tmp_path / "one", workers=0, progress=False)
     run_study(five, tmp_path / "five", workers=0, progress=False)
     assert_same(load(tmp_path / "one"), load(tmp_path / "five"))
+
+
+def test_a_study_runs_while_the_dask_dashboard_port_is_taken(tmp_path):
+    # dask's default dashboard port 8787 held by someone else (another study, a notebook's
+    # cluster): the study's LocalCluster takes a free port instead of failing to start
+    import socket
+
+    holder = socket.socket()
+    holder.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        holder.bind(("0.0.0.0", 8787))
+        holder.listen(1)
+    except OSError:
+        pass  # already taken by another process: the same situation
+    try:
+        s = spec(run={"samples": 4, "chunk": 2})
+        run_study(s, tmp_path / "out", workers=1, progress=False)
+        index = load(tmp_path / "out")["index"]
+        assert len(index) > 0 and np.array_equal(index, np.arange(len(index)))
+    finally:
+        holder.close()

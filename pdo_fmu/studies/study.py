@@ -385,7 +385,9 @@ def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
         else:
             n = default_workers() if workers is None else workers
             cluster = stack.enter_context(LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                # ":0": the scheduler's HTTP server on a free port (None still takes 8787,
+                # and a second study or a notebook's cluster on the machine holds it)
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                 silence_logs=logging.ERROR))
             client = stack.enter_context(Client(cluster, set_as_default=False))
             how = {"mode": "local cluster", "workers": n}
