@@ -143,12 +143,25 @@ def run(quick: bool, repeat: int) -> dict[str, object]:
     t = best_of(lambda: iterate_map_batch(sets, batch_steps), repeat)
     tn = best_of(lambda: iterate_map_batch(sets, batch_steps, kernel="numpy"), min(repeat, 3))
     t2 = best_of(lambda: iterate_map_batch(sets, batch_steps, workers=2), repeat)
+    # today's numpy δ = 0 path against the numpy loop of before issue #12 (bench/legacy_map.py),
+    # interleaved in this run: issue #12's "no slowdown of the δ = 0 path"
+    import legacy_map
+
+    win = max(1, (batch_steps + 1) // 4)
+    old, new = float("inf"), float("inf")
+    for _ in range(min(repeat, 3)):
+        old = min(old, best_of(lambda: legacy_map._run(
+            legacy_map._stack(sets), 0, batch_steps, batch_steps + 1, batch_steps + 1 - win,
+            batch_steps + 1), 1))
+        new = min(new, best_of(lambda: iterate_map_batch(sets, batch_steps, kernel="numpy"), 1))
     mode_steps = 2 * batch_sets * batch_steps
     r["batch"] = {
         "n_modes": 2, "sets": batch_sets, "steps": batch_steps,
         "seconds": t, "mode_steps_per_s": mode_steps / t,
         "ratio_to_reference": mode_steps / t / ref_batch["mode_steps_per_s"],
         "numpy_mode_steps_per_s": mode_steps / tn,
+        "numpy_before_issue12_mode_steps_per_s": mode_steps / old,
+        "ratio_numpy_today_to_before_issue12": old / new,
         "seconds_2_workers": t2, "mode_steps_per_s_2_workers": mode_steps / t2,
         "target_mode_steps_per_s": 5e8, "target_ratio": 1.0,
     }

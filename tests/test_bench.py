@@ -23,7 +23,7 @@ def test_bench_quick_writes_results(tmp_path):
     assert n["ratio_master_native_to_pythonfmu"] == (n["native_master_us"]
                                                      / n["pythonfmu_master_us"])
     targets = {t["what"]: t for t in res["targets"]}
-    assert len(targets) == 11
+    assert len(targets) == 12
     # the map's figures, each beside the plain scalar C loop measured in the same run
     ref, s, b = res["map"]["reference"], res["single_trajectory"], res["batch"]
     assert res["map"]["kernel"] in ("compiled", "numpy")
