@@ -65,3 +65,39 @@ def fmi3_fmus(tmp_path_factory):
         return cache[n_modes, clocks]
 
     return get
+
+
+# ------------------------------------------------------ the other importers of the cross-tool tests
+def _unavailable(reason: str):
+    """Under CI=true a missing tool is a failure (`make test` installs them), else a skip."""
+    import os
+
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"{reason} (CI=true: scripts/crosstools.sh, run by `make test`, "
+                    "provides it)")
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="session")
+def fmusim():
+    """The fmusim executable (build/tools/fmusim, or $FMUSIM)."""
+    import os
+    from pathlib import Path
+
+    import crosstool_cases
+
+    exe = Path(os.environ.get("FMUSIM", crosstool_cases.FMUSIM))
+    if not os.access(exe, os.X_OK):
+        _unavailable(f"fmusim not found at {exe} (run scripts/crosstools.sh)")
+    return exe
+
+
+@pytest.fixture(scope="session")
+def ecospy():
+    """ecospy's version, imported in a child process (it needs Debian's libtbb12)."""
+    from isolated import ChildFailed, run_isolated
+
+    try:
+        return run_isolated("crosstool_cases:ecos_version", timeout=120)
+    except ChildFailed as exc:
+        _unavailable(f"ecospy cannot be imported (pip install ecospy; libtbb12): {exc}")

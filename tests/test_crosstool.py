@@ -9,7 +9,6 @@ FMUs alone are compared with the map directly. Under CI=true a missing fmusim or
 ecospy fails these tests; elsewhere they are skipped with the reason.
 """
 
-import os
 import shutil
 import subprocess
 import sys
@@ -19,7 +18,7 @@ from pathlib import Path
 import crosstool_cases as cc
 import numpy as np
 import pytest
-from isolated import ChildFailed, run_isolated
+from isolated import run_isolated
 
 from pdo_fmu import PDOParams
 from pdo_fmu.fmi.interface import beam_parameters, controller_parameters
@@ -156,28 +155,7 @@ def test_crosscheck_reference_files_replay_with_fmpy(tmp_path):
 
 
 # ------------------------------------------------------------- fmusim and ecos (FMI 2)
-def _unavailable(reason: str):
-    """Under CI=true a missing tool is a failure (`make test` installs them), else a skip."""
-    if os.environ.get("CI") == "true":
-        pytest.fail(f"{reason} (CI=true: scripts/crosstools.sh, run by `make test`, "
-                    "provides it)")
-    pytest.skip(reason)
-
-
-@pytest.fixture(scope="session")
-def fmusim():
-    exe = Path(os.environ.get("FMUSIM", cc.FMUSIM))
-    if not os.access(exe, os.X_OK):
-        _unavailable(f"fmusim not found at {exe} (run scripts/crosstools.sh)")
-    return exe
-
-
-@pytest.fixture(scope="session")
-def ecospy():
-    try:
-        return run_isolated("crosstool_cases:ecos_version", timeout=120)
-    except ChildFailed as exc:
-        _unavailable(f"ecospy cannot be imported (pip install ecospy; libtbb12): {exc}")
+# the fixtures fmusim and ecospy are in tests/conftest.py (shared with the other cross-tool file)
 
 
 #: An FMU-alone case away from every FMU default (so ignored start values show):

@@ -9,8 +9,6 @@ tests/test_master3.py) and the map. Under CI=true a missing fmusim or ecospy fai
 tests; elsewhere they are skipped with the reason. The FMI 2 runs are tests/test_crosstool.py.
 """
 
-import os
-from pathlib import Path
 
 import crosstool3_cases as c3
 import crosstool_cases as cc
@@ -26,28 +24,7 @@ from pdo_fmu.physics.pdo_map import iterate_map
 N = 2000
 
 
-def _unavailable(reason: str):
-    """Under CI=true a missing tool is a failure (`make test` installs them), else a skip."""
-    if os.environ.get("CI") == "true":
-        pytest.fail(f"{reason} (CI=true: scripts/crosstools.sh, run by `make test`, "
-                    "provides it)")
-    pytest.skip(reason)
-
-
-@pytest.fixture(scope="session")
-def fmusim():
-    exe = Path(os.environ.get("FMUSIM", cc.FMUSIM))
-    if not os.access(exe, os.X_OK):
-        _unavailable(f"fmusim not found at {exe} (run scripts/crosstools.sh)")
-    return exe
-
-
-@pytest.fixture(scope="session")
-def ecospy():
-    try:
-        return run_isolated("crosstool_cases:ecos_version", timeout=120)
-    except ChildFailed as exc:
-        _unavailable(f"ecospy cannot be imported (pip install ecospy; libtbb12): {exc}")
+# the fixtures fmusim and ecospy are in tests/conftest.py (shared with the other cross-tool file)
 
 
 def alone(n_modes: int) -> PDOParams:
