@@ -1030,3 +1030,23 @@ def state_blobs(backend: str, paths: dict):
         if a.clocked:
             out[model, "event"] = state_blob(a, model, 4, event_mode_state=True)
     return out
+
+
+def uncommitted_tick(path: str):
+    """Clocked FMI 3.0: fmi3EnterStepMode with the clock set but not committed, then the
+    same after fmi3UpdateDiscreteStates (the statuses and the log)."""
+    a = open_fmu("native3-clocked", path)
+    c = a.new()
+    a.enter_init(c)
+    a.exit_init(c)  # in Event Mode now (eventModeUsed)
+    a.f["fmi3SetClock"](c, (c_uint32 * 1)(a.clock_vr), 1, (c_bool * 1)(True))
+    a.lines.clear()
+    enter_step = a.f["fmi3EnterStepMode"](c)
+    lines = list(a.lines)
+    a.free(c)
+    c = a.new(b"b")
+    a.enter_init(c)
+    a.exit_init(c)
+    after_update = a.tick(c) | a.f["fmi3EnterStepMode"](c)
+    a.free(c)
+    return {"enter_step": enter_step, "after_update": after_update, "lines": lines}

@@ -773,3 +773,13 @@ def test_random_call_sequences_never_crash_and_error_is_sticky(fmu_paths, backen
 
     check()
     assert seen["calls"] > 500 and seen["errors"] > 50 and seen["ok after error"] > 10, seen
+
+
+def test_fmi3_step_mode_is_refused_while_a_tick_is_not_committed(fmu_paths):
+    # FMI 3.0: after fmi3SetClock the importer commits the tick with fmi3UpdateDiscreteStates
+    # before fmi3EnterStepMode; entering Step Mode with the clock still active would lose it
+    r = run_isolated("robustness_cases:uncommitted_tick", fmu_paths("native3-clocked")["ModalBeam"])
+    assert r["enter_step"] == ERROR, r
+    assert any("fmi3EnterStepMode is refused: the clock kick is active" in line
+               for line in r["lines"]), r
+    assert r["after_update"] == OK, r

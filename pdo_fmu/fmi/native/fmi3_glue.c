@@ -261,6 +261,14 @@ fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
 
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
     CHECK(fmi3EnterStepMode);
+#if CLOCKED
+    /* a tick set but not committed would be lost (or applied at the next Event Mode) */
+    if (c->core.clock)
+        return fail(c, "fmi3EnterStepMode is refused: the clock %s is active and its tick at "
+                    "t = %s is not committed: allowed after fmi3UpdateDiscreteStates (or "
+                    "fmi3SetClock(%s, false))", VARIABLES3[VR3_CLOCK].name, NUM(c->rt.time),
+                    VARIABLES3[VR3_CLOCK].name);
+#endif
     c->rt.state = StepMode;
     return fmi3OK;
 }
