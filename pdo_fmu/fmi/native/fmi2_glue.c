@@ -37,9 +37,6 @@ typedef char rt_comes_first[offsetof(Instance, rt) == 0 ? 1 : -1];
 #define NOT_NULL(p, function, what) RT_NOT_NULL(p, function, what)
 
 /* ------------------------------------------------------ FMI 2.0 API */
-const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char *fmi2GetVersion(void) { return fmi2Version; }
-
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String res,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible,
                               fmi2Boolean logging) {

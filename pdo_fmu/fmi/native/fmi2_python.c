@@ -374,9 +374,6 @@ static void free_instance(Instance *c) {
 }
 
 /* ------------------------------------------------------ FMI 2.0 API */
-const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char *fmi2GetVersion(void) { return fmi2Version; }
-
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String res,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible,
                               fmi2Boolean logging) {

@@ -159,6 +159,9 @@ fmi2Status rt_get_string_status(RtInstance *rt, fmi2StatusKind s, fmi2String *v)
 }
 
 /* ------------------------------------------ entry points shared by every backend */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
 /* Each backend's Instance begins with its RtInstance, so these need nothing else of it. */
 fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     if (!rt_live(comp)) return fmi2Error;

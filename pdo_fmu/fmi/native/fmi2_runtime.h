@@ -63,22 +63,9 @@ extern const RtApi RT_API2;
     if (!rt_live(c)) return fmi2Error; \
     if (!rt_allowed(&c->rt, #function, MASK_##function)) return fmi2Error
 
-/* fmi2FreeInstance of both backends: the instance leaves the registry (once) and the backend
- * frees it. A call from inside the instance's own logger callback (rt->in_logger) is refused
- * with a log line: the call that is logging would go on with a freed instance. */
+/* fmi2FreeInstance of both backends (runtime.h: RT_FREE_INSTANCE_AS) */
 #define RT_FREE_INSTANCE(Type, comp, free_fn) \
-    do { \
-        Type *c_ = (Type *)(comp); \
-        if (!rt_live(c_)) return; \
-        if (c_->rt.in_logger) { \
-            rt_log(&c_->rt, fmi2Error, "fmi2FreeInstance is not allowed from inside the " \
-                   "instance's own logger callback: the instance is not freed (free it after " \
-                   "the callback has returned)"); \
-            return; \
-        } \
-        if (!rt_allowed(&c_->rt, "fmi2FreeInstance", MASK_fmi2FreeInstance)) return; \
-        if (rt_unregister(c_)) free_fn(c_); \
-    } while (0)
+    RT_FREE_INSTANCE_AS(Type, comp, free_fn, "fmi2FreeInstance", MASK_fmi2FreeInstance)
 
 /* The checks of fmi2Instantiate, each refusal logged through cb->logger naming the argument:
  * callbacks and logger, a non-empty name, fmuType fmi2CoSimulation, guid == expected_guid,

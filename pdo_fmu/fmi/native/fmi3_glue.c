@@ -204,16 +204,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(
 
 /* a second fmi3FreeInstance, or any call after it, is refused by the registry (rt_live) */
 void fmi3FreeInstance(fmi3Instance instance) {
-    Instance *c = (Instance *)instance;
-    if (!rt_live(c)) return;
-    if (c->rt.in_logger) {
-        rt_log(&c->rt, RT_ERROR, "fmi3FreeInstance is not allowed from inside the instance's "
-               "own logger callback: the instance is not freed (free it after the callback has "
-               "returned)");
-        return;
-    }
-    if (!rt_allowed(&c->rt, "fmi3FreeInstance", MASK_fmi3FreeInstance)) return;
-    if (rt_unregister(c)) ng_free(c);
+    RT_FREE_INSTANCE_AS(Instance, instance, ng_free, "fmi3FreeInstance", MASK_fmi3FreeInstance);
 }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean on, size_t n,

@@ -115,6 +115,24 @@ int rt_fail(RtInstance *rt, const char *fmt, ...) __attribute__((format(printf, 
  * function, the state and the allowed states (with a hint), the instance moves to Error */
 int rt_allowed(RtInstance *rt, const char *function, int mask);
 
+/* FreeInstance of every backend and standard (`function` its name, `mask` its states): the
+ * instance leaves the registry (once) and the backend frees it. A call from inside the
+ * instance's own logger callback (rt->in_logger) is refused with a log line: the call that
+ * is logging would go on with a freed instance. */
+#define RT_FREE_INSTANCE_AS(Type, comp, free_fn, function, mask) \
+    do { \
+        Type *c_ = (Type *)(comp); \
+        if (!rt_live(c_)) return; \
+        if (c_->rt.in_logger) { \
+            rt_log(&c_->rt, RT_ERROR, "%s is not allowed from inside the instance's own " \
+                   "logger callback: the instance is not freed (free it after the callback " \
+                   "has returned)", function); \
+            return; \
+        } \
+        if (!rt_allowed(&c_->rt, function, mask)) return; \
+        if (rt_unregister(c_)) free_fn(c_); \
+    } while (0)
+
 #define RT_NOT_NULL(p, function, what) \
     if (!(p)) return rt_fail(&c->rt, "%s: %s = NULL is invalid: allowed a valid pointer", \
                              function, what)
