@@ -150,6 +150,23 @@ def _step_flags(flags: _Flags, call: str, model: str) -> None:
                                "this master)", status=3)
 
 
+def _stepper(bds: Callable[..., int], bc: object, cds: Callable[..., int], cc: object,
+             h: float, fl: _Flags) -> Callable[[float], None]:
+    """``step(t)``: fmi3DoStep of the beam, then of the controller, from t by h; an FMU
+    that asks to terminate or returns early ends the run (:func:`_step_flags`)."""
+    ev, term, early, last = fl.event, fl.terminate, fl.early, fl.last
+
+    def step(t: float) -> None:
+        bds(bc, t, h, True, ev, term, early, last)
+        if term[0] or early[0]:
+            _step_flags(fl, "fmi3DoStep", "ModalBeam")
+        cds(cc, t, h, True, ev, term, early, last)
+        if term[0] or early[0]:
+            _step_flags(fl, "fmi3DoStep", "PulseController")
+
+    return step
+
+
 def _plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
     """The plain loop (module docstring)."""
     from fmpy.fmi1 import FMICallException
@@ -170,7 +187,7 @@ def _plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
     vals_np = np.ctypeslib.as_array(vals)
     y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int32 * 1)()
     fl = _Flags()
-    ev, term, early, last = fl.event, fl.terminate, fl.early, fl.last
+    step_pair = _stepper(bds, bc, cds, cc, h, fl)
     row = 0
     j = 0
     try:
@@ -192,13 +209,7 @@ def _plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
                 cgf(cc, vr_cimp, 1, imp, 1)
                 bsf(bc, vr_imp, 1, imp, 1)
             if j < total:
-                t = j * h
-                bds(bc, t, h, True, ev, term, early, last)
-                if term[0] or early[0]:
-                    _step_flags(fl, "fmi3DoStep", "ModalBeam")
-                cds(cc, t, h, True, ev, term, early, last)
-                if term[0] or early[0]:
-                    _step_flags(fl, "fmi3DoStep", "PulseController")
+                step_pair(j * h)
     except FMICallException as err:  # say where in the loop it failed
         raise loop_error(err, j, h) from err
 
@@ -230,7 +241,8 @@ def _clocked(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
     y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int32 * 1)()
     active = (c_bool * 1)(True)
     fl = _Flags()
-    ev, term, early, last = fl.event, fl.terminate, fl.early, fl.last
+    step_pair = _stepper(bds, bc, cds, cc, h, fl)
+    term = fl.terminate
     upd_args = (fl.need, fl.terminate, fl.nominals, fl.values, fl.next_defined, fl.next_time)
     need = fl.need
 
@@ -275,13 +287,7 @@ def _clocked(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
             bstep(bc)
             cstep(cc)
             for s in range(k):
-                t = j * h
-                bds(bc, t, h, True, ev, term, early, last)
-                if term[0] or early[0]:
-                    _step_flags(fl, "fmi3DoStep", "ModalBeam")
-                cds(cc, t, h, True, ev, term, early, last)
-                if term[0] or early[0]:
-                    _step_flags(fl, "fmi3DoStep", "PulseController")
+                step_pair(j * h)
                 j += 1
                 if s < k - 1 and j % every == 0:  # between ticks: no impulse, b held
                     bgf(bc, vr_rec, n_rec_vr, vals, n_names)
