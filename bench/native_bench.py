@@ -18,7 +18,7 @@ import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / "tests"))
+sys.path.insert(0, str(HERE.parent))  # the repository root: tests.cases
 
 
 def libcosim_us(ssp: Path, ts: float, n: int) -> float:
@@ -36,12 +36,11 @@ HEADERS = HERE.parent / "pdo_fmu" / "fmi" / "native" / "include"
 
 
 def main() -> None:
-    from native_cases import lean_loop
-
     from pdo_fmu import PDOParams
     from pdo_fmu.fmi.build import build_fmus
     from pdo_fmu.fmi.master import cosimulate
     from pdo_fmu.fmi.native_build import build_native_fmus
+    from tests.cases.native_cases import lean_loop
 
     n = int(sys.argv[1])
     repeat = int(sys.argv[2]) if len(sys.argv) > 2 else 3

@@ -84,7 +84,7 @@ def fmusim():
     import os
     from pathlib import Path
 
-    import crosstool_cases
+    from tests.cases import crosstool_cases
 
     exe = Path(os.environ.get("FMUSIM", crosstool_cases.FMUSIM))
     if not os.access(exe, os.X_OK):
@@ -95,9 +95,9 @@ def fmusim():
 @pytest.fixture(scope="session")
 def ecospy():
     """ecospy's version, imported in a child process (it needs Debian's libtbb12)."""
-    from isolated import ChildFailed, run_isolated
+    from tests.harness.isolated import ChildFailed, run_isolated
 
     try:
-        return run_isolated("crosstool_cases:ecos_version", timeout=120)
+        return run_isolated("tests.cases.crosstool_cases:ecos_version", timeout=120)
     except ChildFailed as exc:
         _unavailable(f"ecospy cannot be imported (pip install ecospy; libtbb12): {exc}")

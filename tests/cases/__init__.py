@@ -1,0 +1,1 @@
+"""Functions the tests run in a child process (tests.harness.isolated): they load FMUs."""

@@ -1,0 +1,1051 @@
+"""Child-process side of tests/test_robustness.py: one adapter per FMI version over the bare
+shared library of an FMU (ctypes, no fmpy wrapper), and the cases, written once for every
+backend (pythonfmu FMI 2.0, native FMI 2.0, native FMI 3.0 plain and clocked).
+
+The adapters speak the scalar names of pdo_fmu.core.interface.expand (``x0[2]``, ``gamma``):
+the FMI 2.0 one sets and gets them by their scalar value reference, the FMI 3.0 one maps
+them onto the array variables of the FMI 3 contract (vr = table row + 1, arrays whole). The
+FMI 3.0 ctypes signatures are read from the fmi3FunctionTypes.h the FMU ships in sources/.
+Every call returns its status; the log lines land in ``lines``. A case returns plain data
+(statuses, lines, values) that the test compares across backends.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import re
+import sys
+import tempfile
+import zipfile
+from ctypes import (
+    byref,
+    c_bool,
+    c_char_p,
+    c_double,
+    c_float,
+    c_int,
+    c_size_t,
+    c_uint32,
+    c_uint64,
+    c_void_p,
+)
+
+OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+
+
+# ------------------------------------------------------------------------ FMI 3.0 types
+_SCALARS = {
+    "fmi3Float64": c_double, "fmi3Float32": c_float, "fmi3Boolean": c_bool,
+    "size_t": c_size_t, "fmi3ValueReference": c_uint32, "fmi3Int32": ctypes.c_int32,
+    "fmi3DependencyKind": c_int, "fmi3IntervalQualifier": c_int,
+}
+_RETURNS = {"fmi3Status": c_int, "fmi3Instance": c_void_p, "const char*": c_char_p,
+            "void": None}
+
+
+def fmi3_signatures(header: str) -> dict[str, tuple]:
+    """``name -> (restype, argtypes, parameter names)`` of every ``fmi3...TYPE`` typedef of
+    fmi3FunctionTypes.h; every pointer, array, handle, string and callback as c_void_p."""
+    text = re.sub(r"/\*.*?\*/", "", header, flags=re.S)
+    out = {}
+    for m in re.finditer(r"typedef\s+([\w\s\*]+?)\s*\b(fmi3\w+)TYPE\s*\(([^)]*)\)\s*;", text):
+        ret, name, params = " ".join(m.group(1).split()), m.group(2), m.group(3).strip()
+        args, names = [], []
+        for param in ([] if params in ("", "void") else params.split(",")):
+            words = param.replace("*", " * ").replace("[]", " [] ").split()
+            names.append(words[-1] if words[-1] not in ("*", "[]") else words[-2])
+            if "*" in words or "[]" in words:
+                args.append(c_void_p)
+                continue
+            kind = [w for w in words if w != "const"][0]
+            args.append(_SCALARS.get(kind, c_void_p))  # handles and callbacks: pointers
+        out[name] = (_RETURNS[ret.replace(" *", "*")], args, names)
+    return out
+
+
+def fmi3_exported(header: str) -> list[str]:
+    """The functions fmi3Functions.h declares (``FMI3_Export fmi3XTYPE fmi3X;``)."""
+    return re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+)\s*;", header)
+
+
+_LOG3 = ctypes.CFUNCTYPE(None, c_void_p, c_int, c_char_p, c_char_p)
+
+
+def _unzip(path: str) -> str:
+    folder = tempfile.mkdtemp(prefix="robust_")
+    with zipfile.ZipFile(path) as z:
+        z.extractall(folder)
+    return folder
+
+
+def _description(path: str):
+    from fmpy import read_model_description
+
+    md = read_model_description(path)
+    model = md.coSimulation.modelIdentifier
+    return md, model
+
+
+# ------------------------------------------------------------------------- adapters
+class Fmi2:
+    """An FMI 2.0 FMU (native or our pythonfmu build) through native_cases.RawFMU."""
+
+    fmi = 2
+    clocked = False
+
+    def __init__(self, path: str, python: bool):
+        from pdo_fmu.core.interface import expand
+        from tests.cases.native_cases import RawFMU
+
+        md, self.model = _description(path)
+        self.folder = _unzip(path)
+        from pathlib import Path
+
+        resources = Path(self.folder, "resources").as_uri() if python else None
+        self.raw = RawFMU(self.folder, self.model, md.guid, resources)
+        self.lib = self.raw.lib
+        self.lines = self.raw.lines
+        self.scalars = {v.name: v for v in expand(self.model, 2)}
+        lib = self.lib
+        for fn, args in (("fmi2GetInteger", [c_void_p, c_void_p, c_size_t, c_void_p]),
+                         ("fmi2SetInteger", [c_void_p, c_void_p, c_size_t, c_void_p]),
+                         ("fmi2Terminate", [c_void_p]), ("fmi2CancelStep", [c_void_p])):
+            getattr(lib, fn).restype, getattr(lib, fn).argtypes = c_int, args
+
+    # the lifecycle
+    def new(self, name: bytes = b"a"):
+        return self.raw.instantiate(name)
+
+    def enter_init(self, c):
+        return (self.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+                | self.lib.fmi2EnterInitializationMode(c))
+
+    def exit_init(self, c):
+        return self.lib.fmi2ExitInitializationMode(c)
+
+    def step_mode(self, c):
+        return OK
+
+    def terminate(self, c):
+        return self.lib.fmi2Terminate(c)
+
+    def reset(self, c):
+        return self.lib.fmi2Reset(c)
+
+    def free(self, c):
+        self.lib.fmi2FreeInstance(c)
+
+    def step(self, c, t, h):
+        return self.lib.fmi2DoStep(c, t, h, 1)
+
+    def is_integer(self, name):
+        return self.scalars[name].row.type == "Integer"
+
+    def set(self, c, name, value, as_type=None):
+        """fmi2SetReal/fmi2SetInteger of one scalar (as_type: force "Real"/"Integer")."""
+        integer = (as_type or ("Integer" if self.is_integer(name) else "Real")) == "Integer"
+        vr = (c_uint32 * 1)(self.scalars[name].value_reference)
+        if integer:
+            return self.lib.fmi2SetInteger(c, vr, 1, (c_int * 1)(int(value)))
+        return self.lib.fmi2SetReal(c, vr, 1, (c_double * 1)(value))
+
+    def get(self, c, names):
+        """(status, values) of fmi2GetReal/fmi2GetInteger for each name."""
+        out, status = [], OK
+        for name in names:
+            vr = (c_uint32 * 1)(self.scalars[name].value_reference)
+            if self.is_integer(name):
+                v = (c_int * 1)()
+                status |= self.lib.fmi2GetInteger(c, vr, 1, v)
+            else:
+                v = (c_double * 1)()
+                status |= self.lib.fmi2GetReal(c, vr, 1, v)
+            out.append(v[0])
+        return status, out
+
+    # FMU states
+    def get_state(self, c, handle=None):
+        h = c_void_p(handle)
+        return self.lib.fmi2GetFMUstate(c, byref(h)), h.value
+
+    def set_state(self, c, handle):
+        return self.lib.fmi2SetFMUstate(c, handle)
+
+    def free_state(self, c, handle):
+        h = c_void_p(handle)
+        return self.lib.fmi2FreeFMUstate(c, byref(h))
+
+    def serialize(self, c, handle):
+        size = c_size_t()
+        self.lib.fmi2SerializedFMUstateSize(c, handle, byref(size))
+        buf = ctypes.create_string_buffer(size.value)
+        status = self.lib.fmi2SerializeFMUstate(c, handle, buf, size.value)
+        return status, buf.raw
+
+    def deserialize(self, c, blob: bytes):
+        h = c_void_p()
+        return self.lib.fmi2DeSerializeFMUstate(c, blob, len(blob), byref(h)), h.value
+
+
+class Fmi3:
+    """A native FMI 3.0 FMU (plain or clocked) through its bare shared library."""
+
+    fmi = 3
+
+    def __init__(self, path: str):
+        from pathlib import Path
+
+        from pdo_fmu.fmi.model_description3 import variables3
+
+        md, self.model = _description(path)
+        self.token = md.guid.encode()
+        self.folder = _unzip(path)
+        self.clocked = md.coSimulation.hasEventMode
+        sources = Path(self.folder, "sources")
+        self.signatures = fmi3_signatures((sources / "fmi3FunctionTypes.h").read_text())
+        self.exported = fmi3_exported((sources / "fmi3Functions.h").read_text())
+        self.lib = ctypes.CDLL(f"{self.folder}/binaries/x86_64-linux/{self.model}.so")
+        self.f = {}
+        for name, (res, args, _) in self.signatures.items():
+            fn = getattr(self.lib, name)
+            fn.restype, fn.argtypes = res, args
+            self.f[name] = fn
+        self.vars = variables3(self.model, 2, self.clocked)
+        self.by_name = {v.name: v for v in self.vars}
+        self.clock_vr = self.vars[-1].value_reference if self.clocked else None
+        # element name -> (FMI 3 variable, element index)
+        self.element = {}
+        for v in self.vars:
+            for k, e in enumerate(v.elements):
+                self.element[e.name] = (v, k)
+        self.lines: list[str] = []
+        self._pending: dict[tuple[int, int], list[float]] = {}
+
+        def logger(_env, _status, _category, message):
+            self.lines.append((message or b"").decode(errors="replace"))
+
+        self._logger = _LOG3(logger)
+        self.resource_path = (str(Path(self.folder, "resources")) + "/").encode()
+
+    def new(self, name: bytes = b"a", event_mode=None, token=None, logger=True):
+        em = self.clocked if event_mode is None else event_mode
+        self._pending.clear()  # (a new instance may have a freed one's address)
+        return self.f["fmi3InstantiateCoSimulation"](
+            name, self.token if token is None else token, self.resource_path, False, False,
+            em, False, None, 0, None, self._logger if logger else None, None)
+
+    def enter_init(self, c):
+        return self.f["fmi3EnterInitializationMode"](c, False, 0.0, 0.0, False, 0.0)
+
+    def exit_init(self, c):
+        return self.f["fmi3ExitInitializationMode"](c)
+
+    def step_mode(self, c):
+        """Clocked: from the Event Mode after initialisation (tick at t = 0) to Step Mode."""
+        if not self.clocked:
+            return OK
+        return self.tick(c) | self.f["fmi3EnterStepMode"](c)
+
+    def tick(self, c):
+        """Clocked: activate the input clock and update the discrete states (Event Mode)."""
+        flags = [c_bool() for _ in range(5)]
+        t = c_double()
+        return (self.f["fmi3SetClock"](c, (c_uint32 * 1)(self.clock_vr), 1, (c_bool * 1)(True))
+                | self.f["fmi3UpdateDiscreteStates"](c, *[byref(x) for x in flags], byref(t)))
+
+    def terminate(self, c):
+        return self.f["fmi3Terminate"](c)
+
+    def reset(self, c):
+        self._pending = {k: v for k, v in self._pending.items() if k[0] != c}
+        return self.f["fmi3Reset"](c)
+
+    def free(self, c):
+        self.f["fmi3FreeInstance"](c)
+
+    def step(self, c, t, h):
+        flags = [c_bool() for _ in range(3)]
+        last = c_double()
+        return self.f["fmi3DoStep"](c, t, h, False, *[byref(x) for x in flags], byref(last))
+
+    def is_integer(self, name):
+        return self.element[name][0].row.type == "Integer"
+
+    def _type(self, v):
+        if v.kind == "structural":
+            return "UInt64"
+        if v.kind in ("time", "clock"):
+            return "Float64" if v.kind == "time" else "Clock"
+        return "Int32" if v.row.type == "Integer" else "Float64"
+
+    def set(self, c, name, value, as_type=None):
+        """Set one scalar element: its whole FMI 3 variable (the other elements as last set,
+        or their starts); as_type "Real"/"Integer"/"UInt64" forces the setter."""
+        v, k = self.element[name]
+        kind = as_type or {"Float64": "Real", "Int32": "Integer", "UInt64": "UInt64"}[
+            self._type(v)]
+        key = (c, v.value_reference)
+        values = self._pending.get(key) or [e.start if e.start is not None else 0.0
+                                            for e in v.elements]
+        values = list(values)
+        values[k] = value
+        vr = (c_uint32 * 1)(v.value_reference)
+        n = len(values)
+        if kind == "Integer":
+            st = self.f["fmi3SetInt32"](c, vr, 1, (ctypes.c_int32 * n)(*map(int, values)), n)
+        elif kind == "UInt64":
+            st = self.f["fmi3SetUInt64"](c, vr, 1, (c_uint64 * n)(*map(int, values)), n)
+        else:
+            st = self.f["fmi3SetFloat64"](c, vr, 1, (c_double * n)(*values), n)
+        if st == OK:
+            self._pending[key] = values
+        return st
+
+    def get(self, c, names):
+        out, status = [], OK
+        for name in names:
+            v, k = self.element[name]
+            vr = (c_uint32 * 1)(v.value_reference)
+            n = v.count
+            if self._type(v) == "Int32":
+                buf = (ctypes.c_int32 * n)()
+                status |= self.f["fmi3GetInt32"](c, vr, 1, buf, n)
+            elif self._type(v) == "UInt64":
+                buf = (c_uint64 * n)()
+                status |= self.f["fmi3GetUInt64"](c, vr, 1, buf, n)
+            else:
+                buf = (c_double * n)()
+                status |= self.f["fmi3GetFloat64"](c, vr, 1, buf, n)
+            out.append(buf[k])
+        return status, out
+
+    def get_state(self, c, handle=None):
+        h = c_void_p(handle)
+        return self.f["fmi3GetFMUState"](c, byref(h)), h.value
+
+    def set_state(self, c, handle):
+        return self.f["fmi3SetFMUState"](c, handle)
+
+    def free_state(self, c, handle):
+        h = c_void_p(handle)
+        return self.f["fmi3FreeFMUState"](c, byref(h))
+
+    def serialize(self, c, handle):
+        size = c_size_t()
+        self.f["fmi3SerializedFMUStateSize"](c, handle, byref(size))
+        buf = ctypes.create_string_buffer(size.value)
+        return self.f["fmi3SerializeFMUState"](c, handle, buf, size.value), buf.raw
+
+    def deserialize(self, c, blob: bytes):
+        h = c_void_p()
+        buf = ctypes.create_string_buffer(blob, len(blob))
+        return self.f["fmi3DeserializeFMUState"](c, buf, len(blob), byref(h)), h.value
+
+
+#: the log lines of every adapter of this process: fmpy's FMI 2.0 logger proxy
+#: (addLoggerProxy) is one per process, so the lines of two FMI 2.0 FMUs would land in the
+#: last adapter's list; a case clears the list before the call it looks at
+LINES: list[str] = []
+
+
+def open_fmu(backend: str, path: str):
+    """The adapter of ``backend`` (pythonfmu2, native2, native3, native3-clocked)."""
+    a = Fmi2(path, python=backend == "pythonfmu2") if backend in ("pythonfmu2", "native2") \
+        else Fmi3(path)
+    a.lines = LINES
+    if a.fmi == 2:
+        a.raw.lines = LINES
+    return a
+
+
+# --------------------------------------------------------------------------- helpers
+def ready(a, c, params=None):
+    """Instantiated -> initialised with ``params`` -> stepping (Step Mode): the status."""
+    st = a.enter_init(c)
+    for name, value in (params or {}).items():
+        st |= a.set(c, name, value)
+    return st | a.exit_init(c) | a.step_mode(c)
+
+
+def outputs(a, model):
+    """The scalar names of the Real/Integer model values read back to see a change."""
+    from pdo_fmu.core.interface import expand
+
+    return [v.name for v in expand(model, 2) if v.row.causality != "calculatedParameter"]
+
+
+def _snapshot(a, c, model):
+    return a.get(c, outputs(a, model))[1]
+
+
+def _mark(label):
+    print(f"case: {label}", file=sys.stderr, flush=True)  # a crash report names the case
+
+
+def _default_step(model):
+    from pdo_fmu.core.limits import default_Ts
+
+    return default_Ts() / 4 if model == "PulseController" else 0.1
+
+
+# ------------------------------------------------------------------------------ cases
+def case_init_param(a, model, name, value):
+    """A parameter set before initialisation; initialisation: status and lines."""
+    c = a.new()
+    a.lines.clear()
+    st_set = a.enter_init(c) | a.set(c, name, value)
+    st = a.exit_init(c)
+    out = {"set": st_set, "status": st, "lines": list(a.lines)}
+    a.free(c)
+    return out
+
+
+def case_set_input(a, model, name, value):
+    """An input set after initialisation: status, lines, values unchanged, the next step."""
+    c = a.new()
+    ready(a, c)
+    before = _snapshot(a, c, model)
+    a.lines.clear()
+    st = a.set(c, name, value)
+    lines = list(a.lines)
+    after = _snapshot(a, c, model)
+    nxt = a.step(c, 0.0, _default_step(model))
+    a.free(c)
+    return {"status": st, "lines": lines, "unchanged": before == after, "next step": nxt}
+
+
+def case_bad_step(a, model, h):
+    """A step of size h after one good step: status, lines, values unchanged, and what a
+    step after it is answered."""
+    c = a.new()
+    ready(a, c)
+    h0 = _default_step(model)
+    first = a.step(c, 0.0, h0)
+    before = _snapshot(a, c, model)
+    a.lines.clear()
+    st = a.step(c, h0, h)
+    lines = list(a.lines)
+    after = _snapshot(a, c, model)
+    a.lines.clear()
+    nxt = a.step(c, h0, h0)
+    out = {"first": first, "status": st, "lines": lines, "unchanged": before == after,
+           "next": nxt, "next lines": list(a.lines)}
+    a.free(c)
+    return out
+
+
+def case_fixed_after_init(a, model, name, value):
+    """A fixed parameter set after initialisation: status, lines, value kept; later step."""
+    c = a.new()
+    ready(a, c)
+    before = a.get(c, [name])[1]
+    a.lines.clear()
+    st = a.set(c, name, value)
+    lines = list(a.lines)
+    after = a.get(c, [name])
+    nxt = a.step(c, 0.0, _default_step(model))
+    a.free(c)
+    return {"status": st, "lines": lines, "kept": (after[0], after[1] == before),
+            "next step": nxt}
+
+
+def case_wrong_type(a, model, name, as_type, phase):
+    """A variable set with the setter of another type (before or after initialisation)."""
+    c = a.new()
+    if phase == "init":
+        a.enter_init(c)
+    else:
+        ready(a, c)
+    a.lines.clear()
+    st = a.set(c, name, 1, as_type=as_type)
+    out = {"status": st, "lines": list(a.lines)}
+    a.free(c)
+    return out
+
+
+# the abstract states a case can put an instance in, and how
+def reach(a, c, state, model):
+    """Bring a fresh instance into ``state``; returns the statuses on the way."""
+    if state == "Instantiated":
+        return OK
+    if state == "InitializationMode":
+        return a.enter_init(c)
+    if state == "EventMode":  # clocked only: right after initialisation
+        return a.enter_init(c) | a.exit_init(c)
+    st = ready(a, c)
+    if state == "StepMode":
+        return st
+    if state == "StepDiscarded":
+        return st | (a.step(c, 0.0, -1.0) ^ DISCARD)
+    if state == "Terminated":
+        return st | a.terminate(c)
+    if state == "Error":
+        first = "xi_s" if model == "ModalBeam" else "Ts"
+        return st | (a.set(c, first, 0.25) ^ ERROR)
+    raise AssertionError(state)
+
+
+def call_op(a, c, op, model):
+    """One abstract call (named by its FMI 3.0 function) through the adapter."""
+    h = _default_step(model)
+    first = "xi_s" if model == "ModalBeam" else "Ts"
+    if op == "DoStep":
+        return a.step(c, 0.0, h)
+    if op == "EnterInitializationMode":
+        return a.enter_init(c) if a.fmi == 3 else a.lib.fmi2EnterInitializationMode(c)
+    if op == "ExitInitializationMode":
+        return a.exit_init(c)
+    if op == "Terminate":
+        return a.terminate(c)
+    if op == "SetParameter":
+        return a.set(c, first, 0.25)
+    if op == "GetFloat64":
+        return a.get(c, [first])[0]
+    if op == "GetFMUState":
+        st, handle = a.get_state(c)
+        return st
+    if a.fmi == 2:
+        raise AssertionError(op)
+    if op == "EnterStepMode":
+        return a.f["fmi3EnterStepMode"](c)
+    if op == "EnterEventMode":
+        return a.f["fmi3EnterEventMode"](c)
+    if op == "UpdateDiscreteStates":
+        flags = [c_bool() for _ in range(5)]
+        return a.f["fmi3UpdateDiscreteStates"](c, *[byref(x) for x in flags], byref(c_double()))
+    if op == "SetClock":
+        vr = a.clock_vr if a.clocked else 0
+        return a.f["fmi3SetClock"](c, (c_uint32 * 1)(vr), 1, (c_bool * 1)(True))
+    if op == "GetIntervalDecimal":
+        vr = a.clock_vr if a.clocked else 0
+        return a.f["fmi3GetIntervalDecimal"](c, (c_uint32 * 1)(vr), 1, (c_double * 1)(),
+                                             (c_int * 1)())
+    if op == "EnterConfigurationMode":
+        return a.f["fmi3EnterConfigurationMode"](c)
+    if op == "ExitConfigurationMode":
+        return a.f["fmi3ExitConfigurationMode"](c)
+    raise AssertionError(op)
+
+
+def case_order(a, model, state, op):
+    """``op`` called in ``state``: how the state was reached, its status and lines, and
+    whether the instance recovers (reset, initialise, step)."""
+    c = a.new()
+    way = reach(a, c, state, model)
+    a.lines.clear()
+    st = call_op(a, c, op, model)
+    lines = list(a.lines)
+    rec = a.reset(c) | ready(a, c) | a.step(c, 0.0, _default_step(model))
+    a.free(c)
+    return {"way": way, "status": st, "lines": lines, "recovered": rec}
+
+
+def case_unknown_instance(a, model, kind, other_path=None, other_backend=None):
+    """Calls on an instance that is not one of this binary's: NULL, freed, garbage, or a live
+    instance of another FMU (``other_path``). Statuses, lines (none: no logger to use);
+    afterwards a new instance works, and so does the other FMU's."""
+    garbage = ctypes.create_string_buffer(b"\0" * 4096)
+    other = None
+    if kind == "NULL":
+        comp = None
+    elif kind == "freed":
+        comp = a.new()
+        ready(a, comp)
+        a.free(comp)
+    elif kind == "garbage":
+        comp = ctypes.addressof(garbage)
+    elif kind == "foreign":
+        other = open_fmu(other_backend, other_path)
+        comp = other.new(b"other")
+        ready(other, comp)
+    else:
+        raise AssertionError(kind)
+    a.lines.clear()
+    model_names = outputs(a, model)
+    statuses = {
+        "DoStep": a.step(comp, 0.0, 0.1),
+        "Get": a.get(comp, model_names[:1])[0],
+        "Set": a.set(comp, model_names[0], 0.5),
+        "GetFMUState": a.get_state(comp)[0],
+        "SetFMUState": a.set_state(comp, None),
+        "Terminate": a.terminate(comp),
+        "Reset": a.reset(comp),
+        "ExitInitializationMode": a.exit_init(comp),
+    }
+    a.free(comp)  # refused silently
+    a.free(comp)
+    lines = list(a.lines)
+    c = a.new()
+    after = ready(a, c) | a.step(c, 0.0, _default_step(model))
+    a.free(c)
+    other_ok = None
+    if other is not None:
+        other_ok = other.step(comp, 0.0, _default_step(other.model))
+        other.free(comp)
+    return {"statuses": statuses, "lines": lines, "after": after, "other after": other_ok}
+
+
+def case_state_round_trip(a, model, n_before, n_after):
+    """Rollback and serialisation: n_before steps (clocked: a tick at each Ts), get the state,
+    n_after steps recorded, set the state, the same steps again; the bytes deserialised into
+    a second instance (default parameters, initialised), the same steps again. Every scalar
+    as hex, so the comparison is bit for bit."""
+    from pdo_fmu.core.limits import default_Ts
+
+    ts = default_Ts()
+    h = ts / 4
+    k_per_tick = 4
+    names = outputs(a, model)
+
+    def run(c, start, n):
+        rows = []
+        for j in range(start, start + n):
+            if a.clocked and j % k_per_tick == 0:
+                st = a.f["fmi3EnterEventMode"](c) if j else OK
+                if model == "ModalBeam":
+                    st |= a.set(c, "impulse", 1e-3 * ((-1) ** (j // k_per_tick)))
+                else:
+                    st |= a.set(c, "y", 0.01 * ((-1) ** (j // 7)))
+                st |= a.tick(c) | a.f["fmi3EnterStepMode"](c)
+                assert st == OK, (j, st, a.lines[-3:])
+            elif not a.clocked and j % k_per_tick == 0:
+                if model == "ModalBeam":
+                    a.set(c, "impulse", 1e-3 * ((-1) ** (j // k_per_tick)))
+                else:
+                    a.set(c, "y", 0.01 * ((-1) ** (j // 7)))
+            st = a.step(c, j * h, h)
+            assert st == OK, (j, st, a.lines[-3:])
+            status, values = a.get(c, names)
+            rows.append([float(v).hex() for v in values])
+        return rows
+
+    c = a.new(b"first")
+    st = a.enter_init(c) | a.exit_init(c)
+    if a.clocked:  # the tick at t = 0 (run does it for j = 0 from Event Mode)
+        pass
+    else:
+        st |= a.step_mode(c)
+    rows_before = run(c, 0, n_before)
+    if a.clocked and n_before % k_per_tick == 0:
+        raise AssertionError("n_before must stop between ticks")
+    st_get, handle = a.get_state(c)
+    st_ser, blob = a.serialize(c, handle)
+    first = run(c, n_before, n_after)
+    st_set = a.set_state(c, handle)
+    again = run(c, n_before, n_after)
+    c2 = a.new(b"second")
+    ready(a, c2)
+    st_de, h2 = a.deserialize(c2, blob)
+    st_set2 = a.set_state(c2, h2)
+    restored = run(c2, n_before, n_after)
+    _, blob2 = a.serialize(c2, h2)
+    a.free(c)
+    a.free(c2)
+    return {"statuses": [st, st_get, st_ser, st_set, st_de, st_set2], "first": first,
+            "again": again, "restored": restored, "same bytes": blob == blob2,
+            "before": len(rows_before), "lines": list(a.lines)}
+
+
+def state_blob(a, model, n_steps, event_mode_state=False):
+    """The serialised state after n_steps (default parameters); with ``event_mode_state``
+    (clocked) taken in Event Mode with the clock active."""
+    c = a.new()
+    ready(a, c)
+    h = _default_step(model)
+    for j in range(n_steps):
+        a.step(c, j * h, h)
+    if event_mode_state:
+        a.f["fmi3EnterEventMode"](c)
+        a.f["fmi3SetClock"](c, (c_uint32 * 1)(a.clock_vr), 1, (c_bool * 1)(True))
+    _, handle = a.get_state(c)
+    _, blob = a.serialize(c, handle)
+    a.free(c)
+    return blob
+
+
+def case_deserialise(a, model, blob: bytes):
+    """``blob`` deserialised (and set) into an instance that has stepped: status, lines,
+    values unchanged, and a good state still restores it (a step works after it)."""
+    c = a.new()
+    ready(a, c)
+    h = _default_step(model)
+    for j in range(3):
+        a.step(c, j * h, h)
+    _, good = a.get_state(c)
+    before = _snapshot(a, c, model)
+    a.lines.clear()
+    st, handle = a.deserialize(c, blob)
+    st_set = a.set_state(c, handle) if st == OK else None
+    lines = list(a.lines)
+    after = _snapshot(a, c, model)
+    rec = a.set_state(c, good) | a.step(c, 3 * h, h)
+    a.free(c)
+    return {"status": st, "set": st_set, "lines": lines,
+            "unchanged": [x == y or (x != x and y != y) for x, y in zip(before, after,
+                                                                         strict=True)],
+            "recovered": rec}
+
+
+def run_cases(backend: str, paths: dict, cases: list):
+    """Run ``cases`` [(label, model, case function name, args)] on ``backend``; one adapter
+    per model, shared by the cases (each case makes its own instances). A result per label."""
+    adapters: dict[str, object] = {}
+    out = {}
+    for label, model, fn, args in cases:
+        _mark(label)
+        a = adapters.get(model) or adapters.setdefault(model, open_fmu(backend, paths[model]))
+        out[label] = globals()[fn](a, model, *args)
+    return out
+
+
+# ---------------------------------------------------------- every FMI 3.0 symbol
+def every_symbol(backend: str, path: str):
+    """Each function of fmi3Functions.h called once with zero / NULL arguments on NULL and
+    once on a fresh, initialised instance (Step Mode; clocked: Event Mode): status (or a
+    pointer's truth) and lines. Also each not-provided function with n = 1 arguments."""
+    a = open_fmu(backend, path)
+    out = {"exported": a.exported, "typed": sorted(a.signatures)}
+    model = a.model
+
+    def zero(argtype):
+        return None if argtype is c_void_p else argtype(0)
+
+    for name in a.exported:
+        _mark(name)
+        fn = a.f[name]
+        _, argtypes, params = a.signatures[name]
+        if name == "fmi3GetVersion":
+            out[name] = {"NULL": fn().decode(), "live": None}
+            continue
+        args = [zero(t) for t in argtypes]
+        a.lines.clear()
+        r = fn(*args)
+        on_null = (r if not name.startswith("fmi3Instantiate") else r is not None, list(a.lines))
+        c = a.new()
+        reach(a, c, "EventMode" if a.clocked else "StepMode", model)
+        a.lines.clear()
+        if name.startswith("fmi3Instantiate"):
+            r = fn(*args) is not None
+        else:
+            r = fn(c, *args[1:])
+        live = (r, list(a.lines))
+        if name != "fmi3FreeInstance":
+            a.free(c)
+        out[name] = {"NULL": on_null, "live": live, "params": params}
+    for name, extra in (("fmi3InstantiateModelExchange", []),
+                        ("fmi3InstantiateScheduledExecution", [None, None, None])):
+        a.lines.clear()
+        made = a.f[name](b"a", a.token, a.resource_path, False, False, None, a._logger, *extra)
+        out[name]["with logger"] = (made is not None, list(a.lines))
+    return out
+
+
+# ------------------------------------------------------------- hypothesis sequences
+ACTIONS = ("EnterInitializationMode", "ExitInitializationMode", "EnterStepMode",
+           "EnterEventMode", "SetClock", "UpdateDiscreteStates", "DoStep", "SetFloat64",
+           "SetInt32", "GetFloat64", "GetInt32", "Terminate", "Reset", "GetFMUState",
+           "SetFMUState", "SerializeFMUState", "DeserializeFMUState", "GetIntervalDecimal",
+           "EnterConfigurationMode", "ExitConfigurationMode", "SetUInt64", "FreeFMUState")
+#: what is allowed after an fmi3Error (FMI 3.0 §2.3.1: only the getters, fmi3GetFMUState,
+#: fmi3SetFMUState, fmi3Reset, fmi3FreeInstance, state handling)
+AFTER_ERROR = {"GetFloat64", "GetInt32", "Reset", "GetFMUState", "SetFMUState",
+               "SerializeFMUState", "DeserializeFMUState", "FreeFMUState"}
+
+
+def random_sequences(backend: str, path: str, sequences: list):
+    """Run each sequence [(action, number, number)] on a fresh instance: the statuses, and
+    for each call after an Error (without a Reset or a successful SetFMUState) its status.
+    Bad arguments come from the numbers: value references up to 20, NaN/inf/huge values,
+    nValues off by one, wrong sizes of state bytes."""
+    import math
+
+    a = open_fmu(backend, path)
+    specials = [0.0, 1.0, -1.0, 0.5, math.nan, math.inf, -math.inf, 1e308, 1e-300, 1e101,
+                0.33953365357471865 / 4, 7.0, 2e9]
+    results = []
+    for seq in sequences:
+        c = a.new(b"seq")
+        states: list = []
+        blobs: list = []
+        log = []
+        for action, i, j in seq:
+            x = specials[j % len(specials)]
+            vr = i % 21
+            n = 1 + (j % 3 == 0) * ((i % 3) - 1)  # mostly 1, sometimes 0 or 2
+            a.lines.clear()
+            if action == "EnterInitializationMode":
+                st = a.enter_init(c)
+            elif action == "ExitInitializationMode":
+                st = a.exit_init(c)
+            elif action in ("EnterStepMode", "EnterEventMode", "Terminate", "Reset",
+                            "EnterConfigurationMode", "ExitConfigurationMode"):
+                st = a.f[f"fmi3{action}"](c)
+            elif action == "SetClock":
+                st = a.f["fmi3SetClock"](c, (c_uint32 * 1)(vr), 1, (c_bool * 1)(j % 2 == 0))
+            elif action == "UpdateDiscreteStates":
+                flags = [c_bool() for _ in range(5)]
+                st = a.f["fmi3UpdateDiscreteStates"](c, *[byref(f) for f in flags],
+                                                     byref(c_double()))
+            elif action == "DoStep":
+                st = a.step(c, 0.0, x)
+            elif action in ("SetFloat64", "GetFloat64"):
+                buf = (c_double * 16)(*([x] * 16))
+                st = a.f[f"fmi3{action}"](c, (c_uint32 * 1)(vr), 1, buf, max(n, 0) + (
+                    a.vars[vr].count - 1 if vr < len(a.vars) and j % 5 else 0))
+            elif action in ("SetInt32", "GetInt32"):
+                buf = (ctypes.c_int32 * 16)(*([int(x) if math.isfinite(x) and abs(x) < 2e9
+                                               else -1] * 16))
+                st = a.f[f"fmi3{action}"](c, (c_uint32 * 1)(vr), 1, buf, n)
+            elif action == "SetUInt64":
+                st = a.f["fmi3SetUInt64"](c, (c_uint32 * 1)(vr), 1, (c_uint64 * 1)(i % 4), 1)
+            elif action == "GetIntervalDecimal":
+                st = a.f["fmi3GetIntervalDecimal"](c, (c_uint32 * 1)(vr), 1, (c_double * 1)(),
+                                                   (c_int * 1)())
+            elif action == "GetFMUState":
+                st, h = a.get_state(c)
+                if st == OK and h not in states:
+                    states.append(h)
+            elif action == "SetFMUState":
+                st = a.set_state(c, states[i % len(states)] if states else None)
+            elif action == "FreeFMUState":
+                h = states.pop(i % len(states)) if states else None
+                st = a.free_state(c, h)
+            elif action == "SerializeFMUState":
+                st, blob = a.serialize(c, states[i % len(states)]) if states else (
+                    a.f["fmi3SerializeFMUState"](c, None, None, 0), b"")
+                if st == OK:
+                    blobs.append(blob)
+            elif action == "DeserializeFMUState":
+                blob = blobs[i % len(blobs)] if blobs else b"\0" * 64
+                if j % 4 == 1 and blob:  # a flipped byte
+                    k = (i * 7) % len(blob)
+                    blob = blob[:k] + bytes([blob[k] ^ 0x10]) + blob[k + 1:]
+                elif j % 4 == 2:
+                    blob = blob[:-8]
+                st, h = a.deserialize(c, blob)
+                if st == OK and h not in states:
+                    states.append(h)
+            else:
+                raise AssertionError(action)
+            log.append((action, st, bool(a.lines)))
+        a.free(c)
+        results.append(log)
+    return results
+
+
+# ---------------------------------------------------------------- NULL pointer arguments
+def null_arguments(backend: str, path: str):
+    """Each pointer argument of the FMI 3.0 functions that take one, NULL with the others
+    valid, on a fresh instance in a state that allows the call: (status, lines, the name of
+    the parameter in fmi3FunctionTypes.h). Then instantiation with NULL strings/logger."""
+    a = open_fmu(backend, path)
+    model = a.model
+    vr1 = (c_uint32 * 1)(next(v.value_reference for v in a.vars if v.kind == "elements"
+                              and v.row.type == "Real" and v.count == 1))  # a scalar
+    dbl = (c_double * 1)()
+    i32 = (ctypes.c_int32 * 1)()
+    u64 = (c_uint64 * 1)(2)
+    bools = [c_bool() for _ in range(6)]
+    t = c_double()
+    size = c_size_t()
+    buf = ctypes.create_string_buffer(1 << 16)
+    int_vr = next((v.value_reference for v in a.vars
+                  if v.kind == "elements" and v.row.type == "Integer" and v.count == 1), None)
+    n_vr = a.by_name["n_modes"].value_reference if "n_modes" in a.by_name else 1
+    clock = (c_uint32 * 1)(a.clock_vr if a.clocked else 0)
+    calls = {
+        "fmi3GetFloat64": ("StepMode", [vr1, 1, dbl, 1]),
+        "fmi3SetFloat64": ("InitializationMode", [vr1, 1, dbl, 1]),
+        "fmi3DoStep": ("StepMode", [0.0, 0.1, False, byref(bools[0]), byref(bools[1]),
+                                    byref(bools[2]), byref(t)]),
+        "fmi3GetFMUState": ("StepMode", [None]),
+        "fmi3SerializedFMUStateSize": ("StepMode", ["STATE", byref(size)]),
+        "fmi3SerializeFMUState": ("StepMode", ["STATE", buf, 1 << 16]),
+        "fmi3DeserializeFMUState": ("StepMode", ["BLOB", "SIZE", byref(c_void_p())]),
+        "fmi3SetDebugLogging": ("StepMode", [True, 1, (c_char_p * 1)(b"logAll")]),
+        "fmi3EnterInitializationMode": ("Instantiated", [False, 0.0, 0.0, False, 0.0]),
+    }
+    if int_vr is not None:
+        calls["fmi3GetInt32"] = ("StepMode", [(c_uint32 * 1)(int_vr), 1, i32, 1])
+        calls["fmi3SetInt32"] = ("InitializationMode", [(c_uint32 * 1)(int_vr), 1, i32, 1])
+    if model == "ModalBeam":
+        calls["fmi3GetUInt64"] = ("StepMode", [(c_uint32 * 1)(n_vr), 1, u64, 1])
+        calls["fmi3SetUInt64"] = ("Instantiated", [(c_uint32 * 1)(n_vr), 1, u64, 1])
+    if a.clocked:
+        calls["fmi3UpdateDiscreteStates"] = ("EventMode", [byref(b) for b in bools[:5]] + [
+            byref(t)])
+        calls["fmi3SetClock"] = ("EventMode", [clock, 1, (c_bool * 1)(True)])
+        if model == "PulseController":
+            calls["fmi3GetIntervalDecimal"] = ("EventMode", [clock, 1, dbl, (c_int * 1)()])
+    out = {}
+    for name, (state, good) in calls.items():
+        _, argtypes, params = a.signatures[name]
+        for k, arg in enumerate(good):
+            if argtypes[k + 1] is not c_void_p or arg is None:
+                continue
+            _mark(f"{name} {params[k + 1]} NULL")
+            valid = None
+            for null in (False, True):  # the valid call first, then with the one NULL
+                c = a.new(b"null" if null else b"valid")
+                reach(a, c, state, model)
+                args = list(good)
+                if "STATE" in args or "BLOB" in args:
+                    _, handle = a.get_state(c)
+                    _, blob = a.serialize(c, handle)
+                    args = [handle if x == "STATE" else
+                            ctypes.create_string_buffer(blob, len(blob)) if x == "BLOB" else
+                            len(blob) if x == "SIZE" else x for x in args]
+                if null:
+                    args[k] = None
+                a.lines.clear()
+                st = a.f[name](c, *args)
+                if null:
+                    out[f"{name} {params[k + 1]}"] = {"status": st, "lines": list(a.lines),
+                                                      "param": params[k + 1], "valid": valid}
+                else:
+                    valid = st
+                a.free(c)
+    # instantiation with NULL strings and without a logger
+    for label, kw in (("instanceName", {"name": None}), ("instantiationToken",
+                                                         {"token": None}),):
+        a.lines.clear()
+        if "name" in kw:
+            made = a.new(None)
+        else:
+            made = a.new(b"a", token=b"")
+            made = made or None
+        out[f"fmi3InstantiateCoSimulation {label}"] = {"made": made is not None,
+                                                       "lines": list(a.lines)}
+        if made:
+            a.free(made)
+    a.lines.clear()
+    c = a.f["fmi3InstantiateCoSimulation"](b"a", None, None, False, False, a.clocked, False,
+                                           None, 0, None, None, None)
+    out["fmi3InstantiateCoSimulation token NULL, no logger"] = {"made": c is not None}
+    c = a.new(logger=False)  # no logger: a refusal has nowhere to go, and must not crash
+    st = ready(a, c) | a.set(c, "xi_s" if model == "ModalBeam" else "Ts", 0.3)
+    out["no logger: a refusal"] = {"status": st, "step": a.step(c, 0.0, 0.1)}
+    a.free(c)
+    return out
+
+
+# ------------------------------------------------------- FMI 3.0: arrays, types, clocks
+def fmi3_specifics(backend: str, path: str):
+    """FMI 3.0 calls with wrong sizes, types, value references and clock use, each on a
+    fresh instance in the state named: label -> (status, lines)."""
+    a = open_fmu(backend, path)
+    model = a.model
+    out = {}
+
+    def attempt(label, state, call):
+        _mark(label)
+        c = a.new()
+        reach(a, c, state, model)
+        a.lines.clear()
+        st = call(c)
+        out[label] = (st, list(a.lines))
+        a.free(c)
+
+    f = a.f
+    first_array = a.by_name.get("x0")  # the beam's array parameter (M = 2 elements)
+    real = next(v for v in a.vars if v.kind == "elements" and v.row.type == "Real")
+    if first_array is not None:  # the beam: x0 (M = 2), u (11)
+        n = first_array.count
+        for label, nv in (("nValues too small", n - 1), ("nValues too large", n + 1),
+                          ("nValues 0", 0)):
+            for fn, state in (("fmi3GetFloat64", "StepMode"),
+                              ("fmi3SetFloat64", "InitializationMode")):
+                attempt(f"{fn} {first_array.name} {label}", state,
+                        lambda c, fn=fn, nv=nv: f[fn](c, (c_uint32 * 1)(
+                            first_array.value_reference), 1, (c_double * 16)(), nv))
+        u = a.by_name["u"]
+        attempt("fmi3GetFloat64 x and u together, nValues = 2 + 11", "StepMode",
+                lambda c: f["fmi3GetFloat64"](c, (c_uint32 * 2)(a.by_name["x"].value_reference,
+                                                                u.value_reference),
+                                              2, (c_double * 16)(), 13))
+        n_vr = a.by_name["n_modes"].value_reference
+        for m in (1, 3, 0, 2**63):
+            attempt(f"fmi3SetUInt64 n_modes = {m}", "Instantiated",
+                    lambda c, m=m: f["fmi3SetUInt64"](c, (c_uint32 * 1)(n_vr), 1,
+                                                      (c_uint64 * 1)(m), 1))
+        attempt("fmi3SetUInt64 n_modes = 2", "Instantiated",
+                lambda c: f["fmi3SetUInt64"](c, (c_uint32 * 1)(n_vr), 1, (c_uint64 * 1)(2), 1))
+        attempt("fmi3GetFloat64 n_modes", "StepMode",
+                lambda c: f["fmi3GetFloat64"](c, (c_uint32 * 1)(n_vr), 1, (c_double * 1)(), 1))
+        attempt("fmi3SetFloat64 x (an output)", "StepMode",
+                lambda c: f["fmi3SetFloat64"](c, (c_uint32 * 1)(a.by_name["x"].value_reference),
+                                              1, (c_double * 2)(), 2))
+    attempt("fmi3GetInt32 on a Float64", "StepMode",
+            lambda c: f["fmi3GetInt32"](c, (c_uint32 * 1)(real.value_reference), 1,
+                                        (ctypes.c_int32 * 1)(), 1))
+    attempt("fmi3GetUInt64 on a Float64", "StepMode",
+            lambda c: f["fmi3GetUInt64"](c, (c_uint32 * 1)(real.value_reference), 1,
+                                         (c_uint64 * 1)(), 1))
+    attempt("fmi3GetBoolean on a Float64", "StepMode",
+            lambda c: f["fmi3GetBoolean"](c, (c_uint32 * 1)(real.value_reference), 1,
+                                          (c_bool * 1)(), 1))
+    attempt("fmi3SetFloat64 time", "InitializationMode",
+            lambda c: f["fmi3SetFloat64"](c, (c_uint32 * 1)(0), 1, (c_double * 1)(1.0), 1))
+    for vr in (len(a.vars), 99, 2**32 - 1):
+        attempt(f"fmi3GetFloat64 vr {vr}", "StepMode",
+                lambda c, vr=vr: f["fmi3GetFloat64"](c, (c_uint32 * 1)(vr), 1,
+                                                     (c_double * 1)(), 1))
+    attempt("fmi3GetFloat64 time", "StepMode",
+            lambda c: f["fmi3GetFloat64"](c, (c_uint32 * 1)(0), 1, (c_double * 1)(), 1))
+    # clocks
+    interval = (c_double * 1)()
+    qual = (c_int * 1)()
+    clock_state = "EventMode" if a.clocked else "StepMode"
+    for vr in ((a.clock_vr,) if a.clocked else ()) + (1, 0):
+        attempt(f"fmi3SetClock vr {vr}", clock_state,
+                lambda c, vr=vr: f["fmi3SetClock"](c, (c_uint32 * 1)(vr), 1,
+                                                   (c_bool * 1)(True)))
+        attempt(f"fmi3GetIntervalDecimal vr {vr}", clock_state,
+                lambda c, vr=vr: f["fmi3GetIntervalDecimal"](c, (c_uint32 * 1)(vr), 1,
+                                                             interval, qual))
+        attempt(f"fmi3GetClock vr {vr}", clock_state,
+                lambda c, vr=vr: f["fmi3GetClock"](c, (c_uint32 * 1)(vr), 1, (c_bool * 1)()))
+    out["interval"] = interval[0]
+    # instantiation with the other eventModeUsed
+    a.lines.clear()
+    c = a.new(event_mode=not a.clocked)
+    made = c is not None
+    st = None
+    if made:  # (refused by both variants: never made)
+        st = (a.enter_init(c) | a.exit_init(c) | a.f["fmi3EnterStepMode"](c)
+              | a.step(c, 0.0, _default_step(model)))
+        a.free(c)
+    out["eventModeUsed other"] = (made, st, list(a.lines))
+    return out
+
+
+def state_blobs(backend: str, paths: dict):
+    """Serialised states (default parameters) by model: after 5 steps of Ts/4 (0.1 for the
+    beam), and (clocked) one taken in Event Mode with the clock active."""
+    out = {}
+    for model, path in paths.items():
+        a = open_fmu(backend, path)
+        out[model] = state_blob(a, model, 5)
+        if a.clocked:
+            out[model, "event"] = state_blob(a, model, 4, event_mode_state=True)
+    return out
+
+
+def uncommitted_tick(path: str):
+    """Clocked FMI 3.0: fmi3EnterStepMode with the clock set but not committed, then the
+    same after fmi3UpdateDiscreteStates (the statuses and the log)."""
+    a = open_fmu("native3-clocked", path)
+    c = a.new()
+    a.enter_init(c)
+    a.exit_init(c)  # in Event Mode now (eventModeUsed)
+    a.f["fmi3SetClock"](c, (c_uint32 * 1)(a.clock_vr), 1, (c_bool * 1)(True))
+    a.lines.clear()
+    enter_step = a.f["fmi3EnterStepMode"](c)
+    lines = list(a.lines)
+    a.free(c)
+    c = a.new(b"b")
+    a.enter_init(c)
+    a.exit_init(c)
+    after_update = a.tick(c) | a.f["fmi3EnterStepMode"](c)
+    a.free(c)
+    return {"enter_step": enter_step, "after_update": after_update, "lines": lines}

@@ -1,0 +1,1 @@
+"""The command line (pdo_fmu.cli), run as a user would."""

@@ -1,0 +1,110 @@
+"""The interface table (pdo_fmu.core.interface) and what is generated from it."""
+
+from pathlib import Path
+
+import pytest
+
+from pdo_fmu import PDOParams
+from pdo_fmu.core.interface import MODELS, TABLE, expand
+from pdo_fmu.core.limits import DEFAULTS, LIMITS, default_Ts
+from pdo_fmu.fmi.interface import markdown_table, parameter_values, update_readme
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def test_readme_variable_tables_are_the_interface_table():
+    text = README.read_text()
+    assert update_readme(text) == text, (
+        "README.md's variable tables differ from the interface table: run "
+        "`.venv/bin/python -m pdo_fmu.fmi.interface README.md`")
+
+
+def test_readme_check_can_fail():
+    text = README.read_text()
+    first = markdown_table("PulseController").splitlines()[2]
+    assert first in text
+    assert update_readme(text.replace(first, first.replace("fixed", "tunable"))) != text.replace(
+        first, first.replace("fixed", "tunable"))
+
+
+@pytest.mark.parametrize("m", [1, 2, 7])
+def test_expanded_beam_variables_are_contiguous_per_array(m):
+    names = [v.name for v in expand("ModalBeam", m)]
+    # independent count: 3 scalar parameters (xi_s, xi_a, pulse_duration), 3 arrays of M
+    # parameters (gamma, x0, xdot0), n_modes, impulse, y, u_tip, 3 arrays of M outputs,
+    # 3 energies, 11 profile points
+    assert len(names) == 3 + 3 * m + 1 + 1 + 2 + 3 * m + 3 + 11
+    for base in ("gamma", "x0", "xdot0", "x", "xdot", "v"):
+        refs = [names.index(f"{base}[{i + 1}]") for i in range(m)]
+        assert refs == list(range(refs[0], refs[0] + m))
+    assert [v.value_reference for v in expand("ModalBeam", m)] == list(range(len(names)))
+
+
+def test_parameter_rows_are_pdoparams_fields_with_its_defaults():
+    p = PDOParams()
+    for model in TABLE:
+        for row in TABLE[model]:
+            if row.causality != "parameter":
+                continue
+            assert row.limit in LIMITS, row.name
+            start = row.start(p.n_modes) if callable(row.start) else row.start
+            if row.name == "gamma":  # per mode in the FMUs: PDOParams' one γ for every mode
+                assert start == (p.gamma,) * p.n_modes == (DEFAULTS["gamma"],) * p.n_modes
+                continue
+            if row.name == "pulse_duration":  # the FMUs' δ·Ts (issue #12)
+                assert start == p.pulse_width * p.Ts == DEFAULTS["pulse_duration"]
+                continue
+            expected = getattr(p, row.name)
+            assert start == expected, row.name
+            if row.name in DEFAULTS:
+                assert start == DEFAULTS[row.name]
+    assert dict(parameter_values("PulseController", p))["Ts"] == default_Ts() == p.Ts
+
+
+def test_parameter_values_by_fmi_name():
+    p = PDOParams(n_modes=3, x0=(1.0, 2.0, 3.0), L=4, sigma=-1)
+    beam = parameter_values("ModalBeam", p)
+    assert beam["x0[3]"] == 3.0 and beam["xdot0[1]"] == 0.0 and "n_modes" not in beam
+    assert parameter_values("PulseController", p)["L"] == 4
+
+
+def test_unknown_model_is_refused_by_name():
+    with pytest.raises(ValueError, match="model = 'Beam' is invalid: allowed one of ModalBeam"):
+        expand("Beam", 2)
+
+
+@pytest.mark.parametrize("m", [1, 3])
+def test_model_description_is_the_table(fmu_dirs, m):
+    from fmpy import read_model_description
+
+    built = fmu_dirs(m)
+    for model, path in (("ModalBeam", built.beam), ("PulseController", built.controller)):
+        md = read_model_description(str(path))
+        got = [(v.name, v.valueReference, v.type, v.causality, v.variability)
+               for v in md.modelVariables]
+        want = [(v.name, v.value_reference, v.row.type, v.row.causality, v.row.variability)
+                for v in expand(model, m)]
+        assert got == want
+        starts = {v.name: v.start for v in md.modelVariables}
+        units = {v.name: v.unit for v in md.modelVariables if v.type == "Real"}
+        assert set(units.values()) == {"1"} and [u.name for u in md.unitDefinitions] == ["1"]
+        descriptions = {v.name: v.description for v in md.modelVariables}
+        for v in expand(model, m):
+            if v.row.causality in ("parameter", "input"):
+                assert float(starts[v.name]) == v.start, v.name
+            assert descriptions[v.name] == v.description, v.name
+        assert md.description == MODELS[model]
+
+
+def test_every_parameter_row_is_a_cli_option():
+    # the CLI's loop options are generated from the table: one per parameter row
+    from pdo_fmu.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices["map"]
+    dests = {a.dest: a for a in sub._actions}
+    for model in TABLE:
+        for row in TABLE[model]:
+            if row.causality == "parameter":
+                assert row.name in dests, row.name
+                assert row.description.split(" ")[0] in (dests[row.name].help or "") or (
+                    row.name == "Ts"), row.name

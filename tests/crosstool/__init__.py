@@ -1,0 +1,1 @@
+"""Our FMUs and models in other tools: libcosim, ecos, fmusim, fmutool, rumoca."""

@@ -1,0 +1,247 @@
+"""The Modelica package models/PDO, checked with rumoca (compiler and simulator).
+
+References: the closed-form map (pdo_fmu.physics.pdo_map) and the FMU co-simulation
+(pdo_fmu.fmi.master, in a child process) for the closed loops; the beam core stepped in
+Python and the ModalBeam FMU for the open-loop beam; pdo_fmu.core.modes for the functions.
+"""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pdo_fmu import PDOParams, iterate_map
+from pdo_fmu.core.beam import BeamModel
+from pdo_fmu.core.modes import cantilever_roots, mode_shapes
+from tests.harness.isolated import run_isolated
+
+rumoca = pytest.importorskip("rumoca")
+
+MODELS = Path(__file__).resolve().parents[2] / "models"
+FILES = sorted(MODELS.rglob("*.mo"))
+SIM = dict(solver="rk-like", rtol=1e-9, atol=1e-12)
+N = 400  # samples compared (the issue asks for at least 300)
+
+# example → the same loop as PDOParams (closed loops) or None (open loop)
+EXAMPLES = {
+    "PaperFig4": dict(n_modes=2, gamma=0.005, f1=0.19, x0=[0.0, 0.0]),
+    "PaperFig5": dict(n_modes=2, gamma=0.005, f1=0.024, x0=[0.0, 0.0]),
+    "OffTipThreeModes": dict(n_modes=3, gamma=0.005, f1=0.11, xi_s=0.7, xi_a=0.45, L=1,
+                             sigma=-1, b_pre=1, x0=[1e-3, -2e-4, 1e-4]),
+    "OpenLoopBeam": None,
+}
+
+
+def class_name(path: Path) -> str:
+    rel = path.relative_to(MODELS).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "package":
+        parts.pop()
+    return ".".join(parts)
+
+
+def test_every_file_is_valid_modelica():
+    assert len(FILES) >= 15
+    for path in FILES:
+        assert rumoca.validate(str(path)) == [], path
+
+
+@pytest.mark.parametrize("path", [f for f in FILES if "Functions" not in f.parts
+                                  and f.stem != "package" and "Interfaces" not in f.parts],
+                         ids=lambda p: class_name(p))
+def test_every_model_loads_in_a_fresh_session(path):
+    # rumoca 0.10.2: a second load in one session fails, so each load gets its own
+    model = rumoca.Session(roots=[str(MODELS)]).load(str(path), model=class_name(path))
+    assert model.structure().is_balanced
+
+
+def test_package_conventions():
+    for path in FILES:
+        text = path.read_text()
+        first = text.lstrip().splitlines()[0]
+        parent = class_name(path).rpartition(".")[0]
+        assert first == (f"within {parent};" if parent else "within;"), (path, first)
+        assert "Documentation(info=" in text, path
+        for decl in re.findall(r"\bparameter\b[^;]*;", text, flags=re.S):
+            assert '"' in decl, (path, decl)  # every parameter has a description string
+        name = path.stem if path.stem != "package" else path.parent.name
+        header = re.search(rf"(model|package|function|connector) {name}\b(.*)", text)
+        assert header and '"' in header.group(2), (path, "class description string")
+    for folder in [MODELS / "PDO", *[p for p in (MODELS / "PDO").iterdir() if p.is_dir()]]:
+        order = (folder / "package.order").read_text().split()
+        present = sorted([p.stem for p in folder.glob("*.mo") if p.stem != "package"]
+                         + [p.name for p in folder.iterdir() if p.is_dir()])
+        assert sorted(order) == present, folder
+    for name in EXAMPLES:
+        text = (MODELS / "PDO" / "Examples" / f"{name}.mo").read_text()
+        assert re.search(r"experiment\(StopTime = [0-9.e+-]+, Interval = [0-9.e+-]+\)", text)
+        # component instances are lowerCamel
+        for inst in re.findall(r"^\s*PDO\.\w+ (\w+)\(", text, flags=re.M):
+            assert inst[0].islower(), (name, inst)
+    # UpperCamel classes, lowerCamel functions; the components cite the paper's equations
+    for path in FILES:
+        text = path.read_text()
+        kind, name = re.search(r"^(model|package|function|connector) (\w+)", text,
+                               flags=re.M).groups()
+        assert name[0].islower() if kind == "function" else name[0].isupper(), (path, name)
+        if kind in ("model", "function") and "Examples" not in path.parts:
+            assert re.search(r"eq\. \(\d+\)", text), (path, "no equation cited")
+    for component in ("ModalBeam", "PulseController"):
+        doc = (MODELS / "PDO" / f"{component}.mo").read_text()
+        assert "imensionless" in doc or "eq. (3)" in doc, component  # normalisation stated
+
+
+# an example with one invalid parameter → the assert's message (docs/design.md §1)
+INVALID = [
+    ("beam(xi_s = 0)", "xi_s = 0 is invalid: allowed 0 < xi_s <= 1"),
+    ("beam(xi_a = 1.5)", "xi_a = 1.5 is invalid: allowed 0 < xi_a <= 1"),
+    ("beam(gamma = {7.5, 0.005})", "gamma[1] = 7.5 is invalid: allowed 0 <= gamma[i] < "
+     "2*Omega_1^2"),
+    ("beam(gamma = {0.005, -0.1})", "gamma[2] = -0.1 is invalid"),
+    ("beam(pulse_duration = -0.1)", "pulse_duration = -0.1 is invalid: allowed 0 <= "
+     "pulse_duration <= 1e6"),
+    ("beam(pulse_duration = 0.4)", "pulse_width = 1.178"),  # d = 0.4 > Ts = 0.3395...
+    ("controller(offset = 2e150)", "offset = 2e150 is invalid: allowed -1e150 <= offset <= "
+     "1e150"),
+    ("beam(x0 = {2e150, 0})", "x0[1] = 2e150 is invalid: allowed -1e150 <= x0[i] <= 1e150"),
+    ("beam(xdot0 = {0, -2e150})", "xdot0[2] = -2e150 is invalid"),
+    # (M = 101 is not run: rumoca needs minutes for 101 modes; its bounds: test_defaults)
+    ("controller(sigma = 2)", "sigma = 2 is invalid: allowed one of -1, 1"),
+    ("controller(sigma = 0)", "sigma = 0 is invalid"),
+    ("controller(F0 = 0)", "F0 = 0 is invalid: allowed 0 < F0 <= 1e100"),
+    ("controller(L = 1001)", "L = 1001 is invalid: allowed 0 <= L <= 1000"),
+    ("controller(L = -1)", None),  # a delay line of size 0: rumoca refuses it when compiling
+    ("controller(b_pre = 2)", "b_pre = 2 is invalid: allowed one of -1, 0, 1"),
+    ("controller(Ts = 2e6)", "Ts = 2e6 is invalid: allowed 0 < Ts <= 1e6"),
+    ("beam(Ts = 2e6)", "Ts = 2e6 is invalid: allowed 0 < Ts <= 1e6"),
+]
+
+
+def run_example(modification: str, example: str = "PaperFig4") -> None:
+    """Compile and briefly simulate ``example`` with one modification (a fresh session)."""
+    mod = f"({modification})" if modification else ""
+    source = f'model Modified "one parameter changed"\n  extends PDO.Examples.{example}{mod};\n' \
+             "end Modified;\n"
+    model = rumoca.Session(roots=[str(MODELS)]).loads(source, model="Modified")
+    model.simulate(t=(0.0, 2.0), dt=0.25)
+
+
+@pytest.mark.parametrize("example", [n for n, kw in EXAMPLES.items() if kw is not None])
+def test_the_unmodified_examples_pass_their_asserts(example):
+    run_example("", example)  # the baseline of test_an_invalid_parameter_stops_the_example
+    run_example("beam(xi_s = 1e-9, xi_a = 1), controller(sigma = -1, b_pre = -1, L = 1000)",
+                example)  # the edges of the ranges are allowed
+
+
+@pytest.mark.parametrize(("modification", "message"), INVALID, ids=[m for m, _ in INVALID])
+def test_an_invalid_parameter_stops_the_example(modification, message):
+    with pytest.raises((rumoca.SimulationError, rumoca.CompileError)) as err:
+        run_example(modification)
+    if message is not None:  # the assert of the component, not some later failure
+        assert err.type is rumoca.SimulationError, err.value
+        assert message in str(err.value), err.value
+
+
+def test_an_invalid_sample_ratio_stops_the_example():
+    # samplingPeriod's asserts are not reported by rumoca 0.10.2 (evaluated while
+    # compiling); f1 <= 0 still fails, as the sampling period of sample(0, Ts)
+    for f1 in ("0", "-0.1"):
+        with pytest.raises((rumoca.SimulationError, rumoca.CompileError), match="Ts|interval"):
+            run_example(f"f1 = {f1}")
+
+
+def test_every_dimensionless_real_has_unit_1():
+    for path in FILES:
+        text = re.sub(r"annotation\s*\(Documentation.*", "", path.read_text(), flags=re.S)
+        for decl in re.findall(r"^\s*(?:(?:final|discrete|input|output|parameter)\s+)*"
+                               r"(?:Real|Interfaces\.Real\w+)\s[^;]*;", text, flags=re.M):
+            assert re.search(r'\bunit = "1"', decl), (path.name, decl.strip())
+
+
+def test_functions_agree_with_the_python_core():
+    source = """
+model FunctionCheck "evaluates the package functions"
+  parameter Real Omega[5] = PDO.Functions.cantileverRoots(5) "roots";
+  parameter Real psi[5] = PDO.Functions.modeShapes(0.37, 5) "shapes at 0.37";
+  parameter Real psiTip[5] = PDO.Functions.modeShapes(1.0, 5) "shapes at the tip";
+  parameter Real Ts = PDO.Functions.samplingPeriod(0.19, 0.005) "sampling period";
+  parameter Real psi30[30] = PDO.Functions.modeShapes(0.95, 30) "30 modes near the tip";
+  Real z(start = 0, fixed = true) "clock";
+  Real w[46] "copies of the parameters";
+equation
+  der(z) = 1;
+  w = cat(1, Omega, psi, psiTip, {Ts}, psi30);
+end FunctionCheck;
+"""
+    model = rumoca.Session(roots=[str(MODELS)]).loads(source, model="FunctionCheck")
+    data = model.simulate(t=(0.0, 1.0), dt=0.5).to_dict()["data"]
+    w = np.array([np.asarray(data[f"w[{k}]"])[-1] for k in range(1, 47)])
+    assert np.allclose(w[:5], cantilever_roots(5), rtol=1e-14)
+    assert np.allclose(w[5:10], mode_shapes(0.37, 5), rtol=1e-12, atol=1e-13)
+    assert np.allclose(w[10:15], [2, -2, 2, -2, 2], atol=1e-12)
+    assert w[15] == pytest.approx(PDOParams(f1=0.19).Ts, rel=1e-15)
+    # the stable form: the printed eq. (5) would have lost every digit by mode 30
+    assert np.allclose(w[16:], mode_shapes(0.95, 30), rtol=0, atol=1e-10)
+
+
+def simulate(name: str, ts: float):
+    path = MODELS / "PDO" / "Examples" / f"{name}.mo"
+    model = rumoca.Session(roots=[str(MODELS)]).load(str(path), model=f"PDO.Examples.{name}")
+    res = model.simulate(t=(0.0, N * ts), dt=ts, config=rumoca.SimConfig(**SIM)).to_dict()
+    t = np.asarray(res["time"])
+    data = {k: np.asarray(v) for k, v in res["data"].items()}
+    # one row per instant, after its event (rumoca reports both sides of an event)
+    rows = [int(np.flatnonzero(np.abs(t - n * ts) <= 1e-9 * ts)[-1]) for n in range(N + 1)]
+    return {k: v[rows] for k, v in data.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n, kw in EXAMPLES.items() if kw is not None])
+def test_closed_loop_examples_match_the_map_and_the_fmus(name, fmu_dirs):
+    p = PDOParams(**EXAMPLES[name])
+    mo = simulate(name, p.Ts)
+    traj = iterate_map(p, N)
+    assert np.array_equal(mo["controller.impulse"], traj.impulse)  # the same pulses
+    x = np.column_stack([mo[f"beam.x[{i + 1}]"] for i in range(p.n_modes)])
+    assert np.max(np.abs(x - traj.x)) <= 1e-6 * np.max(np.abs(traj.x))
+    assert np.array_equal(mo["controller.b"], traj.bits)  # the bitstream
+    built = fmu_dirs(p.n_modes)
+    cosim = run_isolated("pdo_fmu.fmi.master:cosimulate", p, N, str(built.beam),
+                         str(built.controller))
+    assert np.array_equal(mo["controller.impulse"], cosim.impulse)
+    assert np.max(np.abs(x - cosim.x)) <= 1e-6 * np.max(np.abs(cosim.x))
+
+
+def open_loop_fmu(beam_path, impulses, ts):
+    """The ModalBeam FMU driven by the same impulse train (child process)."""
+    from pdo_fmu.fmi.master import LoadedFMU
+
+    xs = []
+    with LoadedFMU(beam_path) as beam:
+        beam.initialize({"x0[1]": 0.0, "xi_a": 0.8})
+        vx = [beam.vr["x[1]"], beam.vr["x[2]"]]
+        for n, j in enumerate(impulses):
+            xs.append(beam.fmu.getReal(vx))
+            beam.fmu.setReal([beam.vr["impulse"]], [float(j)])
+            beam.fmu.doStep(n * ts, ts)
+    return np.array(xs)
+
+
+@pytest.mark.slow
+def test_open_loop_example_matches_the_beam_core_and_the_fmu(fmu_dirs):
+    ts = 0.33953365357471865
+    mo = simulate("OpenLoopBeam", ts)
+    pattern = [1e-3, 1e-3, -1e-3, 0.0, -1e-3]
+    impulses = [0.0] + [pattern[(n - 1) % 5] for n in range(1, N + 1)]
+    assert np.array_equal(mo["J"], impulses)
+    core = BeamModel(2, 0.005, 1.0, 0.8, [0.0, 0.0], [0.0, 0.0])
+    ref = []
+    for j in impulses:
+        ref.append(list(core.x))
+        core.step(j, ts)
+    ref = np.array(ref)
+    x = np.column_stack([mo["beam.x[1]"], mo["beam.x[2]"]])
+    assert np.max(np.abs(x - ref)) <= 1e-6 * np.max(np.abs(ref))
+    fmu = run_isolated(f"{__name__}:open_loop_fmu", str(fmu_dirs(2).beam), impulses, ts)
+    assert np.max(np.abs(x - fmu)) <= 1e-6 * np.max(np.abs(fmu))

@@ -1,0 +1,1 @@
+"""The repository's documents and the gallery."""

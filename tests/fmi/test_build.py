@@ -1,0 +1,130 @@
+"""FMU build (pdo_fmu.fmi.build): modelDescription quality, reproducibility, bundling, SSP."""
+
+import zipfile
+from xml.etree import ElementTree as ET
+
+import pytest
+from fmpy.validation import validate_fmu
+
+from pdo_fmu import PDOParams
+from tests.harness.isolated import run_isolated
+
+
+def model_description(path):
+    with zipfile.ZipFile(path) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+@pytest.mark.parametrize("which", ["beam", "controller"])
+def test_fmpy_validate_reports_nothing(fmu_dirs, which):
+    built = fmu_dirs(2)
+    assert validate_fmu(str(getattr(built, which))) == []
+
+
+def test_capabilities_and_variables(fmu_dirs):
+    built = fmu_dirs(3)
+    for path in (built.beam, built.controller):
+        root = model_description(path)
+        cs = root.find("CoSimulation").attrib
+        for flag in ("canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate",
+                     "canSerializeFMUstate"):
+            assert cs[flag] == "true", flag
+        assert cs["needsExecutionTool"] == "false"
+        for sv in root.find("ModelVariables"):
+            assert sv.get("description"), sv.get("name")
+            assert sv.get("variability"), sv.get("name")
+            if sv.find("Integer") is not None and sv.get("causality") == "output":
+                assert sv.get("variability") == "discrete", sv.get("name")
+    beam = model_description(built.beam)
+    names = [sv.get("name") for sv in beam.find("ModelVariables")]
+    for name in ["gamma[1]", "gamma[3]", "xi_s", "xi_a", "pulse_duration", "x0[3]",
+                 "xdot0[1]", "impulse", "y", "u_tip", "x[1]", "xdot[3]", "v[2]", "energy",
+                 "u[1]", "u[11]", "n_modes"]:
+        assert name in names, name
+    n_modes = beam.find("ModelVariables")[names.index("n_modes")]
+    assert n_modes.get("causality") == "calculatedParameter"
+    assert n_modes.find("Integer") is not None
+
+
+def test_dependencies_declare_feedthrough(fmu_dirs):
+    built = fmu_dirs(2)
+    for path, fed in ((built.beam, {}), (built.controller, {"b": "y"})):
+        root = model_description(path)
+        names = [sv.get("name") for sv in root.find("ModelVariables")]
+        outputs = root.find("ModelStructure/Outputs")
+        assert len(outputs) == sum(
+            sv.get("causality") == "output" for sv in root.find("ModelVariables"))
+        for unknown in outputs:
+            name = names[int(unknown.get("index")) - 1]
+            if name in fed:
+                assert unknown.get("dependencies") == str(names.index(fed[name]) + 1)
+            else:
+                assert unknown.get("dependencies") == "", name
+
+
+def test_start_values_round_trip_doubles(fmu_dirs):
+    root = model_description(fmu_dirs(2).controller)
+    ts = next(sv for sv in root.find("ModelVariables") if sv.get("name") == "Ts")
+    assert float(ts.find("Real").get("start")) == PDOParams(f1=0.19).Ts
+
+
+def test_builds_are_byte_identical(tmp_path):
+    from pdo_fmu.fmi.build import build_fmus
+
+    a = build_fmus(tmp_path / "a", 2)
+    b = build_fmus(tmp_path / "b", 2)
+    for x, y in ((a.beam, b.beam), (a.controller, b.controller), (a.ssp, b.ssp)):
+        assert x.read_bytes() == y.read_bytes(), x.name
+
+
+def test_module_names_differ_per_configuration(python_fmus):
+    fmu_dirs = python_fmus  # pythonfmu only: a native FMU has no Python modules
+    def slave_module(path):
+        with zipfile.ZipFile(path) as z:
+            return z.read("resources/slavemodule.txt").decode(), sorted(
+                n for n in z.namelist() if n.startswith("resources/_pdo_core_"))
+
+    m2, m3 = slave_module(fmu_dirs(2).beam), slave_module(fmu_dirs(3).beam)
+    ctrl = slave_module(fmu_dirs(2).controller)
+    assert len({m2[0], m3[0], ctrl[0]}) == 3
+    assert "n_modes2" in m2[0] and "n_modes3" in m3[0]
+    assert m2[1] == ctrl[1]  # the same core sources share one package name
+    assert any(n.endswith("/beam.py") for n in m2[1])
+
+
+def test_the_fmu_runs_without_pdo_fmu_installed(fmu_dirs):
+    # the child process refuses `import pdo_fmu`; the FMU must use its bundled core
+    y, x1, x2 = run_isolated("tests.cases.fmu_cases:bundled_beam_runs", str(fmu_dirs(2).beam),
+                             block_pdo_fmu=True)
+    assert x1 != 1e-3 and x2 != 0.0  # the kick and the free motion happened
+    assert y == pytest.approx(2 * x1 - 2 * x2, rel=1e-12)  # y = Σ ψᵢ(1)xᵢ, ψᵢ(1) = ±2
+
+
+def test_the_controller_runs_without_pdo_fmu_installed(fmu_dirs):
+    rows = run_isolated("tests.cases.fmu_cases:bundled_controller_runs",
+                        str(fmu_dirs(2).controller),
+                        block_pdo_fmu=True)
+    # J₀ = 0; then J₁ = −σF₀·b₀ = −1e−3 (b₀ = +1); b follows the sign of the input
+    assert rows == [(0.0, 1), (-1e-3, -1), (1e-3, -1)]
+
+
+def test_ssp_holds_the_loop_and_the_paper_case(fmu_dirs):
+    built = fmu_dirs(2)
+    with zipfile.ZipFile(built.ssp) as z:
+        names = set(z.namelist())
+        ssd = ET.fromstring(z.read("SystemStructure.ssd"))
+        assert z.read("resources/ModalBeam.fmu") == built.beam.read_bytes()
+    assert {"SystemStructure.ssd", "resources/ModalBeam.fmu",
+            "resources/PulseController.fmu"} <= names
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+    conns = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
+              c.get("endConnector")) for c in ssd.iterfind(".//ssd:Connection", ns)}
+    assert conns == {("beam", "y", "controller", "y"),
+                     ("controller", "impulse", "beam", "impulse")}
+    values = {p.get("name"): p[0].get("value") for p in ssd.iterfind(".//ssv:Parameter", ns)}
+    p = PDOParams()
+    assert float(values["Ts"]) == p.Ts and values["Ts"] == repr(p.Ts)
+    assert values["sigma"] == "1" and float(values["gamma[1]"]) == 0.005
+    assert float(values["gamma[2]"]) == 0.005 and float(values["offset"]) == 0.0
+    assert ssd.find("ssd:DefaultExperiment", ns) is not None

@@ -1,0 +1,1 @@
+"""Test machinery: the child-process runner and the raw ctypes FMU adapter."""

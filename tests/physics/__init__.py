@@ -1,0 +1,1 @@
+"""The physics layer (pdo_fmu.physics): parameters, the map and its kernel, energy, units."""

@@ -1,0 +1,1 @@
+"""Independent references the physics tests compare the map with."""
