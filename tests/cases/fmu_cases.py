@@ -398,9 +398,9 @@ def glue_refusals(unzipped: str, model: str, guid: str, resources: str, vr: int,
     status and the lines each call logged."""
     from ctypes import c_double, c_uint
 
-    from tests.cases.native_cases import RawFMU
+    from tests.harness.raw_fmu import RawFMU
 
-    raw = RawFMU(unzipped, model, guid, resources)
+    raw = RawFMU(unzipped, resources)
     lib = raw.lib
     log = []
 
@@ -408,7 +408,7 @@ def glue_refusals(unzipped: str, model: str, guid: str, resources: str, vr: int,
         log.append((label, status, list(raw.lines)))
         raw.lines.clear()
 
-    c = raw.instantiate(b"refusals")
+    c = raw.new(b"refusals")
     record("initialise", raw.initialise(c))
     one, nan = (c_uint * 1)(vr), (c_double * 1)(float("nan"))
     for j in range(k):
@@ -429,9 +429,9 @@ def glue_instantiate(unzipped: str, model: str, guid: str, resources: str):
     """fmi2Instantiate of the bare library with bad arguments: (instance made?, log lines)."""
     import ctypes
 
-    from tests.cases.native_cases import RawFMU
+    from tests.harness.raw_fmu import RawFMU
 
-    raw = RawFMU(unzipped, model, guid, resources)
+    raw = RawFMU(unzipped, resources)
     lib = raw.lib
     res = resources.encode()
     cases = {
@@ -464,15 +464,15 @@ def glue_module_once(unzipped_a: str, unzipped_b: str, model: str, guid: str):
     import sys
     from pathlib import Path
 
-    from tests.cases.native_cases import RawFMU
+    from tests.harness.raw_fmu import RawFMU
 
-    a = RawFMU(unzipped_a, model, guid, Path(unzipped_a, "resources").as_uri())
-    ca = a.instantiate(b"a")
+    a = RawFMU(unzipped_a, Path(unzipped_a, "resources").as_uri())
+    ca = a.new(b"a")
     module = Path(unzipped_a, "resources", "slavemodule.txt").read_text().strip()
     first = sys.modules[module]
     shutil.rmtree(unzipped_a)
-    b = RawFMU(unzipped_b, model, guid, Path(unzipped_b, "resources").as_uri())
-    cb = b.instantiate(b"b")
+    b = RawFMU(unzipped_b, Path(unzipped_b, "resources").as_uri())
+    cb = b.new(b"b")
     status = a.initialise(ca) | b.initialise(cb)
     status |= a.lib.fmi2DoStep(ca, 0.0, 1e-3, 1) | b.lib.fmi2DoStep(cb, 0.0, 1e-3, 1)
     same = sys.modules[module] is first

@@ -292,78 +292,13 @@ def init_message(path: str, name: str, value: float | int):
         return status, [m[2] for m in fmu.messages()]
 
 
-# ------------------------------------------------------- tests/test_native_adversarial.py
-_DEFAULT = object()
+# ------------------------------------------------------- tests/fmi/test_native_adversarial.py
+def _open(unzipped: str, resources: str | None = None):
+    """The raw ctypes adapter (tests.harness.raw_fmu) on an unpacked FMU; ``resources``: the
+    resource URI instantiation passes (default: the adapter's, none for the native FMUs)."""
+    from tests.harness.raw_fmu import RawFMU
 
-
-class RawFMU:
-    """The bare shared library of an unpacked FMU through ctypes (no fmpy wrapper): every call
-    returns its status; the log lines land in ``lines``. ``resources`` is the resource URI
-    instantiate passes unless given one (the native FMUs need none; the pythonfmu FMUs' glue
-    needs the resources folder, tests/test_pythonfmu_glue.py)."""
-
-    def __init__(self, unzipped: str, model: str, guid: str, resources: str | None = None):
-        import ctypes
-        from ctypes import POINTER, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
-
-        from fmpy.fmi2 import (  # type: ignore[attr-defined]
-            calloc,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-            free,
-        )
-        from fmpy.logging import addLoggerProxy
-
-        self.lines: list[str] = []
-
-        def logger(_env, _name, _status, _category, message):
-            self.lines.append((message or b"").decode(errors="replace"))
-
-        self.cb = fmi2CallbackFunctions()
-        self.cb.logger = fmi2CallbackLoggerTYPE(logger)
-        self.cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(ctypes.byref(self.cb))
-        self.guid = guid.encode()
-        self.resources = resources.encode() if resources is not None else None
-        lib = self.lib = ctypes.CDLL(f"{unzipped}/binaries/linux64/{model}.so")
-        sig = {
-            "fmi2Instantiate": (c_void_p, [c_char_p, c_int, c_char_p, c_char_p, c_void_p, c_int,
-                                           c_int]),
-            "fmi2FreeInstance": (None, [c_void_p]),
-            "fmi2SetDebugLogging": (c_int, [c_void_p, c_int, c_size_t, c_void_p]),
-            "fmi2SetupExperiment": (c_int, [c_void_p, c_int, c_double, c_double, c_int,
-                                            c_double]),
-            "fmi2EnterInitializationMode": (c_int, [c_void_p]),
-            "fmi2ExitInitializationMode": (c_int, [c_void_p]),
-            "fmi2DoStep": (c_int, [c_void_p, c_double, c_double, c_int]),
-            "fmi2GetReal": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)]),
-            "fmi2SetReal": (c_int, [c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double)]),
-            "fmi2GetFMUstate": (c_int, [c_void_p, POINTER(c_void_p)]),
-            "fmi2SetFMUstate": (c_int, [c_void_p, c_void_p]),
-            "fmi2FreeFMUstate": (c_int, [c_void_p, POINTER(c_void_p)]),
-            "fmi2SerializedFMUstateSize": (c_int, [c_void_p, c_void_p, POINTER(c_size_t)]),
-            "fmi2SerializeFMUstate": (c_int, [c_void_p, c_void_p, c_char_p, c_size_t]),
-            "fmi2DeSerializeFMUstate": (c_int, [c_void_p, c_char_p, c_size_t,
-                                                POINTER(c_void_p)]),
-            "fmi2Reset": (c_int, [c_void_p]),
-        }
-        for name, (res, args) in sig.items():
-            fn = getattr(lib, name)
-            fn.restype, fn.argtypes = res, args
-
-    def instantiate(self, name=b"raw", resources=_DEFAULT, logging=0):
-        if resources is _DEFAULT:
-            resources = self.resources
-        return self.lib.fmi2Instantiate(name, 1, self.guid, resources,
-                                        __import__("ctypes").addressof(self.cb), 0, logging)
-
-    def initialise(self, c):
-        lib = self.lib
-        return (lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
-                | lib.fmi2EnterInitializationMode(c) | lib.fmi2ExitInitializationMode(c))
+    return RawFMU(unzipped) if resources is None else RawFMU(unzipped, resources)
 
 
 def _vm_rss_kb() -> int:
@@ -377,11 +312,11 @@ def _vm_rss_kb() -> int:
 def resource_uris(unzipped: str, model: str, guid: str, uris: list, step: float = 1e-3):
     """fmi2Instantiate with each resource location: (instance made?, status of a normal
     initialise + doStep, the log lines; with logging switched on the decoded path is logged)."""
-    raw = RawFMU(unzipped, model, guid)
+    raw = _open(unzipped)
     out = []
     for uri in uris:
         raw.lines.clear()
-        c = raw.instantiate(b"uri", None if uri is None else uri.encode(), 1)
+        c = raw.new(b"uri", resources=None if uri is None else uri.encode(), logging=True)
         status = None
         if c:
             raw.lib.fmi2SetDebugLogging(c, 1, 0, None)
@@ -393,11 +328,11 @@ def resource_uris(unzipped: str, model: str, guid: str, uris: list, step: float 
 
 def instance_names(unzipped: str, model: str, guid: str):
     """fmi2Instantiate with a NULL and an empty instance name: the pointer and the log."""
-    raw = RawFMU(unzipped, model, guid)
+    raw = _open(unzipped)
     out = {}
     for label, name in (("NULL", None), ("empty", b"")):
         raw.lines.clear()
-        c = raw.instantiate(name, None)
+        c = raw.new(name, resources=None)
         out[label] = (c, list(raw.lines))
     return out
 
@@ -542,9 +477,9 @@ def memory_loops(unzipped: str, model: str, guid: str, n_state: int, n_instances
     import ctypes
     from ctypes import byref, c_size_t, c_void_p
 
-    raw = RawFMU(unzipped, model, guid, resources)
+    raw = _open(unzipped, resources)
     lib = raw.lib
-    c = raw.instantiate()
+    c = raw.new()
     raw.initialise(c)
     growth, bad = {}, []
 
@@ -590,7 +525,7 @@ def memory_loops(unzipped: str, model: str, guid: str, n_state: int, n_instances
 
     def cycles(n):
         for k in range(n):
-            ck = raw.instantiate(b"cycle%d" % k)
+            ck = raw.new(b"cycle%d" % k)
             st = c_void_p()
             s = raw.initialise(ck) | lib.fmi2GetFMUstate(ck, byref(st))
             lib.fmi2FreeInstance(ck)  # frees the state left over
@@ -612,9 +547,9 @@ def foreign_handles(unzipped: str, model: str, guid: str, resources: str | None 
     import ctypes
     from ctypes import byref, c_size_t, c_void_p
 
-    raw = RawFMU(unzipped, model, guid, resources)
+    raw = _open(unzipped, resources)
     lib = raw.lib
-    a, b = raw.instantiate(b"a"), raw.instantiate(b"b")
+    a, b = raw.new(b"a"), raw.new(b"b")
     raw.initialise(a)
     raw.initialise(b)
     of_b = c_void_p()
@@ -668,13 +603,13 @@ def after_free(unzipped: str, model: str, guid: str, resources: str | None = Non
     import ctypes
     from ctypes import byref, c_double, c_size_t, c_uint, c_void_p
 
-    raw = RawFMU(unzipped, model, guid, resources)
+    raw = _open(unzipped, resources)
     lib = raw.lib
     for name, args in (("fmi2GetRealStatus", [c_void_p, ctypes.c_int, ctypes.POINTER(c_double)]),
                        ("fmi2Terminate", [c_void_p]), ("fmi2CancelStep", [c_void_p])):
         getattr(lib, name).restype, getattr(lib, name).argtypes = ctypes.c_int, args
     step = 1e-3
-    c = raw.instantiate()
+    c = raw.new()
     first = raw.initialise(c) | lib.fmi2DoStep(c, 0.0, step, 1)
     lib.fmi2FreeInstance(c)
     raw.lines.clear()
@@ -701,7 +636,7 @@ def after_free(unzipped: str, model: str, guid: str, resources: str | None = Non
         for name, call in calls.items():
             out[f"{label}: {name}"] = (call(), list(raw.lines))
             raw.lines.clear()
-    c2 = raw.instantiate()
+    c2 = raw.new()
     out["new instance"] = raw.initialise(c2) | lib.fmi2DoStep(c2, 0.0, step, 1)
     lib.fmi2FreeInstance(c2)
     return out
@@ -719,14 +654,14 @@ def reentrant_logger(unzipped: str, model: str, guid: str, resources: str | None
     import gc
     from ctypes import c_double, c_uint
 
-    raw = RawFMU(unzipped, model, guid, resources)
+    raw = _open(unzipped, resources)
     lib = raw.lib
     got: list[tuple] = []
     comp: list[int] = []
     messages: list[str] = []
 
-    def logger(_env, _name, _status, _category, message):
-        messages.append((message or b"").decode(errors="replace"))
+    def logger(message):
+        messages.append(message)
         if comp and not got:  # the first message only (and never recursively)
             got.append(("inside",))
             vr, v = (c_uint * 1)(_impulse_vr(model)), (c_double * 1)(float("nan"))
@@ -735,14 +670,8 @@ def reentrant_logger(unzipped: str, model: str, guid: str, resources: str | None
                 lib.fmi2FreeInstance(comp[0])
                 got.append(("fmi2FreeInstance",))
 
-    from ctypes import byref
-
-    from fmpy.fmi2 import fmi2CallbackLoggerTYPE
-    from fmpy.logging import addLoggerProxy
-
-    raw.cb.logger = fmi2CallbackLoggerTYPE(logger)
-    addLoggerProxy(byref(raw.cb))  # fmpy formats the printf-like message
-    c = raw.instantiate()
+    raw.set_logger(logger)
+    c = raw.new()
     out: dict[str, object] = {"initialise": raw.initialise(c)}
     comp.append(c)
     impulse = (c_uint * 1)(_impulse_vr(model))
@@ -777,9 +706,9 @@ def many_live(unzipped: str, model: str, guid: str, resources: str | None = None
     """``n`` instances alive at once (more than one chunk of the live-instance registry of
     runtime.c), each initialised and stepped; every second one freed, the rest stepped
     again, then all freed: the statuses, and those of a doStep on every freed instance."""
-    raw = RawFMU(unzipped, model, guid, resources)
+    raw = _open(unzipped, resources)
     lib = raw.lib
-    comps = [raw.instantiate(f"i{k}".encode()) for k in range(n)]
+    comps = [raw.new(f"i{k}".encode()) for k in range(n)]
     made = sum(c is not None for c in comps)
     first = [raw.initialise(c) | lib.fmi2DoStep(c, 0.0, 1e-3, 1) for c in comps]
     for c in comps[::2]:

@@ -1,28 +1,19 @@
-"""Child-process side of tests/test_robustness.py: one adapter per FMI version over the bare
-shared library of an FMU (ctypes, no fmpy wrapper), and the cases, written once for every
-backend (pythonfmu FMI 2.0, native FMI 2.0, native FMI 3.0 plain and clocked).
-
-The adapters speak the scalar names of pdo_fmu.core.interface.expand (``x0[2]``, ``gamma``):
-the FMI 2.0 one sets and gets them by their scalar value reference, the FMI 3.0 one maps
-them onto the array variables of the FMI 3 contract (vr = table row + 1, arrays whole). The
-FMI 3.0 ctypes signatures are read from the fmi3FunctionTypes.h the FMU ships in sources/.
-Every call returns its status; the log lines land in ``lines``. A case returns plain data
-(statuses, lines, values) that the test compares across backends.
+"""Child-process side of tests/fmi/test_robustness.py: the cases, written once for every
+backend (pythonfmu FMI 2.0, native FMI 2.0, native FMI 3.0 plain and clocked), on the raw
+ctypes adapter of tests.harness.raw_fmu (one for FMI 2.0 and 3.0, in the scalar names of
+pdo_fmu.core.interface.expand). A case returns plain data (statuses, lines, values) that
+the test compares across backends.
 """
 
 from __future__ import annotations
 
 import ctypes
-import re
 import sys
-import tempfile
-import zipfile
 from ctypes import (
     byref,
     c_bool,
     c_char_p,
     c_double,
-    c_float,
     c_int,
     c_size_t,
     c_uint32,
@@ -30,331 +21,17 @@ from ctypes import (
     c_void_p,
 )
 
-OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+from tests.harness.raw_fmu import DISCARD, ERROR, OK, RawFMU
 
+BACKENDS = {"pythonfmu2": (2, True, False), "native2": (2, False, False),
+            "native3": (3, False, False), "native3-clocked": (3, False, True)}
 
-# ------------------------------------------------------------------------ FMI 3.0 types
-_SCALARS = {
-    "fmi3Float64": c_double, "fmi3Float32": c_float, "fmi3Boolean": c_bool,
-    "size_t": c_size_t, "fmi3ValueReference": c_uint32, "fmi3Int32": ctypes.c_int32,
-    "fmi3DependencyKind": c_int, "fmi3IntervalQualifier": c_int,
-}
-_RETURNS = {"fmi3Status": c_int, "fmi3Instance": c_void_p, "const char*": c_char_p,
-            "void": None}
 
-
-def fmi3_signatures(header: str) -> dict[str, tuple]:
-    """``name -> (restype, argtypes, parameter names)`` of every ``fmi3...TYPE`` typedef of
-    fmi3FunctionTypes.h; every pointer, array, handle, string and callback as c_void_p."""
-    text = re.sub(r"/\*.*?\*/", "", header, flags=re.S)
-    out = {}
-    for m in re.finditer(r"typedef\s+([\w\s\*]+?)\s*\b(fmi3\w+)TYPE\s*\(([^)]*)\)\s*;", text):
-        ret, name, params = " ".join(m.group(1).split()), m.group(2), m.group(3).strip()
-        args, names = [], []
-        for param in ([] if params in ("", "void") else params.split(",")):
-            words = param.replace("*", " * ").replace("[]", " [] ").split()
-            names.append(words[-1] if words[-1] not in ("*", "[]") else words[-2])
-            if "*" in words or "[]" in words:
-                args.append(c_void_p)
-                continue
-            kind = [w for w in words if w != "const"][0]
-            args.append(_SCALARS.get(kind, c_void_p))  # handles and callbacks: pointers
-        out[name] = (_RETURNS[ret.replace(" *", "*")], args, names)
-    return out
-
-
-def fmi3_exported(header: str) -> list[str]:
-    """The functions fmi3Functions.h declares (``FMI3_Export fmi3XTYPE fmi3X;``)."""
-    return re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+)\s*;", header)
-
-
-_LOG3 = ctypes.CFUNCTYPE(None, c_void_p, c_int, c_char_p, c_char_p)
-
-
-def _unzip(path: str) -> str:
-    folder = tempfile.mkdtemp(prefix="robust_")
-    with zipfile.ZipFile(path) as z:
-        z.extractall(folder)
-    return folder
-
-
-def _description(path: str):
-    from fmpy import read_model_description
-
-    md = read_model_description(path)
-    model = md.coSimulation.modelIdentifier
-    return md, model
-
-
-# ------------------------------------------------------------------------- adapters
-class Fmi2:
-    """An FMI 2.0 FMU (native or our pythonfmu build) through native_cases.RawFMU."""
-
-    fmi = 2
-    clocked = False
-
-    def __init__(self, path: str, python: bool):
-        from pdo_fmu.core.interface import expand
-        from tests.cases.native_cases import RawFMU
-
-        md, self.model = _description(path)
-        self.folder = _unzip(path)
-        from pathlib import Path
-
-        resources = Path(self.folder, "resources").as_uri() if python else None
-        self.raw = RawFMU(self.folder, self.model, md.guid, resources)
-        self.lib = self.raw.lib
-        self.lines = self.raw.lines
-        self.scalars = {v.name: v for v in expand(self.model, 2)}
-        lib = self.lib
-        for fn, args in (("fmi2GetInteger", [c_void_p, c_void_p, c_size_t, c_void_p]),
-                         ("fmi2SetInteger", [c_void_p, c_void_p, c_size_t, c_void_p]),
-                         ("fmi2Terminate", [c_void_p]), ("fmi2CancelStep", [c_void_p])):
-            getattr(lib, fn).restype, getattr(lib, fn).argtypes = c_int, args
-
-    # the lifecycle
-    def new(self, name: bytes = b"a"):
-        return self.raw.instantiate(name)
-
-    def enter_init(self, c):
-        return (self.lib.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
-                | self.lib.fmi2EnterInitializationMode(c))
-
-    def exit_init(self, c):
-        return self.lib.fmi2ExitInitializationMode(c)
-
-    def step_mode(self, c):
-        return OK
-
-    def terminate(self, c):
-        return self.lib.fmi2Terminate(c)
-
-    def reset(self, c):
-        return self.lib.fmi2Reset(c)
-
-    def free(self, c):
-        self.lib.fmi2FreeInstance(c)
-
-    def step(self, c, t, h):
-        return self.lib.fmi2DoStep(c, t, h, 1)
-
-    def is_integer(self, name):
-        return self.scalars[name].row.type == "Integer"
-
-    def set(self, c, name, value, as_type=None):
-        """fmi2SetReal/fmi2SetInteger of one scalar (as_type: force "Real"/"Integer")."""
-        integer = (as_type or ("Integer" if self.is_integer(name) else "Real")) == "Integer"
-        vr = (c_uint32 * 1)(self.scalars[name].value_reference)
-        if integer:
-            return self.lib.fmi2SetInteger(c, vr, 1, (c_int * 1)(int(value)))
-        return self.lib.fmi2SetReal(c, vr, 1, (c_double * 1)(value))
-
-    def get(self, c, names):
-        """(status, values) of fmi2GetReal/fmi2GetInteger for each name."""
-        out, status = [], OK
-        for name in names:
-            vr = (c_uint32 * 1)(self.scalars[name].value_reference)
-            if self.is_integer(name):
-                v = (c_int * 1)()
-                status |= self.lib.fmi2GetInteger(c, vr, 1, v)
-            else:
-                v = (c_double * 1)()
-                status |= self.lib.fmi2GetReal(c, vr, 1, v)
-            out.append(v[0])
-        return status, out
-
-    # FMU states
-    def get_state(self, c, handle=None):
-        h = c_void_p(handle)
-        return self.lib.fmi2GetFMUstate(c, byref(h)), h.value
-
-    def set_state(self, c, handle):
-        return self.lib.fmi2SetFMUstate(c, handle)
-
-    def free_state(self, c, handle):
-        h = c_void_p(handle)
-        return self.lib.fmi2FreeFMUstate(c, byref(h))
-
-    def serialize(self, c, handle):
-        size = c_size_t()
-        self.lib.fmi2SerializedFMUstateSize(c, handle, byref(size))
-        buf = ctypes.create_string_buffer(size.value)
-        status = self.lib.fmi2SerializeFMUstate(c, handle, buf, size.value)
-        return status, buf.raw
-
-    def deserialize(self, c, blob: bytes):
-        h = c_void_p()
-        return self.lib.fmi2DeSerializeFMUstate(c, blob, len(blob), byref(h)), h.value
-
-
-class Fmi3:
-    """A native FMI 3.0 FMU (plain or clocked) through its bare shared library."""
-
-    fmi = 3
-
-    def __init__(self, path: str):
-        from pathlib import Path
-
-        from pdo_fmu.fmi.model_description3 import variables3
-
-        md, self.model = _description(path)
-        self.token = md.guid.encode()
-        self.folder = _unzip(path)
-        self.clocked = md.coSimulation.hasEventMode
-        sources = Path(self.folder, "sources")
-        self.signatures = fmi3_signatures((sources / "fmi3FunctionTypes.h").read_text())
-        self.exported = fmi3_exported((sources / "fmi3Functions.h").read_text())
-        self.lib = ctypes.CDLL(f"{self.folder}/binaries/x86_64-linux/{self.model}.so")
-        self.f = {}
-        for name, (res, args, _) in self.signatures.items():
-            fn = getattr(self.lib, name)
-            fn.restype, fn.argtypes = res, args
-            self.f[name] = fn
-        self.vars = variables3(self.model, 2, self.clocked)
-        self.by_name = {v.name: v for v in self.vars}
-        self.clock_vr = self.vars[-1].value_reference if self.clocked else None
-        # element name -> (FMI 3 variable, element index)
-        self.element = {}
-        for v in self.vars:
-            for k, e in enumerate(v.elements):
-                self.element[e.name] = (v, k)
-        self.lines: list[str] = []
-        self._pending: dict[tuple[int, int], list[float]] = {}
-
-        def logger(_env, _status, _category, message):
-            self.lines.append((message or b"").decode(errors="replace"))
-
-        self._logger = _LOG3(logger)
-        self.resource_path = (str(Path(self.folder, "resources")) + "/").encode()
-
-    def new(self, name: bytes = b"a", event_mode=None, token=None, logger=True):
-        em = self.clocked if event_mode is None else event_mode
-        self._pending.clear()  # (a new instance may have a freed one's address)
-        return self.f["fmi3InstantiateCoSimulation"](
-            name, self.token if token is None else token, self.resource_path, False, False,
-            em, False, None, 0, None, self._logger if logger else None, None)
-
-    def enter_init(self, c):
-        return self.f["fmi3EnterInitializationMode"](c, False, 0.0, 0.0, False, 0.0)
-
-    def exit_init(self, c):
-        return self.f["fmi3ExitInitializationMode"](c)
-
-    def step_mode(self, c):
-        """Clocked: from the Event Mode after initialisation (tick at t = 0) to Step Mode."""
-        if not self.clocked:
-            return OK
-        return self.tick(c) | self.f["fmi3EnterStepMode"](c)
-
-    def tick(self, c):
-        """Clocked: activate the input clock and update the discrete states (Event Mode)."""
-        flags = [c_bool() for _ in range(5)]
-        t = c_double()
-        return (self.f["fmi3SetClock"](c, (c_uint32 * 1)(self.clock_vr), 1, (c_bool * 1)(True))
-                | self.f["fmi3UpdateDiscreteStates"](c, *[byref(x) for x in flags], byref(t)))
-
-    def terminate(self, c):
-        return self.f["fmi3Terminate"](c)
-
-    def reset(self, c):
-        self._pending = {k: v for k, v in self._pending.items() if k[0] != c}
-        return self.f["fmi3Reset"](c)
-
-    def free(self, c):
-        self.f["fmi3FreeInstance"](c)
-
-    def step(self, c, t, h):
-        flags = [c_bool() for _ in range(3)]
-        last = c_double()
-        return self.f["fmi3DoStep"](c, t, h, False, *[byref(x) for x in flags], byref(last))
-
-    def is_integer(self, name):
-        return self.element[name][0].row.type == "Integer"
-
-    def _type(self, v):
-        if v.kind == "structural":
-            return "UInt64"
-        if v.kind in ("time", "clock"):
-            return "Float64" if v.kind == "time" else "Clock"
-        return "Int32" if v.row.type == "Integer" else "Float64"
-
-    def set(self, c, name, value, as_type=None):
-        """Set one scalar element: its whole FMI 3 variable (the other elements as last set,
-        or their starts); as_type "Real"/"Integer"/"UInt64" forces the setter."""
-        v, k = self.element[name]
-        kind = as_type or {"Float64": "Real", "Int32": "Integer", "UInt64": "UInt64"}[
-            self._type(v)]
-        key = (c, v.value_reference)
-        values = self._pending.get(key) or [e.start if e.start is not None else 0.0
-                                            for e in v.elements]
-        values = list(values)
-        values[k] = value
-        vr = (c_uint32 * 1)(v.value_reference)
-        n = len(values)
-        if kind == "Integer":
-            st = self.f["fmi3SetInt32"](c, vr, 1, (ctypes.c_int32 * n)(*map(int, values)), n)
-        elif kind == "UInt64":
-            st = self.f["fmi3SetUInt64"](c, vr, 1, (c_uint64 * n)(*map(int, values)), n)
-        else:
-            st = self.f["fmi3SetFloat64"](c, vr, 1, (c_double * n)(*values), n)
-        if st == OK:
-            self._pending[key] = values
-        return st
-
-    def get(self, c, names):
-        out, status = [], OK
-        for name in names:
-            v, k = self.element[name]
-            vr = (c_uint32 * 1)(v.value_reference)
-            n = v.count
-            if self._type(v) == "Int32":
-                buf = (ctypes.c_int32 * n)()
-                status |= self.f["fmi3GetInt32"](c, vr, 1, buf, n)
-            elif self._type(v) == "UInt64":
-                buf = (c_uint64 * n)()
-                status |= self.f["fmi3GetUInt64"](c, vr, 1, buf, n)
-            else:
-                buf = (c_double * n)()
-                status |= self.f["fmi3GetFloat64"](c, vr, 1, buf, n)
-            out.append(buf[k])
-        return status, out
-
-    def get_state(self, c, handle=None):
-        h = c_void_p(handle)
-        return self.f["fmi3GetFMUState"](c, byref(h)), h.value
-
-    def set_state(self, c, handle):
-        return self.f["fmi3SetFMUState"](c, handle)
-
-    def free_state(self, c, handle):
-        h = c_void_p(handle)
-        return self.f["fmi3FreeFMUState"](c, byref(h))
-
-    def serialize(self, c, handle):
-        size = c_size_t()
-        self.f["fmi3SerializedFMUStateSize"](c, handle, byref(size))
-        buf = ctypes.create_string_buffer(size.value)
-        return self.f["fmi3SerializeFMUState"](c, handle, buf, size.value), buf.raw
-
-    def deserialize(self, c, blob: bytes):
-        h = c_void_p()
-        buf = ctypes.create_string_buffer(blob, len(blob))
-        return self.f["fmi3DeserializeFMUState"](c, buf, len(blob), byref(h)), h.value
-
-
-#: the log lines of every adapter of this process: fmpy's FMI 2.0 logger proxy
-#: (addLoggerProxy) is one per process, so the lines of two FMI 2.0 FMUs would land in the
-#: last adapter's list; a case clears the list before the call it looks at
-LINES: list[str] = []
-
-
-def open_fmu(backend: str, path: str):
-    """The adapter of ``backend`` (pythonfmu2, native2, native3, native3-clocked)."""
-    a = Fmi2(path, python=backend == "pythonfmu2") if backend in ("pythonfmu2", "native2") \
-        else Fmi3(path)
-    a.lines = LINES
-    if a.fmi == 2:
-        a.raw.lines = LINES
+def open_fmu(backend: str, path: str) -> RawFMU:
+    """The adapter of ``backend`` (pythonfmu2, native2, native3, native3-clocked) on the FMU
+    at ``path``; it checks that the FMU is of that backend."""
+    a = RawFMU(path)
+    assert (a.fmi, a.python, a.clocked) == BACKENDS[backend], (backend, path)
     return a
 
 
@@ -735,7 +412,7 @@ def every_symbol(backend: str, path: str):
     for name, extra in (("fmi3InstantiateModelExchange", []),
                         ("fmi3InstantiateScheduledExecution", [None, None, None])):
         a.lines.clear()
-        made = a.f[name](b"a", a.token, a.resource_path, False, False, None, a._logger, *extra)
+        made = a.f[name](b"a", a.token, a.resources, False, False, None, a._logger, *extra)
         out[name]["with logger"] = (made is not None, list(a.lines))
     return out
 
