@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import io
+import os
 import re
 import tempfile
 import zipfile
@@ -38,6 +40,8 @@ _SCALARS = {
 }
 _RETURNS = {"fmi2Status": c_int, "fmi3Status": c_int, "fmi2Component": c_void_p,
             "fmi3Instance": c_void_p, "const char*": c_char_p, "void": None}
+#: parameters fmi2FunctionTypes.h (2.0.x) leaves unnamed, by the name the standard gives them
+_UNNAMED = {("fmi2SerializeFMUstate", 2): "serializedState"}
 _LOG3 = ctypes.CFUNCTYPE(None, c_void_p, c_int, c_char_p, c_char_p)
 _DEFAULT = object()
 
@@ -51,9 +55,10 @@ def signatures(header: str) -> dict[str, tuple]:
     for m in re.finditer(r"typedef\s+([\w\s\*]+?)\s*\b(fmi[23]\w+)TYPE\s*\(([^)]*)\)\s*;", text):
         ret, name, params = " ".join(m.group(1).split()), m.group(2), m.group(3).strip()
         args, names = [], []
-        for param in ([] if params in ("", "void") else params.split(",")):
+        for k, param in enumerate([] if params in ("", "void") else params.split(",")):
             words = param.replace("*", " * ").replace("[]", " [] ").split()
-            names.append(words[-1] if words[-1] not in ("*", "[]") else words[-2])
+            names.append(_UNNAMED.get((name, k)) or (
+                words[-1] if words[-1] not in ("*", "[]") else words[-2]))
             if "*" in words or "[]" in words:
                 args.append(c_void_p)
                 continue
@@ -76,6 +81,40 @@ def unzip(fmu: str, folder: str | None = None) -> str:
     with zipfile.ZipFile(fmu) as z:
         z.extractall(folder)
     return str(folder)
+
+
+#: where FMI 2.0 log messages go, and what must outlive every adapter: fmpy's logger proxy
+#: calls the Python logger it was last given, whichever instance logs
+_SINK: list = [LINES.append]
+_ALIVE: list = []
+_LOGGER2: list = []  # the one FMI 2.0 logger callback (made on first use: fmpy's type)
+
+
+def _log2(_env, _name, _status, _category, message):
+    _SINK[0]((message or b"").decode(errors="surrogateescape"))
+
+
+def _callbacks2():
+    """fmi2CallbackFunctions with one logger for the whole process, behind fmpy's proxy."""
+    from fmpy.fmi2 import (  # type: ignore[attr-defined]
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    if not _LOGGER2:
+        _LOGGER2.append(fmi2CallbackLoggerTYPE(_log2))
+    cb = fmi2CallbackFunctions()
+    cb.logger = _LOGGER2[0]
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(cb))
+    _ALIVE.append(cb)
+    return cb
 
 
 def _n_modes(md) -> int:
@@ -103,7 +142,11 @@ class RawFMU:
 
         folder = source if Path(source).is_dir() else unzip(source)
         self.folder = str(folder)
-        md = read_model_description(self.folder)
+        # (through an in-memory zip: lxml refuses folder names that are not UTF-8)
+        xml, mem = Path(self.folder, "modelDescription.xml").read_bytes(), io.BytesIO()
+        with zipfile.ZipFile(mem, "w") as z:
+            z.writestr("modelDescription.xml", xml)
+        md = read_model_description(mem)
         self.fmi = int(md.fmiVersion[0])
         self.model = md.coSimulation.modelIdentifier
         self.token = md.guid.encode()
@@ -119,16 +162,18 @@ class RawFMU:
         self.lib = ctypes.CDLL(f"{self.folder}/binaries/{platform}/{self.model}.so")
         self.f = {}
         for name, (res, args, _) in self.signatures.items():
-            fn = getattr(self.lib, name, None)
-            if fn is not None:
-                fn.restype, fn.argtypes = res, args
-                self.f[name] = fn
+            try:
+                fn = getattr(self.lib, name)
+            except (AttributeError, UnicodeDecodeError):  # not exported (dlerror names the
+                continue  # library's path, which need not be UTF-8)
+            fn.restype, fn.argtypes = res, args
+            self.f[name] = fn
         if resources is _DEFAULT:
             if v == 3:
                 resources = str(Path(self.folder, "resources")) + "/"
             else:
                 resources = Path(self.folder, "resources").as_uri() if self.python else None
-        self.resources = resources.encode() if isinstance(resources, str) else resources
+        self.resources = os.fsencode(resources) if isinstance(resources, str) else resources
         self.lines = LINES
         self._pending: dict[tuple[int, int], list[float]] = {}  # FMI 3.0: arrays as set
         self.set_logger(self.lines.append)
@@ -164,31 +209,19 @@ class RawFMU:
         return {e.name: (var, k) for var in self.vars for k, e in enumerate(var.elements)}
 
     def set_logger(self, log) -> None:
-        """Log through ``log(message)`` from now on (FMI 3.0: instances made from now on)."""
+        """Log through ``log(message)`` from now on: FMI 3.0 the instances this adapter makes
+        from now on; FMI 2.0 every instance of the process (fmpy's logger proxy, which
+        formats the variadic message, is one per process)."""
         if self.fmi == 3:
             def logger3(_env, _status, _category, message):
-                log((message or b"").decode(errors="replace"))
+                log((message or b"").decode(errors="surrogateescape"))
 
             self._logger = _LOG3(logger3)
+            _ALIVE.append(self._logger)  # (an instance may outlive its adapter)
             return
-        from fmpy.fmi2 import (  # type: ignore[attr-defined]
-            calloc,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-            free,
-        )
-        from fmpy.logging import addLoggerProxy
-
-        def logger2(_env, _name, _status, _category, message):
-            log((message or b"").decode(errors="replace"))
-
-        self.cb = fmi2CallbackFunctions()
-        self.cb.logger = fmi2CallbackLoggerTYPE(logger2)
-        self.cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self.cb))  # fmpy formats the printf-like message
+        _SINK[0] = log
+        if not hasattr(self, "cb"):
+            self.cb = _callbacks2()
 
     # ------------------------------------------------------------------ the lifecycle
     def new(self, name: bytes | None = b"a", *, resources=_DEFAULT, event_mode=None,
@@ -196,6 +229,7 @@ class RawFMU:
         """A new Co-Simulation instance (None if refused); ``event_mode``: FMI 3.0's
         eventModeUsed (default: the clocked variant uses it), ``logger`` False: none."""
         res = self.resources if resources is _DEFAULT else resources
+        res = os.fsencode(res) if isinstance(res, str) else res
         tok = self.token if token is None else token
         if self.fmi == 2:
             cb = ctypes.addressof(self.cb) if logger else None
