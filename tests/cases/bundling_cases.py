@@ -31,6 +31,10 @@ def simulate_each(paths: list[str]) -> list[int]:
     return [len(simulate_fmu(path)) for path in paths]
 
 
+def _text(message) -> str:
+    return message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+
+
 def simulate_off_grid(path: str, step: float) -> dict[str, object]:
     """simulate_fmu of the controller with a step that does not divide Ts."""
     from fmpy import simulate_fmu
@@ -38,9 +42,8 @@ def simulate_off_grid(path: str, step: float) -> dict[str, object]:
     messages = []
     result = simulate_fmu(path, output_interval=step, stop_time=20 * step,
                           logger=lambda *args: messages.append(args[-1]))
-    return {"last_time": float(result["time"][-1]),
-            "messages": [m.decode("utf-8", "replace") if isinstance(m, bytes) else str(m)
-                         for m in messages]}
+    return {"last_time": float(result["time"][-1]), "rows": len(result),
+            "messages": [_text(m) for m in messages]}
 
 
 def simulate_with_defaults(path: str) -> dict[str, object]:
@@ -48,7 +51,9 @@ def simulate_with_defaults(path: str) -> dict[str, object]:
     from fmpy import read_model_description, simulate_fmu
 
     md = read_model_description(path)
-    result = simulate_fmu(path)
+    messages = []
+    result = simulate_fmu(path, logger=lambda *args: messages.append(args[-1]))
     ex = md.defaultExperiment
     return {"last_time": float(result["time"][-1]), "rows": len(result),
-            "stop": float(ex.stopTime), "step": float(ex.stepSize)}
+            "start": float(ex.startTime), "stop": float(ex.stopTime),
+            "step": float(ex.stepSize), "messages": [_text(m) for m in messages]}

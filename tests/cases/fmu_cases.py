@@ -101,54 +101,6 @@ def several_instances(beam_path, ctrl_path, kwargs_list, n):
     return out
 
 
-def bad_input(case, beam_path, ctrl_path):
-    """Provoke one bad input; report the status, the log and whether later calls stay safe."""
-    from fmpy.fmi1 import FMICallException
-
-    from pdo_fmu.fmi.master import LoadedFMU
-
-    report = {"errors": [], "messages": []}
-
-    def attempt(label, fn):
-        try:
-            fn()
-            report["errors"].append((label, None))
-        except FMICallException as err:
-            report["errors"].append((label, err.status))
-
-    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
-        target, action = case
-        fmu = beam if target == "beam" else ctrl
-        if action[0] == "param":
-            _, name, value = action
-            attempt("set", lambda: fmu.set({name: value}))
-            attempt("init", lambda: fmu.initialize({}))
-        elif action[0] == "setReal_on_integer":
-            fmu.initialize({})
-            attempt("set", lambda: fmu.fmu.setReal([fmu.vr[action[1]]], [1.0]))
-        elif action[0] == "setInteger_on_real":
-            fmu.initialize({})
-            attempt("set", lambda: fmu.fmu.setInteger([fmu.vr[action[1]]], [1]))
-        elif action[0] == "after_init":
-            fmu.initialize({})
-            attempt("set", lambda: fmu.set({action[1]: action[2]}))
-        elif action[0] == "input":
-            fmu.initialize({})
-            attempt("set", lambda: fmu.fmu.setReal([fmu.vr[action[1]]], [action[2]]))
-        elif action[0] == "step_before_init":
-            attempt("doStep", lambda: fmu.fmu.doStep(0.0, 0.1))
-        elif action[0] == "step":
-            fmu.initialize({"Ts": 1.0} if target == "ctrl" else {})
-            for t, h in action[1]:
-                attempt("doStep", lambda t=t, h=h: fmu.fmu.doStep(t, h))
-        # later calls must return errors (or work), never crash the process
-        attempt("later doStep", lambda: fmu.fmu.doStep(0.0, 1e-3))
-        attempt("later getReal", lambda: fmu.fmu.getReal([0]))
-        report["messages"] = [m for m in fmu.messages()]
-    report["survived"] = True
-    return report
-
-
 def long_run(beam_path, ctrl_path, n, checkpoints):
     """n closed-loop steps; RSS (kB) at the checkpoints; energy balance at the end."""
     from pdo_fmu import PDOParams
@@ -327,136 +279,7 @@ def crosscheck_and_replay(out, beam_path, ctrl_path, n, params_kwargs):
     return out_
 
 
-def tampered_state(beam_path, ctrl_path, target, path, value):
-    """Serialise a state, overwrite one field (``path`` of keys), restore it; what happened.
-
-    Our pythonfmu FMUs serialise a one-line JSON header and then the JSON of the
-    slave's ``_get_fmu_state`` (fmu_src/slave.py). A path starting with "header"
-    changes the header; otherwise the values are changed and the header's size
-    follows them, so that only the field itself is wrong. ``state_kept`` compares
-    the whole serialised state before and after the refused restore.
-    """
-    import json
-
-    from fmpy.fmi1 import FMICallException
-
-    from pdo_fmu.fmi.master import LoadedFMU
-
-    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
-        fmu = beam if target == "beam" else ctrl
-        fmu.initialize({})
-        fmu.fmu.doStep(0.0, 0.1 if target == "beam" else fmu.fmu.getReal([fmu.vr["Ts"]])[0])
-        first = fmu.vr["gamma[1]" if target == "beam" else "Ts"]
-        before = fmu.fmu.getReal([first])[0]
-        blob = bytes(fmu.fmu.serializeFMUstate(fmu.fmu.getFMUstate()))
-        head, _, body = blob.partition(b"\n")
-        header, state = json.loads(head), json.loads(body)
-        edits = zip(path, value, strict=True) if isinstance(path[0], list) else [(path, value)]
-        for where, what in edits:  # one field, or several (a list of paths and values)
-            node = header if where[0] == "header" else state
-            for key in where[1 if where[0] == "header" else 0:-1]:
-                node = node[key]
-            if what == "<delete>":
-                del node[where[-1]]
-            else:
-                node[where[-1]] = what
-        new_body = json.dumps(state).encode()
-        if "size" not in str(path):
-            header["size"] = len(new_body)
-        tampered = json.dumps(header).encode() + b"\n" + new_body
-        status = None
-        try:
-            fmu.fmu.setFMUstate(fmu.fmu.deSerializeFMUstate(tampered))
-        except FMICallException as err:
-            status = err.status
-        after = fmu.fmu.getReal([first])[0]
-        # the instance is in the Error state now: fmi2Reset is the way back (FMI 2.0), so
-        # compare what getReal of every variable answers instead of a new state
-        vrs = [v.valueReference for v in fmu.md.modelVariables if v.type == "Real"]
-        kept = fmu.fmu.getReal(vrs)
-        messages = [m[2] for m in fmu.messages()]
-    return {"status": status, "before": before, "after": after, "messages": messages,
-            "reals_after": list(kept)}
-
-
-def reals_after_steps(beam_path, ctrl_path, target):
-    """getReal of every Real variable after the same initialisation and step as tampered_state."""
-    from pdo_fmu.fmi.master import LoadedFMU
-
-    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
-        fmu = beam if target == "beam" else ctrl
-        fmu.initialize({})
-        fmu.fmu.doStep(0.0, 0.1 if target == "beam" else fmu.fmu.getReal([fmu.vr["Ts"]])[0])
-        vrs = [v.valueReference for v in fmu.md.modelVariables if v.type == "Real"]
-        return list(fmu.fmu.getReal(vrs))
-
-
-# ------------------------------------------------ tests/test_pythonfmu_glue.py (our binary)
-def glue_refusals(unzipped: str, model: str, guid: str, resources: str, vr: int, k: int):
-    """k refused fmi2SetReal(vr, NaN) on one initialised instance, then doStep, getReal,
-    fmi2Reset + a normal initialise and step, and free, on the bare library (ctypes): every
-    status and the lines each call logged."""
-    from ctypes import c_double, c_uint
-
-    from tests.harness.raw_fmu import RawFMU
-
-    raw = RawFMU(unzipped, resources)
-    lib = raw.lib
-    log = []
-
-    def record(label, status):
-        log.append((label, status, list(raw.lines)))
-        raw.lines.clear()
-
-    c = raw.new(b"refusals")
-    record("initialise", raw.initialise(c))
-    one, nan = (c_uint * 1)(vr), (c_double * 1)(float("nan"))
-    for j in range(k):
-        record(f"setReal {j + 1}", lib.fmi2SetReal(c, one, 1, nan))
-    record("doStep", lib.fmi2DoStep(c, 0.0, 1e-3, 1))
-    value = (c_double * 1)(-1.0)
-    record("getReal", lib.fmi2GetReal(c, one, 1, value))
-    record("reset", lib.fmi2Reset(c))
-    record("initialise again", raw.initialise(c))
-    record("doStep again", lib.fmi2DoStep(c, 0.0, 1e-3, 1))
-    record("getReal again", lib.fmi2GetReal(c, one, 1, value))
-    lib.fmi2FreeInstance(c)
-    record("freed", 0)
-    return {"log": log, "value": value[0]}
-
-
-def glue_instantiate(unzipped: str, model: str, guid: str, resources: str):
-    """fmi2Instantiate of the bare library with bad arguments: (instance made?, log lines)."""
-    import ctypes
-
-    from tests.harness.raw_fmu import RawFMU
-
-    raw = RawFMU(unzipped, resources)
-    lib = raw.lib
-    res = resources.encode()
-    cases = {
-        "callbacks NULL": (b"a", 1, raw.guid, res, None),
-        "name NULL": (None, 1, raw.guid, res, ctypes.addressof(raw.cb)),
-        "name empty": (b"", 1, raw.guid, res, ctypes.addressof(raw.cb)),
-        "guid NULL": (b"a", 1, None, res, ctypes.addressof(raw.cb)),
-        "guid wrong": (b"a", 1, b"{not-this-fmu}", res, ctypes.addressof(raw.cb)),
-        "model exchange": (b"a", 0, raw.guid, res, ctypes.addressof(raw.cb)),
-        "resources NULL": (b"a", 1, raw.guid, None, ctypes.addressof(raw.cb)),
-        "resources empty": (b"a", 1, raw.guid, b"", ctypes.addressof(raw.cb)),
-        "resources missing": (b"a", 1, raw.guid, b"file:///nonexistent/pdo-fmu/resources",
-                              ctypes.addressof(raw.cb)),
-        "good": (b"a", 1, raw.guid, res, ctypes.addressof(raw.cb)),
-    }
-    out = {}
-    for label, (name, kind, g, r, cb) in cases.items():
-        raw.lines.clear()
-        c = lib.fmi2Instantiate(name, kind, g, r, cb, 0, 0)
-        out[label] = (bool(c), list(raw.lines))
-        if c:
-            lib.fmi2FreeInstance(c)
-    return out
-
-
+# ------------------------------------------------ tests/fmi/test_pythonfmu_glue.py (our binary)
 def glue_module_once(unzipped_a: str, unzipped_b: str, model: str, guid: str):
     """Instances of one FMU from two unpack folders, the first deleted before the second is
     used: the slave module is executed once (sys.modules), both instances step."""
@@ -483,22 +306,44 @@ def glue_module_once(unzipped_a: str, unzipped_b: str, model: str, guid: str):
             "sys_path": in_path, "lines": a.lines + b.lines}
 
 
-def state_into_other_model(beam_path, ctrl_path):
-    """A ModalBeam state's bytes deserialised and set into a PulseController instance."""
-    from fmpy.fmi1 import FMICallException
+def glue_forwarded_messages(unzipped: str, n: int):
+    """Our pythonfmu binary: ``n`` messages the slave logs itself (pythonfmu's
+    Fmi2Slave.log, on the slave object of this process), forwarded after a valid
+    fmi2GetReal, to a logger that calls fmi2GetReal on the same instance at the first
+    message (which forwards the queue again). Returns the messages, the status and value of
+    the call from inside the callback, and what works afterwards."""
+    import gc
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pythonfmu import Fmi2Slave
+    from pythonfmu.enums import Fmi2Status
 
-    with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
-        beam.initialize({})
-        ctrl.initialize({})
-        blob = beam.fmu.serializeFMUstate(beam.fmu.getFMUstate())
-        ts = ctrl.fmu.getReal([ctrl.vr["Ts"]])[0]
-        status = None
-        try:
-            ctrl.fmu.setFMUstate(ctrl.fmu.deSerializeFMUstate(blob))
-        except FMICallException as err:
-            status = err.status
-        after = ctrl.fmu.getReal([ctrl.vr["Ts"]])[0]
-        return {"status": status, "ts_before": ts, "ts_after": after,
-                "messages": [m[2] for m in ctrl.messages()]}
+    from tests.harness.raw_fmu import LINES, RawFMU
+
+    raw = RawFMU(unzipped)
+    got: list[tuple] = []
+    comp: list[int] = []
+    messages: list[str] = []
+
+    def logger(message):
+        messages.append(message)
+        if comp and not got:  # the first message only (and never recursively)
+            got.append(("inside",))
+            st, values = raw.get(comp[0], ["impulse"])
+            got.append(("Get", st, values[0]))
+
+    raw.set_logger(logger)
+    c = raw.new(b"forwarding")
+    out: dict[str, object] = {"initialise": raw.initialise(c)}
+    comp.append(c)
+    slaves = [o for o in gc.get_objects() if isinstance(o, Fmi2Slave)]
+    for k in range(n):
+        slaves[0].log(f"message {k + 1} of the slave", Fmi2Status.error)
+    out["trigger"] = raw.get(c, ["impulse"])[0]
+    comp.clear()
+    out["got"], out["messages"] = got, messages
+    out["reset"] = raw.reset(c)
+    out["after"] = raw.initialise(c) | raw.step(c, 0.0, 1e-3)
+    raw.free(c)
+    out["after free"] = raw.step(c, 0.0, 1e-3)
+    raw.set_logger(LINES.append)
+    return out

@@ -8,6 +8,7 @@ the test compares across backends.
 from __future__ import annotations
 
 import ctypes
+import os
 import sys
 from ctypes import (
     byref,
@@ -46,9 +47,7 @@ def ready(a, c, params=None):
 
 def outputs(a, model):
     """The scalar names of the Real/Integer model values read back to see a change."""
-    from pdo_fmu.core.interface import expand
-
-    return [v.name for v in expand(model, 2) if v.row.causality != "calculatedParameter"]
+    return [name for name, s in a.scalars.items() if s.row.causality != "calculatedParameter"]
 
 
 def _snapshot(a, c, model):
@@ -181,7 +180,13 @@ def call_op(a, c, op, model):
     if op == "GetFMUState":
         st, handle = a.get_state(c)
         return st
+    if op == "SetInt32":  # the controller's Integer parameter L
+        return a.set(c, "L", 2)
     if a.fmi == 2:
+        if op == "SetupExperiment":
+            return a.f["fmi2SetupExperiment"](c, 0, 0.0, 0.0, 0, 0.0)
+        if op == "CancelStep":
+            return a.f["fmi2CancelStep"](c)
         raise AssertionError(op)
     if op == "EnterStepMode":
         return a.f["fmi3EnterStepMode"](c)
@@ -239,16 +244,22 @@ def case_unknown_instance(a, model, kind, other_path=None, other_backend=None):
         raise AssertionError(kind)
     a.lines.clear()
     model_names = outputs(a, model)
+    f, v = a.f, a.fmi
     statuses = {
         "DoStep": a.step(comp, 0.0, 0.1),
         "Get": a.get(comp, model_names[:1])[0],
         "Set": a.set(comp, model_names[0], 0.5),
         "GetFMUState": a.get_state(comp)[0],
         "SetFMUState": a.set_state(comp, None),
+        "SerializedFMUStateSize": a.state_size(comp, None)[0],
+        "SetDebugLogging": f[f"fmi{v}SetDebugLogging"](comp, True, 0, None),
         "Terminate": a.terminate(comp),
         "Reset": a.reset(comp),
         "ExitInitializationMode": a.exit_init(comp),
     }
+    if v == 2:  # the FMI 2.0 functions without an FMI 3.0 counterpart
+        statuses["GetRealStatus"] = f["fmi2GetRealStatus"](comp, 2, byref(c_double()))
+        statuses["CancelStep"] = f["fmi2CancelStep"](comp)
     a.free(comp)  # refused silently
     a.free(comp)
     lines = list(a.lines)
@@ -323,10 +334,15 @@ def case_state_round_trip(a, model, n_before, n_after):
             "before": len(rows_before), "lines": list(a.lines)}
 
 
+#: the instance name of the states of state_blob (a state must not carry it)
+STATE_INSTANCE = b"instance-name-QZX-7"
+
+
 def state_blob(a, model, n_steps, event_mode_state=False):
-    """The serialised state after n_steps (default parameters); with ``event_mode_state``
-    (clocked) taken in Event Mode with the clock active."""
-    c = a.new()
+    """The serialised state after n_steps (default parameters) of an instance named
+    :data:`STATE_INSTANCE`; with ``event_mode_state`` (clocked) taken in Event Mode with the
+    clock active."""
+    c = a.new(STATE_INSTANCE)
     ready(a, c)
     h = _default_step(model)
     for j in range(n_steps):
@@ -512,20 +528,43 @@ def random_sequences(backend: str, path: str, sequences: list):
 
 # ---------------------------------------------------------------- NULL pointer arguments
 def null_arguments(backend: str, path: str):
-    """Each pointer argument of the FMI 3.0 functions that take one, NULL with the others
-    valid, on a fresh instance in a state that allows the call: (status, lines, the name of
-    the parameter in fmi3FunctionTypes.h). Then instantiation with NULL strings/logger."""
+    """Each pointer argument of the functions that take one, NULL with the others valid, on
+    a fresh instance in a state that allows the call: (status, lines, the name of the
+    parameter in the function-type header). FMI 3.0: then instantiation with NULL strings
+    and without a logger (FMI 2.0's instantiation: case_instantiate)."""
     a = open_fmu(backend, path)
     model = a.model
-    vr1 = (c_uint32 * 1)(next(v.value_reference for v in a.vars if v.kind == "elements"
-                              and v.row.type == "Real" and v.count == 1))  # a scalar
     dbl = (c_double * 1)()
-    i32 = (ctypes.c_int32 * 1)()
-    u64 = (c_uint64 * 1)(2)
-    bools = [c_bool() for _ in range(6)]
     t = c_double()
     size = c_size_t()
     buf = ctypes.create_string_buffer(1 << 16)
+    if a.fmi == 2:
+        real = next(s for s in a.scalars.values() if s.row.type == "Real")
+        vr1 = (c_uint32 * 1)(real.value_reference)
+        calls = {
+            "fmi2GetReal": ("StepMode", [vr1, 1, dbl]),
+            "fmi2SetReal": ("InitializationMode", [vr1, 1, dbl]),
+            "fmi2GetFMUstate": ("StepMode", [byref(c_void_p())]),
+            "fmi2SetFMUstate": ("StepMode", ["STATE"]),
+            "fmi2FreeFMUstate": ("StepMode", ["STATE REF"]),
+            "fmi2SerializedFMUstateSize": ("StepMode", ["STATE", byref(size)]),
+            "fmi2SerializeFMUstate": ("StepMode", ["STATE", buf, 1 << 16]),
+            "fmi2DeSerializeFMUstate": ("StepMode", ["BLOB", "SIZE", byref(c_void_p())]),
+            "fmi2SetDebugLogging": ("StepMode", [1, 1, (c_char_p * 1)(b"logAll")]),
+            "fmi2GetStatus": ("StepMode", [0, byref(c_int())]),
+            "fmi2GetRealStatus": ("StepMode", [2, byref(t)]),
+            "fmi2GetBooleanStatus": ("StepMode", [3, byref(c_int())]),
+        }
+        if model == "PulseController":
+            vr_l = (c_uint32 * 1)(a.scalars["L"].value_reference)
+            calls["fmi2GetInteger"] = ("StepMode", [vr_l, 1, (c_int * 1)()])
+            calls["fmi2SetInteger"] = ("InitializationMode", [vr_l, 1, (c_int * 1)(1)])
+        return _null_calls(a, model, calls)
+    vr1 = (c_uint32 * 1)(next(v.value_reference for v in a.vars if v.kind == "elements"
+                              and v.row.type == "Real" and v.count == 1))  # a scalar
+    i32 = (ctypes.c_int32 * 1)()
+    u64 = (c_uint64 * 1)(2)
+    bools = [c_bool() for _ in range(6)]
     int_vr = next((v.value_reference for v in a.vars
                   if v.kind == "elements" and v.row.type == "Integer" and v.count == 1), None)
     n_vr = a.by_name["n_modes"].value_reference if "n_modes" in a.by_name else 1
@@ -535,7 +574,9 @@ def null_arguments(backend: str, path: str):
         "fmi3SetFloat64": ("InitializationMode", [vr1, 1, dbl, 1]),
         "fmi3DoStep": ("StepMode", [0.0, 0.1, False, byref(bools[0]), byref(bools[1]),
                                     byref(bools[2]), byref(t)]),
-        "fmi3GetFMUState": ("StepMode", [None]),
+        "fmi3GetFMUState": ("StepMode", [byref(c_void_p())]),
+        "fmi3SetFMUState": ("StepMode", ["STATE"]),
+        "fmi3FreeFMUState": ("StepMode", ["STATE REF"]),
         "fmi3SerializedFMUStateSize": ("StepMode", ["STATE", byref(size)]),
         "fmi3SerializeFMUState": ("StepMode", ["STATE", buf, 1 << 16]),
         "fmi3DeserializeFMUState": ("StepMode", ["BLOB", "SIZE", byref(c_void_p())]),
@@ -554,34 +595,7 @@ def null_arguments(backend: str, path: str):
         calls["fmi3SetClock"] = ("EventMode", [clock, 1, (c_bool * 1)(True)])
         if model == "PulseController":
             calls["fmi3GetIntervalDecimal"] = ("EventMode", [clock, 1, dbl, (c_int * 1)()])
-    out = {}
-    for name, (state, good) in calls.items():
-        _, argtypes, params = a.signatures[name]
-        for k, arg in enumerate(good):
-            if argtypes[k + 1] is not c_void_p or arg is None:
-                continue
-            _mark(f"{name} {params[k + 1]} NULL")
-            valid = None
-            for null in (False, True):  # the valid call first, then with the one NULL
-                c = a.new(b"null" if null else b"valid")
-                reach(a, c, state, model)
-                args = list(good)
-                if "STATE" in args or "BLOB" in args:
-                    _, handle = a.get_state(c)
-                    _, blob = a.serialize(c, handle)
-                    args = [handle if x == "STATE" else
-                            ctypes.create_string_buffer(blob, len(blob)) if x == "BLOB" else
-                            len(blob) if x == "SIZE" else x for x in args]
-                if null:
-                    args[k] = None
-                a.lines.clear()
-                st = a.f[name](c, *args)
-                if null:
-                    out[f"{name} {params[k + 1]}"] = {"status": st, "lines": list(a.lines),
-                                                      "param": params[k + 1], "valid": valid}
-                else:
-                    valid = st
-                a.free(c)
+    out = _null_calls(a, model, calls)
     # instantiation with NULL strings and without a logger
     for label, kw in (("instanceName", {"name": None}), ("instantiationToken",
                                                          {"token": None}),):
@@ -603,6 +617,42 @@ def null_arguments(backend: str, path: str):
     st = ready(a, c) | a.set(c, "xi_s" if model == "ModalBeam" else "Ts", 0.3)
     out["no logger: a refusal"] = {"status": st, "step": a.step(c, 0.0, 0.1)}
     a.free(c)
+    return out
+
+
+def _null_calls(a, model, calls):
+    """null_arguments: each call of ``calls`` {function: (state, valid arguments)} with one
+    pointer argument NULL after the same call with all valid ("STATE", "STATE REF",
+    "BLOB", "SIZE": a state of the instance, a pointer to it, its bytes and their size)."""
+    out = {}
+    for name, (state, good) in calls.items():
+        _, argtypes, params = a.signatures[name]
+        for k, arg in enumerate(good):
+            if argtypes[k + 1] is not c_void_p or arg is None:
+                continue
+            _mark(f"{name} {params[k + 1]} NULL")
+            valid = None
+            for null in (False, True):  # the valid call first, then with the one NULL
+                c = a.new(b"null" if null else b"valid")
+                reach(a, c, state, model)
+                args = list(good)
+                if {"STATE", "STATE REF", "BLOB"} & {x for x in args if isinstance(x, str)}:
+                    _, handle = a.get_state(c)
+                    _, blob = a.serialize(c, handle)
+                    ref = c_void_p(handle)
+                    args = [handle if x == "STATE" else byref(ref) if x == "STATE REF" else
+                            ctypes.create_string_buffer(blob, len(blob)) if x == "BLOB" else
+                            len(blob) if x == "SIZE" else x for x in args]
+                if null:
+                    args[k] = None
+                a.lines.clear()
+                st = a.f[name](c, *args)
+                if null:
+                    out[f"{name} {params[k + 1]}"] = {"status": st, "lines": list(a.lines),
+                                                      "param": params[k + 1], "valid": valid}
+                else:
+                    valid = st
+                a.free(c)
     return out
 
 
@@ -726,3 +776,494 @@ def uncommitted_tick(path: str):
     after_update = a.tick(c) | a.f["fmi3EnterStepMode"](c)
     a.free(c)
     return {"enter_step": enter_step, "after_update": after_update, "lines": lines}
+
+
+# ------------------------------------------------------------- instances and loggers
+def case_many_live(a, model, n=150):
+    """``n`` instances alive at once (more than one chunk of the live-instance registry of
+    runtime.c), each initialised and stepped; every second one freed, the rest stepped
+    again, then all freed: the statuses, and those of a step on every freed instance."""
+    h = _default_step(model)
+    a.lines.clear()
+    comps = [a.new(f"i{k}".encode()) for k in range(n)]
+    made = sum(c is not None for c in comps)
+    first = [ready(a, c) | a.step(c, 0.0, h) for c in comps]
+    for c in comps[::2]:
+        a.free(c)
+    again = [a.step(c, h, h) for c in comps[1::2]]
+    freed_half = [a.step(c, h, h) for c in comps[::2]]
+    for c in comps[1::2]:
+        a.free(c)
+    freed_all = [a.step(c, 0.0, h) for c in comps]
+    return {"made": made, "first": set(first), "again": set(again),
+            "freed half": set(freed_half), "freed all": set(freed_all),
+            "lines": list(a.lines)}
+
+
+def case_reentrant_logger(a, model):
+    """A logger that calls back into the instance it logs for: on its first message it gets
+    ``impulse`` of the same instance and frees it, both from inside the callback. The
+    message that triggers it: the refused set of impulse = NaN (on the controller impulse is
+    an output). Returns the messages, what the calls from inside answered, and what works
+    afterwards."""
+    import math
+
+    from tests.harness.raw_fmu import LINES
+
+    h = _default_step(model)
+    got: list[tuple] = []
+    comp: list[int] = []
+    messages: list[str] = []
+
+    def logger(message):
+        messages.append(message)
+        if comp and not got:  # the first message only (and never recursively)
+            got.append(("inside",))
+            st, values = a.get(comp[0], ["impulse"])
+            got.append(("Get", st, values[0]))
+            a.free(comp[0])
+            got.append(("FreeInstance",))
+
+    a.set_logger(logger)
+    try:
+        c = a.new(b"reentrant")
+        out: dict[str, object] = {"initialise": ready(a, c)}
+        comp.append(c)
+        out["trigger"] = a.set(c, "impulse", math.nan)
+        comp.clear()
+        out["got"], out["messages"] = got, messages
+        out["reset"] = a.reset(c)
+        out["after"] = ready(a, c) | a.step(c, 0.0, h)
+        a.free(c)
+        out["after free"] = a.step(c, 0.0, h)
+    finally:
+        a.set_logger(LINES.append)
+    return out
+
+
+def case_instantiate(a, model):
+    """Instantiation with bad arguments: label -> (instance made?, log lines); an instance
+    made is stepped (status) and freed."""
+    good = a.resources
+    if a.fmi == 2:
+        cb = ctypes.addressof(a.cb)
+        cases = {  # (name, fmuType, GUID, resource location, callbacks)
+            "good": (b"a", 1, a.token, good, cb),
+            "callbacks NULL": (b"a", 1, a.token, good, None),
+            "name NULL": (None, 1, a.token, good, cb),
+            "name empty": (b"", 1, a.token, good, cb),
+            "token NULL": (b"a", 1, None, good, cb),
+            "token wrong": (b"a", 1, b"{not-this-fmu}", good, cb),
+            "model exchange": (b"a", 0, a.token, good, cb),
+            "resources NULL": (b"a", 1, a.token, None, cb),
+            "resources empty": (b"a", 1, a.token, b"", cb),
+            "resources missing": (b"a", 1, a.token, b"file:///nonexistent/pdo-fmu/resources",
+                                  cb),
+        }
+
+        def make(name, kind, token, res, callbacks):
+            return a.f["fmi2Instantiate"](name, kind, token, res, callbacks, 0, 0)
+    else:
+        cases = {  # (name, token, resource path, logger)
+            "good": (b"a", a.token, good, True),
+            "logger NULL": (b"a", a.token, good, False),
+            "name NULL": (None, a.token, good, True),
+            "name empty": (b"", a.token, good, True),
+            "token NULL": (b"a", None, good, True),
+            "token wrong": (b"a", b"{not-this-fmu}", good, True),
+            "resources NULL": (b"a", a.token, None, True),
+            "resources empty": (b"a", a.token, b"", True),
+            "resources missing": (b"a", a.token, b"/nonexistent/pdo-fmu/resources/", True),
+        }
+
+        def make(name, token, res, logger):
+            return a.f["fmi3InstantiateCoSimulation"](
+                name, token, res, False, False, a.clocked, False, None, 0, None,
+                a._logger if logger else None, None)
+    out = {}
+    for label, args in cases.items():
+        _mark(f"instantiate {label}")
+        a.lines.clear()
+        c = make(*args)
+        lines = list(a.lines)
+        st = None
+        if c:
+            st = ready(a, c) | a.step(c, 0.0, _default_step(model))
+            a.free(c)
+        out[label] = (bool(c), lines, st)
+    return out
+
+
+def resource_locations(backend: str, folder: str, locations: list, fmu: str | None = None):
+    """The FMU unpacked in ``folder`` (unpacked there first from ``fmu`` if given),
+    instantiated with each resource location (FMI 2.0: a URI; FMI 3.0: a path; None: NULL;
+    ``{resources}`` in it: the percent-encoded path of the folder's resources/) and logging
+    on: (instance made?, status of initialise + step, the lines; the FMU logs where it
+    found its resources)."""
+    import urllib.parse
+
+    from tests.harness.raw_fmu import unzip
+
+    if fmu is not None:
+        unzip(fmu, folder)
+    a = open_fmu(backend, folder)
+    quoted = urllib.parse.quote(os.fsencode(os.path.join(folder, "resources")))
+    out = []
+    for loc in locations:
+        _mark(f"resources {loc!r}")
+        a.lines.clear()
+        c = a.new(b"res", resources=None if loc is None else loc.format(resources=quoted),
+                  logging=True)
+        st = None
+        if c:
+            a.f[f"fmi{a.fmi}SetDebugLogging"](c, True, 0, None)
+            st = ready(a, c) | a.step(c, 0.0, _default_step(a.model))
+            a.free(c)
+        out.append((bool(c), st, list(a.lines)))
+    return out
+
+
+def in_folder(backend: str, folder: str):
+    """The FMU unpacked in ``folder`` (any name), instantiated with the resource location an
+    importer makes of it (fmpy: pathlib's as_uri for FMI 2.0, the plain path + "/" for FMI
+    3.0), logging on: the lines, the status of initialise + step and a Real output."""
+    from pathlib import Path
+
+    a = open_fmu(backend, folder)
+    res = Path(folder, "resources")
+    c = a.new(b"u", resources=res.as_uri() if a.fmi == 2 else os.fsdecode(res) + "/",
+              logging=True)
+    a.f[f"fmi{a.fmi}SetDebugLogging"](c, True, 0, None)
+    st = ready(a, c) | a.step(c, 0.0, _default_step(a.model))
+    value = a.get(c, [outputs(a, a.model)[0]])[1][0]
+    a.free(c)
+    return {"lines": list(a.lines), "status": st, "value": value}
+
+
+# ----------------------------------------------------------------------- numbers
+def case_numbers(a, model, params, sets, steps):
+    """Initialise with ``params``, set each of ``sets``, then step each h of ``steps`` (from
+    t = 0, until one is not OK): for every call its status, lines and every output before
+    and after it; FMI 2.0, after a discarded step: what fmpy's simulate_fmu then asks
+    (fmi2Terminated, fmi2LastSuccessfulTime)."""
+    c = a.new(b"numbers")
+    a.lines.clear()
+    st = ready(a, c, params)
+    if st != OK:
+        out = {"init": st, "lines": list(a.lines)}
+        a.free(c)
+        return out
+    names = outputs(a, model)
+    log = []
+
+    def attempt(label, call):
+        before = dict(zip(names, a.get(c, names)[1], strict=True))
+        a.lines.clear()
+        status = call()
+        lines = list(a.lines)
+        log.append((label, status, lines, before, dict(zip(names, a.get(c, names)[1],
+                                                         strict=True))))
+        return status
+
+    for name, value in sets.items():
+        attempt(f"set {name}", lambda name=name, value=value: a.set(c, name, value))
+    t = 0.0
+    for h in steps:
+        if attempt(f"step {h!r}", lambda t=t, h=h: a.step(c, t, h)) != OK:
+            break
+        t += h
+    after = {}
+    if a.fmi == 2 and log and log[-1][1] == DISCARD:
+        done, last = c_int(), c_double()
+        after = {"Terminated": (a.f["fmi2GetBooleanStatus"](c, 3, byref(done)), done.value),
+                 "LastSuccessfulTime": (a.f["fmi2GetRealStatus"](c, 2, byref(last)),
+                                        last.value)}
+    a.free(c)
+    return {"init": OK, "log": log, "after": after}
+
+
+def case_status_queries(a, model, t0, h, n):
+    """FMI 2.0's status queries (§4.2.4) after n steps of h from the start time t0: label ->
+    (status, value, lines)."""
+    c = a.new(b"status")
+    st = a.initialise(c, start_time=t0)
+    for j in range(n):
+        st |= a.step(c, t0 + j * h, h)
+    f = a.f
+    out: dict[str, tuple] = {"init and steps": (st, None, [])}
+
+    def query(label, fn, kind, ctype):
+        value = ctype()
+        a.lines.clear()
+        status = f[fn](c, kind, byref(value))
+        out[label] = (status, value.value, list(a.lines))
+
+    DO_STEP, PENDING, LAST_TIME, TERMINATED = 0, 1, 2, 3  # fmi2StatusKind
+    query("getStatus(DoStepStatus)", "fmi2GetStatus", DO_STEP, c_int)
+    query("getRealStatus(LastSuccessfulTime)", "fmi2GetRealStatus", LAST_TIME, c_double)
+    query("getBooleanStatus(Terminated)", "fmi2GetBooleanStatus", TERMINATED, c_int)
+    # kinds FMI 2.0 does not define for the query
+    query("getRealStatus(Terminated)", "fmi2GetRealStatus", TERMINATED, c_double)
+    query("getStatus(PendingStatus)", "fmi2GetStatus", PENDING, c_int)
+    query("getIntegerStatus(DoStepStatus)", "fmi2GetIntegerStatus", DO_STEP, c_int)
+    query("getBooleanStatus(DoStepStatus)", "fmi2GetBooleanStatus", DO_STEP, c_int)
+    query("getStringStatus(PendingStatus)", "fmi2GetStringStatus", PENDING, c_char_p)
+    # the discards did not fail the instance: it steps on, the time follows
+    a.lines.clear()
+    out["doStep"] = (a.step(c, t0 + n * h, h), None, list(a.lines))
+    query("getRealStatus(LastSuccessfulTime) after a step", "fmi2GetRealStatus", LAST_TIME,
+          c_double)
+    a.lines.clear()
+    out["doStep(h = 0)"] = (a.step(c, t0 + (n + 1) * h, 0.0), None, list(a.lines))
+    query("getRealStatus(LastSuccessfulTime) after a discard", "fmi2GetRealStatus", LAST_TIME,
+          c_double)
+    query("getBooleanStatus(Terminated) after a discard", "fmi2GetBooleanStatus", TERMINATED,
+          c_int)
+    a.free(c)
+    return out
+
+
+def case_repeated_refusals(a, model, k):
+    """k refused sets of an input to NaN on one initialised instance (the first fails it,
+    the others are refused in state Error), then a step, a get, a reset with a normal
+    initialisation and step: every status and the lines of each call."""
+    import math
+
+    name = "impulse" if model == "ModalBeam" else "y"
+    log = []
+
+    def record(label, status):
+        log.append((label, status, list(a.lines)))
+        a.lines.clear()
+
+    c = a.new(b"refusals")
+    a.lines.clear()
+    record("initialise", ready(a, c))
+    for j in range(k):
+        record(f"set {j + 1}", a.set(c, name, math.nan))
+    record("step", a.step(c, 0.0, _default_step(model)))
+    st, values = a.get(c, [name])
+    record("get", st)
+    record("reset", a.reset(c))
+    record("initialise again", ready(a, c))
+    record("step again", a.step(c, 0.0, _default_step(model)))
+    record("get again", a.get(c, [name])[0])
+    a.free(c)
+    return {"log": log, "value": values[0]}
+
+
+# --------------------------------------------------------------------- FMU states
+def case_foreign_handles(a, model):
+    """FMU-state calls with handles this instance did not make (a state of another instance,
+    a freed one, a pointer to garbage): statuses and lines, never a read through them."""
+    ca, cb = a.new(b"a"), a.new(b"b")
+    ready(a, ca)
+    ready(a, cb)
+    _, of_b = a.get_state(cb)
+    _, stale = a.get_state(ca)
+    a.free_state(ca, stale)
+    garbage = ctypes.create_string_buffer(b"\xff" * 4096)
+    out = {}
+    for label, ptr in (("another instance's", of_b), ("freed", stale),
+                       ("garbage", ctypes.addressof(garbage))):
+        for call in ("set", "free", "get into", "serialise"):
+            a.lines.clear()
+            if call == "set":
+                s = a.set_state(ca, ptr)
+            elif call == "free":
+                s = a.free_state(ca, ptr)
+            elif call == "get into":
+                s = a.get_state(ca, ptr)[0]
+            else:
+                buf = ctypes.create_string_buffer(1 << 16)
+                s = a._state_fn("SerializeFMUstate")(ca, ptr, buf, 1 << 16)
+            out[f"{call} {label}"] = (s, list(a.lines))
+            a.reset(ca)
+            ready(a, ca)
+    out["size of b's state in b"] = (a.state_size(cb, of_b)[0], [])
+    a.free_state(cb, of_b)
+    a.free(ca)
+    a.free(cb)
+    return out
+
+
+def case_json_state(a, model, edits):
+    """Our pythonfmu FMUs' state: a one-line JSON header (format, version, model, M, GUID
+    hash, size), then the JSON of the slave's ``_get_fmu_state`` (fmu_src/slave.py). The
+    state after one step with ``edits`` [(path of keys, value or "<delete>")] applied (a
+    path starting with "header" edits the header; otherwise the header's size follows the
+    body, so that only the field itself is wrong), deserialised and set: the statuses, the
+    lines, whether the outputs are unchanged and equal those of an instance that was never
+    handed the state."""
+    import json
+
+    h = _default_step(model) * (4 if model == "PulseController" else 1)  # ctrl: one Ts
+    c = a.new(b"json")
+    ready(a, c)
+    a.step(c, 0.0, h)
+    before = _snapshot(a, c, model)
+    _, handle = a.get_state(c)
+    _, blob = a.serialize(c, handle)
+    head, _, body = blob.rstrip(b"\0").partition(b"\n")
+    header, state = json.loads(head), json.loads(body)
+    for where, what in edits:
+        node = header if where[0] == "header" else state
+        for key in where[1 if where[0] == "header" else 0:-1]:
+            node = node[key]
+        if what == "<delete>":
+            del node[where[-1]]
+        else:
+            node[where[-1]] = what
+    new_body = json.dumps(state).encode()
+    if not any("size" in where for where, _ in edits):
+        header["size"] = len(new_body)
+    a.lines.clear()
+    st, h2 = a.deserialize(c, json.dumps(header).encode() + b"\n" + new_body)
+    st_set = a.set_state(c, h2) if st == OK else None
+    lines = list(a.lines)
+    after = _snapshot(a, c, model)
+    a.free(c)
+    c = a.new(b"untouched")
+    ready(a, c)
+    a.step(c, 0.0, h)
+    untouched = _snapshot(a, c, model)
+    a.free(c)
+    return {"status": st, "set": st_set, "lines": lines, "unchanged": _same(before, after),
+            "untouched": _same(after, untouched)}
+
+
+def _same(xs, ys) -> bool:
+    """Equal value by value (NaN equals NaN)."""
+    return all(x == y or (x != x and y != y) for x, y in zip(xs, ys, strict=True))
+
+
+def memory_loops(backend: str, path: str, n_state: int, n_instances: int):
+    """RSS growth (kB) over n_state state get (into one handle)/set loops, n_state get/set/
+    free loops, n_state serialise/deserialise (into one handle) loops, and n_instances
+    instantiate/free cycles (each leaving one FMU state for FreeInstance); each measured
+    after a warm-up of a tenth of its loops."""
+    a = open_fmu(backend, path)
+    c = a.new()
+    ready(a, c)
+    growth, bad = {}, []
+
+    def rss_kb() -> int:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+        raise RuntimeError("VmRSS = None: allowed a Linux /proc/self/status")
+
+    def measure(label, loop, n):
+        loop(n // 10)
+        before = rss_kb()
+        loop(n)
+        growth[label] = rss_kb() - before
+
+    _, handle = a.get_state(c)
+
+    def get_into_one(n):
+        for _ in range(n):
+            s, again = a.get_state(c, handle)
+            s |= a.set_state(c, handle)
+            if s or again != handle:
+                bad.append(("get into one", s, handle, again))
+                return
+
+    def get_set_free(n):
+        for _ in range(n):
+            s, st = a.get_state(c)
+            s |= a.set_state(c, st) | a.free_state(c, st)
+            if s:
+                bad.append(("get/set/free", s))
+                return
+
+    _, blob = a.serialize(c, handle)
+    buf = ctypes.create_string_buffer(blob, len(blob))
+    target = c_void_p()
+    deserialise = a._state_fn("DeserializeFMUstate")
+
+    def serialise(n):
+        for _ in range(n):
+            first = target.value
+            s = (a._state_fn("SerializeFMUstate")(c, handle, buf, len(blob))
+                 | deserialise(c, buf, len(blob), byref(target)))
+            if s or (first is not None and target.value != first):
+                bad.append(("serialise", s))
+                return
+
+    def cycles(n):
+        for k in range(n):
+            ck = a.new(b"cycle%d" % k)
+            s = ready(a, ck) | a.get_state(ck)[0]
+            a.free(ck)  # frees the state left over
+            if s or not ck:
+                bad.append(("cycle", s))
+                return
+
+    measure("get into one handle", get_into_one, n_state)
+    measure("get/set/free", get_set_free, n_state)
+    measure("serialise/deserialise", serialise, n_state)
+    measure("instantiate/free", cycles, n_instances)
+    a.free(c)
+    return {"growth_kb": growth, "bad": bad}
+
+
+# ----------------------------------------------------------------------- threads
+def loops_in_threads(backend: str, paths: dict, cases: list[dict], n: int) -> list[list]:
+    """One thread per case: a pair of instances (one adapter per model, shared) initialised
+    with the case's parameters, then, all threads at once, ``n`` sampling periods of the
+    closed loop (design §3; clocked: the ticks in Event Mode); the bits per case."""
+    import threading
+
+    from pdo_fmu import PDOParams
+    from pdo_fmu.fmi.interface import beam_parameters, controller_parameters
+
+    beam, ctrl = open_fmu(backend, paths["ModalBeam"]), open_fmu(backend,
+                                                                 paths["PulseController"])
+    bits: list[list | BaseException] = [[] for _ in cases]
+    start = threading.Barrier(len(cases))
+
+    def run(k: int) -> None:
+        try:
+            p = PDOParams(**cases[k])
+            cb, cc = beam.new(b"b%d" % k), ctrl.new(b"c%d" % k)
+            for a, c, params in ((beam, cb, beam_parameters(p)),
+                                 (ctrl, cc, controller_parameters(p))):
+                st = a.enter_init(c)
+                for name, value in params.items():
+                    st |= a.set(c, name, value)
+                assert st | a.exit_init(c) == OK, a.lines[-3:]
+            start.wait()  # every thread steps at the same time
+            for j in range(n + 1):
+                st, (y,) = beam.get(cb, ["y"])
+                st |= ctrl.set(cc, "y", y)
+                if ctrl.clocked:
+                    st |= ctrl.tick(cc)
+                s, (bit, impulse) = ctrl.get(cc, ["b", "impulse"])
+                st |= s | beam.set(cb, "impulse", impulse)
+                if beam.clocked:
+                    st |= beam.tick(cb)
+                bits[k].append(bit)
+                if j < n:
+                    if beam.clocked:
+                        st |= beam.f["fmi3EnterStepMode"](cb) | ctrl.f["fmi3EnterStepMode"](cc)
+                    st |= beam.step(cb, j * p.Ts, p.Ts) | ctrl.step(cc, j * p.Ts, p.Ts)
+                    if beam.clocked:
+                        st |= (beam.f["fmi3EnterEventMode"](cb)
+                               | ctrl.f["fmi3EnterEventMode"](cc))
+                assert st == OK, (k, j, st)
+            beam.free(cb)
+            ctrl.free(cc)
+        except BaseException as err:  # reported to the test, not lost in the thread
+            bits[k] = err
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(len(cases))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for b in bits:
+        if isinstance(b, BaseException):
+            raise b
+    return bits  # type: ignore[return-value]

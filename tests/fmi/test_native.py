@@ -1,10 +1,10 @@
 """Native (C) FMUs (pdo_fmu.fmi.native_build): same interface and results as the pythonfmu
-build, no Python in the host. The shared FMU tests (validate, verification, state, several
-instances, bad inputs, libcosim/SSP) run for both backends through the `backend` fixture;
-this file holds what is specific to the native build; tests/test_native_glue.py tests its
-generic FMI 2.0 glue and what native_build generates from the interface table.
+build, no Python in the host, and what native_build generates from the interface table
+(config.h, modelDescription.xml, the sources it ships). The shared FMU tests (validate,
+verification, state, several instances, libcosim/SSP) run for both backends through the
+`backend` fixture; their robustness against an adversarial importer, with the FMI 3.0
+builds', in tests/fmi/test_robustness.py.
 """
-
 import re
 import shutil
 import subprocess
@@ -14,6 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pdo_fmu.core.interface import expand
+from pdo_fmu.core.limits import MAX_DELAY, PROFILE_POINTS, STEP_TOLERANCE, default_Ts
+from pdo_fmu.core.modes import cantilever_roots
 from tests.harness.isolated import run_isolated
 
 HERE = Path(__file__).resolve().parent
@@ -130,3 +133,89 @@ def test_a_c_host_without_python_matches_fmpy(native_fmus, tmp_path):
     assert int(got["ones"]) == ref["ones"] and int(got["hash"]) == ref["hash"]
     assert float.fromhex(got["x1"]) == float.fromhex(ref["x1"])
     assert float.fromhex(got["x2"]) == float.fromhex(ref["x2"])
+
+
+# ------------------------- what native_build generates from the interface table
+def _variables(path: Path) -> list[dict]:
+    from xml.etree import ElementTree as ET
+
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    out = []
+    for sv in root.find("ModelVariables"):
+        typed = sv[0]
+        out.append({"name": sv.get("name"), "vr": sv.get("valueReference"),
+                    "causality": sv.get("causality"), "variability": sv.get("variability"),
+                    "initial": sv.get("initial"), "description": sv.get("description"),
+                    "type": typed.tag, "start": typed.get("start")})
+    return out, root
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_native_interface_equals_the_pythonfmu_build(python_fmus, native_fmus, m):
+    for py, nat in ((python_fmus(m).beam, native_fmus(m).beam),
+                    (python_fmus(m).controller, native_fmus(m).controller)):
+        (vp, rp), (vn, rn) = _variables(py), _variables(nat)
+        assert vp == vn and len(vn) > 5
+        for tag in ("CoSimulation", "ModelStructure", "LogCategories"):
+            a, b = rp.find(tag), rn.find(tag)
+            assert dict(a.attrib) == dict(b.attrib), tag
+            assert [(e.tag, e.attrib) for e in a.iter() if e.tag not in ("SourceFiles", "File")] \
+                == [(e.tag, e.attrib) for e in b.iter() if e.tag not in ("SourceFiles", "File")]
+
+
+def test_the_native_fmus_pass_fmpy_validation(native_fmus):
+    from fmpy.validation import validate_fmu
+
+    for m in (1, 2):
+        for fmu in (native_fmus(m).beam, native_fmus(m).controller):
+            assert validate_fmu(str(fmu)) == [], fmu
+
+
+def test_sources_and_source_files(native_fmus):
+    for fmu, model_c in ((native_fmus(2).beam, "modal_beam.c"),
+                         (native_fmus(2).controller, "pulse_controller.c")):
+        with zipfile.ZipFile(fmu) as z:
+            names = set(z.namelist())
+            xml = z.read("modelDescription.xml").decode()
+        files = re.findall(r'<File name="([^"]+)"', xml)
+        # the FMI 2.0 API glue, the glue common to FMI 2.0 and 3.0, the version-independent
+        # runtime, the model
+        assert files == ["fmi2_glue.c", "fmi2_runtime.c", "native_glue.c", "runtime.c", model_c]
+        for name in (*files, "config.h", "fmi2_runtime.h", "native_glue.h", "runtime.h",
+                     "model.h", "quantise.h",
+                     "fmi2Functions.h",
+                     "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
+            assert f"sources/{name}" in names, name
+        assert "sources/pdo_fmi2.c" not in names
+
+
+def _defines(text: str) -> dict[str, str]:
+    return dict(re.findall(r"^#define (\w+) (\S+)", text, flags=re.MULTILINE))
+
+
+@pytest.mark.parametrize("m", [1, 3])
+def test_config_h_is_the_table(m):
+    from pdo_fmu.fmi.native_build import config_header
+
+    beam = config_header("ModalBeam", m, "g")
+    d = _defines(beam)
+    table = expand("ModalBeam", m)
+    for var in table:  # value references: the position in the table, arrays by element 1
+        if var.index in (None, 0):
+            assert d[f"VR_{var.base.upper()}"] == f"{var.value_reference}u"
+    assert d["N_MODES"] == str(m) and d["N_VARIABLES"] == str(len(table))
+    omega = re.search(r"OMEGA\[N_MODES\] = \{([^}]*)\}", beam).group(1).split(", ")
+    assert [float.fromhex(w) for w in omega] == [float(w) for w in cantilever_roots(m)]
+    xi = re.search(r"PROFILE_XI\[N_PROFILE\] = \{([^}]*)\}", beam).group(1).split(", ")
+    assert [float.fromhex(x) for x in xi] == [k / 10 for k in range(11)] == list(PROFILE_POINTS)
+    assert float.fromhex(d["STEP_TOLERANCE"]) == STEP_TOLERANCE == 1e-6
+    assert d["MAX_DELAY"] == str(MAX_DELAY) == "1000"
+    assert float.fromhex(d["TS_DEFAULT"]) == default_Ts()
+    assert '#define MODEL_GUID "g"' in beam
+    # the controller's config.h does not depend on M
+    assert config_header("PulseController", m, "g") == config_header("PulseController", 2, "g")
+    # the parameter descriptors: gamma's upper bound is 2*Omega_1^2, open (eq. (14))
+    row = re.search(r'\{"gamma\[1\]", 0u, TYPE_REAL, (\S+), 1, 1, 0, 1, (\S+), (\S+), 0,', beam)
+    assert float.fromhex(row.group(1)) == 0.005 and float.fromhex(row.group(2)) == 0.0
+    assert float.fromhex(row.group(3)) == 2.0 * float(cantilever_roots(1)[0]) ** 2

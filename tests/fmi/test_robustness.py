@@ -1,21 +1,25 @@
-"""One robustness suite over every backend (issue #11 point 4, the guarantees of issue #10):
-pythonfmu FMI 2.0 (``pythonfmu2``), native FMI 2.0 (``native2``), native FMI 3.0 plain
-(``native3``) and clocked (``native3-clocked``), M = 2.
+"""One robustness suite over every backend: pythonfmu FMI 2.0 (``pythonfmu2``), native FMI
+2.0 (``native2``), native FMI 3.0 plain (``native3``) and clocked (``native3-clocked``), M = 2
+unless a case says otherwise (design §2, §6).
 
-The cases are written once (tests/robustness_cases.py) on a thin adapter per FMI version
-(raw ctypes on the FMU's shared library; the FMI 3.0 signatures read from the
-fmi3FunctionTypes.h the FMU ships). Every backend refuses the same bad input with the same
+The cases are written once (tests/cases/robustness_cases.py) on one raw ctypes adapter for
+FMI 2.0 and 3.0 (tests/harness/raw_fmu.py: the FMU's bare shared library, typed from the
+function-type header it ships). Every backend refuses the same bad input with the same
 status and the same message, the function names and the state names of its standard aside
-(fmi2GetReal ~ fmi3GetFloat64, StepComplete ~ StepMode, StepFailed ~ StepDiscarded). All
-cases of one backend run in one child process (tests/isolated.py; the child names each case
-on stderr before it runs it, so a crash fails the tests naming the case). Expected texts
-come from pdo_fmu.core.limits and from the FMI 2.0/3.0 standards (the state machines), not
-from the C code.
+(fmi2GetReal ~ fmi3GetFloat64, StepComplete ~ StepMode, StepFailed ~ StepDiscarded). The
+cases of one backend run in one child process (tests/harness/isolated.py; the child names
+each case on stderr before it runs it, so a crash fails the tests naming the case); the
+long ones (memory, threads, other builds) in their own. Expected texts come from
+pdo_fmu.core.limits and from the FMI 2.0/3.0 standards (the state machines, the status
+kinds), not from the C code; the state layout is the one documented in
+pdo_fmu/fmi/native/native_glue.c, its checksum and GUID hash (FNV-1a) computed here.
 
-Overlap with the FMI 2.0 suites (kept as they are): the parameter, input and step refusals
-repeat tests/test_fmu_errors.py and test_native_glue.py::test_initialisation_refusals_...
-for native2/pythonfmu2; the state-machine cases test_native_glue.py's SEQUENCES; the
-unknown-instance cases test_native_glue.py::test_a_freed_instance_...
+Where a check runs on fewer backends, it says why next to it: FMI 2.0 only what FMI 3.0
+does not have (fmi2SetupExperiment, fmi2CancelStep, the status queries, resource URIs);
+FMI 3.0 only what FMI 2.0 does not have (arrays, clocks, Event Mode, the 75 symbols); the
+native backends only the binary state layout (our pythonfmu FMUs' states are JSON: their
+own table below); the native backends' texts say when (time, step) a value was refused,
+the pythonfmu slave's do not.
 """
 
 from __future__ import annotations
@@ -27,23 +31,28 @@ import struct
 import pytest
 
 from pdo_fmu.core.interface import expand
-from pdo_fmu.core.limits import LIMITS, MAX_DELAY, TS_MAX
+from pdo_fmu.core.limits import F0_MAX, LIMITS, MAX_DELAY, TS_MAX, default_Ts
+from pdo_fmu.core.modes import cantilever_roots
 from tests.harness.isolated import run_isolated
 
 OK, WARNING, DISCARD, ERROR = 0, 1, 2, 3
 BACKENDS = ["pythonfmu2", "native2", "native3", "native3-clocked"]
+FMI2 = ["pythonfmu2", "native2"]
 FMI3 = ["native3", "native3-clocked"]
+NATIVE = ["native2", "native3", "native3-clocked"]
 MODELS = {"beam": "ModalBeam", "ctrl": "PulseController"}
+CASES = "tests.cases.robustness_cases"
 
 
 @pytest.fixture(scope="session")
 def fmu_paths(python_fmus, native_fmus, fmi3_fmus):
-    """Paths of the two FMUs (M = 2) by backend, each variant built once per session."""
+    """Paths of the two FMUs by backend (M = 2 unless given), each built once per session."""
 
-    def get(backend):
-        built = {"pythonfmu2": lambda: python_fmus(2), "native2": lambda: native_fmus(2),
-                 "native3": lambda: fmi3_fmus(2, False),
-                 "native3-clocked": lambda: fmi3_fmus(2, True)}[backend]()
+    def get(backend, n_modes=2):
+        built = {"pythonfmu2": lambda: python_fmus(n_modes),
+                 "native2": lambda: native_fmus(n_modes),
+                 "native3": lambda: fmi3_fmus(n_modes, False),
+                 "native3-clocked": lambda: fmi3_fmus(n_modes, True)}[backend]()
         return {"ModalBeam": str(built.beam), "PulseController": str(built.controller)}
 
     return get
@@ -53,7 +62,8 @@ def fmu_paths(python_fmus, native_fmus, fmi3_fmus):
 _FUNCTIONS = {"GetReal": "GetFloat64", "SetReal": "SetFloat64", "GetInteger": "GetInt32",
               "SetInteger": "SetInt32", "GetFMUstate": "GetFMUState",
               "SetFMUstate": "SetFMUState", "DeSerializeFMUstate": "DeserializeFMUState",
-              "SerializeFMUstate": "SerializeFMUState"}
+              "SerializeFMUstate": "SerializeFMUState", "FreeFMUstate": "FreeFMUState",
+              "SerializedFMUstateSize": "SerializedFMUStateSize"}
 _STATES = {"StepComplete": "StepMode", "StepFailed": "StepDiscarded"}
 
 
@@ -78,9 +88,16 @@ def one_refusal(lines: list[str], text: str) -> bool:
             and len(lines) <= 2)
 
 
+def fmi(backend: str) -> int:
+    return 3 if backend in FMI3 else 2
+
+
 # -------------------------------------------------------------------- the case table
 def _limit_values():
-    """Every parameter row with values outside its limit (pdo_fmu.core.limits)."""
+    """Every parameter row with values outside its limit (pdo_fmu.core.limits): NaN, ±inf,
+    twice the upper bound, an open bound itself, below a finite lower bound; an
+    integer one below and above its range; a choice beyond the choices, and 0 if it is not
+    one."""
     out = []
     for which, model in MODELS.items():
         for var in expand(model, 2):
@@ -88,13 +105,17 @@ def _limit_values():
                 continue
             limit = LIMITS[var.row.limit]
             if limit.choices is not None:
-                bad = [max(limit.choices) + 1]
+                bad = [max(limit.choices) + 1] + ([0] if 0 not in limit.choices else [])
             elif limit.integer:
                 bad = [int(limit.lo) - 1, int(limit.hi) + 1]
             else:
                 bad = [math.nan, math.inf, -math.inf, limit.hi * 2 if limit.hi else 1.0]
                 if limit.lo_open:
                     bad.append(limit.lo)
+                if limit.lo is not None and math.isfinite(limit.lo):
+                    bad.append(limit.lo - max(0.1, abs(limit.lo)))
+                if limit.hi_open:
+                    bad.append(limit.hi)
             out += [(which, var.name, var.row.limit, v) for v in bad]
     return out
 
@@ -109,8 +130,16 @@ INPUTS = {  # (model, input, value, text after the name)
                      "finite real number"),
     "impulse 1e101": ("beam", "impulse", 1e101, "impulse = 1e+101 is invalid: allowed "
                       "-1e+100 <= impulse <= 1e+100"),
+    "impulse -1e101": ("beam", "impulse", -1e101, "impulse = -1e+101 is invalid: allowed "
+                       "-1e+100 <= impulse <= 1e+100"),
+    "impulse 1e154": ("beam", "impulse", 1e154, "impulse = 1e+154 is invalid: allowed "
+                      "-1e+100 <= impulse <= 1e+100"),
+    "impulse 1e308": ("beam", "impulse", 1e308, "impulse = 1e+308 is invalid: allowed "
+                      "-1e+100 <= impulse <= 1e+100"),
     "impulse -1e308": ("beam", "impulse", -1e308, "impulse = -1e+308 is invalid: allowed "
                        "-1e+100 <= impulse <= 1e+100"),
+    "impulse max float": ("beam", "impulse", 1.7976931348623157e308, "impulse = "
+                          "1.7976931348623157e+308 is invalid: allowed -1e+100 <= impulse"),
     "y inf": ("ctrl", "y", math.inf, "y = inf is invalid: allowed a finite real number"),
     "y nan": ("ctrl", "y", math.nan, "y = nan is invalid: allowed a finite real number"),
 }
@@ -129,6 +158,8 @@ STEPS = {  # (model, h, text)
 
 FIXED = {  # a fixed parameter after initialisation
     "xi_a": ("beam", "xi_a", 0.3, "xi_a = 0.3 is refused: xi_a is a fixed parameter"),
+    "gamma[1]": ("beam", "gamma[1]", 0.3,
+                 "gamma[1] = 0.3 is refused: gamma[1] is a fixed parameter"),
     "x0[2]": ("beam", "x0[2]", 0.5, "x0[2] = 0.5 is refused: x0[2] is a fixed parameter"),
     "L": ("ctrl", "L", 2, "L = 2 is refused: L is a fixed parameter"),
     "sigma": ("ctrl", "sigma", -1, "sigma = -1 is refused: sigma is a fixed parameter"),
@@ -136,6 +167,7 @@ FIXED = {  # a fixed parameter after initialisation
 
 WRONG_TYPE = {  # (model, name, the setter's type, phase)
     "L with the Real setter": ("ctrl", "L", "Real", "init"),
+    "L with the Real setter, after init": ("ctrl", "L", "Real", "step"),
     "b_pre with the Real setter, after init": ("ctrl", "b_pre", "Real", "step"),
     "xi_s with the Integer setter": ("beam", "xi_s", "Integer", "init"),
     "impulse with the Integer setter": ("beam", "impulse", "Integer", "step"),
@@ -149,10 +181,15 @@ ALLOWED = {
     "ExitInitializationMode": {"InitializationMode"},
     "Terminate": {"StepMode", "StepDiscarded", "EventMode"},
     "SetParameter": {"Instantiated", "InitializationMode", "StepMode", "EventMode"},
+    "SetInt32": {"Instantiated", "InitializationMode", "StepMode", "EventMode"},  # (ctrl: L)
     "GetFloat64": {"InitializationMode", "StepMode", "StepDiscarded", "Terminated", "Error",
                    "EventMode"},
     "GetFMUState": {"Instantiated", "InitializationMode", "StepMode", "StepDiscarded",
                     "Terminated", "Error", "EventMode"},
+}
+ALLOWED2 = {  # the FMI 2.0 functions without an FMI 3.0 counterpart
+    "SetupExperiment": {"Instantiated"},
+    "CancelStep": set(),  # allowed in StepInProgress only: fmi2DoStep never returns pending
 }
 ALLOWED3 = {  # the FMI 3.0 functions without an FMI 2.0 counterpart
     "EnterStepMode": {"EventMode"},
@@ -164,19 +201,40 @@ ALLOWED3 = {  # the FMI 3.0 functions without an FMI 2.0 counterpart
 }
 STATES = ["Instantiated", "InitializationMode", "StepMode", "StepDiscarded", "Terminated",
           "Error"]
+#: what reach() sets after initialisation to put an instance in state Error
+FIRST_ERROR = {"ModalBeam": "xi_s = 0.25 is refused: xi_s is a fixed parameter",
+               "PulseController": "Ts = 0.25 is refused: Ts is a fixed parameter"}
 
 
 def _order_cases(backend):
     states = STATES + (["EventMode"] if backend == "native3-clocked" else [])
     ops = dict(ALLOWED)
-    if backend in FMI3:
-        ops.update(ALLOWED3)
+    ops.update(ALLOWED3 if backend in FMI3 else ALLOWED2)
     return [(f"order {op} in {state}", model, op, state)
             for op in ops for state in states for model in MODELS.values()
-            if not (op in ("SetClock", "UpdateDiscreteStates") and backend == "native3")]
+            if not (op in ("SetClock", "UpdateDiscreteStates") and backend == "native3")
+            and not (op == "SetInt32" and model == "ModalBeam")]
 
 
 UNKNOWN = ["NULL", "freed", "garbage", "foreign"]
+
+# extreme but allowed starts: |x0|, |xdot0| <= 1e150, gamma up to its open bound, kicks of
+# 1e100, steps from 1e-300 to 1e6 -- every call is either fine with finite outputs, or
+# refused with a message and nothing changed (initialisation, set or step)
+_GAMMA_TOP = 2 * float(cantilever_roots(1)[0]) ** 2 * (1 - 1e-15)
+NUMBERS = {  # (model, parameters, inputs set, steps)
+    "largest impulse and steps": ("beam", {}, {"impulse": F0_MAX}, [TS_MAX, 1e-300, 1.0,
+                                                                   TS_MAX]),
+    "largest finite y": ("ctrl", {}, {"y": 1.7976931348623157e308},
+                         [default_Ts(), default_Ts() / 2, default_Ts() / 2, 1.7e308]),
+    "a step beyond 1e6 after one of 0.5": ("beam", {}, {"impulse": 1.0}, [0.5, 1.7e308]),
+    "extreme start 1": ("beam", {"x0[1]": 1e150, "xdot0[2]": -1e150}, {"impulse": -F0_MAX},
+                        [1e-3, 1.0, 1e6]),
+    "extreme start 2": ("beam", {"gamma[1]": 0.0, "gamma[2]": 0.0, "x0[2]": 1e150,
+                                 "xdot0[1]": 1e150}, {"impulse": -F0_MAX}, [1e6, 1e6, 1e-300]),
+    "extreme start 3": ("beam", {"gamma[1]": _GAMMA_TOP, "gamma[2]": _GAMMA_TOP,
+                                 "x0[1]": -1e150}, {"impulse": -F0_MAX}, [1e6, 3.0, 1e-9]),
+}
 
 
 def _cases(backend, paths):
@@ -197,6 +255,17 @@ def _cases(backend, paths):
     for kind in UNKNOWN:
         extra = (paths["PulseController"], backend) if kind == "foreign" else ()
         cases.append((f"unknown {kind}", "ModalBeam", "case_unknown_instance", (kind, *extra)))
+    for label, (which, params, sets, steps) in NUMBERS.items():
+        cases.append((label, MODELS[which], "case_numbers", (params, sets, steps)))
+    for model in MODELS.values():
+        cases += [(f"many live {model}", model, "case_many_live", ()),
+                  (f"re-entrant logger {model}", model, "case_reentrant_logger", ()),
+                  (f"instantiate {model}", model, "case_instantiate", ()),
+                  (f"repeated refusals {model}", model, "case_repeated_refusals", (5,)),
+                  (f"foreign state handles {model}", model, "case_foreign_handles", ())]
+        if backend in FMI2:
+            cases.append((f"status queries {model}", model, "case_status_queries",
+                          (1.5, 0.0625, 3)))
     return cases
 
 
@@ -208,14 +277,14 @@ def results(fmu_paths):
     def get(backend):
         if backend not in cache:
             paths = fmu_paths(backend)
-            cache[backend] = run_isolated("tests.cases.robustness_cases:run_cases", backend, paths,
-                                          _cases(backend, paths), timeout=300)
+            cache[backend] = run_isolated(f"{CASES}:run_cases", backend, paths,
+                                          _cases(backend, paths), timeout=600)
         return cache[backend]
 
     return get
 
 
-# ------------------------------------------------------------------------- the tests
+# ----------------------------------------------------------- refusals of bad values
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("label", sorted(INIT))
 def test_a_parameter_outside_its_limit_is_refused_at_initialisation(results, backend, label):
@@ -233,10 +302,13 @@ def test_a_parameter_outside_its_limit_is_refused_at_initialisation(results, bac
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("label", sorted(INPUTS))
 def test_a_bad_input_is_refused_at_the_set_and_changes_nothing(results, backend, label):
-    *_, text = INPUTS[label]
+    _, _, value, text = INPUTS[label]
     r = results(backend)[label]
     assert r["status"] == ERROR and r["unchanged"], r
     assert one_refusal(r["lines"], text), r
+    if backend in NATIVE and math.isfinite(value):  # the native texts say when a number
+        # beyond the bound was set
+        assert r["lines"][0].endswith("set at t = 0.0, after step 0)"), r
     assert r["next step"] == ERROR  # the instance is in Error: no step computed
 
 
@@ -251,6 +323,18 @@ def test_a_bad_step_size_is_discarded_and_changes_nothing(results, backend, labe
         return
     assert r["first"] == OK and r["status"] == DISCARD and r["unchanged"], r
     assert len(r["lines"]) == 1 and text in r["lines"][0], r
+    ts = default_Ts()
+    h0 = ts / 4  # the good step before (robustness_cases._default_step) ...
+    if label == "h across a sampling instant":  # ... leaves Ts - h0 to the next instant
+        assert f"allowed h <= {ts - h0!r}" in r["lines"][0], r
+        if backend in NATIVE:  # and the native text lists the step sizes that work
+            assert normal(r["lines"][0]).startswith(
+                f"fmi3DoStep refused step 2 from t = {h0!r} (the state is unchanged): "), r
+            assert f"h = {ts!r}, {ts / 2!r}, {ts / 3!r}, ..." in r["lines"][0], r
+    elif backend in NATIVE:
+        h0 = 0.1 if STEPS[label][0] == "beam" else h0
+        assert f"(a finite real number; step 2 from t = {h0!r} refused, the state is " \
+               "unchanged)" in r["lines"][0], r
     # after a discarded step (StepFailed / StepDiscarded) a step is refused, named
     assert r["next"] == ERROR
     assert state_part(r["next lines"][0]) == "fmi3DoStep is not allowed in state StepDiscarded"
@@ -275,16 +359,30 @@ def test_a_setter_of_another_type_is_refused_naming_the_variable(results, backen
     which, name, as_type, _ = WRONG_TYPE[label]
     r = results(backend)[label]
     assert r["status"] == ERROR, r
-    assert one_refusal(r["lines"], r["lines"][0][:1]) and name in r["lines"][0], r
-    setter = {"Real": "SetFloat64", "Integer": "SetInt32"}[as_type]
-    assert f"fmi3{setter}" in normal(r["lines"][0]), r
+    model = MODELS[which]
+    row = next(v.row for v in expand(model, 2) if v.name == name)
+    if backend in FMI3:  # value reference = table row + 1 (time is 0)
+        vr = [v.name for v in expand(model, 2) if v.index in (None, 0)].index(name) + 1
+        setter = {"Real": "fmi3SetFloat64", "Integer": "fmi3SetInt32"}[as_type]
+        want, has = {"Real": ("Float64", "Int32"), "Integer": ("Int32", "Float64")}[as_type]
+        article = "an" if want[0] in "AEIOU" else "a"
+        text = (f"value reference {vr} ({name}) is invalid for {setter}: allowed {article} "
+                f"{want} variable ({name} is {has})")
+    else:
+        vr = next(v.value_reference for v in expand(model, 2) if v.name == name)
+        value = "1.0" if as_type == "Real" else "1"
+        right = {"Real": "fmi2SetReal", "Integer": "fmi2SetInteger"}[row.type]
+        text = (f"{name} = {value} set with fmi2Set{as_type} is refused: {name} (value "
+                f"reference {vr}) is of type {row.type}, allowed only with {right}")
+    assert one_refusal(r["lines"], text), (r, text)
 
 
+# --------------------------------------------------------------- the state machine
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_every_function_in_a_wrong_state_is_refused_naming_function_and_state(results,
                                                                               backend):
     res = results(backend)
-    allowed = {**ALLOWED, **ALLOWED3}
+    allowed = {**ALLOWED, **ALLOWED2, **ALLOWED3}
     checked = 0
     for label, model, op, state in _order_cases(backend):
         r = res[f"{label} {model}"]
@@ -293,15 +391,18 @@ def test_every_function_in_a_wrong_state_is_refused_naming_function_and_state(re
         if state in allowed[op]:
             assert not refusal, (label, model, r)
         else:
-            function = f"fmi3{op}" if op not in ("SetParameter",) else "fmi3SetFloat64"
-            if op == "SetParameter" and model == "PulseController":
-                function = "fmi3SetFloat64"  # Ts
+            function = f"fmi3{op}" if op != "SetParameter" else "fmi3SetFloat64"
             assert r["status"] == ERROR, (label, model, r)
             if op == "EnterEventMode" and backend == "native3" and state == "StepMode":
                 assert any("eventModeUsed = true" in line for line in r["lines"]), r
             else:
                 assert [state_part(line) for line in refusal] == [
                     f"{function} is not allowed in state {state}"], (label, model, r)
+            if state == "Error":  # the refusal names the error that failed the instance
+                assert "(after an earlier error: " in refusal[0], r
+                assert FIRST_ERROR[model] in refusal[0], r
+            if op == "DoStep" and state == "Instantiated":
+                assert "the instance is not initialised" in refusal[0], r
             checked += 1
         # afterwards fmi3Reset (fmi2Reset), initialisation and a step work
         assert r["recovered"] == OK, (label, model, r)
@@ -339,19 +440,326 @@ def test_the_refusals_read_as_those_of_the_native_fmi2_fmus(results, backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_repeated_refusals_in_state_error_name_the_first_error(results, backend, which):
+    # the first refusal fails the instance; each later call is refused in state Error with
+    # one line naming the first error (pythonfmu 0.7's binary over-released its slave at
+    # the second refusal: SIGSEGV); the getters still answer, fmi*Reset recovers
+    model = MODELS[which]
+    r = results(backend)[f"repeated refusals {model}"]
+    log = {label: (status, lines) for label, status, lines in r["log"]}
+    name = "impulse" if which == "beam" else "y"
+    text = f"{name} = nan is invalid: allowed a finite real number"
+    assert log["initialise"] == (OK, [])
+    status, lines = log["set 1"]
+    assert status == ERROR and one_refusal(lines, text), lines
+    for j in range(2, 6):
+        status, lines = log[f"set {j}"]
+        assert status == ERROR and len(lines) == 1, lines
+        assert state_part(lines[0]) == "fmi3SetFloat64 is not allowed in state Error", lines
+        assert "(after an earlier error: " in lines[0] and text in lines[0], lines
+    status, lines = log["step"]
+    assert status == ERROR and state_part(lines[0]) == "fmi3DoStep is not allowed in state Error"
+    assert log["get"] == (OK, []) and r["value"] == 0.0  # unchanged
+    for label in ("reset", "initialise again", "step again", "get again"):
+        assert log[label] == (OK, []), (label, log[label])
+
+
+# ------------------------------------------------------------ instances and loggers
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("kind", UNKNOWN)
 def test_an_instance_not_of_this_binary_is_refused_unread(results, backend, kind):
     # NULL, freed, a pointer to zeros, another FMU's live instance: every call fmi*Error,
     # nothing logged (there is no logger of this instance to log through), no crash;
     # afterwards a new instance works, and the other FMU's instance was not touched
     r = results(backend)[f"unknown {kind}"]
+    calls = {"DoStep", "Get", "Set", "GetFMUState", "SetFMUState", "SerializedFMUStateSize",
+             "SetDebugLogging", "Terminate", "Reset", "ExitInitializationMode"}
+    if backend in FMI2:  # the FMI 2.0 functions without an FMI 3.0 counterpart
+        calls |= {"GetRealStatus", "CancelStep"}
+    assert set(r["statuses"]) == calls, r
     assert set(r["statuses"].values()) == {ERROR}, r
     assert r["lines"] == [] and r["after"] == OK, r
     if kind == "foreign":
         assert r["other after"] == OK, r
 
 
-# ------------------------------------------------------------- FMI 3.0 only: the API
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_more_live_instances_than_a_registry_chunk_are_told_apart(results, backend, which):
+    # 150 instances at once (the registry of runtime.c grows in chunks of 64)
+    r = results(backend)[f"many live {MODELS[which]}"]
+    assert r["made"] == 150 and r["first"] == {OK} and r["again"] == {OK}, r
+    assert r["freed half"] == {ERROR} and r["freed all"] == {ERROR}, r
+    assert r["lines"] == [], r
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_a_logger_that_calls_back_into_its_instance_does_not_crash(results, backend, which):
+    # the refused set of impulse = NaN logs; the logger gets a value of, and frees, the same
+    # instance from inside the callback
+    r = results(backend)[f"re-entrant logger {MODELS[which]}"]
+    assert r["initialise"] == OK and r["trigger"] == ERROR, r
+    inside, (name, status, value), freed = r["got"]
+    assert name == "Get" and status == OK and math.isfinite(value), r["got"]
+    refused = [m for m in r["messages"] if "FreeInstance is not allowed" in m]
+    assert [normal(m) for m in refused] == [
+        "fmi3FreeInstance is not allowed from inside the instance's own logger callback: the "
+        "instance is not freed (free it after the callback has returned)"], r["messages"]
+    # first the refusal that triggered it (the text differs: on ctrl impulse is an output)
+    assert len(r["messages"]) >= 2 and r["messages"][0] not in refused, r["messages"]
+    # the instance was not freed from inside: it resets, initialises and steps; freed after
+    assert (r["reset"], r["after"], r["after free"]) == (OK, OK, ERROR), r
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_instantiation_checks_name_token_type_and_resources(results, backend, which,
+                                                            fmu_paths):
+    from fmpy import read_model_description
+
+    token = read_model_description(fmu_paths(backend)[MODELS[which]]).guid
+    out = results(backend)[f"instantiate {MODELS[which]}"]
+    assert out.pop("good") == (True, [], OK)
+    function = "fmi2Instantiate" if backend in FMI2 else "fmi3InstantiateCoSimulation"
+    expected = {
+        "name NULL": f"{function} refused: instanceName = NULL is invalid: allowed a "
+                     "non-empty name",
+        "name empty": f'{function} refused: instanceName = "" is invalid: allowed a '
+                      "non-empty name",
+    }
+    if backend in FMI2:
+        assert out.pop("callbacks NULL") == (False, [], None)  # nobody to tell
+        expected |= {
+            "token NULL": f"{function} refused: instance name a, guid NULL or type 1 is "
+                          f"invalid: allowed a name, {token}, fmi2CoSimulation (1)",
+            "token wrong": f"{function} refused: instance name a, guid {{not-this-fmu}} or type "
+                           f"1 is invalid: allowed a name, {token}, fmi2CoSimulation (1)",
+            "model exchange": f"{function} refused: instance name a, guid {token} or type 0 is "
+                              f"invalid: allowed a name, {token}, fmi2CoSimulation (1)",
+        }
+    else:  # (fmi3InstantiateModelExchange: test_every_fmi3_symbol_... below)
+        assert out.pop("logger NULL") == (True, [], OK)  # FMI 3.0: logMessage may be NULL
+        tail = f"is invalid: allowed {token} (the token of this FMU's modelDescription.xml)"
+        expected |= {"token NULL": f"{function} refused: instantiationToken = NULL {tail}",
+                     "token wrong": f"{function} refused: instantiationToken = {{not-this-fmu}} "
+                                    f"{tail}"}
+    if backend == "pythonfmu2":  # its binary loads the slave from the resources folder
+        need = ("allowed the file: URI of the FMU's resources folder (the slave's Python "
+                "code is there)")
+        expected |= {
+            "resources NULL": f"{function} refused: fmi2ResourceLocation = NULL is invalid: "
+                              f"{need}",
+            "resources empty": f'{function} refused: fmi2ResourceLocation = "" is invalid: '
+                               f"{need}",
+            "resources missing": f"{function} refused: fmi2ResourceLocation = file:///"
+                                 "nonexistent/pdo-fmu/resources is invalid: its path "
+                                 "/nonexistent/pdo-fmu/resources is not an existing folder: "
+                                 "allowed the file: URI of the FMU's resources folder",
+        }
+    else:  # the native FMUs need no resources
+        for label in ("resources NULL", "resources empty", "resources missing"):
+            assert out.pop(label) == (True, [], OK), label
+    assert set(out) == set(expected), sorted(out)
+    for label, text in expected.items():
+        assert out[label] == (False, [text], None), (label, out[label])
+
+
+# ------------------------------------------------------------------------ numbers
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("label", sorted(NUMBERS))
+def test_finite_inputs_keep_finite_outputs_or_are_refused(results, backend, label):
+    r = results(backend)[label]
+    assert r["init"] == OK, r
+    statuses = [status for _, status, *_ in r["log"]]
+    if label in ("largest impulse and steps", *(k for k in NUMBERS if k.startswith("extreme"))):
+        assert statuses == [OK] * len(statuses), r["log"]  # all allowed: all computed
+    for call, status, lines, before, after in r["log"]:
+        if status == OK:
+            assert all(math.isfinite(v) for v in after.values()), (call, after)
+        else:  # refused with a message, nothing changed
+            assert status in (ERROR, DISCARD) and lines and after == before, (call, lines)
+    if label in ("largest finite y", "a step beyond 1e6 after one of 0.5"):
+        # the last step, beyond TS_MAX, is discarded naming it; before it everything works
+        assert statuses == [OK] * (len(statuses) - 1) + [DISCARD], r["log"]
+        assert STEP_TEXT in r["log"][-1][2][0], r["log"][-1]
+        if backend in FMI2:  # what fmpy's simulate_fmu then asks: the slave ends, at the
+            # last good time (fmi2Terminated, fmi2LastSuccessfulTime)
+            steps = NUMBERS[label][3][:-1]
+            assert r["after"] == {"Terminated": (OK, 1), "LastSuccessfulTime": (OK, sum(steps))}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_start_without_finite_energy_is_refused_at_initialisation(fmu_paths, backend):
+    # M = 40: Omega_40^2 = 1.54e4, so with x0[40] = 1e150 (allowed: |x0| <= 1e150) the
+    # potential term (Omega_40^2 x0)^2 of the energy overflows; with 5e149 it does not
+    w = float(cantilever_roots(40)[39])
+    assert math.isinf((w * w * 1e150) * (w * w * 1e150))
+    assert math.isfinite((w * w * 5e149) * (w * w * 5e149))
+    r = run_isolated(f"{CASES}:run_cases", backend, fmu_paths(backend, 40), [
+        ("overflow", "ModalBeam", "case_numbers", ({"x0[40]": 1e150}, {}, [0.1])),
+        ("5e149", "ModalBeam", "case_numbers", ({"x0[40]": 5e149}, {}, [0.1]))])
+    bad, ok = r["overflow"], r["5e149"]
+    assert bad["init"] == ERROR
+    assert normal(bad["lines"][0]).startswith(
+        "initialisation refused: the modal state has no finite energy (energy = inf"), bad
+    assert ok["init"] == OK and [status for _, status, *_ in ok["log"]] == [OK], ok
+    assert all(math.isfinite(v) for v in ok["log"][0][4].values())
+
+
+# -------------------------------------------------------- FMI 2.0 only: status queries
+@pytest.mark.parametrize("backend", FMI2)  # (FMI 3.0 has no status queries)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_status_queries_answer_what_fmi2_defines(results, backend, which):
+    # FMI 2.0 §4.2.4: fmi2GetStatus(fmi2DoStepStatus), fmi2GetRealStatus(
+    # fmi2LastSuccessfulTime), fmi2GetBooleanStatus(fmi2Terminated); other kinds Discard
+    out = results(backend)[f"status queries {MODELS[which]}"]
+    t0, h, n = 1.5, 0.0625, 3
+    time = t0
+    for _ in range(n):
+        time += h  # the time of the last successful step: start + the step sizes
+    assert out["init and steps"][0] == OK
+    assert out["getStatus(DoStepStatus)"] == (OK, 0, [])  # fmi2OK: never pending
+    assert out["getRealStatus(LastSuccessfulTime)"] == (OK, time, [])
+    assert out["getBooleanStatus(Terminated)"] == (OK, 0, [])
+    for label in ("getRealStatus(Terminated)", "getStatus(PendingStatus)",
+                  "getIntegerStatus(DoStepStatus)", "getBooleanStatus(DoStepStatus)",
+                  "getStringStatus(PendingStatus)"):  # kinds FMI 2.0 does not define here
+        status, _, lines = out[label]
+        assert status == DISCARD and len(lines) == 1 and "is not defined: allowed" in lines[0]
+    # the discards did not fail the instance: it steps on, time follows
+    assert out["doStep"][0] == OK
+    assert out["getRealStatus(LastSuccessfulTime) after a step"] == (OK, time + h, [])
+    assert out["doStep(h = 0)"][0] == DISCARD
+    # after a discarded step: the time of the last good one, and terminated (what fmpy's
+    # simulate_fmu asks to stop at the last good time)
+    assert out["getRealStatus(LastSuccessfulTime) after a discard"] == (OK, time + h, [])
+    assert out["getBooleanStatus(Terminated) after a discard"] == (OK, 1, [])
+
+
+# ------------------------------------------------------------ resources and folders
+#: resource locations FMI 2.0 refuses, and why (RFC 8089 file: URIs, RFC 3986 encoding)
+BAD_URIS = {
+    "http://example.com/r": "the scheme is not file:",
+    "file://otherhost/r": "the host otherhost is not local",
+    "file:relative/r": "the path is not absolute",
+    "/plain/path": "the scheme is not file:",
+    "file:///tmp/%G1": "is not followed by two hex digits",
+    "file:///tmp/%4": "is not followed by two hex digits",
+    "file:///tmp/a%00b": "it encodes a NUL byte",
+    "file:///tmp/a#fragment": "it has a query or fragment ('#'",
+    "file:///tmp/a?query": "it has a query or fragment ('?'",
+    "file://localhost": "it has no path after the authority",
+}
+ODD = "unpack ü 100% #1 [x]"  # only percent-decoding gives this folder's name back
+
+
+@pytest.mark.parametrize("backend", FMI2)  # (FMI 3.0 passes a path: no URI to decode)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_resource_uris_are_decoded_or_refused_with_a_log_line(fmu_paths, backend, which,
+                                                              tmp_path):
+    folder = tmp_path / ODD
+    good = {"file:/path": "file:{resources}", "file:///path": "file://{resources}",
+            "file://localhost/path": "file://localhost{resources}"}
+    other = {"NULL": None, "empty": "", "percent-encoded ü % #, elsewhere":
+             "file:///tmp/a%C3%BCb%25c%23d%20e/"}
+    out = run_isolated(f"{CASES}:resource_locations", backend, str(folder),
+                       [*good.values(), *other.values(), *BAD_URIS],
+                       fmu_paths(backend)[MODELS[which]])
+    got = dict(zip([*good, *other, *BAD_URIS], out, strict=True))
+    for label in good:  # ü, %, # and spaces in the folder: percent-encoded in the URI
+        made, status, lines = got[label]
+        assert made and status == OK, (label, lines)
+        assert lines == [f"fmi2SetDebugLogging: logging on for instance res (resources at "
+                         f"{folder}/resources)"], (label, lines)
+    if backend == "native2":  # none needed: NULL and empty are fine, and any folder
+        for label, shown in (("NULL", "none: fmi2ResourceLocation was NULL or empty"),
+                             ("empty", "none: fmi2ResourceLocation was NULL or empty"),
+                             ("percent-encoded ü % #, elsewhere", "/tmp/aüb%c#d e/")):
+            made, status, lines = got[label]
+            assert made and status == OK and f"(resources at {shown})" in lines[0], lines
+    else:  # pythonfmu2 needs the folder (refusals: test_instantiation_checks_...)
+        made, _, lines = got["percent-encoded ü % #, elsewhere"]
+        assert not made and "its path /tmp/aüb%c#d e/ is not an existing folder" in lines[0]
+    for uri, why in BAD_URIS.items():
+        made, _, lines = got[uri]
+        assert not made, uri
+        assert len(lines) == 1 and lines[0].startswith(
+            f"fmi2Instantiate refused: fmi2ResourceLocation = {uri} is invalid (") and \
+            why in lines[0], (uri, lines)
+
+
+@pytest.mark.parametrize("backend", FMI3)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_a_resource_path_is_taken_as_given(fmu_paths, backend, which, tmp_path):
+    # FMI 3.0: resourcePath is a native path (no decoding); NULL or empty: none (the native
+    # FMUs need none)
+    folder = tmp_path / ODD
+    elsewhere = "/tmp/a%C3%BCb %25#/resources/"
+    out = run_isolated(f"{CASES}:resource_locations", backend, str(folder),
+                       [str(folder / "resources") + "/", elsewhere, None, ""],
+                       fmu_paths(backend)[MODELS[which]])
+    shown = [f"{folder}/resources/", elsewhere] + ["none: resourcePath was NULL or empty"] * 2
+    for (made, status, lines), where in zip(out, shown, strict=True):
+        assert made and status == OK, lines
+        assert lines == [f"fmi3SetDebugLogging: logging on for instance res (resources at "
+                         f"{where})"], lines
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+@pytest.mark.parametrize("name", [ODD, b"unpack\xff"], ids=["umlaut-percent-hash", "not-utf8"])
+def test_an_fmu_unpacked_in_an_oddly_named_folder_works(fmu_paths, backend, which, name,
+                                                        tmp_path):
+    # the resource location as fmpy makes it (FMI 2.0: pathlib's as_uri, percent-encoded;
+    # FMI 3.0: the path + "/"): the FMU finds its folder back, byte for byte (0xff: no UTF-8)
+    import os
+
+    from tests.harness.raw_fmu import unzip
+
+    folder = tmp_path / (os.fsdecode(name) if isinstance(name, bytes) else name)
+    unzip(fmu_paths(backend)[MODELS[which]], str(folder))
+    r = run_isolated(f"{CASES}:in_folder", backend, str(folder))
+    assert r["status"] == OK and math.isfinite(r["value"]), r
+    slash = "/" if backend in FMI3 else ""
+    assert any(f"(resources at {folder}/resources{slash})" in line for line in r["lines"]), r
+
+
+# ----------------------------------------------------------- threads and memory
+THREAD_CASES = [dict(f1=0.19), dict(f1=0.024, x0=(0.0, 0.0)), dict(f1=0.31, sigma=-1, L=1),
+                dict(f1=0.11, xi_s=0.7, b_pre=1)]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_closed_loops_in_threads_give_the_maps_bits(fmu_paths, backend):
+    # instances of one process stepped concurrently from four threads stay independent
+    from pdo_fmu import PDOParams, iterate_map
+
+    n = 400
+    got = run_isolated(f"{CASES}:loops_in_threads", backend, fmu_paths(backend),
+                       THREAD_CASES, n)
+    for case, bits in zip(THREAD_CASES, got, strict=True):
+        # the reference: the closed-form map of eq. (13), same parameters
+        assert bits == iterate_map(PDOParams(**case), n).bits.tolist(), case
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_memory_stays_flat_over_state_loops_and_instance_cycles(fmu_paths, backend, which):
+    # a leak of one state per loop: >= 100000 * 0.2 kB (native beam) or 8 kB (controller),
+    # >= 10000 * 1 kB of JSON-able values (pythonfmu: its slave is slower); pythonfmu 0.7's
+    # binary grew by 17..50 kB per instance cycle (> 34 MB over 2000)
+    n_state, limit_kb = (10_000, 3072) if backend == "pythonfmu2" else (100_000, 1024)
+    out = run_isolated(f"{CASES}:memory_loops", backend, fmu_paths(backend)[MODELS[which]],
+                       n_state, 2000, timeout=900)
+    assert out["bad"] == [], out
+    for label, kb in out["growth_kb"].items():
+        assert kb < limit_kb, (label, out["growth_kb"])
+
+
+# --------------------------------------------------- the API: every symbol, NULL pointers
 @pytest.fixture(scope="session")
 def fmi3_api(fmu_paths):
     cache = {}
@@ -359,7 +767,7 @@ def fmi3_api(fmu_paths):
     def get(backend, model, what):
         key = backend, model, what
         if key not in cache:
-            cache[key] = run_isolated(f"tests.cases.robustness_cases:{what}", backend,
+            cache[key] = run_isolated(f"{CASES}:{what}", backend,
                                       fmu_paths(backend)[model], timeout=300)
         return cache[key]
 
@@ -407,24 +815,39 @@ def test_every_fmi3_symbol_called_on_null_and_on_a_live_instance(fmi3_api, backe
                                       " (this FMU is Co-Simulation only)"], (name, lines)
 
 
-@pytest.mark.parametrize("backend", FMI3)
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("which", ["beam", "ctrl"])
 def test_every_pointer_argument_null_is_refused_naming_the_parameter(fmi3_api, backend, which):
     out = fmi3_api(backend, MODELS[which], "null_arguments")
     pointers = {k: v for k, v in out.items() if "param" in v}
-    want = 19 if backend == "native3" else 27 if which == "beam" else 30
+    want = {"beam": {"pythonfmu2": 17, "native2": 17, "native3": 22, "native3-clocked": 30},
+            "ctrl": {"pythonfmu2": 21, "native2": 21, "native3": 22, "native3-clocked": 33}}
+    want = want[which][backend]  # (the FMI 2.0 controller: fmi2Get/SetInteger of L)
     assert len(pointers) == want, sorted(pointers)
     for label, r in pointers.items():
-        function = label.split()[0]
-        if label == "fmi3SerializedFMUStateSize FMUState":  # every state has the one size
-            assert r["status"] == OK, r
+        function = normal(label.split()[0])
+        assert r["valid"] == OK, (label, r)
+        if label.endswith("FreeFMUstate FMUstate") or label.endswith("FreeFMUState FMUState"):
+            # FMI 2.0 §2.1.8, FMI 3.0 §2.3.6: a NULL state to free is ignored
+            assert (r["status"], r["lines"]) == (OK, []), r
             continue
-        assert r["valid"] == OK and r["status"] == ERROR, (label, r)
+        if function == "fmi3SerializedFMUStateSize" and r["param"] in ("FMUstate", "FMUState") \
+                and backend in NATIVE:  # every native state has the one size
+            assert (r["status"], r["lines"]) == (OK, []), r
+            continue
+        assert r["status"] == ERROR, (label, r)
         # the line names the function and the parameter (FMUState, FMI 3.0's spelling)
         assert len(r["lines"]) == 1, (label, r)
-        line = r["lines"][0].lower()
-        assert function.lower() in line and f"{r['param'].lower()}" in line, (label, r)
-        assert "= null is invalid" in line, (label, r)
+        line = normal(r["lines"][0])
+        if function == "fmi3SetFMUState":
+            assert line == "fmi3SetFMUState is invalid with a null state: allowed a state " \
+                           "from fmi3GetFMUState", (label, r)
+            continue
+        assert line.lower().startswith(function.lower()), (label, r)
+        assert f"{r['param'].lower()}" in line.lower(), (label, r)
+        assert "= null is invalid" in line.lower(), (label, r)
+    if backend in FMI2:  # (FMI 2.0 instantiation: test_instantiation_checks_...)
+        return
     assert out["fmi3InstantiateCoSimulation instanceName"] == {
         "made": False, "lines": ["fmi3InstantiateCoSimulation refused: instanceName = NULL is "
                                  "invalid: allowed a non-empty name"]}
@@ -504,38 +927,39 @@ def test_fmi3_sizes_types_value_references_and_clocks_are_refused_with_a_message
         assert "--clocks" in lines[0]
 
 
-# ---------------------------------------------------------------- FMU states, FMI 3.0
+# -------------------------------------------------------------------- FMU states
 HEADER = struct.Struct("<IIQQQ16sII")  # magic, format, size, checksum, GUID hash, model, counts
 
 
 def fnv1a(data: bytes) -> int:
-    """FNV-1a, 64 bit (the checksum of native_glue.c's state header), written here."""
+    """FNV-1a, 64 bit (the checksum and GUID hash of native_glue.c's state header), written
+    here."""
     h = 14695981039346656037
     for byte in data:
         h = ((h ^ byte) * 1099511628211) & 0xFFFFFFFFFFFFFFFF
     return h
 
 
-def _layout3(model, clocked, m=2):
-    """The values of an FMI 3.0 state (native_glue.c snapshot): the FMI 2.0 layout with the
-    clock after the parameters; the clocked controller also keeps its tick's outputs (the
-    impulse J_n and the bit b, held between ticks)."""
+def _layout(model, backend, m=2):
+    """The values of a native FMU state (native_glue.c snapshot): lifecycle, built, time,
+    steps, the parameters, FMI 3.0 the clock, then the model's values; the clocked
+    controller also keeps its tick's outputs (the impulse J_n and the bit b, held between
+    ticks)."""
     params = [v.name for v in expand(model, m) if v.row.causality == "parameter"]
     if model == "ModalBeam":
         values = (["impulse"] + [f"x[{i}]" for i in range(1, m + 1)]
                   + [f"xdot[{i}]" for i in range(1, m + 1)]
                   + ["energy_injected", "energy_dissipated"]
-                  + ["pulse_force", "pulse_left"])  # the finite pulse acting (issue #12)
+                  + ["pulse_force", "pulse_left"])  # the finite pulse acting (model §10)
     else:
         values = ["y", "head", "n", "phase"] + [f"delay[{k}]" for k in range(MAX_DELAY + 1)]
-        values += ["impulse", "b"] if clocked else []
-    return ["lifecycle", "built", "time", "steps"] + params + ["clock"] + values
+        values += ["impulse", "b"] if backend == "native3-clocked" else []
+    clock = ["clock"] if backend in FMI3 else []
+    return ["lifecycle", "built", "time", "steps"] + params + clock + values
 
 
-def _set_fields(blob, model, changes):
-    clocked = len(blob) == HEADER.size + 8 * len(_layout3(model, True)) != HEADER.size + 8 * len(
-        _layout3(model, False))
-    fields = _layout3(model, clocked)
+def _set_fields(blob, model, backend, changes):
+    fields = _layout(model, backend)
     out = bytearray(blob)
     for name, value in changes.items():
         struct.pack_into("<d", out, HEADER.size + 8 * fields.index(name), value)
@@ -552,7 +976,11 @@ def _header(blob, offset, fmt, value):
 STEP_MODE, EVENT_MODE = 8.0, 1024.0  # the lifecycle bits of runtime.h (StepMode, EventMode)
 FIELDS = {  # field changes with a valid checksum -> the refusal names the field
     "lifecycle 12345": ("beam", {"lifecycle": 12345.0}, "lifecycle state 12345.0 is invalid"),
+    "lifecycle 12345, controller": ("ctrl", {"lifecycle": 12345.0},
+                                    "lifecycle state 12345.0 is invalid"),
     "lifecycle two states": ("ctrl", {"lifecycle": 24.0}, "lifecycle state 24.0 is invalid"),
+    "lifecycle two states, beam": ("beam", {"lifecycle": 24.0},
+                                   "lifecycle state 24.0 is invalid"),
     "lifecycle ConfigurationMode": ("beam", {"lifecycle": 2048.0},
                                     "lifecycle state 2048.0 is invalid"),
     "clock 1 in Step Mode": ("ctrl", {"clock": 1.0},
@@ -561,20 +989,35 @@ FIELDS = {  # field changes with a valid checksum -> the refusal names the field
     "clock nan": ("beam", {"clock": math.nan}, "clock = nan is invalid"),
     "built 0 after initialisation": ("beam", {"built": 0.0}, "built = 0.0 is invalid"),
     "time inf": ("ctrl", {"time": math.inf}, "time = inf is invalid"),
+    "time inf, beam": ("beam", {"time": math.inf}, "time = inf is invalid"),
     "steps 0.5": ("beam", {"steps": 0.5}, "step count = 0.5 is invalid"),
     "xi_s nan": ("beam", {"xi_s": math.nan}, "parameter xi_s = nan is invalid"),
     "xi_a 7": ("beam", {"xi_a": 7.0}, "parameter xi_a = 7.0 is invalid"),
+    "gamma[2] nan": ("beam", {"gamma[2]": math.nan}, "parameter gamma[2] = nan is invalid"),
     "x0[2] 1e200": ("beam", {"x0[2]": 1e200}, "parameter x0[2] = 1e+200 is invalid"),
     "L 2e9": ("ctrl", {"L": 2e9}, "parameter L = 2000000000 is invalid"),
-    "sigma 7": ("ctrl", {"sigma": 7.0}, "parameter sigma = 7 is invalid"),
+    "sigma 7": ("ctrl", {"sigma": 7.0}, "parameter sigma = 7 is invalid: allowed one of"),
     "Ts 0": ("ctrl", {"Ts": 0.0}, "parameter Ts = 0.0 is invalid"),
     "x[1] inf": ("beam", {"x[1]": math.inf}, "x[1] = inf is invalid"),
     "xdot[2] nan": ("beam", {"xdot[2]": math.nan}, "xdot[2] = nan is invalid"),
     "impulse 1e101": ("beam", {"impulse": 1e101}, "impulse = 1e+101 is invalid"),
+    "impulse nan": ("beam", {"impulse": math.nan}, "impulse = nan is invalid"),
     "energy overflow": ("beam", {"x[2]": 1e300}, "the modal state has no finite energy"),
+    "tally -inf": ("beam", {"energy_dissipated": -math.inf},
+                   "energy_dissipated = -inf is invalid"),
+    "pulse_left beyond the pulse": ("beam", {"pulse_left": 0.5, "pulse_force": 1.0},
+                                    "pulse_left = 0.5 is invalid: allowed 0 <= pulse_left "
+                                    "<= 0.0"),
+    "pulse_force inf": ("beam", {"pulse_force": math.inf}, "pulse_force = inf is invalid"),
+    "pulse_force alone": ("beam", {"pulse_force": 1.0},
+                          "pulse_force = 1.0, pulse_left = 0.0 is invalid: allowed both 0 "
+                          "(no pulse) or neither"),
     "y inf": ("ctrl", {"y": math.inf}, "y = inf is invalid"),
     "phase nan": ("ctrl", {"phase": math.nan}, "phase = nan is invalid"),
+    "phase < 0": ("ctrl", {"phase": -1e-3}, "phase = -0.001 is invalid"),
+    "n = -1": ("ctrl", {"n": -1.0}, "sampling instant n = -1.0 is invalid"),
     "head 1e8": ("ctrl", {"head": 1e8}, "delay-line head = 100000000.0 is invalid"),
+    "bit 2": ("ctrl", {"delay[0]": 2.0}, "delay-line bit 0 = 2.0 is invalid"),
     "bit beyond L": ("ctrl", {"delay[7]": 1.0}, "delay-line bit 7 = 1.0 is invalid"),
 }
 HEADERS = {  # (model, how, text)
@@ -596,75 +1039,145 @@ HEADERS = {  # (model, how, text)
     "truncated to a header fragment": ("beam", lambda b: b[:12], "shorter than a state header"),
     "empty": ("ctrl", lambda b: b"", "shorter than a state header"),
     "padded": ("beam", lambda b: b + b"\0" * 8, "truncated or padded"),
+    "padded by one byte": ("ctrl", lambda b: b + b"\0", "truncated or padded"),
 }
-FOREIGN = {  # (target model, source backend, source model, text)
-    "the other model's": ("beam", None, "PulseController", "a state of another FMU"),
-    "the FMI 2.0 build's": ("ctrl", "native2", "PulseController", "a state of another FMU"),
-    "the other variant's": ("beam", "other", "ModalBeam", "a state of another FMU"),
+FOREIGN = {  # (target model, source backend: "own", "M = 3" or a backend, source model)
+    "the other model's": ("beam", "own", "PulseController"),
+    "the other model's, into the controller": ("ctrl", "own", "ModalBeam"),
+    "the M = 3 build's": ("beam", "M = 3", "ModalBeam"),  # (the controller has no M)
+    **{f"{b}'s": ("beam" if k % 2 else "ctrl", b, MODELS["beam" if k % 2 else "ctrl"])
+       for k, b in enumerate(BACKENDS)},
+}
+#: our pythonfmu FMUs' states: a JSON header line and the JSON of the slave's state
+#: (fmu_src/slave.py); (model, [(path of keys, value)], text)
+JSON = {
+    "gamma nan": ("beam", [(["params", "values", "gamma"], math.nan)], "gamma = nan is invalid"),
+    "x nan": ("beam", [(["model", "x"], [math.nan, 0.0])], "x[1] = nan is invalid"),
+    "x short": ("beam", [(["model", "x"], [0.0])], "has 1 elements: allowed exactly 2"),
+    "impulse huge": ("beam", [(["inputs", "impulse"], 1e308)],
+                     "impulse = 1e+308 is invalid: allowed -1e+100 <= impulse <= 1e+100"),
+    "time inf": ("beam", [(["time"], math.inf)], "not those of this FMU"),
+    "L huge": ("ctrl", [(["params", "values", "L"], 2_000_000_000)],
+               "L = 2000000000 is invalid"),
+    "sigma seven": ("ctrl", [(["params", "values", "sigma"], 7)], "sigma = 7 is invalid"),
+    "delay bit seven": ("ctrl", [(["model", "delay"], [7])], "bits in -1, 0, 1"),
+    "delay too long": ("ctrl", [(["model", "delay"], [1] * 5)], "allowed 1 bits"),
+    "phase nan": ("ctrl", [(["model", "phase"], math.nan)], "phase = nan is invalid"),
+    "count negative": ("ctrl", [(["model", "n"], -1)], "n = -1 is invalid"),
+    "y inf": ("ctrl", [(["model", "y"], math.inf)], "y = inf is invalid"),
+    "unknown field": ("ctrl", [(["params", "values", "Ts2"], 1.0)], "not those of this FMU"),
+    # a new gamma and a missing field: refused whole (it was half applied: gamma read 0.5)
+    "initialized missing": ("beam", [(["params", "values", "gamma"], 0.5),
+                                     (["params", "initialized"], "<delete>")], "'initialized'"),
+    "initialized text": ("beam", [(["params", "initialized"], "yes")], "allowed a bool"),
+    # the header: bytes of another model, build or format, or cut short, are refused whole
+    "header model": ("beam", [(["header", "model"], "PulseController")],
+                     "not a state of this"),
+    "header guid": ("ctrl", [(["header", "guid"], "0" * 16)], "not a state of this"),
+    "header version": ("beam", [(["header", "version"], 1)], "not a state of this"),
+    "header size": ("ctrl", [(["header", "size"], 3)], "not a state of this"),
+    "header modes": ("beam", [(["header", "n_modes"], 3)], "not a state of this"),
 }
 
 
 @pytest.fixture(scope="session")
-def state_results(fmu_paths):
+def blobs(fmu_paths):
+    """Serialised states by model (robustness_cases.state_blobs) of a backend's build."""
+    cache = {}
+
+    def get(backend, n_modes=2):
+        if (backend, n_modes) not in cache:
+            cache[backend, n_modes] = run_isolated(f"{CASES}:state_blobs", backend,
+                                                   fmu_paths(backend, n_modes))
+        return cache[backend, n_modes]
+
+    return get
+
+
+def _foreign(backend):
+    return [label for label, (_, source, _) in FOREIGN.items() if source != backend]
+
+
+@pytest.fixture(scope="session")
+def state_results(fmu_paths, blobs):
     cache = {}
 
     def get(backend):
         if backend in cache:
             return cache[backend]
-        other = "native3" if backend == "native3-clocked" else "native3-clocked"
-        blobs = {b: run_isolated("tests.cases.robustness_cases:state_blobs", b, fmu_paths(b))
-                 for b in (backend, other, "native2")}
-        own = blobs[backend]
+        own = blobs(backend)
         cases = [("as is " + m, m, "case_deserialise", (own[m],)) for m in MODELS.values()]
-        for label, (which, changes, _) in FIELDS.items():
-            m = MODELS[which]
-            cases.append((label, m, "case_deserialise", (_set_fields(own[m], m, changes),)))
-        for label, (which, how, _) in HEADERS.items():
-            m = MODELS[which]
-            cases.append((label, m, "case_deserialise", (how(own[m]),)))
-        for label, (which, source, model, _) in FOREIGN.items():
-            src = blobs[other if source == "other" else source or backend]
+        if backend in NATIVE:
+            for label, (which, changes, _) in FIELDS.items():
+                if "clock" in changes and backend not in FMI3:
+                    continue  # (an FMI 2.0 state has no clock)
+                m = MODELS[which]
+                cases.append((label, m, "case_deserialise",
+                              (_set_fields(own[m], m, backend, changes),)))
+            for label, (which, how, _) in HEADERS.items():
+                m = MODELS[which]
+                cases.append((label, m, "case_deserialise", (how(own[m]),)))
+        else:
+            for label, (which, edits, _) in JSON.items():
+                cases.append((label, MODELS[which], "case_json_state", (edits,)))
+        for label in _foreign(backend):
+            which, source, model = FOREIGN[label]
+            src = own if source == "own" else blobs(backend, 3) if source == "M = 3" \
+                else blobs(source)
             cases.append((label, MODELS[which], "case_deserialise", (src[model],)))
         if backend == "native3-clocked":
             for m in MODELS.values():  # a state in Event Mode with the clock active
                 cases.append((f"event mode {m}", m, "case_deserialise", (own[m, "event"],)))
                 cases.append((f"event mode, clock 1, lifecycle StepMode {m}", m,
-                              "case_deserialise",
-                              (_set_fields(own[m, "event"], m, {"lifecycle": STEP_MODE}),)))
+                              "case_deserialise", (_set_fields(own[m, "event"], m, backend,
+                                                               {"lifecycle": STEP_MODE}),)))
         cases += [(f"round trip {m}", m, "case_state_round_trip", (5, 23))
                   for m in MODELS.values()]
-        cache[backend] = (run_isolated("tests.cases.robustness_cases:run_cases", backend,
-                                       fmu_paths(backend), cases), own)
+        cache[backend] = run_isolated(f"{CASES}:run_cases", backend, fmu_paths(backend),
+                                      cases)
         return cache[backend]
 
     return get
 
 
-@pytest.mark.parametrize("backend", FMI3)
+@pytest.mark.parametrize("backend", NATIVE)  # (pythonfmu2's states are JSON: JSON below)
 @pytest.mark.parametrize("which", ["beam", "ctrl"])
-def test_fmi3_state_bytes_are_a_header_and_values_only(state_results, backend, which):
-    _, blobs = state_results(backend)
+def test_state_bytes_are_a_header_and_values_only(blobs, fmu_paths, backend, which):
+    from fmpy import read_model_description
+
+    from tests.cases.robustness_cases import STATE_INSTANCE
+
     model = MODELS[which]
-    blob = blobs[model]
-    fields = _layout3(model, backend == "native3-clocked")
+    token = read_model_description(fmu_paths(backend)[model]).guid
+    blob = blobs(backend)[model]
+    fields = _layout(model, backend)
     assert len(blob) == HEADER.size + 8 * len(fields)
-    magic, fmt, size, checksum, _, name, n_par, n_values = HEADER.unpack_from(blob)
+    magic, fmt, size, checksum, guid_hash, name, n_par, n_values = HEADER.unpack_from(blob)
     assert (magic, fmt, size) == (int.from_bytes(b"PDOS", "little"), 2, len(blob))
-    assert checksum == fnv1a(blob[HEADER.size:]) and name.rstrip(b"\0") == model.encode()
-    assert n_par + n_values + 5 == len(fields)  # + lifecycle, built, time, steps, clock
+    assert checksum == fnv1a(blob[HEADER.size:]) and guid_hash == fnv1a(token.encode())
+    assert name.rstrip(b"\0") == model.encode()
+    # + lifecycle, built, time, steps (and FMI 3.0 the clock)
+    assert n_par + n_values + (5 if backend in FMI3 else 4) == len(fields)
+    assert STATE_INSTANCE not in blob and token.encode() not in blob
     values = dict(zip(fields, struct.unpack_from(f"<{len(fields)}d", blob, HEADER.size),
                       strict=True))
+    # values only: no pointer (a user-space address read as a double is subnormal)
+    assert all(v == 0.0 or abs(v) >= 2.2250738585072014e-308 for v in values.values())
     assert values["lifecycle"] == STEP_MODE and values["built"] == 1 and values["steps"] == 5
-    assert values["clock"] == 0.0
+    if which == "ctrl" and backend != "native3-clocked":
+        # 5 steps of Ts/4: one sampling instant passed, a quarter period after it
+        assert values["n"] == 1 and values["phase"] == pytest.approx(default_Ts() / 4)
+    if backend in FMI3:
+        assert values["clock"] == 0.0
     if backend == "native3-clocked":
-        event = dict(zip(fields, struct.unpack_from(f"<{len(fields)}d", blobs[model, "event"],
-                                                    HEADER.size), strict=True))
+        event = dict(zip(fields, struct.unpack_from(f"<{len(fields)}d", blobs(backend)[
+            model, "event"], HEADER.size), strict=True))
         assert event["lifecycle"] == EVENT_MODE and event["clock"] == 1.0
 
 
-@pytest.mark.parametrize("backend", FMI3)
-def test_fmi3_rollback_and_serialisation_are_bit_identical(state_results, backend):
-    res, _ = state_results(backend)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rollback_and_serialisation_are_bit_identical(state_results, backend):
+    res = state_results(backend)
     for model in MODELS.values():
         r = res[f"round trip {model}"]
         assert r["statuses"] == [OK] * 6, r["statuses"]
@@ -675,25 +1188,63 @@ def test_fmi3_rollback_and_serialisation_are_bit_identical(state_results, backen
         assert r["same bytes"], model
 
 
-@pytest.mark.parametrize("backend", FMI3)
-@pytest.mark.parametrize("label", sorted(FIELDS) + sorted(HEADERS) + sorted(FOREIGN))
-def test_a_tampered_or_foreign_fmi3_state_is_refused_and_changes_nothing(state_results,
-                                                                         backend, label):
-    res, _ = state_results(backend)
-    for m in MODELS.values():
-        assert res[f"as is {m}"]["status"] == OK and res[f"as is {m}"]["set"] == OK
-    text = {**{k: v[2] for k, v in FIELDS.items()}, **{k: v[2] for k, v in HEADERS.items()},
-            **{k: v[3] for k, v in FOREIGN.items()}}[label]
-    r = res[label]
+def _refused_state(r, backend, text):
+    """A refused state: Error, one line naming the refusal and ``text``; nothing changed,
+    and a good state still restores the instance."""
     assert r["status"] == ERROR, r
-    assert len(r["lines"]) == 1, r
-    assert r["lines"][0].startswith("fmi3DeserializeFMUState: the bytes are refused: "), r
+    if backend == "pythonfmu2":  # the slave's refusal, then the binary's line naming it
+        assert r["lines"][0].startswith("fmi2DeSerializeFMUstate: ValueError: "
+                                        "fmi2DeSerializeFMUstate refused: "), r
+    else:
+        assert len(r["lines"]) == 1, r
+        assert normal(r["lines"][0]).startswith(
+            "fmi3DeserializeFMUState: the bytes are refused: "), r
     assert text in r["lines"][0], r
     assert all(r["unchanged"]) and r["recovered"] == OK, r
 
 
+@pytest.mark.parametrize("backend", NATIVE)
+@pytest.mark.parametrize("label", sorted(FIELDS) + sorted(HEADERS))
+def test_a_tampered_state_is_refused_and_changes_nothing(state_results, backend, label):
+    if label.startswith("clock") and backend not in FMI3:
+        return  # (an FMI 2.0 state has no clock: not a case of native2)
+    res = state_results(backend)
+    for m in MODELS.values():
+        assert res[f"as is {m}"]["status"] == OK and res[f"as is {m}"]["set"] == OK
+    text = {**{k: v[2] for k, v in FIELDS.items()}, **{k: v[2] for k, v in HEADERS.items()}}
+    _refused_state(res[label], backend, text[label])
+
+
+@pytest.mark.parametrize(("backend", "label"), [(b, label) for b in BACKENDS
+                                                for label in _foreign(b)])
+def test_a_state_of_another_fmu_is_refused_and_changes_nothing(state_results, backend, label):
+    which, source, model = FOREIGN[label]
+    if backend == "pythonfmu2":  # its header names model, M and GUID hash
+        text = f"are not a state of this {MODELS[which]}"
+    elif source == "pythonfmu2":  # a JSON header where the native header should be
+        text = "not an FMU state of pdo-fmu"
+    else:
+        text = "a state of another FMU"
+    _refused_state(state_results(backend)[label], backend, text)
+
+
+@pytest.mark.parametrize("label", sorted(JSON))
+def test_a_tampered_pythonfmu_state_is_refused_and_changes_nothing(state_results, label):
+    # our pythonfmu FMUs only (their states are JSON); the refusal is fmi2Error with the
+    # slave's message (our binary, fmi2_python.c; pythonfmu 0.7's answered fmi2Fatal): at
+    # fmi2DeSerializeFMUstate for the header, at fmi2SetFMUstate for the fields
+    *_, text = JSON[label]
+    r = state_results("pythonfmu2")[label]
+    assert (r["status"], r["set"]) in ((ERROR, None), (OK, ERROR)), r
+    refused = [line for line in r["lines"] if "refused" in line]
+    assert refused and text in refused[0], r
+    # nothing changed: every output reads as before, and as in an instance that was never
+    # handed the state
+    assert r["unchanged"] and r["untouched"], r
+
+
 def test_a_clocked_state_in_event_mode_restores_and_its_clock_flag_is_checked(state_results):
-    res, _ = state_results("native3-clocked")
+    res = state_results("native3-clocked")
     for m in MODELS.values():
         ok = res[f"event mode {m}"]
         assert (ok["status"], ok["set"], ok["lines"]) == (OK, OK, []), ok
@@ -702,18 +1253,14 @@ def test_a_clocked_state_in_event_mode_restores_and_its_clock_flag_is_checked(st
         assert "clock = 1.0 is invalid in state StepMode: allowed 0" in bad["lines"][0], bad
 
 
-def test_an_fmi2_state_claiming_fmi3_event_mode_is_refused(fmu_paths):
+def test_an_fmi2_state_claiming_fmi3_event_mode_is_refused(fmu_paths, blobs):
     # Event Mode is an FMI 3.0 state: the FMI 2.0 build refuses a state that claims it (the
     # FMI 3.0 build restores it, test above; both decode with native_glue.c)
-    paths = fmu_paths("native2")
-    blob = run_isolated("tests.cases.robustness_cases:state_blobs", "native2", paths)["ModalBeam"]
-    fields = [f for f in _layout3("ModalBeam", False) if f != "clock"]  # FMI 2.0: no clock
-    out = bytearray(blob)
-    struct.pack_into("<d", out, HEADER.size + 8 * fields.index("lifecycle"), EVENT_MODE)
-    struct.pack_into("<Q", out, 16, fnv1a(bytes(out[HEADER.size:])))
-    res = run_isolated("tests.cases.robustness_cases:run_cases", "native2", paths,
+    blob = blobs("native2")["ModalBeam"]
+    bad = _set_fields(blob, "ModalBeam", "native2", {"lifecycle": EVENT_MODE})
+    res = run_isolated(f"{CASES}:run_cases", "native2", fmu_paths("native2"),
                        [("as is", "ModalBeam", "case_deserialise", (blob,)),
-                        ("event mode", "ModalBeam", "case_deserialise", (bytes(out),))])
+                        ("event mode", "ModalBeam", "case_deserialise", (bad,))])
     assert res["as is"]["status"] == OK
     r = res["event mode"]
     assert r["status"] == ERROR and all(r["unchanged"]) and r["recovered"] == OK, r
@@ -721,7 +1268,21 @@ def test_an_fmi2_state_claiming_fmi3_event_mode_is_refused(fmu_paths):
         in r["lines"][0], r
 
 
-# ------------------------------------------------------ random call sequences (FMI 3.0)
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_state_handles_this_instance_did_not_make_are_refused_unread(results, backend, which):
+    # a state of another instance, a freed one, a pointer to garbage: set, free, get into
+    # and serialise are refused naming the handle, never read through it
+    out = results(backend)[f"foreign state handles {MODELS[which]}"]
+    assert out.pop("size of b's state in b") == (OK, [])
+    assert len(out) == 12, sorted(out)
+    for label, (status, lines) in out.items():
+        assert status == ERROR, (label, status)
+        assert len(lines) == 1 and "is not an FMU state of this instance" in lines[0], (label,
+                                                                                       lines)
+
+
+# -------------------------------------- FMI 3.0 only: random call sequences, clock ticks
 def _sequences():
     from hypothesis import strategies as st
 
@@ -754,7 +1315,7 @@ def test_random_call_sequences_never_crash_and_error_is_sticky(fmu_paths, backen
     @settings(max_examples=4, database=None)
     @given(_sequences())
     def check(sequences):
-        logs = run_isolated("tests.cases.robustness_cases:random_sequences",
+        logs = run_isolated(f"{CASES}:random_sequences",
                             backend, path, sequences,
                             timeout=120)
         for seq, log in zip(sequences, logs, strict=True):
@@ -781,8 +1342,7 @@ def test_random_call_sequences_never_crash_and_error_is_sticky(fmu_paths, backen
 def test_fmi3_step_mode_is_refused_while_a_tick_is_not_committed(fmu_paths):
     # FMI 3.0: after fmi3SetClock the importer commits the tick with fmi3UpdateDiscreteStates
     # before fmi3EnterStepMode; entering Step Mode with the clock still active would lose it
-    r = run_isolated("tests.cases.robustness_cases:uncommitted_tick",
-                     fmu_paths("native3-clocked")["ModalBeam"])
+    r = run_isolated(f"{CASES}:uncommitted_tick", fmu_paths("native3-clocked")["ModalBeam"])
     assert r["enter_step"] == ERROR, r
     assert any("fmi3EnterStepMode is refused: the clock kick is active" in line
                for line in r["lines"]), r
