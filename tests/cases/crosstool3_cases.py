@@ -1,4 +1,4 @@
-"""Runs of our FMI 3.0 FMUs (issue #11) in other FMI importers.
+"""Runs of our FMI 3.0 FMUs (docs/design.md §6) in other FMI importers.
 
 fmusim is a program (run by :func:`run_fmusim3`); fmpy and ecos run in child
 processes (tests/isolated.py). Helpers of the FMI 2 runs are reused from

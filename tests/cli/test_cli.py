@@ -345,7 +345,7 @@ def test_sweep_says_that_it_replaces_the_f1_of_a_physical_beam(tmp_path, capsys)
     assert "--fs = 1000000.0 Hz sets f1 =" in capsys.readouterr().err
 
 
-def test_issue12_loop_options_are_the_api(tmp_path):
+def test_pulse_damping_offset_options_are_the_api(tmp_path):
     from pdo_fmu.cli import run
 
     out = tmp_path / "t.csv"
@@ -361,7 +361,7 @@ def test_issue12_loop_options_are_the_api(tmp_path):
     (["--pulse-width", "-0.1"], "pulse_width = -0.1 is invalid"),
     (["--offset", "inf"], "offset = inf is invalid: allowed -1e+150 <= offset <= 1e+150"),
 ])
-def test_issue12_bad_options_exit_2_naming_them(args, needle):
+def test_pulse_damping_offset_bad_options_exit_2_naming_them(args, needle):
     r = subprocess.run([sys.executable, "-m", "pdo_fmu.cli", "map", *args],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and needle in r.stderr, r.stderr

@@ -1,4 +1,5 @@
-"""The FMU cores of issue #12: finite pulse, damping per mode, comparator offset.
+"""The FMU cores with a finite pulse, damping per mode and a comparator offset
+(docs/model.md §10).
 
 References are independent of the code under test: scipy's ``solve_ivp`` on the modal
 ODE of eq. (6), ẍᵢ + γᵢẋᵢ + Ωᵢ⁴xᵢ = ψᵢ(ξa)F(τ) with the piecewise-constant force of

@@ -51,7 +51,7 @@ def test_parameter_rows_are_pdoparams_fields_with_its_defaults():
             if row.name == "gamma":  # per mode in the FMUs: PDOParams' one γ for every mode
                 assert start == (p.gamma,) * p.n_modes == (DEFAULTS["gamma"],) * p.n_modes
                 continue
-            if row.name == "pulse_duration":  # the FMUs' δ·Ts (issue #12)
+            if row.name == "pulse_duration":  # the FMUs' δ·Ts (docs/model.md §10.1)
                 assert start == p.pulse_width * p.Ts == DEFAULTS["pulse_duration"]
                 continue
             expected = getattr(p, row.name)

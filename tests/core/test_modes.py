@@ -5,7 +5,7 @@ import pytest
 
 from pdo_fmu.core.modes import MAX_MODES, cantilever_roots, frequency_ratio, mode_shapes
 
-# Published roots of cos Ω cosh Ω = −1 (issue #2; the classical table of the
+# Published roots of cos Ω cosh Ω = −1 (the classical table of the
 # clamped-free beam, e.g. Blevins, "Formulas for natural frequency and mode shape").
 PUBLISHED = [1.87510407, 4.69409113, 7.85475744, 10.99554073, 14.13716839]
 

@@ -1,4 +1,4 @@
-"""Our FMI 3.0 FMUs (issue #11, `pdo-fmu build --fmi 3 [--clocks]`) in other importers:
+"""Our FMI 3.0 FMUs (docs/design.md §6, `pdo-fmu build --fmi 3 [--clocks]`) in other importers:
 fmpy's validation and simulate_fmu, fmusim (the FMI reference importer) with each FMU
 alone, and the closed loop in an FMI 3.0 container of fmu-manipulation-toolbox run by
 fmusim and in ecos.
@@ -42,7 +42,7 @@ def alone(n_modes: int) -> PDOParams:
 #: cases differ from the defaults in scalars only. fig4: every FMU default (the paper's
 #: Fig. 4 case); scalars: every scalar parameter moved (L = 2, sigma = -1, off-tip, b_pre;
 #: the offset stays 0: the tests compare sgn(y) with the bits). gamma is an array over the
-#: modes since issue #12, like x0: it keeps its default 0.005 here (so does the case's map).
+#: modes (docs/model.md §10.2), like x0: it keeps its default 0.005 here (so does the case's map).
 LOOP = {"fig4": {}, "scalars": dict(f1=0.3, L=2, sigma=-1, F0=2e-3, xi_s=0.8, xi_a=0.9,
                                     b_pre=-1)}
 

@@ -21,7 +21,7 @@ rumoca = pytest.importorskip("rumoca")
 MODELS = Path(__file__).resolve().parents[2] / "models"
 FILES = sorted(MODELS.rglob("*.mo"))
 SIM = dict(solver="rk-like", rtol=1e-9, atol=1e-12)
-N = 400  # samples compared (the issue asks for at least 300)
+N = 400  # samples compared (at least 300)
 
 # example → the same loop as PDOParams (closed loops) or None (open loop)
 EXAMPLES = {

@@ -1,4 +1,5 @@
-"""Acceptance of issue #12 on the FMUs: every backend agrees with the map.
+"""Finite pulse, damping per mode, offset (docs/model.md §10) on the FMUs: every backend
+agrees with the map.
 
 For a finite pulse (δ > 0), one damping per mode and a comparator offset y₀ ≠ 0, the
 FMUs of every backend — pythonfmu FMI 2.0, native FMI 2.0, native FMI 3.0 plain and

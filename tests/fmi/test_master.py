@@ -8,7 +8,7 @@ import pytest
 
 from tests.harness.isolated import run_isolated
 
-# Issue #3: M = 1, 2, 3, 5; L = 0, 1, 3; σ = ±1; off-tip ξs/ξa; b_pre = −1/0/1; k = 1, 4.
+# The grid: M = 1, 2, 3, 5; L = 0, 1, 3; σ = ±1; off-tip ξs/ξa; b_pre = −1/0/1; k = 1, 4.
 CASES = {
     1: [(dict(n_modes=1, f1=0.19, x0=[1e-3]), 10_000, 1),
         (dict(n_modes=1, f1=0.36, L=1, sigma=-1, x0=[1e-3], b_pre=-1), 10_000, 4)],

@@ -30,7 +30,7 @@ CASES = {
 VARIANTS = {"plain": False, "clocked": True}
 
 
-def test_the_cases_cover_issue_11s_grid():
+def test_the_cases_cover_the_fmi3_grid():
     kw = [c[0] for cases in CASES.values() for c in cases]
     assert {k.get("L", 0) for k in kw} == {0, 1, 2, 3}
     assert {k.get("sigma", 1) for k in kw} == {-1, 1}

@@ -1,7 +1,7 @@
-"""FMI 3.0 build side of the native FMUs (issue #11): modelDescription.xml, config.h section,
-buildDescription.xml (pdo_fmu.fmi.model_description3, pdo_fmu.fmi.native_build).
+"""FMI 3.0 build side of the native FMUs (docs/design.md §6): modelDescription.xml, config.h
+section, buildDescription.xml (pdo_fmu.fmi.model_description3, pdo_fmu.fmi.native_build).
 
-The expectations come from the FMI 3 contract of issue #11 (value reference 0 is time, row r
+The expectations come from the FMI 3 contract (docs/design.md §6) (value reference 0 is time, row r
 of the table has r + 1, the clock is last; arrays with <Dimension>; n_modes a UInt64
 structural parameter), from the interface table, from the FMI 2.0 build (same starts, units
 and descriptions) and from the FMI 3.0 standard (fmpy's schema and rules). The XML tests are
@@ -88,7 +88,7 @@ def test_beam_arrays_dimensions_and_structural_parameter(tmp_path, n_modes):
         "UInt64", "structuralParameter", "fixed", str(n_modes))
     xml = model_description3_xml("ModalBeam", n_modes, "{t}", False).decode()
     assert f'start="{n_modes}" min="{n_modes}" max="{n_modes}"' in xml  # M is fixed when built
-    per_mode = ("gamma", "x0", "xdot0", "x", "xdot", "v")  # gamma per mode: issue #12
+    per_mode = ("gamma", "x0", "xdot0", "x", "xdot", "v")  # gamma per mode: docs/model.md §10.2
     for name in per_mode:
         assert v[name].shape == (n_modes,)
         assert [d.valueReference for d in v[name].dimensions] == [m.valueReference]

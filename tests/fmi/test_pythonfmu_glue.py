@@ -102,7 +102,7 @@ def test_a_process_that_used_the_fmus_exits_normally(python_fmus):
                                                                        proc.stderr[-2000:])
 
 
-# ------------------------------------------------------- issue #10: Python ABI, re-entrancy
+# ---------------------------------------------------------- the Python ABI, re-entrancy
 def _glue_binary(model: str, guid: str, tmp: Path, *defines: str) -> bytes:
     """Our binary compiled as pdo_fmu.fmi.build compiles it, with extra -D defines."""
     import sysconfig

@@ -1,6 +1,6 @@
 """One robustness suite over every backend: pythonfmu FMI 2.0 (``pythonfmu2``), native FMI
 2.0 (``native2``), native FMI 3.0 plain (``native3``) and clocked (``native3-clocked``), M = 2
-unless a case says otherwise (design §2, §6).
+unless a case says otherwise (docs/design.md §2, §6).
 
 The cases are written once (tests/cases/robustness_cases.py) on one raw ctypes adapter for
 FMI 2.0 and 3.0 (tests/harness/raw_fmu.py: the FMU's bare shared library, typed from the

@@ -56,7 +56,7 @@ def test_schema_check_can_fail(tmp_path):
 
 
 @pytest.mark.parametrize("extra", [{}, dict(gamma=(0.005, 0.01, 0.02), pulse_width=0.3,
-                                           offset=1e-4)])  # issue #12: per mode, d = δ·Ts
+                                           offset=1e-4)])  # model.md §10: per mode, d = δ·Ts
 def test_connectors_and_bindings_follow_the_table(tmp_path, extra):
     p = PDOParams(n_modes=3, L=1, sigma=-1, xi_s=0.5, **extra)
     doc = lxml_etree.fromstring(_ssd(tmp_path, p))

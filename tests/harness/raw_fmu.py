@@ -7,7 +7,7 @@ FMU ships in ``sources/`` (fmi2FunctionTypes.h or fmi3FunctionTypes.h): every po
 array, string, handle and callback is a ``c_void_p``. :class:`RawFMU` speaks the scalar names
 of :func:`pdo_fmu.core.interface.expand` (``x0[2]``, ``gamma[1]``): FMI 2.0 sets and gets them
 by their scalar value reference, FMI 3.0 through the array variables of the FMI 3 contract
-(value reference = table row + 1, arrays whole, design §6). Every call returns its status;
+(value reference = table row + 1, arrays whole, docs/design.md §6). Every call returns its status;
 the log lines land in :data:`LINES`.
 """
 

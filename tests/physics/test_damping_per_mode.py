@@ -1,4 +1,5 @@
-"""One damping γᵢ per mode (issue #12): validation, the constants, the map against the ODE."""
+"""One damping γᵢ per mode (docs/model.md §10.2): validation, the constants, the map against
+the ODE."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The comparator offset y₀ (issue #12): bₙ = sgn(u(ξs, τₙ) − y₀), sgn(0) = +1."""
+"""The comparator offset y₀ (docs/model.md §10.3): bₙ = sgn(u(ξs, τₙ) − y₀), sgn(0) = +1."""
 
 from __future__ import annotations
 

@@ -10,7 +10,7 @@ from pdo_fmu.core.oscillator import to_map_coordinates
 from pdo_fmu.physics.pdo_map import sgn
 from tests.reference.impulse_loop import duhamel_pdo, ivp_pdo
 
-# Cases of issue #2: M = 2 and 3, L = 0 and ≥ 1, σ = ±1, off-tip ξs/ξa, b_pre ≠ 0.
+# Cases: M = 2 and 3, L = 0 and ≥ 1, σ = ±1, off-tip ξs/ξa, b_pre ≠ 0.
 # σ = −1 cases use L ≥ 1 and an f₁ where that sign oscillates (energy rule, test_energy),
 # so that the bitstream is not trivially latched.
 CASES = {

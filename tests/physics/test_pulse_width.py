@@ -1,6 +1,6 @@
-"""The finite pulse of issue #12: the affine map against the modal ODE, its δ → 0 limit.
+"""The finite pulse (docs/model.md §10.1): the affine map against the modal ODE, its δ → 0 limit.
 
-References (tests/issue12_reference.py) integrate eq. (6) with the piecewise-constant
+References (tests/reference/finite_pulse_loop.py) integrate eq. (6) with the piecewise-constant
 force F = Jₙ/(δTs) on [τₙ, τₙ + δTs) themselves (solve_ivp; the exact free oscillator
 about the shifted rest position, stepped through the pulse in substeps) and run their
 own loop; they never use P_δ or the map's complex form.

@@ -87,7 +87,7 @@ def test_cli_accepts_a_physical_beam_and_reports_si_results():
     assert bad.returncode == 2 and "needs --length, --width" in bad.stderr
 
 
-# ------------------------------------------------------------------ issue #12
+# ------------------------------- finite pulse, damping per mode, offset (model.md §10)
 def test_one_quality_factor_per_mode_gives_one_gamma_per_mode():
     from pdo_fmu.core.modes import cantilever_roots
 

@@ -1,4 +1,5 @@
-"""Independent references for issue #12: finite pulse, per-mode damping, comparator offset.
+"""Independent references for the finite pulse, per-mode damping and comparator offset
+(docs/model.md §10).
 
 Neither reference uses the map's complex form or its coefficients (P_δ, αR):
 

@@ -1,4 +1,4 @@
-"""The beam PDE models of studies/fidelity.py and the truncation study (issue #12 point 4).
+"""The beam PDE models of studies/fidelity.py and the truncation study.
 
 References are independent of the code under test: the roots Ωᵢ of eq. (5) from
 core/modes (bisection), the O(h⁴) eigenvalue rate of cubic Hermite elements, quadrature

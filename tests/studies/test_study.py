@@ -1,4 +1,4 @@
-"""Design studies on Dask (issue #13 points 1-3): the spec, determinism, resume, killed workers.
+"""Design studies on Dask: the spec, determinism, resume, killed workers.
 
 References are independent of the code under test: the amplitudes of a sample are
 recomputed with the single-trajectory map (``iterate_map``, a different code path from
