@@ -23,7 +23,7 @@ demo: $(STAMP)
 	$(BIN)/pdo-fmu verify --fmu-dir build --steps 10000
 	$(BIN)/pdo-fmu demo --out out --fmu-dir build
 
-# The other FMI importers of tests/test_crosstool.py: fmusim built from source into
+# The other FMI importers of tests/crosstool/test_crosstool.py: fmusim built from source into
 # build/tools/fmusim (FMUSIM_SRC: the folder of its sources and build.sh, default in the
 # script) and Debian's libtbb12 for ecospy; scripts/crosstools.sh skips what is there.
 crosstools:

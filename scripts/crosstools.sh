@@ -1,5 +1,5 @@
 #!/bin/sh
-# Set-up of the other FMI importers the tests run our FMUs in (tests/test_crosstool.py);
+# Set-up of the other FMI importers the tests run our FMUs in (tests/crosstool/test_crosstool.py);
 # `make test` and `make bench` call it before pytest, so a fresh clone needs nothing else.
 #
 #   (a) fmusim, the FMI reference importer (Reference-FMUs v0.0.39, C), built from source

@@ -4,7 +4,7 @@ Each figure is made by the ``pdo-fmu`` command listed in :data:`FIGURES` (the
 same commands the README shows), run in a child process (commands that load
 pythonfmu FMUs end with ``os._exit``, docs/design.md §2), with the FMUs built
 once into a temporary folder. The figures are deterministic (Agg, no
-"Software" metadata, docs/design.md §4), so ``tests/test_gallery.py`` can
+"Software" metadata, docs/design.md §4), so ``tests/docs/test_gallery.py`` can
 check that the committed images are what this script produces.
 
 Usage::

@@ -1,7 +1,7 @@
 """The closed loop as an SSP 1.0 archive (``PDO.ssp``): both FMUs, both connections, parameters.
 
 Connectors and parameter bindings come from the interface table
-(:mod:`pdo_fmu.fmi.interface`); ``tests/test_ssp.py`` validates the
+(:mod:`pdo_fmu.fmi.interface`); ``tests/fmi/test_ssp.py`` validates the
 SystemStructure.ssd against the SSP 1.0 schema.
 """
 

@@ -1,6 +1,6 @@
 /*
  * A minimal FMI 2.0 co-simulation host for the native PDO FMUs (test asset of
- * tests/test_native.py): dlopens ModalBeam and PulseController, runs the closed
+ * tests/fmi/test_native.py): dlopens ModalBeam and PulseController, runs the closed
  * loop in the order of docs/design.md §3 for N steps of Ts, and prints the number of
  * +1 bits, a hash of the bitstream, the final modal positions (hex) and the time
  * per step. No Python anywhere in this process.

@@ -1,8 +1,8 @@
 """Runs of our FMI 3.0 FMUs (docs/design.md §6) in other FMI importers.
 
 fmusim is a program (run by :func:`run_fmusim3`); fmpy and ecos run in child
-processes (tests/isolated.py). Helpers of the FMI 2 runs are reused from
-tests/crosstool_cases.py (value_text, make_container, FMUSIM).
+processes (tests/harness/isolated.py). Helpers of the FMI 2 runs are reused from
+tests/cases/crosstool_cases.py (value_text, make_container, FMUSIM).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Runs of our FMUs in other FMI importers.
 
 The in-process importers (libcosim, fmpy, ecos) run in child processes
-(tests/isolated.py); fmusim is a program of its own, run by :func:`run_fmusim`.
+(tests/harness/isolated.py); fmusim is a program of its own, run by :func:`run_fmusim`.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""FMI 3.0 master cases; the tests run each in a child process (tests/isolated.py)."""
+"""FMI 3.0 master cases; the tests run each in a child process (tests/harness/isolated.py)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Functions that load FMUs; the tests run each in a child process (tests/isolated.py)."""
+"""Functions that load FMUs; the tests run each in a child process (tests/harness/isolated.py)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The FMI 3.0 options of the command line: build/simulate/verify --fmi 3 [--clocks].
 
-Run as a separate process as a user would (tests/test_cli.py style).
+Run as a separate process as a user would (tests/cli/test_cli.py style).
 """
 
 import json

@@ -2,7 +2,7 @@
 checks, and fmusim (the FMI reference importer) with each FMU alone and with the loop
 in a container FMU of fmu-manipulation-toolbox.
 
-In-process importers run in a child process (tests/isolated.py); fmusim is a program
+In-process importers run in a child process (tests/harness/isolated.py); fmusim is a program
 (built by scripts/crosstools.sh, which `make test` runs). Expected bitstreams come
 from our own fmpy master (pdo_fmu.fmi.master), itself verified against the map; the
 FMUs alone are compared with the map directly. Under CI=true a missing fmusim or

@@ -5,8 +5,9 @@ fmusim and in ecos.
 
 The FMUs alone are compared with the closed-form map (pdo_fmu.physics.pdo_map, eq. (13)),
 the loops with our own master (pdo_fmu.fmi.master, verified against the map in
-tests/test_master3.py) and the map. Under CI=true a missing fmusim or ecospy fails these
-tests; elsewhere they are skipped with the reason. The FMI 2 runs are tests/test_crosstool.py.
+tests/fmi/test_master3.py) and the map. Under CI=true a missing fmusim or ecospy fails these
+tests; elsewhere they are skipped with the reason. The FMI 2 runs are
+tests/crosstool/test_crosstool.py.
 """
 
 
@@ -28,7 +29,7 @@ N = 2000
 
 
 def alone(n_modes: int) -> PDOParams:
-    """The FMU-alone case of tests/test_crosstool.py (off-tip, L = 1, sigma = -1, b_pre,
+    """The FMU-alone case of tests/crosstool/test_crosstool.py (off-tip, L = 1, sigma = -1, b_pre,
     every mode moving at the start), for M modes: away from every FMU default, so that
     an ignored start value shows."""
     x0 = [1e-3, -2e-4, 5e-5, -1e-5, 2e-6][:n_modes]

@@ -71,3 +71,31 @@ def test_nothing_in_the_repository_points_outside_it():
         bad += [f"{name}:{n + 1}" for n, line in enumerate(text.splitlines())
                 if outside.search(line) and (name, line.strip()) not in allowed]
     assert not bad, f"references outside the repository: {bad}"
+
+
+#: cited paths left stale on purpose: these files are copied into the FMUs (a comment
+#: changes every FMU's bytes and the pythonfmu GUIDs); fix them with a change that
+#: rebuilds the FMUs anyway
+STALE_IN_FMU_SOURCES = {("pdo_fmu/core/__init__.py", "tests/test_architecture.py"),
+                        ("pdo_fmu/fmi/native/modal_beam.c", "tests/test_native.py")}
+
+
+def test_the_test_files_the_repository_cites_exist():
+    # tests/ moves as it grows (tests/README.md): a cited path must follow the file
+    import subprocess
+
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                           check=True).stdout.split()
+    cited = re.compile(r"\btests/[A-Za-z0-9_/]*[A-Za-z0-9_](?:\.(?:py|c|h|md|sh))?")
+    found, missing = 0, []
+    for name in files:
+        path = ROOT / name
+        if path.suffix in (".png", ".gif", ".fmu", ".npz") or not path.is_file() or \
+                path.resolve() == Path(__file__).resolve():
+            continue
+        for m in cited.finditer(path.read_text(errors="replace")):
+            found += 1
+            if not (ROOT / m.group(0)).exists() and (name, m.group(0)) not in \
+                    STALE_IN_FMU_SOURCES:
+                missing.append(f"{name}: {m.group(0)}")
+    assert found > 50 and not missing, missing

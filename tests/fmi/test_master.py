@@ -1,6 +1,6 @@
 """The fmpy master (pdo_fmu.fmi.master) and verification against the map (pdo_fmu.fmi.verify).
 
-Everything that loads FMUs runs in child processes (tests/isolated.py).
+Everything that loads FMUs runs in child processes (tests/harness/isolated.py).
 """
 
 import numpy as np

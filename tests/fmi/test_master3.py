@@ -3,7 +3,7 @@
 Both native FMI 3.0 variants (plain: Step Mode only; clocked: Event Mode at the
 ticks, docs/design.md §3) against the closed-form map of eq. (13) (bits identical,
 states within 1e-12) and against the FMI 2.0 native master (bit for bit). Everything
-that loads FMUs runs in child processes (tests/isolated.py).
+that loads FMUs runs in child processes (tests/harness/isolated.py).
 """
 
 import re

@@ -1,5 +1,5 @@
 """The comparison of pdo_fmu.fmi.verify, on synthetic co-simulation records (no FMU needed)
-and on real ones (the FMUs run in a child process, tests/isolated.py)."""
+and on real ones (the FMUs run in a child process, tests/harness/isolated.py)."""
 
 import numpy as np
 import pytest
