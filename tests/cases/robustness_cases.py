@@ -39,10 +39,7 @@ def open_fmu(backend: str, path: str) -> RawFMU:
 # --------------------------------------------------------------------------- helpers
 def ready(a, c, params=None):
     """Instantiated -> initialised with ``params`` -> stepping (Step Mode): the status."""
-    st = a.enter_init(c)
-    for name, value in (params or {}).items():
-        st |= a.set(c, name, value)
-    return st | a.exit_init(c) | a.step_mode(c)
+    return a.initialise(c, params)
 
 
 def outputs(a, model):

@@ -235,10 +235,17 @@ class RawFMU:
             cb = ctypes.addressof(self.cb) if logger else None
             return self.f["fmi2Instantiate"](name, 1, tok, res, cb, 0, int(logging))
         em = self.clocked if event_mode is None else event_mode
-        self._pending.clear()  # (a new instance may have a freed one's address)
-        return self.f["fmi3InstantiateCoSimulation"](
+        c = self.f["fmi3InstantiateCoSimulation"](
             name, tok, res, False, bool(logging), em, False, None, 0, None,
             self._logger if logger else None, None)
+        self._forget(c)  # (a new instance may have a freed one's address)
+        return c
+
+    def _forget(self, c) -> None:
+        """FMI 3.0: drop the array values set on instance ``c`` (safe with other threads
+        setting theirs: one dict, keys popped one by one)."""
+        for key in [key for key in list(self._pending) if key[0] == c]:
+            self._pending.pop(key, None)
 
     def enter_init(self, c, start_time: float = 0.0):
         if self.fmi == 2:
@@ -274,7 +281,7 @@ class RawFMU:
 
     def reset(self, c):
         if self.fmi == 3:
-            self._pending = {k: v for k, v in self._pending.items() if k[0] != c}
+            self._forget(c)
         return self.f[f"fmi{self.fmi}Reset"](c)
 
     def free(self, c):
