@@ -11,12 +11,11 @@ are imported on first access (PEP 562), so ``import pdo_fmu`` stays light.
 
 from importlib import import_module
 
+from ._version import __version__ as __version__  # written once, in _version.py
 from .core.modes import cantilever_roots, mode_shapes
 from .physics.params import PDOParams
 from .physics.pdo_map import BatchResult, MapTrajectory, iterate_map, iterate_map_batch
 from .physics.units import PhysicalBeam
-
-__version__ = "0.1.0"
 
 #: Public name → module that defines it, imported on first access.
 _LAZY = {

@@ -51,7 +51,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .core.interface import TABLE, Variable
 from .core.limits import DEFAULTS, LIMITS
 from .core.validation import check_int, check_real

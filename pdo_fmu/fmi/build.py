@@ -42,7 +42,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import __version__
+from .._version import __version__
 from ..core.limits import check
 from ..physics.params import PDOParams
 from .ssp import ZIP_DATE, write_ssp

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..physics.params import PAPER_F1, PDOParams, paper_params
 from .interface import beam_parameters, controller_parameters
 from .master import CoSimResult, cosimulate

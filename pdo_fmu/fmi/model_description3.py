@@ -28,7 +28,7 @@ import re
 from dataclasses import dataclass
 from xml.etree import ElementTree as ET
 
-from .. import __version__
+from .._version import __version__
 from ..core.interface import (
     DEFAULT_EXPERIMENT,
     MODELS,

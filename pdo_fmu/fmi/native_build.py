@@ -56,7 +56,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from .. import __version__
+from .._version import __version__
 from ..core.interface import DEFAULT_EXPERIMENT, MODELS, ScalarVariable, expand
 from ..core.limits import (
     DEFAULTS,
