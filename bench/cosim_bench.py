@@ -26,7 +26,7 @@ def main() -> None:
     from pythonfmu import FmuBuilder
 
     from pdo_fmu import PDOParams
-    from pdo_fmu.fmi.build import build_fmus
+    from pdo_fmu.fmi.build_pythonfmu import build_fmus
     from pdo_fmu.fmi.master import cosimulate
 
     steps = int(sys.argv[1])

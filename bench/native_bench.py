@@ -39,9 +39,9 @@ def main() -> None:
     from native_cases import lean_loop
 
     from pdo_fmu import PDOParams
-    from pdo_fmu.fmi.build import build_fmus
+    from pdo_fmu.fmi.build_native import build_native_fmus
+    from pdo_fmu.fmi.build_pythonfmu import build_fmus
     from pdo_fmu.fmi.master import cosimulate
-    from pdo_fmu.fmi.native_build import build_native_fmus
 
     n = int(sys.argv[1])
     repeat = int(sys.argv[2]) if len(sys.argv) > 2 else 3

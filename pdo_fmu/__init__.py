@@ -19,11 +19,11 @@ from .physics.units import PhysicalBeam
 
 #: Public name → module that defines it, imported on first access.
 _LAZY = {
-    "build_fmus": ".fmi.build",
-    "build_native_fmus": ".fmi.native_build",
+    "build_fmus": ".fmi.build_pythonfmu",
+    "build_native_fmus": ".fmi.build_native",
     "write_ssp": ".fmi.ssp",
     "cosimulate": ".fmi.master",
-    "CoSimResult": ".fmi.master",
+    "CoSimResult": ".fmi.recording",
     "verify": ".fmi.verify",
     "steady_amplitude": ".studies.analysis",
     "dominant_mode": ".studies.analysis",

@@ -450,15 +450,10 @@ def _variant_flags(fmi: int, clocks: bool) -> str:
 
 def _build(out: str | Path, n_modes: int, fmi: int, clocks: bool, native: bool):
     """The FMUs of one variant: FMI 3.0 (plain or clocked) is native only."""
-    if fmi == 3:
-        from .fmi.native_build import build_native_fmus
+    from .fmi.builds import build
 
-        return build_native_fmus(out, n_modes, fmi=3, clocks=clocks)
-    if native:
-        from .fmi.native_build import build_native_fmus as build_fmus
-    else:
-        from .fmi.build import build_fmus
-    return build_fmus(out, n_modes)
+    backend = "native" if native or fmi == 3 else "pythonfmu"
+    return build(out, n_modes, backend=backend, fmi=fmi, clocks=clocks)
 
 
 def _cmd_build(args: argparse.Namespace) -> dict[str, object]:
@@ -479,7 +474,8 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
     given; without --fmi the master reads their variant), else built afresh (FMI 2.0
     pythonfmu, or the requested FMI 3.0 variant). Sets ``args.fmu_variant`` (None: read
     from --fmu-dir after the run)."""
-    from .fmi.master import FMUVariant, check_pair
+    from .fmi.instance import FMUVariant
+    from .fmi.master import check_pair
 
     _check_clocks(args)
     if args.fmu_dir is not None:
@@ -581,7 +577,7 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
 
 
 def _cmd_crosscheck(args: argparse.Namespace) -> dict[str, object]:
-    from .fmi.build import build_fmus
+    from .fmi.build_pythonfmu import build_fmus
     from .fmi.crosscheck import write_crosscheck
 
     n = check_int("--steps", args.steps, 1, 10**7)
@@ -604,7 +600,7 @@ def _cmd_spectrum(args: argparse.Namespace) -> dict[str, object]:
 
         bits = iterate_map(p, args.steps).bits
     else:
-        from .fmi.build import build_fmus
+        from .fmi.build_pythonfmu import build_fmus
         from .fmi.master import cosimulate
 
         with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
@@ -1023,7 +1019,7 @@ def run(argv: Sequence[str] | None = None) -> int:
         return 2
     except Exception as err:
         if _is_fmu_error(err):  # an FMU call or load failed: report it with the FMU's log
-            from .fmi.master import fmu_messages
+            from .fmi.instance import fmu_messages
 
             print(f"pdo-fmu {args.command}: FMU error: {err}", file=sys.stderr)
             for status, _category, message in fmu_messages():

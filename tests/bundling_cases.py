@@ -12,7 +12,7 @@ from __future__ import annotations
 
 def load_in_order(paths: list[str], steps: int = 3) -> list[str]:
     """Instantiate, initialise, step and free each FMU of ``paths`` in turn; their model names."""
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     names = []
     for path in paths:

@@ -11,8 +11,8 @@ settings.load_profile("pdo_fmu")
 
 
 def _builder(tmp_path_factory, native: bool):
-    from pdo_fmu.fmi.build import build_fmus
-    from pdo_fmu.fmi.native_build import build_native_fmus
+    from pdo_fmu.fmi.build_native import build_native_fmus
+    from pdo_fmu.fmi.build_pythonfmu import build_fmus
 
     build = build_native_fmus if native else build_fmus
     cache: dict[int, object] = {}
@@ -53,7 +53,7 @@ def fmu_dirs(backend, python_fmus, native_fmus):
 @pytest.fixture(scope="session")
 def fmi3_fmus(tmp_path_factory):
     """Native FMI 3.0 builds by (M, clocked) (lazily, once per session)."""
-    from pdo_fmu.fmi.native_build import build_native_fmus
+    from pdo_fmu.fmi.build_native import build_native_fmus
 
     cache: dict[tuple[int, bool], object] = {}
 

@@ -13,7 +13,8 @@ def versus_map_and_fmi2(cases, fmi3, fmi2):
     import numpy as np
 
     from pdo_fmu import PDOParams, iterate_map
-    from pdo_fmu.fmi.master import cosimulate, fmu_variant
+    from pdo_fmu.fmi.instance import fmu_variant
+    from pdo_fmu.fmi.master import cosimulate
     from pdo_fmu.fmi.verify import compare
 
     clocked = fmu_variant(fmi3[0]).clocked
@@ -47,20 +48,20 @@ def versus_map_and_fmi2(cases, fmi3, fmi2):
 def cosim_with_controller_ts(beam, ctrl, ts):
     """The closed loop with the controller's Ts parameter replaced by ``ts``."""
     from pdo_fmu import PDOParams
-    from pdo_fmu.fmi import master3
+    from pdo_fmu.fmi import master
 
-    real = master3.controller_parameters
+    real = master.controller_parameters
 
     def wrong_ts(p):
         return {**real(p), "Ts": ts}
 
-    master3.controller_parameters = wrong_ts
+    master.controller_parameters = wrong_ts
     try:
         from pdo_fmu.fmi.master import cosimulate
 
         return cosimulate(PDOParams(), 10, beam, ctrl)
     finally:
-        master3.controller_parameters = real
+        master.controller_parameters = real
 
 
 def instance_logs(beam_path):
@@ -68,7 +69,8 @@ def instance_logs(beam_path):
     from fmpy.fmi1 import FMICallException
 
     from pdo_fmu import PDOParams
-    from pdo_fmu.fmi.master import LoadedFMU, beam_parameters, fmu_messages, live_instances
+    from pdo_fmu.fmi.instance import LoadedFMU, fmu_messages, live_instances
+    from pdo_fmu.fmi.interface import beam_parameters
 
     good = LoadedFMU(beam_path, "good_one")
     good.initialize(beam_parameters(PDOParams()))

@@ -40,7 +40,8 @@ def _loop(beam, ctrl, n, h, start=0):
 def state_round_trips(beam_path, ctrl_path, params_kwargs, k):
     """get/set and serialise/deserialise FMU state: the following steps must repeat exactly."""
     from pdo_fmu import PDOParams
-    from pdo_fmu.fmi.master import LoadedFMU, beam_parameters, controller_parameters
+    from pdo_fmu.fmi.instance import LoadedFMU
+    from pdo_fmu.fmi.interface import beam_parameters, controller_parameters
 
     p = PDOParams(**params_kwargs)
     h = p.Ts / k
@@ -79,7 +80,8 @@ def several_instances(beam_path, ctrl_path, kwargs_list, n):
     import numpy as np
 
     from pdo_fmu import PDOParams, iterate_map
-    from pdo_fmu.fmi.master import LoadedFMU, beam_parameters, controller_parameters
+    from pdo_fmu.fmi.instance import LoadedFMU
+    from pdo_fmu.fmi.interface import beam_parameters, controller_parameters
 
     params = [PDOParams(**kw) for kw in kwargs_list]
     loops = []
@@ -105,7 +107,7 @@ def bad_input(case, beam_path, ctrl_path):
     """Provoke one bad input; report the status, the log and whether later calls stay safe."""
     from fmpy.fmi1 import FMICallException
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     report = {"errors": [], "messages": []}
 
@@ -152,7 +154,8 @@ def bad_input(case, beam_path, ctrl_path):
 def long_run(beam_path, ctrl_path, n, checkpoints):
     """n closed-loop steps; RSS (kB) at the checkpoints; energy balance at the end."""
     from pdo_fmu import PDOParams
-    from pdo_fmu.fmi.master import LoadedFMU, beam_parameters, controller_parameters
+    from pdo_fmu.fmi.instance import LoadedFMU
+    from pdo_fmu.fmi.interface import beam_parameters, controller_parameters
 
     def rss_kb():
         with open(f"/proc/{os.getpid()}/statm") as fh:
@@ -256,26 +259,26 @@ def error_then_run(beam_path, ctrl_path):
 
 def load_free_cycles(beam_path, n):
     """n load/free cycles, each instance logging one message (a refused step before
-    initialisation); what the per-instance logs of pdo_fmu.fmi.master hold meanwhile
+    initialisation); what the per-instance logs of pdo_fmu.fmi.instance hold meanwhile
     and afterwards."""
     from fmpy.fmi1 import FMICallException
 
-    from pdo_fmu.fmi import master
+    from pdo_fmu.fmi import instance
 
     own, filed, live = [], [], []
     for _ in range(n):
-        with master.LoadedFMU(beam_path) as beam:
+        with instance.LoadedFMU(beam_path) as beam:
             try:
                 beam.fmu.doStep(0.0, 0.1)
             except FMICallException:
                 pass
             own.append(len(beam.messages()))
-            filed.append(master.fmu_messages(beam.instance_name) == beam.messages())
-            live.append(master.live_instances() == [beam.instance_name])
+            filed.append(instance.fmu_messages(beam.instance_name) == beam.messages())
+            live.append(instance.live_instances() == [beam.instance_name])
         kept = beam.messages()  # the closed instance still has its own log
     return {"own": own, "filed": filed, "live": live, "kept": kept,
-            "live_after": master.live_instances(), "all_after": len(master.fmu_messages()),
-            "bound": master.RECENT_MESSAGES}
+            "live_after": instance.live_instances(), "all_after": len(instance.fmu_messages()),
+            "bound": instance.RECENT_MESSAGES}
 
 
 def cosim_with_controller_ts(beam_path, ctrl_path, ts):
@@ -340,7 +343,7 @@ def tampered_state(beam_path, ctrl_path, target, path, value):
 
     from fmpy.fmi1 import FMICallException
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
         fmu = beam if target == "beam" else ctrl
@@ -381,7 +384,7 @@ def tampered_state(beam_path, ctrl_path, target, path, value):
 
 def reals_after_steps(beam_path, ctrl_path, target):
     """getReal of every Real variable after the same initialisation and step as tampered_state."""
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
         fmu = beam if target == "beam" else ctrl
@@ -487,7 +490,7 @@ def state_into_other_model(beam_path, ctrl_path):
     """A ModalBeam state's bytes deserialised and set into a PulseController instance."""
     from fmpy.fmi1 import FMICallException
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
         beam.initialize({})

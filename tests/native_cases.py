@@ -11,7 +11,8 @@ def lean_loop(beam_path: str, ctrl_path: str, n: int, ts: float):
     preallocated arrays; returns the C host's summary."""
     from ctypes import c_double, c_int
 
-    from pdo_fmu.fmi.master import LoadedFMU, _vrs, fmi_calls
+    from pdo_fmu.fmi.instance import LoadedFMU, vr_array
+    from pdo_fmu.fmi.loop2 import fmi_calls
 
     with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
         beam.initialize({})
@@ -20,8 +21,8 @@ def lean_loop(beam_path: str, ctrl_path: str, n: int, ts: float):
         bgr, bsr, bds = bf["fmi2GetReal"], bf["fmi2SetReal"], bf["fmi2DoStep"]
         cgr, csr, cgi, cds = cf["fmi2GetReal"], cf["fmi2SetReal"], cf["fmi2GetInteger"], cf[
             "fmi2DoStep"]
-        vy, vi = _vrs(beam.vr["y"]), _vrs(beam.vr["impulse"])
-        cy, ci, cb = _vrs(ctrl.vr["y"]), _vrs(ctrl.vr["impulse"]), _vrs(ctrl.vr["b"])
+        vy, vi = vr_array(beam.vr["y"]), vr_array(beam.vr["impulse"])
+        cy, ci, cb = vr_array(ctrl.vr["y"]), vr_array(ctrl.vr["impulse"]), vr_array(ctrl.vr["b"])
         y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int * 1)()
         ones, h = 0, 1469598103934665603
         t0 = time.perf_counter()
@@ -72,7 +73,7 @@ def call_sequence(path: str, steps: list[tuple]):
     """Run FMI calls by name on one instance (fmpy's FMU2Slave); for each call: its status
     (None = fmi2OK), the lines it logged and its value. Afterwards fmi2Reset and a normal
     initialise + doStep + getReal must still work (the instance never breaks)."""
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     log: list[tuple] = []
     with LoadedFMU(path) as fmu:
@@ -98,7 +99,7 @@ def _step_size(fmu) -> float:
 
 def state_bytes(path: str, n_steps: int = 5) -> bytes:
     """A serialised FMU state after n_steps doSteps (default parameters)."""
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     with LoadedFMU(path) as fmu:
         fmu.initialize({})
@@ -114,7 +115,7 @@ def state_bytes(path: str, n_steps: int = 5) -> bytes:
 def deserialise_into(path: str, blob: bytes):
     """Deserialise ``blob`` into an initialised instance of ``path``: status, log, and whether
     fmi2SetFMUstate with a state taken before still recovers the instance (doStep works)."""
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     log: list[tuple] = []
     with LoadedFMU(path) as fmu:
@@ -142,7 +143,7 @@ def status_queries(path: str, t0: float, h: float, n: int):
         fmi2Terminated,
     )
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     log: list[tuple] = []
     with LoadedFMU(path) as fmu:
@@ -281,7 +282,7 @@ def init_message(path: str, name: str, value: float | int):
     """Set one parameter, initialise: the status and the log of fmi2ExitInitializationMode."""
     from fmpy.fmi1 import FMICallException
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     with LoadedFMU(path) as fmu:
         try:
@@ -437,7 +438,7 @@ def number_cases(path: str, sets: dict, steps: list, params: dict | None = None)
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     log = []
     with LoadedFMU(path) as fmu:
@@ -507,7 +508,7 @@ def tampered_state(path: str, blob: bytes):
     instance is unchanged (every Real output equal, and it steps on)."""
     from fmpy.fmi1 import FMICallException
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     with LoadedFMU(path) as fmu:
         f = fmu.fmu

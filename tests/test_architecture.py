@@ -89,7 +89,7 @@ def test_layers_import_only_the_layers_below(layer):
 
 
 def test_the_whole_core_folder_is_bundled():
-    from pdo_fmu.fmi.build import core_sources
+    from pdo_fmu.fmi.build_pythonfmu import core_sources
 
     bundled = set(core_sources())
     on_disk = {p.name for p in _layer_files("core")}

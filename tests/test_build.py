@@ -1,4 +1,4 @@
-"""FMU build (pdo_fmu.fmi.build): modelDescription quality, reproducibility, bundling, SSP."""
+"""FMU build (pdo_fmu.fmi.build_pythonfmu): modelDescription, reproducibility, bundling, SSP."""
 
 import zipfile
 from xml.etree import ElementTree as ET
@@ -69,7 +69,7 @@ def test_start_values_round_trip_doubles(fmu_dirs):
 
 
 def test_builds_are_byte_identical(tmp_path):
-    from pdo_fmu.fmi.build import build_fmus
+    from pdo_fmu.fmi.build_pythonfmu import build_fmus
 
     a = build_fmus(tmp_path / "a", 2)
     b = build_fmus(tmp_path / "b", 2)

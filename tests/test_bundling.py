@@ -12,7 +12,7 @@ def other_version(tmp_path_factory):
 
 def _build_as_version(out):
     import pdo_fmu
-    from pdo_fmu.fmi import build
+    from pdo_fmu.fmi import build_pythonfmu as build
 
     build.__version__ = "0.0.0+other"  # the version enters the bundle's hash
     built = build.build_fmus(out, 2)

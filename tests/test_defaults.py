@@ -156,7 +156,7 @@ def from_model_description(beam: Path, controller: Path) -> dict[str, object]:
 
 @pytest.fixture(scope="module")
 def python_md(tmp_path_factory):
-    from pdo_fmu.fmi.build import build_fmus
+    from pdo_fmu.fmi.build_pythonfmu import build_fmus
 
     built = build_fmus(tmp_path_factory.mktemp("defaults_py"))  # the build's default M
     return from_model_description(built.beam, built.controller)
@@ -164,7 +164,7 @@ def python_md(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def native_md(tmp_path_factory):
-    from pdo_fmu.fmi.native_build import build_native_fmus
+    from pdo_fmu.fmi.build_native import build_native_fmus
 
     built = build_native_fmus(tmp_path_factory.mktemp("defaults_native"))
     return from_model_description(built.beam, built.controller)
@@ -252,7 +252,7 @@ def test_native_model_description_starts(native_md):
 
 def runtime_parameters(beam: str, controller: str) -> dict[str, object]:
     """The parameter values of both FMUs initialised with nothing set (child process)."""
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     values: dict[str, object] = {}
     # both alive at once, as in the master (a pythonfmu FMU instantiated after the

@@ -101,7 +101,7 @@ def overlap_case(beam_path: str, d: float, h: float):
     instance is then in the state after a Discard, where only getters and the like go)."""
     from fmpy.fmi1 import FMICallException
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     out = {}
     with LoadedFMU(beam_path) as beam:
@@ -142,7 +142,7 @@ def overlap_case_clocked(beam_path: str, d: float, h: float):
     """The clocked beam: the pulse starts at a tick of ``kick``; a tick while it acts."""
     from fmpy.fmi1 import FMICallException
 
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     out = {}
     with LoadedFMU(beam_path) as beam:

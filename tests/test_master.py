@@ -149,7 +149,7 @@ def test_swapped_fmu_files_are_refused_naming_the_file_and_the_model(fmu_dirs, s
 
 
 def test_a_file_that_is_not_an_fmu_is_refused(tmp_path):
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     bad = tmp_path / "ModalBeam.fmu"
     bad.write_text("not a zip")

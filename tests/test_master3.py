@@ -1,4 +1,4 @@
-"""The FMI 3.0 master (pdo_fmu.fmi.master3 through pdo_fmu.fmi.master.cosimulate).
+"""The FMI 3.0 master (pdo_fmu.fmi.loop3 through pdo_fmu.fmi.master.cosimulate).
 
 Both native FMI 3.0 variants (plain: Step Mode only; clocked: Event Mode at the
 ticks, docs/design.md §3) against the closed-form map of eq. (13) (bits identical,
@@ -124,7 +124,7 @@ def test_fmus_of_different_versions_or_variants_are_refused_naming_both(fmi3_fmu
 
 
 def test_variant_detection_reads_the_model_description(fmi3_fmus, native_fmus):
-    from pdo_fmu.fmi.master import FMUVariant, fmu_variant
+    from pdo_fmu.fmi.instance import FMUVariant, fmu_variant
 
     assert fmu_variant(native_fmus(2).beam) == FMUVariant("2.0", False)
     assert fmu_variant(fmi3_fmus(2, False).controller) == FMUVariant("3.0", False)
@@ -154,7 +154,7 @@ class _FakeFMU:
                          [(0.5, 2, True), (0.5, 1, True), (0.5 + 2**-52, 2, False),
                           (0.5, 0, False)])
 def test_clock_period_check_needs_the_exact_ts_and_a_known_interval(interval, qualifier, ok):
-    from pdo_fmu.fmi.master3 import _check_interval
+    from pdo_fmu.fmi.loop3 import _check_interval
 
     vr = (c_double * 1)()
     if ok:
@@ -341,15 +341,15 @@ class _FakeController(_FakeInstance):
 @pytest.mark.parametrize("clocked", [False, True])
 def test_the_loops_follow_the_calling_sequence_and_give_the_map(clocked, k):
     from pdo_fmu import PDOParams, iterate_map
-    from pdo_fmu.fmi import master3
-    from pdo_fmu.fmi.master import Recording
+    from pdo_fmu.fmi import loop3
+    from pdo_fmu.fmi.recording import Recording
     from pdo_fmu.fmi.verify import compare
 
     p = PDOParams(n_modes=3, f1=0.11, L=2, sigma=-1, xi_s=0.7, xi_a=0.45, b_pre=1)
     n = 120
     beam, ctrl = _FakeBeam(p, clocked), _FakeController(p, clocked)
     rec = Recording(p, n, k, 1)
-    (master3._clocked if clocked else master3._plain)(rec, beam, ctrl)
+    (loop3.run_clocked if clocked else loop3.run_plain)(rec, beam, ctrl)
     v = compare(rec.result([]), iterate_map(p, n), tol=1e-12)
     assert v.ok and v.bit_mismatches == 0 and v.impulse_mismatches == 0, v
     assert beam.calls.count("doStep") == ctrl.calls.count("doStep") == n * k

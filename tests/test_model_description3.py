@@ -1,5 +1,5 @@
 """FMI 3.0 build side of the native FMUs (issue #11): modelDescription.xml, config.h section,
-buildDescription.xml (pdo_fmu.fmi.model_description3, pdo_fmu.fmi.native_build).
+buildDescription.xml (pdo_fmu.fmi.model_description3, pdo_fmu.fmi.build_native).
 
 The expectations come from the FMI 3 contract of issue #11 (value reference 0 is time, row r
 of the table has r + 1, the clock is last; arrays with <Dimension>; n_modes a UInt64
@@ -23,13 +23,10 @@ from fmpy.validation import validate_fmu, validate_model_description
 
 from pdo_fmu.core.interface import TABLE, expand
 from pdo_fmu.core.limits import PROFILE_POINTS, default_x0, default_xdot0
+from pdo_fmu.fmi.build_native import build_native_fmus, config_header
+from pdo_fmu.fmi.model_description2 import model_description_xml
 from pdo_fmu.fmi.model_description3 import build_description_xml, model_description3_xml
-from pdo_fmu.fmi.native_build import (
-    build_native_fmus,
-    c_sources,
-    config_header,
-    model_description_xml,
-)
+from pdo_fmu.fmi.packaging import c_sources
 
 HERE = Path(__file__).resolve().parent
 NATIVE = HERE.parent / "pdo_fmu" / "fmi" / "native"

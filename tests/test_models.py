@@ -215,7 +215,7 @@ def test_closed_loop_examples_match_the_map_and_the_fmus(name, fmu_dirs):
 
 def open_loop_fmu(beam_path, impulses, ts):
     """The ModalBeam FMU driven by the same impulse train (child process)."""
-    from pdo_fmu.fmi.master import LoadedFMU
+    from pdo_fmu.fmi.instance import LoadedFMU
 
     xs = []
     with LoadedFMU(beam_path) as beam:

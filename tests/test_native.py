@@ -1,8 +1,8 @@
-"""Native (C) FMUs (pdo_fmu.fmi.native_build): same interface and results as the pythonfmu
+"""Native (C) FMUs (pdo_fmu.fmi.build_native): same interface and results as the pythonfmu
 build, no Python in the host. The shared FMU tests (validate, verification, state, several
 instances, bad inputs, libcosim/SSP) run for both backends through the `backend` fixture;
 this file holds what is specific to the native build; tests/test_native_glue.py tests its
-generic FMI 2.0 glue and what native_build generates from the interface table.
+generic FMI 2.0 glue and what build_native generates from the interface table.
 """
 
 import re
@@ -65,7 +65,7 @@ def test_binaries_need_no_python_and_an_old_glibc(native_fmus, tmp_path):
 
 
 def test_native_builds_are_byte_identical(tmp_path):
-    from pdo_fmu.fmi.native_build import build_native_fmus
+    from pdo_fmu.fmi.build_native import build_native_fmus
 
     a, b = build_native_fmus(tmp_path / "a", 2), build_native_fmus(tmp_path / "b", 2)
     assert a.beam.read_bytes() == b.beam.read_bytes()

@@ -1,5 +1,5 @@
 """The generic FMI 2.0 glue of the native FMUs (pdo_fmu/fmi/native/fmi2_glue.c) and what
-native_build generates from the interface table (config.h, modelDescription.xml). The
+build_native generates from the interface table (config.h, modelDescription.xml). The
 state-machine and status-query cases run over both backends (the shared runtime
 fmi2_runtime.c is also under the pythonfmu FMUs' binary, fmi2_python.c).
 
@@ -384,7 +384,7 @@ def _defines(text: str) -> dict[str, str]:
 
 @pytest.mark.parametrize("m", [1, 3])
 def test_config_h_is_the_table(m):
-    from pdo_fmu.fmi.native_build import config_header
+    from pdo_fmu.fmi.build_native import config_header
 
     beam = config_header("ModalBeam", m, "g")
     d = _defines(beam)

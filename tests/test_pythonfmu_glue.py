@@ -209,7 +209,7 @@ def test_memory_stays_flat_over_state_loops_and_instance_cycles(python_fmus, whi
 _EXIT_NORMALLY = r"""
 import math, sys
 from fmpy.fmi1 import FMICallException
-from pdo_fmu.fmi.master import LoadedFMU
+from pdo_fmu.fmi.instance import LoadedFMU
 for _ in range(3):
     with LoadedFMU(sys.argv[1]) as beam, LoadedFMU(sys.argv[2]) as ctrl:
         beam.initialize({})
@@ -239,11 +239,11 @@ def test_a_process_that_used_the_fmus_exits_normally(python_fmus):
 
 # ------------------------------------------------------- issue #10: Python ABI, re-entrancy
 def _glue_binary(model: str, guid: str, tmp: Path, *defines: str) -> bytes:
-    """Our binary compiled as pdo_fmu.fmi.build compiles it, with extra -D defines."""
+    """Our binary compiled as pdo_fmu.fmi.build_pythonfmu compiles it, with extra -D defines."""
     import sysconfig
 
-    from pdo_fmu.fmi.build import glue_sources
-    from pdo_fmu.fmi.native_build import CFLAGS
+    from pdo_fmu.fmi.build_pythonfmu import glue_sources
+    from pdo_fmu.fmi.packaging import CFLAGS
 
     src = tmp / "src"
     src.mkdir(parents=True)

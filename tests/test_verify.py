@@ -6,7 +6,7 @@ import pytest
 from isolated import run_isolated
 
 from pdo_fmu import PDOParams, iterate_map
-from pdo_fmu.fmi.master import CoSimResult
+from pdo_fmu.fmi.recording import CoSimResult
 from pdo_fmu.fmi.verify import compare
 
 

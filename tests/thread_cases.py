@@ -8,8 +8,8 @@ def loops_in_threads(beam_path: str, ctrl_path: str, cases: list[dict], n: int) 
     import threading
 
     from pdo_fmu import PDOParams
+    from pdo_fmu.fmi.instance import LoadedFMU
     from pdo_fmu.fmi.interface import beam_parameters, controller_parameters
-    from pdo_fmu.fmi.master import LoadedFMU
 
     bits: list[list | BaseException] = [[] for _ in cases]
     start = threading.Barrier(len(cases))

@@ -23,7 +23,8 @@ import numpy as np
 from .._version import __version__
 from ..physics.params import PAPER_F1, PDOParams, paper_params
 from .interface import beam_parameters, controller_parameters
-from .master import CoSimResult, cosimulate
+from .master import cosimulate
+from .recording import CoSimResult
 
 __all__ = ["write_crosscheck", "beam_ref", "is_fig4_case", "BEAM_REF", "CONTROLLER_REF"]
 

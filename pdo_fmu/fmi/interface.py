@@ -3,7 +3,8 @@
 The table itself is in the core, because the pythonfmu FMUs register their
 variables from it at run time; this module holds what only the build and the
 tools need: parameter values of a :class:`~pdo_fmu.physics.params.PDOParams`
-by FMI name, the SSP connectors and the README variable tables.
+by FMI name, the output starts of the native FMUs, the SSP connectors and the README
+variable tables.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from ..core.interface import MODELS, TABLE, ScalarVariable, Variable, expand
 from ..physics.params import PDOParams
 
 __all__ = ["MODELS", "TABLE", "ScalarVariable", "Variable", "expand", "parameter_values",
-           "beam_parameters", "controller_parameters",
+           "beam_parameters", "controller_parameters", "default_outputs",
            "connectors", "markdown_table", "start_text"]
 
 
@@ -45,6 +46,49 @@ def _parameter_value(p: PDOParams, var: ScalarVariable) -> float | int:
     if isinstance(value, (int, float)):  # one value for every element (a scalar gamma)
         return value
     return value[var.index]  # type: ignore[index]
+
+
+def default_outputs(model: str, n_modes: int) -> dict[str, float | int]:
+    """Output values of the default model of the Python core, by FMI name (the output starts).
+
+    The models are built from the table's parameter starts and stepped
+    nowhere: the values at the start time (docs/design.md §4).
+    """
+    from ..core.beam import BeamModel
+    from ..core.controller import PulseControllerModel
+
+    table = expand(model, n_modes)
+    values: dict[str, list | float | int] = {}
+    for var in table:
+        if var.row.causality == "parameter":
+            if var.index is None:
+                values[var.base] = var.start  # type: ignore[assignment]
+            else:
+                values.setdefault(var.base, []).append(var.start)  # type: ignore[union-attr]
+    if model == "ModalBeam":
+        core = BeamModel(n_modes, values["gamma"], values["xi_s"], values["xi_a"],
+                         values["x0"], values["xdot0"])
+        special = {"v": lambda i: core.v(i),
+                   "u": lambda k: core.deflection_at(core.psi_profile[k])}
+    else:
+        core = PulseControllerModel(values["Ts"], values["L"], values["sigma"], values["F0"],
+                                    values["b_pre"])
+        for var in table:
+            if var.row.causality == "input":
+                setattr(core, var.base, var.start)
+        special = {}
+    out: dict[str, float | int] = {}
+    for var in table:
+        if var.row.causality != "output":
+            continue
+        if var.base in special:
+            value = special[var.base](var.index)
+        else:
+            value = getattr(core, var.base)
+            if var.index is not None:
+                value = value[var.index]
+        out[var.name] = float(value) if var.row.type == "Real" else int(value)
+    return out
 
 
 def connectors(model: str, n_modes: int) -> list[tuple[str, str, str]]:

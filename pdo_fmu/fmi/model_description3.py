@@ -2,7 +2,7 @@
 
 Everything is generated from the interface table (:data:`pdo_fmu.core.interface.TABLE`,
 :func:`~pdo_fmu.core.interface.expand`) and the limits, as the FMI 2.0 description of
-:mod:`pdo_fmu.fmi.native_build`; no variable is listed by hand here. The layout
+:mod:`pdo_fmu.fmi.model_description2`; no variable is listed by hand here. The layout
 (docs/design.md §2, the FMI 3 contract of issue #11):
 
 - value reference 0: ``time``, the independent variable (FMI 3.0 requires exactly one);
@@ -16,7 +16,7 @@ Everything is generated from the interface table (:data:`pdo_fmu.core.interface.
   (``triggered``) clocks its input ``impulse``.
 
 The same list (:func:`variables3`) gives the ``VARIABLES3[]`` section of the FMI 3
-``config.h`` (:func:`pdo_fmu.fmi.native_build.config_header`), so the XML and the C
+``config.h`` (:func:`pdo_fmu.fmi.build_native.config_header`), so the XML and the C
 glue cannot disagree on a value reference. The decisions the contract leaves to the
 standard are taken by FMI 3.0.2 (tag v3.0.2 of modelica/fmi-standard) and written next
 to the code they shape, with the section (§) of that standard.
@@ -39,12 +39,12 @@ from ..core.interface import (
 )
 from ..core.limits import PROFILE_POINTS
 from ..core.slave_support import CAPABILITIES
+from .interface import default_outputs
+from .model_description2 import LOG_CATEGORIES
+from .packaging import RESULT_FLAGS, c_sources
 
 __all__ = ["Clock", "CLOCKS", "Variable3", "variables3", "model_description3_xml",
-           "build_description_xml", "STRUCTURAL", "PLATFORM"]
-
-#: The FMI 3.0 platform tuple of the binary (FMI 3.0 §2.5.1.1): binaries/x86_64-linux/.
-PLATFORM = "x86_64-linux"
+           "build_description_xml", "STRUCTURAL"]
 
 #: The table row that becomes the structural parameter M (FMI 3.0 §2.4.7.2: a Dimension's
 #: valueReference must name a UInt64 structural parameter or constant).
@@ -199,8 +199,6 @@ def capabilities3(clocks: bool) -> dict[str, str]:
 def _log_categories() -> tuple[tuple[str, str], ...]:
     """The log categories of the FMI 2.0 native build, the status names of FMI 3.0
     (the shared C runtime logs under the same names in both)."""
-    from .native_build import LOG_CATEGORIES
-
     return tuple((name, text.replace("fmi2", "fmi3")) for name, text in LOG_CATEGORIES)
 
 
@@ -233,8 +231,6 @@ def model_description3_xml(model: str, n_modes: int, token: str, clocks: bool) -
     clocks : bool
         The clocked variant (input clock, clocked variables, ``hasEventMode="true"``).
     """
-    from .native_build import default_outputs
-
     outputs = default_outputs(model, n_modes)
     table = variables3(model, n_modes, clocks)
     vr = {var.name: var.value_reference for var in table}
@@ -342,14 +338,12 @@ def build_description_xml(model: str) -> bytes:
     One BuildConfiguration without platform (the fallback for every platform), one
     SourceFileSet: the C files compiled together (glue, shared runtime, model), C99, the
     include directory ``.`` (``sources/``, where config.h and the headers are), and as
-    compiler options the flags of :data:`pdo_fmu.fmi.native_build.CFLAGS` the bits depend on
+    compiler options the flags of :data:`pdo_fmu.fmi.packaging.CFLAGS` the bits depend on
     (``-ffp-contract=off``: no fused multiply-add); the C math library as an external
     library. No preprocessor
     definition: ``PDO_PIN_GLIBC`` only pins old glibc symbol versions of our release
     binaries, an importer's rebuild needs none.
     """
-    from .native_build import RESULT_FLAGS, c_sources
-
     root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
     config = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model,
                            description=f"{model}: native C runtime of pdo-fmu {__version__}")

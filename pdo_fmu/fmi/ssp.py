@@ -1,23 +1,22 @@
 """The closed loop as an SSP 1.0 archive (``PDO.ssp``): both FMUs, both connections, parameters.
 
 Connectors and parameter bindings come from the interface table
-(:mod:`pdo_fmu.fmi.interface`); ``tests/test_ssp.py`` validates the
-SystemStructure.ssd against the SSP 1.0 schema.
+(:mod:`pdo_fmu.fmi.interface`); the archive is written by
+:func:`~pdo_fmu.fmi.packaging.write_zip` (reproducible bytes). ``tests/test_ssp.py``
+validates the SystemStructure.ssd against the SSP 1.0 schema.
 """
 
 from __future__ import annotations
 
-import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, tostring
 
 from ..physics.params import PDOParams
 from .interface import connectors, parameter_values
+from .packaging import write_zip
 
-__all__ = ["write_ssp", "ZIP_DATE", "PARAMETER_SET"]
+__all__ = ["write_ssp", "PARAMETER_SET"]
 
-#: Time stamp of every archive entry (reproducible bytes).
-ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 #: Name of the one parameter set of the loop: both components' ParameterBindings carry
 #: it, so an engine that applies only a named set (ecos: ``init(parameter_set="PDO")``)
 #: binds the parameters of both FMUs.
@@ -76,12 +75,6 @@ def write_ssp(path: Path, beam: Path, controller: Path, p: PDOParams,
     SubElement(root, "ssd:DefaultExperiment", startTime="0.0",
                stopTime=repr(n_samples * p.Ts))
     xml = b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        for name, data in (("SystemStructure.ssd", xml),
-                           ("resources/ModalBeam.fmu", beam.read_bytes()),
-                           ("resources/PulseController.fmu", controller.read_bytes())):
-            info = zipfile.ZipInfo(name, ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            z.writestr(info, data)
-    return path
+    return write_zip(path, {"SystemStructure.ssd": xml,
+                            "resources/ModalBeam.fmu": beam.read_bytes(),
+                            "resources/PulseController.fmu": controller.read_bytes()})

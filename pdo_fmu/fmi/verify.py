@@ -22,7 +22,8 @@ import numpy as np
 
 from ..physics.params import PDOParams
 from ..physics.pdo_map import MapTrajectory, iterate_map
-from .master import CoSimResult, cosimulate
+from .master import cosimulate
+from .recording import CoSimResult
 
 __all__ = ["Verification", "compare", "verify", "TOLERANCE"]
 

@@ -56,7 +56,7 @@ def run_demo(out: str | Path = "out", scale: float = 1.0,
         means the co-simulation's bits are the map's) and the figure path; plus
         the map's verdict from x₀ = (1e−3, 0).
     """
-    from ..fmi.build import build_fmus
+    from ..fmi.builds import build
     from ..fmi.master import cosimulate
 
     out = Path(out)
@@ -64,7 +64,7 @@ def run_demo(out: str | Path = "out", scale: float = 1.0,
     summary: dict[str, object] = {}
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_demo_") as tmp:
         if fmu_dir is None:
-            built = build_fmus(tmp, 2)
+            built = build(tmp, 2)
             beam, ctrl = built.beam, built.controller
         else:
             beam, ctrl = Path(fmu_dir) / "ModalBeam.fmu", Path(fmu_dir) / "PulseController.fmu"

@@ -340,14 +340,9 @@ def _build_fmus(study: Study, out: Path) -> tuple[str, str]:
     want = {"backend": e.backend, "fmi": e.fmi, "clocks": e.clocks, "n_modes": study.n_modes}
     if not (beam.exists() and ctrl.exists() and stamp.exists()
             and json.loads(stamp.read_text()) == want):
-        if e.fmi == 3 or e.backend == "native":
-            from ..fmi.native_build import build_native_fmus
+        from ..fmi.builds import build
 
-            built = build_native_fmus(folder, study.n_modes, fmi=e.fmi, clocks=e.clocks)
-        else:
-            from ..fmi.build import build_fmus
-
-            built = build_fmus(folder, study.n_modes)
+        built = build(folder, study.n_modes, backend=e.backend, fmi=e.fmi, clocks=e.clocks)
         beam, ctrl = Path(built.beam), Path(built.controller)
         stamp.write_text(json.dumps(want))
     return str(beam.resolve()), str(ctrl.resolve())

@@ -14,13 +14,7 @@ build registers its variables from, so both builds have the same interface
   Ts, STEP_TOLERANCE, MAX_DELAY and the bounds of issue #10 from
   :mod:`pdo_fmu.core.limits`: STEP_MAX (0 < h ≤ 10⁶), IMPULSE_MAX (|J| ≤ 10¹⁰⁰,
   also each input's bound in its descriptor, from ``INPUT_LIMITS``);
-- ``modelDescription.xml``: the variables with value references, causality,
-  variability, initial and start (Real starts with ``repr``; output starts are
-  the outputs of the default model of the Python core), the capability flags,
-  ModelStructure (outputs with ``depends_on``, n_modes as initial unknown),
-  LogCategories, SourceFiles and the DefaultExperiment of the table
-  (:data:`pdo_fmu.core.interface.DEFAULT_EXPERIMENT`: 100 sampling periods stepped
-  by the default Ts, so each FMU runs alone in ``fmpy.simulate_fmu``).
+- ``modelDescription.xml``: :mod:`pdo_fmu.fmi.model_description2`.
 
 FMI 3.0 (``build_native_fmus(fmi=3, clocks=...)``, issue #11): the same model code and
 table; ``config.h`` gets the FMI 3 section (``FMI_MAJOR 3``, ``CLOCKED``,
@@ -30,34 +24,30 @@ from :mod:`pdo_fmu.fmi.model_description3`, the binary goes to
 ``binaries/x86_64-linux/``. Every ``config.h`` says ``FMI_MAJOR`` (2 or 3).
 
 The C sources are in ``pdo_fmu/fmi/native/`` (the files of each FMI version:
-:data:`GLUE_SOURCES`, :data:`GLUE_HEADERS`): ``runtime.h``/``.c`` (version-independent
-runtime), ``fmi2_runtime.h``/``.c`` and ``fmi2_glue.c`` (FMI 2.0 API), ``fmi3_glue.c``
-(FMI 3.0 API), ``native_glue.h``/``.c`` (parameters, inputs, steps, FMU states of both),
+:data:`~pdo_fmu.fmi.packaging.GLUE_SOURCES`, :data:`~pdo_fmu.fmi.packaging.GLUE_HEADERS`):
+``runtime.h``/``.c`` (version-independent runtime), ``fmi2_runtime.h``/``.c`` and
+``fmi2_glue.c`` (FMI 2.0 API), ``fmi3_glue.c`` (FMI 3.0 API), ``native_glue.h``/``.c``
+(parameters, inputs, steps, FMU states of both),
 ``model.h`` (the model contract), ``modal_beam.c`` and ``pulse_controller.c`` (model
 code only), ``quantise.h``, and the FMI 2.0 and 3.0 headers of Reference-FMUs v0.0.39
 in ``include/``. Those of the FMU's version, with ``config.h``, go into its
 ``sources/``, so that an importer can rebuild it (``fmpy compile``).
 
-Build: ``gcc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -ffp-contract=off``
-(no -ffast-math), ``-lm``; with ``-DPDO_PIN_GLIBC`` the libm symbols that glibc
-2.29 re-versioned are bound to their old versions, so the binaries load on
-older Linux.
+Build: :func:`~pdo_fmu.fmi.packaging.compile_shared_library` (``-std=c99 -O2 -fPIC
+-shared -fvisibility=hidden -ffp-contract=off``, no -ffast-math, ``-lm``); with
+``-DPDO_PIN_GLIBC`` the libm symbols that glibc 2.29 re-versioned are bound to their
+old versions, so the binaries load on older Linux.
 """
 
 from __future__ import annotations
 
-import importlib.resources
 import re
-import shutil
-import subprocess
 import tempfile
 import uuid
-import zipfile
 from pathlib import Path
-from xml.etree import ElementTree as ET
 
 from .._version import __version__
-from ..core.interface import DEFAULT_EXPERIMENT, MODELS, ScalarVariable, expand
+from ..core.interface import ScalarVariable, expand
 from ..core.limits import (
     DEFAULTS,
     IMPULSE_LIMIT,
@@ -70,15 +60,26 @@ from ..core.limits import (
     default_Ts,
 )
 from ..core.modes import cantilever_roots
-from ..core.slave_support import CAPABILITIES, add_units
 from ..physics.params import PDOParams
-from .build import _NAMESPACE, _digest, _normalise_zip
+from .model_description2 import model_description_xml
+from .model_description3 import CLOCKS, build_description_xml, model_description3_xml, variables3
+from .packaging import (
+    BINARIES,
+    GLUE_HEADERS,
+    NAMESPACE,
+    BuiltFMUs,
+    c_sources,
+    check_fmi,
+    compile_shared_library,
+    digest,
+    find_compiler,
+    fmi_header_files,
+    native_text,
+    write_zip,
+)
 from .ssp import write_ssp
 
-__all__ = ["build_native_fmus", "CFLAGS", "RESULT_FLAGS", "config_header",
-           "model_description_xml", "default_outputs", "MODEL_SOURCES", "GLUE_SOURCES",
-           "GLUE_HEADERS", "c_sources", "LOG_CATEGORIES"]
-
+__all__ = ["build_native_fmus", "config_header"]
 
 
 def _input_bound(model: str, var: ScalarVariable) -> float:
@@ -93,69 +94,15 @@ def _input_bound(model: str, var: ScalarVariable) -> float:
                          "build: allowed a closed range -b <= value <= b")
     return float(limit.hi)
 
-#: The flags the results depend on (no fused multiply-add: the bits of the closed-form map);
-#: also the compilerOptions of an FMI 3 FMU's buildDescription.xml.
-RESULT_FLAGS = ["-ffp-contract=off"]
-CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", *RESULT_FLAGS]
-
-#: The C file of each model (compiled together with the glue of GLUE_SOURCES).
-MODEL_SOURCES = {"ModalBeam": "modal_beam.c", "PulseController": "pulse_controller.c"}
-
-#: The generic C files of a native FMU, by FMI major version: the version's API glue, the
-#: glue common to both versions (native_glue.c) and the version-independent runtime.
-GLUE_SOURCES = {2: ("fmi2_glue.c", "fmi2_runtime.c", "native_glue.c", "runtime.c"),
-                3: ("fmi3_glue.c", "native_glue.c", "runtime.c")}
-#: The headers of the C sources (the FMI headers aside), by FMI major version.
-GLUE_HEADERS = {2: ("fmi2_runtime.h", "native_glue.h", "runtime.h", "model.h", "quantise.h"),
-                3: ("native_glue.h", "runtime.h", "model.h", "quantise.h")}
-#: The FMI headers (vendored in include/, Reference-FMUs v0.0.39), by FMI major version.
-FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
-               3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
-_LICENSE = {2: "LICENSE-fmi2-headers.txt", 3: "LICENSE-fmi3-headers.txt"}
-#: The binaries folder of the FMU, by FMI major version (FMI 3.0: the platform tuple).
-_BINARIES = {2: "linux64", 3: "x86_64-linux"}
 
 _CAUSALITY = {"parameter": "CAUSALITY_PARAMETER", "calculatedParameter": "CAUSALITY_CALCULATED",
               "input": "CAUSALITY_INPUT", "output": "CAUSALITY_OUTPUT"}
 
-#: Log categories of the native FMUs (FMI 2.0 status names; model_description3 writes the
-#: FMI 3.0 ones): the names the C runtime logs under (runtime.c, rt_category).
-LOG_CATEGORIES = (
-    ("logStatusWarning", "Log messages with fmi2Warning status."),
-    ("logStatusDiscard", "Log messages with fmi2Discard status."),
-    ("logStatusError", "Log messages with fmi2Error status."),
-    ("logStatusFatal", "Log messages with fmi2Fatal status."),
-    ("logAll", "Log all messages."),
-)
-
-
-def _native() -> importlib.resources.abc.Traversable:
-    return importlib.resources.files("pdo_fmu.fmi") / "native"
-
-
-def _check_fmi(fmi: int, clocks: bool = False) -> None:
-    if fmi not in GLUE_SOURCES:
-        raise ValueError(f"fmi = {fmi!r} is invalid: allowed 2 or 3 (the FMI major version)")
-    if clocks and fmi != 3:
-        raise ValueError(f"clocks = {clocks!r} with fmi = {fmi!r} is invalid: allowed "
-                         "clocks=True only with fmi=3 (FMI 2.0 has no clocks)")
-
-
-def c_sources(model: str, fmi: int = 2) -> tuple[str, ...]:
-    """The C files compiled into the binary of ``model`` for FMI major version ``fmi``, in
-    the order gcc gets them: the generic glue and runtime (GLUE_SOURCES), then the model."""
-    _check_fmi(fmi)
-    return (*GLUE_SOURCES[fmi], MODEL_SOURCES[model])
-
 
 def _runtime_sources(model: str, fmi: int = 2) -> dict[str, str]:
     """File name → text of the hand-written C sources an FMU of ``model`` carries."""
-    native = _native()
-    files = {name: (native / name).read_text()
-             for name in (*c_sources(model, fmi), *GLUE_HEADERS[fmi])}
-    for name in FMI_HEADERS[fmi]:
-        files[name] = (native / "include" / name).read_text()
-    files[_LICENSE[fmi]] = (native / "include" / "LICENSE.txt").read_text()
+    files = {name: native_text(name) for name in (*c_sources(model, fmi), *GLUE_HEADERS[fmi])}
+    files.update(fmi_header_files(fmi))
     return files
 
 
@@ -211,7 +158,7 @@ def config_header(model: str, n_modes: int, guid: str | None = None, *, fmi: int
     ValueError
         For ``fmi`` other than 2 or 3, or ``clocks`` without ``fmi=3``.
     """
-    _check_fmi(fmi, clocks)
+    check_fmi(fmi, clocks)
     table = expand(model, n_modes)
     rows = {var.row.name: var.row for var in table}
     params = [var for var in table if var.row.causality == "parameter"]
@@ -279,8 +226,6 @@ _KIND3 = {"time": "KIND3_TIME", "elements": "KIND3_ELEMENTS", "structural": "KIN
 
 def _config3(model: str, n_modes: int, clocks: bool) -> list[str]:
     """The FMI 3 section of config.h (the FMI 3 contract of issue #11)."""
-    from .model_description3 import CLOCKS, variables3
-
     table = variables3(model, n_modes, clocks)
     out = ["", "/* FMI 3.0 variables (pdo_fmu.fmi.model_description3.variables3): the FMI 3 value "
            "reference is the index;\n * name, kind, first FMI-2-style scalar value reference "
@@ -299,118 +244,13 @@ def _config3(model: str, n_modes: int, clocks: bool) -> list[str]:
     return out
 
 
-def default_outputs(model: str, n_modes: int) -> dict[str, float | int]:
-    """Output values of the default model of the Python core, by FMI name (the output starts).
-
-    The models are built from the table's parameter starts and stepped
-    nowhere: the values at the start time (docs/design.md §4).
-    """
-    from ..core.beam import BeamModel
-    from ..core.controller import PulseControllerModel
-
-    table = expand(model, n_modes)
-    values: dict[str, list | float | int] = {}
-    for var in table:
-        if var.row.causality == "parameter":
-            if var.index is None:
-                values[var.base] = var.start  # type: ignore[assignment]
-            else:
-                values.setdefault(var.base, []).append(var.start)  # type: ignore[union-attr]
-    if model == "ModalBeam":
-        core = BeamModel(n_modes, values["gamma"], values["xi_s"], values["xi_a"],
-                         values["x0"], values["xdot0"])
-        special = {"v": lambda i: core.v(i),
-                   "u": lambda k: core.deflection_at(core.psi_profile[k])}
-    else:
-        core = PulseControllerModel(values["Ts"], values["L"], values["sigma"], values["F0"],
-                                    values["b_pre"])
-        for var in table:
-            if var.row.causality == "input":
-                setattr(core, var.base, var.start)
-        special = {}
-    out: dict[str, float | int] = {}
-    for var in table:
-        if var.row.causality != "output":
-            continue
-        if var.base in special:
-            value = special[var.base](var.index)
-        else:
-            value = getattr(core, var.base)
-            if var.index is not None:
-                value = value[var.index]
-        out[var.name] = float(value) if var.row.type == "Real" else int(value)
-    return out
-
-
-def _start_text(var: ScalarVariable, outputs: dict[str, float | int]) -> str | None:
-    if var.row.causality == "calculatedParameter":
-        return None
-    value = outputs[var.name] if var.row.causality == "output" else var.start
-    if value is None:
-        return None
-    return repr(float(value)) if var.row.type == "Real" else str(int(value))
-
-
-def model_description_xml(model: str, n_modes: int, guid: str) -> bytes:
-    """The native FMU's modelDescription.xml, generated from the interface table."""
-    table = expand(model, n_modes)
-    outputs = default_outputs(model, n_modes)
-    root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": model, "guid": guid,
-        "generationTool": f"pdo-fmu {__version__} (native C runtime)",
-        "variableNamingConvention": "structured", "description": MODELS[model],
-        "author": "pdo-fmu"})
-    cosim = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": model, **CAPABILITIES,
-        "canNotUseMemoryManagementFunctions": "true"})
-    files = ET.SubElement(cosim, "SourceFiles")
-    for name in (*GLUE_SOURCES[2], MODEL_SOURCES[model]):
-        ET.SubElement(files, "File", name=name)
-    cats = ET.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES:
-        ET.SubElement(cats, "Category", name=name, description=text)
-    # runs alone in fmpy.simulate_fmu with its defaults: steps of the default Ts fit the
-    # controller's sampling grid (docs/design.md §3)
-    ET.SubElement(root, "DefaultExperiment",
-                  {key: repr(float(value)) for key, value in DEFAULT_EXPERIMENT.items()})
-    variables = ET.SubElement(root, "ModelVariables")
-    for var in table:
-        attrib = {"name": var.name, "valueReference": str(var.value_reference),
-                  "description": var.description, "causality": var.row.causality,
-                  "variability": var.row.variability}
-        if var.row.initial is not None:
-            attrib["initial"] = var.row.initial
-        sv = ET.SubElement(variables, "ScalarVariable", attrib)
-        start = _start_text(var, outputs)
-        ET.SubElement(sv, var.row.type, {} if start is None else {"start": start})
-    add_units(root, {var.name: var.row.unit for var in table if var.row.type == "Real"})
-    index = {var.name: var.value_reference + 1 for var in table}
-    structure = ET.SubElement(root, "ModelStructure")
-    out_el = ET.SubElement(structure, "Outputs")
-    for var in table:
-        if var.row.causality == "output":
-            deps = list(var.row.depends_on)
-            attrib = {"index": str(index[var.name]),
-                      "dependencies": " ".join(str(index[d]) for d in deps)}
-            if deps:
-                attrib["dependenciesKind"] = " ".join("dependent" for _ in deps)
-            ET.SubElement(out_el, "Unknown", attrib)
-    calculated = [var for var in table if var.row.causality == "calculatedParameter"]
-    if calculated:
-        initial = ET.SubElement(structure, "InitialUnknowns")
-        for var in calculated:
-            ET.SubElement(initial, "Unknown", {"index": str(index[var.name]), "dependencies": ""})
-    ET.indent(root, space="\t")
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root) + b"\n"
-
-
 def _guid(model: str, n_modes: int, fmi: int = 2, clocks: bool = False) -> str:
     """The GUID (FMI 2.0) or instantiationToken (FMI 3.0, in braces): a uuid5 hash of the
     sources and config.h, so that a binary never meets a description of another build."""
     sources = _runtime_sources(model, fmi)
     body = config_header(model, n_modes, fmi=fmi, clocks=clocks)
     tag = f"native:{model}:" if fmi == 2 else f"native3:{model}:{int(clocks)}:"
-    guid = str(uuid.uuid5(_NAMESPACE, tag + _digest(
+    guid = str(uuid.uuid5(NAMESPACE, tag + digest(
         body, *(f"{name}\0{text}" for name, text in sorted(sources.items())))))
     return guid if fmi == 2 else "{" + guid + "}"
 
@@ -420,8 +260,6 @@ def _one(model: str, n_modes: int, out: Path, fmi: int = 2, clocks: bool = False
     sources = _runtime_sources(model, fmi)
     sources["config.h"] = config_header(model, n_modes, guid, fmi=fmi, clocks=clocks)
     if fmi == 3:
-        from .model_description3 import build_description_xml, model_description3_xml
-
         sources["buildDescription.xml"] = build_description_xml(model).decode()
         description = model_description3_xml(model, n_modes, guid, clocks)
     else:
@@ -431,24 +269,17 @@ def _one(model: str, n_modes: int, out: Path, fmi: int = 2, clocks: bool = False
         src.mkdir()
         for name, text in sources.items():
             (src / name).write_text(text)
-        lib = Path(tmp) / f"{model}.so"
-        cmd = ["gcc", *CFLAGS, "-Wall", "-Wextra", "-DPDO_PIN_GLIBC", f"-I{src}", "-o", str(lib),
-               *(str(src / name) for name in c_sources(model, fmi)), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0 or proc.stderr.strip():
-            raise RuntimeError(f"gcc failed (or warned) for {model}:\n{proc.stderr}")
-        dest = out / f"{model}.fmu"
-        with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", description)
-            z.write(lib, f"binaries/{_BINARIES[fmi]}/{model}.so")
-            for f in sorted(src.iterdir()):
-                z.write(f, f"sources/{f.name}")
-    _normalise_zip(dest)
-    return dest
+        lib = compile_shared_library([src / name for name in c_sources(model, fmi)], [src],
+                                     Path(tmp) / f"{model}.so", flags=["-DPDO_PIN_GLIBC"],
+                                     what=model)
+        entries = {"modelDescription.xml": description,
+                   f"binaries/{BINARIES[fmi]}/{model}.so": lib.read_bytes(),
+                   **{f"sources/{name}": text.encode() for name, text in sources.items()}}
+    return write_zip(out / f"{model}.fmu", entries)
 
 
 def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi: int = 2,
-                      clocks: bool = False):
+                      clocks: bool = False) -> BuiltFMUs:
     """Build native ``ModalBeam.fmu`` and ``PulseController.fmu`` into ``out`` (FMI 2.0:
     also ``PDO.ssp``).
 
@@ -476,18 +307,17 @@ def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi
     ------
     ValueError
         For ``fmi`` other than 2 or 3, or ``clocks`` without ``fmi=3``.
+    PrerequisiteError
+        Without a C compiler (:func:`~pdo_fmu.fmi.packaging.find_compiler`).
     RuntimeError
-        Without gcc on PATH, or when gcc fails or warns.
+        When the compiler fails or warns.
     """
-    from .build import BuiltFMUs
-
-    _check_fmi(fmi, clocks)
+    check_fmi(fmi, clocks)
     m = int(check("n_modes", n_modes))
-    if shutil.which("gcc") is None:
-        raise RuntimeError("gcc = None: allowed a C compiler on PATH (gcc) for --native")
+    find_compiler()  # before anything is built
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     beam = _one("ModalBeam", m, out, fmi, clocks)
     ctrl = _one("PulseController", m, out, fmi, clocks)
     ssp = write_ssp(out / "PDO.ssp", beam, ctrl, PDOParams(n_modes=m)) if fmi == 2 else None
-    return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=m)  # type: ignore[arg-type]
+    return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=m)

@@ -1,4 +1,4 @@
-"""Build the two FMUs and the SSP of the closed loop (``pdo-fmu build``).
+"""The pythonfmu FMUs (``pdo-fmu build``): the two FMUs and the SSP of the closed loop.
 
 Bundling (docs/design.md §2): each FMU carries its own copy of the whole
 ``pdo_fmu/core`` folder plus the shared slave base ``fmu_src/slave.py``, under
@@ -13,53 +13,50 @@ The binary (docs/design.md §2, §5): pythonfmu's builder makes the layout
 (modelDescription.xml, resources/ with the slave module, slavemodule.txt and
 pythonfmu's Python package); its export binaries (libpythonfmu-export, C++) are then
 replaced by our own embedding glue on the shared C runtime —
-``pdo_fmu/fmi/native/fmi2_python.c`` + ``fmi2_runtime.c`` + ``runtime.c``, compiled with the
-native build's flags (:data:`pdo_fmu.fmi.native_build.CFLAGS`, glibc pinning),
-the host's Python headers (``sysconfig.get_paths()["include"]``) and no libpython
+``pdo_fmu/fmi/native/fmi2_python.c`` + ``fmi2_runtime.c`` + ``runtime.c``, compiled by
+:func:`~pdo_fmu.fmi.packaging.compile_shared_library` as the native FMUs (glibc pinning),
+with the host's Python headers (``sysconfig.get_paths()["include"]``) and no libpython
 (the host provides it, as with pythonfmu) — as ``binaries/linux64/<Model>.so``.
 pythonfmu's binaries for other platforms are removed (they would still crash on a
 Python exception), so the FMUs are linux64 only; the C sources are in ``sources/``.
 
 Reproducibility: the GUID is a UUID5 of the bundled sources and the
-configuration, the optional generationDateAndTime is left out, and the zip
-archives are rewritten with sorted entries and a fixed time stamp: the same
-inputs give byte-identical files.
+configuration, the optional generationDateAndTime is left out, and the archive
+is written by :func:`~pdo_fmu.fmi.packaging.write_zip` (sorted entries, a fixed time
+stamp): the same inputs give byte-identical files.
 """
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import importlib.resources
 import re
-import shutil
-import subprocess
 import sys
 import sysconfig
 import tempfile
 import uuid
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 
 from .._version import __version__
 from ..core.limits import check
 from ..physics.params import PDOParams
-from .ssp import ZIP_DATE, write_ssp
+from .packaging import (
+    BINARIES,
+    NAMESPACE,
+    PYTHON_GLUE,
+    BuiltFMUs,
+    check_headers,
+    compile_shared_library,
+    digest,
+    find_compiler,
+    fmi_header_files,
+    native_text,
+    write_zip,
+)
+from .ssp import write_ssp
 
-__all__ = ["BuiltFMUs", "build_fmus", "core_sources", "glue_sources"]
-
-_NAMESPACE = uuid.UUID("6f1c2b4e-3d2a-5b8c-9e0f-1a2b3c4d5e6f")
-
-
-@dataclass(frozen=True)
-class BuiltFMUs:
-    """Paths of one build."""
-
-    beam: Path
-    controller: Path
-    ssp: Path
-    n_modes: int
+__all__ = ["build_fmus", "core_sources", "glue_sources"]
 
 
 def core_sources() -> dict[str, str]:
@@ -80,14 +77,6 @@ def _slave_source(name: str) -> str:
     return (importlib.resources.files("pdo_fmu.fmu_sources") / f"{name}.py").read_text()
 
 
-def _digest(*parts: str) -> str:
-    h = hashlib.sha256()
-    for part in parts:
-        h.update(part.encode())
-        h.update(b"\0")
-    return h.hexdigest()
-
-
 def _configure(source: str, settings: dict[str, object]) -> str:
     for key, value in settings.items():
         source, count = re.subn(rf"^{key} = .*$", f"{key} = {value!r}", source, count=1,
@@ -97,24 +86,6 @@ def _configure(source: str, settings: dict[str, object]) -> str:
     return source
 
 
-def _normalise_zip(path: Path) -> None:
-    """Rewrite a zip with sorted entries and fixed time stamps (reproducible bytes)."""
-    with zipfile.ZipFile(path) as src:
-        entries = sorted((info.filename, src.read(info)) for info in src.infolist()
-                         if not info.is_dir())
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
-        for name, data in entries:
-            info = zipfile.ZipInfo(name, ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            dst.writestr(info, data)
-    tmp.replace(path)
-
-
-#: the C sources of the pythonfmu FMUs' binary (pdo_fmu/fmi/native), with the FMI 2.0 headers
-_PYTHON_GLUE = ("fmi2_python.c", "fmi2_runtime.c", "runtime.c", "fmi2_runtime.h", "runtime.h")
-_FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _GLUE_CONFIG = "fmi2_python_config.h"
 
 
@@ -124,11 +95,8 @@ def glue_sources(model: str, guid: str) -> dict[str, str]:
     ``fmi2_python_config.h`` gives the glue the model name and the GUID that
     fmi2Instantiate must be called with.
     """
-    native = importlib.resources.files("pdo_fmu.fmi") / "native"
-    files = {name: (native / name).read_text() for name in _PYTHON_GLUE}
-    for name in _FMI_HEADERS:
-        files[name] = (native / "include" / name).read_text()
-    files["LICENSE-fmi2-headers.txt"] = (native / "include" / "LICENSE.txt").read_text()
+    files = {name: native_text(name) for name in PYTHON_GLUE}
+    files.update(fmi_header_files(2))
     files[_GLUE_CONFIG] = (
         "/* generated by pdo_fmu.fmi.build: the FMU the glue (fmi2_python.c) belongs to */\n"
         "#ifndef PDO_FMI2_PYTHON_CONFIG_H\n#define PDO_FMI2_PYTHON_CONFIG_H\n"
@@ -136,45 +104,42 @@ def glue_sources(model: str, guid: str) -> dict[str, str]:
     return files
 
 
+#: The header the glue needs from this Python → what to install without it.
+_PYTHON_HEADERS = {"Python.h": "the C headers of this Python (install them, e.g. apt-get "
+                               "install python3-dev on Debian/Ubuntu)"}
+
+
+def _python_include() -> Path:
+    return Path(sysconfig.get_paths()["include"])
+
+
 def _compile_glue(model: str, guid: str, tmp: Path) -> tuple[bytes, dict[str, str]]:
     """Our binary for the pythonfmu FMU ``model`` (bytes of the .so) and its sources."""
-    from .native_build import CFLAGS
-
-    if shutil.which("gcc") is None:
-        raise RuntimeError("gcc = None: allowed a C compiler on PATH (gcc): the pythonfmu FMUs "
-                           "carry our own binary (docs/design.md §5)")
     sources = glue_sources(model, guid)
     src = tmp / "glue_sources"
     src.mkdir()
     for name, text in sources.items():
         (src / name).write_text(text)
     lib = tmp / f"{model}.so"
-    include = sysconfig.get_paths()["include"]
-    if not (Path(include) / "Python.h").is_file():
-        raise RuntimeError(f"Python.h = None in {include}: allowed the C headers of this Python "
-                           "(e.g. Debian's python3-dev) for the pythonfmu FMUs' own binary")
     # -DNDEBUG as for Python's own extension modules (no assert() of Python's headers, which
     # would also put the temporary path into the binary); the prefix map keeps it out anyway
-    cmd = ["gcc", *CFLAGS, "-Wall", "-Wextra", "-DNDEBUG", "-DPDO_PIN_GLIBC",
-           f"-ffile-prefix-map={src}=sources", f"-I{src}", f"-I{include}",
-           "-o", str(lib), str(src / "fmi2_python.c"), str(src / "fmi2_runtime.c"),
-           str(src / "runtime.c"), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0 or proc.stderr.strip():
-        raise RuntimeError(f"gcc failed (or warned) for the {model} glue:\n{proc.stderr}")
+    compile_shared_library(
+        [src / name for name in PYTHON_GLUE if name.endswith(".c")],
+        [src, _python_include()], lib,
+        flags=["-DNDEBUG", "-DPDO_PIN_GLIBC", f"-ffile-prefix-map={src}=sources"],
+        headers=_PYTHON_HEADERS, what=f"the {model} glue")
     return lib.read_bytes(), sources
 
 
-def _replace_binaries(path: Path, model: str, binary: bytes, sources: dict[str, str]) -> None:
-    """pythonfmu's binaries out, ours in as binaries/linux64/<model>.so, the sources in."""
+def _entries(path: Path, model: str, binary: bytes, sources: dict[str, str]) -> dict[str, bytes]:
+    """The FMU's files: pythonfmu's without its binaries, ours as binaries/linux64/<model>.so,
+    the glue's sources in sources/."""
     with zipfile.ZipFile(path) as src:
-        entries = [(info.filename, src.read(info)) for info in src.infolist()
-                   if not info.is_dir() and not info.filename.startswith(("binaries/", "sources/"))]
-    entries.append((f"binaries/linux64/{model}.so", binary))
-    entries.extend((f"sources/{name}", text.encode()) for name, text in sources.items())
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as dst:
-        for name, data in entries:
-            dst.writestr(name, data)
+        entries = {info.filename: src.read(info) for info in src.infolist()
+                   if not info.is_dir() and not info.filename.startswith(("binaries/", "sources/"))}
+    entries[f"binaries/{BINARIES[2]}/{model}.so"] = binary
+    entries.update((f"sources/{name}", text.encode()) for name, text in sources.items())
+    return entries
 
 
 def _forget(stage: Path, module: str, core_pkg: str) -> None:
@@ -197,9 +162,9 @@ def _build_one(slave: str, model: str, settings: dict[str, object], core: dict[s
     from pythonfmu import FmuBuilder
 
     source = _slave_source(slave)
-    tag = _digest(__version__, source, *core.values(), repr(sorted(settings.items())))[:10]
+    tag = digest(__version__, source, *core.values(), repr(sorted(settings.items())))[:10]
     module = f"{model.lower()}_" + "".join(f"{k.lower()}{v}_" for k, v in settings.items()) + tag
-    guid = str(uuid.uuid5(_NAMESPACE, f"{model}:{tag}"))
+    guid = str(uuid.uuid5(NAMESPACE, f"{model}:{tag}"))
     config = {**settings, "CORE": core_pkg, "GUID": guid}
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_build_") as tmp:
         stage = Path(tmp)
@@ -217,13 +182,12 @@ def _build_one(slave: str, model: str, settings: dict[str, object], core: dict[s
         finally:
             _forget(stage, module, core_pkg)
         binary, sources = _compile_glue(model, guid, stage)
-    _replace_binaries(dest, model, binary, sources)
-    _normalise_zip(dest)
-    return dest
+    return write_zip(dest, _entries(dest, model, binary, sources))
 
 
 def build_fmus(out: str | Path = "build", n_modes: int = 2) -> BuiltFMUs:
-    """Build ``ModalBeam.fmu``, ``PulseController.fmu`` and ``PDO.ssp`` into ``out``.
+    """Build the pythonfmu ``ModalBeam.fmu``, ``PulseController.fmu`` and ``PDO.ssp`` into
+    ``out`` (:func:`pdo_fmu.fmi.builds.build` with ``backend="pythonfmu"``).
 
     Parameters
     ----------
@@ -231,12 +195,20 @@ def build_fmus(out: str | Path = "build", n_modes: int = 2) -> BuiltFMUs:
         Output folder (created if missing).
     n_modes : int
         Number of beam modes M fixed in the ModalBeam FMU (1 … 100).
+
+    Raises
+    ------
+    PrerequisiteError
+        Without a C compiler or the Python headers (checked before anything is built).
     """
     m = int(check("n_modes", n_modes))
+    # the prerequisites first: the binary is compiled after pythonfmu's build
+    find_compiler()
+    check_headers(_PYTHON_HEADERS, [_python_include()], "the pythonfmu FMUs' own binary")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     core = core_sources()
-    core_pkg = "_pdo_core_" + _digest(__version__, *core.values())[:10]
+    core_pkg = "_pdo_core_" + digest(__version__, *core.values())[:10]
     beam = _build_one("modal_beam", "ModalBeam", {"N_MODES": m}, core, core_pkg, out)
     controller = _build_one("pulse_controller", "PulseController", {}, core, core_pkg, out)
     ssp = write_ssp(out / "PDO.ssp", beam, controller, PDOParams(n_modes=m))

@@ -1,12 +1,12 @@
 """The FMI 3.0 loops of the master: plain (Step Mode only) and clocked (Event Mode at the ticks).
 
-Called by :func:`pdo_fmu.fmi.master.cosimulate` for FMI 3.0 FMUs (``pdo-fmu build
---fmi 3 [--clocks]``); instance handling (:class:`~pdo_fmu.fmi.master.LoadedFMU`,
-which instantiates fmpy's ``FMU3Slave``), recording
-(:class:`~pdo_fmu.fmi.master.Recording` → :class:`~pdo_fmu.fmi.master.CoSimResult`,
-the same arrays as the FMI 2.0 loop), parameter values
-(:func:`~pdo_fmu.fmi.interface.parameter_values`) and log routing are those of the
-FMI 2.0 master. ``x``, ``xdot`` and ``v`` are one FMI 3.0 array variable each: one
+Run by :func:`pdo_fmu.fmi.master.cosimulate` for FMI 3.0 FMUs (``pdo-fmu build
+--fmi 3 [--clocks]``) on two initialised instances; instance handling
+(:class:`~pdo_fmu.fmi.instance.LoadedFMU`, which instantiates fmpy's ``FMU3Slave``),
+recording (:class:`~pdo_fmu.fmi.recording.Recording` →
+:class:`~pdo_fmu.fmi.recording.CoSimResult`, the same arrays as the FMI 2.0 loop),
+parameter values (:func:`~pdo_fmu.fmi.interface.parameter_values`) and log routing are
+those of the FMI 2.0 loop. ``x``, ``xdot`` and ``v`` are one FMI 3.0 array variable each: one
 ``fmi3GetFloat64`` call with the value references of (y, x, xdot, v, u_tip, energy,
 energy_injected, energy_dissipated) reads the whole record, flattened in element
 order (docs/design.md §3).
@@ -50,14 +50,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from ctypes import c_bool, c_double, c_int32
-from pathlib import Path
 
 import numpy as np
 
-from .interface import beam_parameters, controller_parameters
-from .master import RECORD_VARIABLES, CoSimResult, LoadedFMU, Recording, _vrs, loop_error
+from .instance import LoadedFMU, loop_error, vr_array
+from .recording import RECORDED, Recording
 
-__all__ = ["cosimulate3", "fmi3_calls", "MAX_EVENT_ITERATIONS", "CLOCKS"]
+__all__ = ["run_plain", "run_clocked", "fmi3_calls", "MAX_EVENT_ITERATIONS", "CLOCKS"]
 
 #: The input clock of each model in the clocked variant (FMI 3 contract).
 CLOCKS = {"PulseController": "sample", "ModalBeam": "kick"}
@@ -73,7 +72,7 @@ _LOOP_CALLS = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3GetInt32", "fmi3DoStep",
 def fmi3_calls(fmu: LoadedFMU) -> tuple[dict[str, Callable[..., int]], object]:
     """The bound FMI 3.0 functions of an instance (fmpy's public ``FMU3Slave`` API) and its
     instance pointer, for hot loops with preallocated ctypes arrays (as
-    :func:`pdo_fmu.fmi.master.fmi_calls` for FMI 2.0)."""
+    :func:`pdo_fmu.fmi.loop2.fmi_calls` for FMI 2.0)."""
     return {name: getattr(fmu.fmu, name) for name in _LOOP_CALLS}, fmu.fmu.component
 
 
@@ -99,15 +98,6 @@ def _clock_vr(fmu: LoadedFMU) -> int:
     return clocks[name]
 
 
-def _n_modes(beam: LoadedFMU) -> int:
-    """M of the beam FMU: the start of its structural parameter ``n_modes``."""
-    var = next((v for v in beam.md.modelVariables if v.name == "n_modes"), None)
-    if var is None or var.start is None:
-        raise ValueError(f"{beam.path.name} is invalid: allowed a ModalBeam FMU with the "
-                         "structural parameter n_modes")
-    return int(var.start)
-
-
 def _check_interval(ctrl: LoadedFMU, vr_sample: object, ts: float) -> None:
     """The controller's clock period (fmi3GetIntervalDecimal) must be the Ts given."""
     from fmpy.fmi3 import fmi3IntervalNotYetKnown
@@ -118,27 +108,6 @@ def _check_interval(ctrl: LoadedFMU, vr_sample: object, ts: float) -> None:
         known = "not yet known" if qualifier[0] == fmi3IntervalNotYetKnown else repr(interval[0])
         raise ValueError(f"Ts = {ts!r} is invalid for {ctrl.path.name}: allowed its clock "
                          f"period (fmi3GetIntervalDecimal of 'sample': {known})")
-
-
-def cosimulate3(rec: Recording, beam_fmu: str | Path, controller_fmu: str | Path) -> CoSimResult:
-    """The closed loop with FMI 3.0 FMUs (plain or clocked), recorded into ``rec``.
-
-    Called by :func:`pdo_fmu.fmi.master.cosimulate` (which checked that both files
-    are FMI 3.0 of the same variant); parameters, errors and result as there.
-    """
-    p = rec.params
-    with LoadedFMU(beam_fmu, model="ModalBeam", argument="beam_fmu") as beam, \
-            LoadedFMU(controller_fmu, model="PulseController", argument="controller_fmu") as ctrl:
-        n_fmu = _n_modes(beam)
-        if n_fmu != p.n_modes:
-            raise ValueError(
-                f"n_modes = {p.n_modes} is invalid for {beam.path.name}: allowed {n_fmu} (the "
-                f"beam FMU was built with --modes {n_fmu})")
-        beam.initialize(beam_parameters(p))
-        ctrl.initialize(controller_parameters(p))
-        (_clocked if beam.variant.clocked else _plain)(rec, beam, ctrl)
-        messages = [(inst.instance_name, *msg) for inst in (beam, ctrl) for msg in inst.messages()]
-    return rec.result(messages)
 
 
 def _step_flags(flags: _Flags, call: str, model: str) -> None:
@@ -167,8 +136,15 @@ def _stepper(bds: Callable[..., int], bc: object, cds: Callable[..., int], cc: o
     return step
 
 
-def _plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
-    """The plain loop (module docstring)."""
+def run_plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
+    """The plain loop (module docstring) of two initialised instances, recorded into ``rec``.
+
+    Raises
+    ------
+    fmpy.fmi1.FMICallException
+        When an FMU call fails, an FMU asks to terminate or returns early, naming the call
+        and the communication point.
+    """
     from fmpy.fmi1 import FMICallException
 
     every, h, total, names = rec.every, rec.h, rec.total, rec.names
@@ -179,10 +155,10 @@ def _plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
     bgf, bsf, bds = bf["fmi3GetFloat64"], bf["fmi3SetFloat64"], bf["fmi3DoStep"]
     cgf, csf, cgi, cds = (cf["fmi3GetFloat64"], cf["fmi3SetFloat64"], cf["fmi3GetInt32"],
                           cf["fmi3DoStep"])
-    vr_y, vr_imp = _vrs(bvr["y"]), _vrs(bvr["impulse"])
-    vr_cy, vr_cimp, vr_b = _vrs(cvr["y"]), _vrs(cvr["impulse"]), _vrs(cvr["b"])
-    vr_rec = _vrs(*(bvr[n] for n in RECORD_VARIABLES))  # y first: one call for y and record
-    n_rec_vr = len(RECORD_VARIABLES)
+    vr_y, vr_imp = vr_array(bvr["y"]), vr_array(bvr["impulse"])
+    vr_cy, vr_cimp, vr_b = vr_array(cvr["y"]), vr_array(cvr["impulse"]), vr_array(cvr["b"])
+    vr_rec = vr_array(*(bvr[n] for n in RECORDED))  # y first: one call for y and record
+    n_rec_vr = len(RECORDED)
     vals = (c_double * n_names)()
     vals_np = np.ctypeslib.as_array(vals)
     y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int32 * 1)()
@@ -214,15 +190,24 @@ def _plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
         raise loop_error(err, j, h) from err
 
 
-def _clocked(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
-    """The clocked loop (module docstring)."""
+def run_clocked(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
+    """The clocked loop (module docstring) of two initialised instances, recorded into
+    ``rec``.
+
+    Raises
+    ------
+    ValueError
+        If an FMU lacks its input clock, or the controller's clock period is not Ts.
+    fmpy.fmi1.FMICallException
+        As :func:`run_plain`.
+    """
     from fmpy.fmi1 import FMICallException
 
     every, h, k, n_ticks, names = rec.every, rec.h, rec.k, rec.n, rec.names
     rows, rec_b, rec_imp = rec.rows, rec.b, rec.impulse
     n_names = len(names)
     bvr, cvr = beam.vr, ctrl.vr
-    vr_sample, vr_kick = _vrs(_clock_vr(ctrl)), _vrs(_clock_vr(beam))
+    vr_sample, vr_kick = vr_array(_clock_vr(ctrl)), vr_array(_clock_vr(beam))
     _check_interval(ctrl, vr_sample, rec.params.Ts)
     (bf, bc), (cf, cc) = fmi3_calls(beam), fmi3_calls(ctrl)
     bgf, bsf, bds = bf["fmi3GetFloat64"], bf["fmi3SetFloat64"], bf["fmi3DoStep"]
@@ -232,10 +217,10 @@ def _clocked(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
                           cf["fmi3DoStep"])
     csc, cud = cf["fmi3SetClock"], cf["fmi3UpdateDiscreteStates"]
     cstep, cevent = cf["fmi3EnterStepMode"], cf["fmi3EnterEventMode"]
-    vr_y, vr_imp = _vrs(bvr["y"]), _vrs(bvr["impulse"])
-    vr_cy, vr_cimp, vr_b = _vrs(cvr["y"]), _vrs(cvr["impulse"]), _vrs(cvr["b"])
-    vr_rec = _vrs(*(bvr[n] for n in RECORD_VARIABLES))
-    n_rec_vr = len(RECORD_VARIABLES)
+    vr_y, vr_imp = vr_array(bvr["y"]), vr_array(bvr["impulse"])
+    vr_cy, vr_cimp, vr_b = vr_array(cvr["y"]), vr_array(cvr["impulse"]), vr_array(cvr["b"])
+    vr_rec = vr_array(*(bvr[n] for n in RECORDED))
+    n_rec_vr = len(RECORDED)
     vals = (c_double * n_names)()
     vals_np = np.ctypeslib.as_array(vals)
     y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int32 * 1)()

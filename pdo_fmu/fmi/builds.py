@@ -1,0 +1,76 @@
+"""One entry for every FMU build: :func:`build`, used by the CLI and the studies.
+
+The variants (docs/design.md §2, §6): ``backend="pythonfmu"`` (FMI 2.0, the Python core
+itself, :mod:`pdo_fmu.fmi.build_pythonfmu`) or ``"native"`` (C, FMI 2.0 or 3.0, plain or
+clocked, :mod:`pdo_fmu.fmi.build_native`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from .packaging import HOST_PLATFORM, BuiltFMUs, check_fmi
+
+__all__ = ["build", "BACKENDS"]
+
+#: The FMU backends: the pythonfmu FMUs (FMI 2.0 only) and the native C FMUs.
+BACKENDS = ("pythonfmu", "native")
+
+
+def _check_platforms(platforms: Sequence[str] | None) -> None:
+    allowed = f"None or [{HOST_PLATFORM!r}] (the host platform; no cross builds yet)"
+    if platforms is None:
+        return
+    if isinstance(platforms, str) or not isinstance(platforms, Sequence) or (
+            set(platforms) != {HOST_PLATFORM}):
+        raise ValueError(f"platforms = {platforms!r} is invalid: allowed {allowed}")
+
+
+def build(out: str | Path, n_modes: int = 2, backend: str = "pythonfmu", fmi: int = 2,
+          clocks: bool = False, platforms: Sequence[str] | None = None) -> BuiltFMUs:
+    """Build ``ModalBeam.fmu`` and ``PulseController.fmu`` (FMI 2.0: and ``PDO.ssp``) of one
+    variant into ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder (created if missing).
+    n_modes : int
+        Number of beam modes M fixed in the ModalBeam FMU (1 … 100).
+    backend : str
+        ``"pythonfmu"`` (FMI 2.0 only) or ``"native"`` (C).
+    fmi : int
+        FMI major version, 2 or 3 (3: native only).
+    clocks : bool
+        The clocked FMI 3.0 variant (``fmi=3`` only).
+    platforms : sequence of str, optional
+        The platforms to build binaries for: None or the host's (``["x86_64-linux"]``).
+
+    Returns
+    -------
+    BuiltFMUs
+        The paths (``ssp`` None for FMI 3.0).
+
+    Raises
+    ------
+    ValueError
+        For a bad ``backend``, ``fmi``, ``clocks``, ``platforms`` or ``n_modes``, naming it,
+        its value and what is allowed.
+    PrerequisiteError
+        Without a C compiler (or, for pythonfmu, the Python headers).
+    """
+    if backend not in BACKENDS:
+        raise ValueError(f"backend = {backend!r} is invalid: allowed 'pythonfmu' or 'native'")
+    check_fmi(fmi, clocks)
+    if fmi == 3 and backend == "pythonfmu":
+        raise ValueError("backend = 'pythonfmu' with fmi = 3 is invalid: allowed 'native' with "
+                         "fmi = 3 (FMI 3.0 FMUs are native only)")
+    _check_platforms(platforms)
+    if backend == "native":
+        from .build_native import build_native_fmus
+
+        return build_native_fmus(out, n_modes, fmi=fmi, clocks=clocks)
+    from .build_pythonfmu import build_fmus
+
+    return build_fmus(out, n_modes)
