@@ -21,7 +21,8 @@ Exit status and messages:
   2 — bad input (a message naming the parameter, its value and the allowed
   range), including an output path that cannot be written (checked before the
   work starts; missing parent folders of ``--csv``/``--plot``/``--gif`` are not
-  created, ``--out`` folders are).
+  created, ``--out`` folders are), and a missing prerequisite of an FMU build (a C
+  compiler, the Python headers: the message says what to install).
 * ``FMU error``: fmpy's ``FMICallException`` or an error raised while fmpy
   loads an FMU; printed with the FMU's own log lines.
 * ``internal error``: any other exception — a bug in pdo-fmu. One line with
@@ -55,6 +56,7 @@ from ._version import __version__
 from .core.interface import TABLE, Variable
 from .core.limits import DEFAULTS, LIMITS
 from .core.validation import check_int, check_real
+from .fmi.packaging import PrerequisiteError
 from .physics.params import PDOParams
 from .studies.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 from .studies.sweep import DEFAULT_F1_MAX, DEFAULT_F1_MIN, DEFAULT_POINTS, default_starts
@@ -1014,7 +1016,7 @@ def run(argv: Sequence[str] | None = None) -> int:
     try:
         _check_outputs(args)
         summary = _COMMANDS[args.command](args)
-    except ValueError as err:
+    except (ValueError, PrerequisiteError) as err:  # bad input, or a tool to install
         print(f"pdo-fmu {args.command}: error: {err}", file=sys.stderr)
         return 2
     except Exception as err:

@@ -127,3 +127,99 @@ def test_ssp_holds_the_loop_and_the_paper_case(fmu_dirs):
     assert values["sigma"] == "1" and float(values["gamma[1]"]) == 0.005
     assert float(values["gamma[2]"]) == 0.005 and float(values["offset"]) == 0.0
     assert ssd.find("ssd:DefaultExperiment", ns) is not None
+
+
+# ------------------------------------------------ the compiler and the prerequisites of a build
+INSTALL = "apt-get install gcc python3-dev"
+
+
+def _fake_compilers(folder, *names):
+    folder.mkdir(exist_ok=True)
+    for name in names:
+        script = folder / name
+        script.write_text("#!/bin/sh\nexit 0\n")
+        script.chmod(0o755)
+    return folder
+
+
+def test_the_compiler_is_cc_else_gcc_else_cc(monkeypatch, tmp_path):
+    from pdo_fmu.fmi.packaging import find_compiler
+
+    bin_dir = _fake_compilers(tmp_path / "bin", "gcc", "cc", "my-cc")
+    monkeypatch.setenv("PATH", str(bin_dir))
+    monkeypatch.delenv("CC", raising=False)
+    assert find_compiler() == ["gcc"]
+    (bin_dir / "gcc").unlink()
+    assert find_compiler() == ["cc"]
+    monkeypatch.setenv("CC", "  ")  # blank: as unset
+    assert find_compiler() == ["cc"]
+    monkeypatch.setenv("CC", "my-cc -m64")  # split like a shell word list
+    assert find_compiler() == ["my-cc", "-m64"]
+
+
+def test_a_missing_compiler_is_a_prerequisite_error_saying_what_to_install(monkeypatch,
+                                                                          tmp_path):
+    from pdo_fmu.fmi.builds import BACKENDS, build
+    from pdo_fmu.fmi.packaging import PrerequisiteError, find_compiler
+
+    monkeypatch.setenv("CC", "/nonexistent/bin/cc -O0")
+    with pytest.raises(PrerequisiteError, match=r"^CC = '/nonexistent/bin/cc -O0' is invalid: "
+                       r"allowed a C compiler command on PATH \('/nonexistent/bin/cc' is not "
+                       rf"found\); install it, or unset CC .*{INSTALL}"):
+        find_compiler()
+    monkeypatch.delenv("CC")
+    monkeypatch.setenv("PATH", str(_fake_compilers(tmp_path / "bin")))  # neither gcc nor cc
+    with pytest.raises(PrerequisiteError, match=r"^C compiler = None \(CC is not set, neither "
+                       rf"gcc nor cc is on PATH\): allowed a C compiler.*{INSTALL}"):
+        find_compiler()
+    assert issubclass(PrerequisiteError, RuntimeError)
+    for backend in BACKENDS:  # refused before anything is built
+        with pytest.raises(PrerequisiteError, match="C compiler = None"):
+            build(tmp_path / backend, 2, backend=backend)
+        assert not (tmp_path / backend).exists()
+
+
+def test_a_missing_header_is_a_prerequisite_error_naming_it(monkeypatch, tmp_path):
+    from pdo_fmu.fmi import build_pythonfmu
+    from pdo_fmu.fmi.packaging import PrerequisiteError, compile_shared_library
+
+    with pytest.raises(PrerequisiteError, match=r"^Python.h = None in .*include: allowed the "
+                       r"headers for a test"):
+        compile_shared_library([tmp_path / "a.c"], [tmp_path / "include"], tmp_path / "a.so",
+                               headers={"Python.h": "the headers"}, what="a test")
+    # the pythonfmu build checks this Python's headers before pythonfmu builds anything
+    monkeypatch.setattr(build_pythonfmu, "_python_include", lambda: tmp_path / "include")
+    with pytest.raises(PrerequisiteError, match=r"^Python.h = None in .*include: allowed the C "
+                       r"headers of this Python \(install them, e.g. apt-get install "
+                       r"python3-dev on Debian/Ubuntu\) for the pythonfmu FMUs' own binary"):
+        build_pythonfmu.build_fmus(tmp_path / "out", 2)
+    assert not (tmp_path / "out").exists()
+
+
+def test_compile_shared_library_runs_the_compiler_with_the_flags_and_refuses_warnings(
+        monkeypatch, tmp_path):
+    import ctypes
+    import re
+    import shutil
+
+    from pdo_fmu.fmi.packaging import CFLAGS, compile_shared_library
+
+    log = tmp_path / "calls.txt"
+    wrapper = tmp_path / "wrapped-cc"  # a CC that records its arguments, then runs gcc
+    wrapper.write_text(f'#!/bin/sh\necho "$@" >> {log}\nexec {shutil.which("gcc")} "$@"\n')
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("CC", str(wrapper))
+    (tmp_path / "inc").mkdir()
+    (tmp_path / "inc" / "answer.h").write_text("#define ANSWER 42\n")
+    src = tmp_path / "a.c"
+    src.write_text('#include "answer.h"\n__attribute__((visibility("default"))) int answer(void)'
+                   " { return ANSWER; }\n")
+    lib = compile_shared_library([src], [tmp_path / "inc"], tmp_path / "a.so",
+                                 flags=["-DUNUSED=1"], what="a test")
+    assert ctypes.CDLL(str(lib)).answer() == 42
+    assert log.read_text().split() == [*CFLAGS, "-Wall", "-Wextra", "-DUNUSED=1",
+                                       f"-I{tmp_path / 'inc'}", "-o", str(lib), str(src), "-lm"]
+    src.write_text("int answer(void) { int unused; return 1; }\n")  # -Wall warns
+    with pytest.raises(RuntimeError, match=rf"(?s)^{re.escape(str(wrapper))} failed \(or "
+                       r"warned\) for a test:\n.*unused variable"):
+        compile_shared_library([src], [], tmp_path / "b.so", what="a test")

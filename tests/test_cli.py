@@ -380,3 +380,23 @@ def test_sweep_offset_fractions_runs_the_offset_study(tmp_path):
     assert len(s["rest_latch_offset"]) == 3
     assert run(["sweep", "--offset-fractions", "0.1", "--offset", "1e-3", "--points", "2",
                 "--out", str(tmp_path)]) == 2
+
+
+@pytest.mark.parametrize(("args", "env", "needle"), [
+    (["build"], {"CC": "/nonexistent/cc"}, "CC = '/nonexistent/cc' is invalid"),
+    (["build", "--native"], {"CC": "", "PATH": ""}, "C compiler = None"),
+    (["build", "--fmi", "3"], {"CC": "", "PATH": ""}, "C compiler = None"),
+    (["simulate", "--steps", "10"], {"CC": "/nonexistent/cc"}, "CC = '/nonexistent/cc'"),
+])
+def test_a_missing_compiler_exits_2_saying_what_to_install(tmp_path, args, env, needle):
+    import os
+
+    if args[0] == "build":
+        args = [*args, "--out", str(tmp_path / "out")]
+    r = subprocess.run([sys.executable, "-m", "pdo_fmu.cli", *args], capture_output=True,
+                       text=True, timeout=300, env={**os.environ, **env})
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.startswith(f"pdo-fmu {args[0]}: error: {needle}"), r.stderr
+    assert "apt-get install gcc python3-dev" in r.stderr
+    assert "internal error" not in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "out" / "ModalBeam.fmu").exists()
