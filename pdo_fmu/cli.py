@@ -58,11 +58,13 @@ from .core.limits import DEFAULTS, LIMITS
 from .core.validation import check_int, check_real
 from .fmi.packaging import PrerequisiteError
 from .physics.params import PDOParams
+from .physics.units import SI_DERIVED as _SI_DERIVED  # a physical beam determines them
+from .physics.units import SI_KEYS as _SI  # the SI options, one per key
 from .studies.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 from .studies.sweep import DEFAULT_F1_MAX, DEFAULT_F1_MIN, DEFAULT_POINTS, default_starts
 from .studies.sweep import DEFAULT_STEPS as SWEEP_STEPS
 
-if TYPE_CHECKING:  # the SI layer is imported only when a physical beam is given
+if TYPE_CHECKING:  # PhysicalBeam in annotations only
     from .physics.units import PhysicalBeam
 
 __all__ = ["main", "build_parser"]
@@ -122,9 +124,6 @@ def _floats(text: str) -> list[float]:
             f"{text!r} is not a comma-separated list of numbers (e.g. 1e-3,0)"
         ) from None
 
-
-#: The loop parameters a physical beam determines (refused together with one, eq. (3)).
-_SI_DERIVED = ("gamma", "f1", "Ts", "F0")
 
 
 def _loop_rows() -> list[Variable]:
@@ -225,10 +224,6 @@ def _add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = Fals
                     help="pulse duration d (s), 0 <= d < 1/fs: a finite pulse of width "
                     "delta = d*fs, the force impulse/d for the time d (without it: the "
                     "paper's kick)")
-
-
-_SI = ("length", "width", "thickness", "E", "density", "c", "Q", "fs", "impulse", "force",
-       "pulse_duration")
 
 
 def _q_factors(text: str) -> float | tuple[float, ...]:

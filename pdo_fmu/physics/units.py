@@ -44,12 +44,28 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..core.limits import Limit
 from ..core.modes import cantilever_roots
 from ..core.validation import check_real
 from .params import PDOParams
 
 __all__ = ["PhysicalBeam", "ModelValidityWarning", "TIP_AMPLITUDE_LIMIT",
-           "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN"]
+           "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN", "SI_KEYS", "SI_DERIVED"]
+
+_POSITIVE = Limit(0.0, 1e30, lo_open=True)
+_NONNEG = Limit(0.0, 1e30)
+#: The SI inputs of a physical beam and their allowed values, as the CLI's SI options
+#: (``--length`` …) and a study spec's SI keys name them: l, b, h (m), E (Pa), ρ (kg/m³),
+#: the damping c (N·s/m²) or the quality factor Q (of mode 1, or one per mode), fs (Hz),
+#: the impulse P (N·s) or the force (N) with the pulse duration d (s); the checks of
+#: :class:`PhysicalBeam` and :meth:`PhysicalBeam.pdo_params`.
+SI_KEYS: dict[str, Limit] = {
+    "length": _POSITIVE, "width": _POSITIVE, "thickness": _POSITIVE, "E": _POSITIVE,
+    "density": _POSITIVE, "c": _NONNEG, "Q": Limit(0.5, 1e30, lo_open=True), "fs": _POSITIVE,
+    "impulse": _POSITIVE, "force": _POSITIVE, "pulse_duration": _NONNEG,
+}
+#: The loop parameters a physical beam determines (refused together with one, eq. (3)).
+SI_DERIVED = ("gamma", "f1", "Ts", "F0")
 
 #: Largest tip amplitude, as a fraction of the length, of the linear beam (module docstring).
 TIP_AMPLITUDE_LIMIT = 0.05
