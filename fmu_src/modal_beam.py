@@ -1,7 +1,8 @@
 """ModalBeam FMU (FMI 2.0 co-simulation, pythonfmu 0.7): the cantilever's modal beam.
 
 A thin slave over ``core.beam.BeamModel``; its variables come from the
-interface table (``core.interface``, docs/design.md §2). ``pdo-fmu build``
+interface table (``core.interface``), the model is built and read through
+``core.models`` (docs/design.md §2). ``pdo-fmu build``
 copies this file into the FMU under a module name unique to the build
 configuration and rewrites the configuration lines below, so that the FMU
 imports its own bundled copy of the physics core.
@@ -11,14 +12,13 @@ import importlib
 
 from pythonfmu.enums import Fmi2Status
 
-# --- build configuration (rewritten by pdo_fmu.fmi.build) ---
+# --- build configuration (rewritten by pdo_fmu.fmi.build_pythonfmu) ---
 N_MODES = 2
 CORE = "pdo_fmu.core"
 GUID = None
 # --- end of build configuration ---
 
 importlib.import_module(CORE).serve_from(__file__)  # FMUs freed before: docs/design.md §2
-_beam = importlib.import_module(CORE + ".beam")
 _interface = importlib.import_module(CORE + ".interface")
 _slave = importlib.import_module(CORE + ".slave")
 
@@ -28,14 +28,6 @@ class ModalBeam(_slave.TableSlave):
     N_MODES = N_MODES
     GUID = GUID
     description = _interface.MODELS[MODEL]
-    OUTPUTS = {
-        "v": lambda model, i: model.v(i),
-        "u": lambda model, k: model.deflection_at(model.psi_profile[k]),
-    }
-
-    def build_model(self, v):
-        return _beam.BeamModel(N_MODES, v["gamma"], v["xi_s"], v["xi_a"], v["x0"], v["xdot0"],
-                               v["pulse_duration"])
 
     def do_step(self, current_time, step_size):
         if self.step_problem(step_size) is not None:

@@ -1,7 +1,8 @@
 """PulseController FMU (FMI 2.0 co-simulation, pythonfmu 0.7): quantiser + delay line.
 
 A thin slave over ``core.controller.PulseControllerModel``; its variables come
-from the interface table (``core.interface``, docs/design.md §2). ``pdo-fmu
+from the interface table (``core.interface``), the model is built and read through
+``core.models`` (docs/design.md §2). ``pdo-fmu
 build`` copies this file into the FMU under a module name unique to the build
 configuration and rewrites the configuration lines below.
 """
@@ -10,13 +11,12 @@ import importlib
 
 from pythonfmu.enums import Fmi2Status
 
-# --- build configuration (rewritten by pdo_fmu.fmi.build) ---
+# --- build configuration (rewritten by pdo_fmu.fmi.build_pythonfmu) ---
 CORE = "pdo_fmu.core"
 GUID = None
 # --- end of build configuration ---
 
 importlib.import_module(CORE).serve_from(__file__)  # FMUs freed before: docs/design.md §2
-_controller = importlib.import_module(CORE + ".controller")
 _interface = importlib.import_module(CORE + ".interface")
 _slave = importlib.import_module(CORE + ".slave")
 
@@ -25,10 +25,6 @@ class PulseController(_slave.TableSlave):
     MODEL = "PulseController"
     GUID = GUID
     description = _interface.MODELS[MODEL]
-
-    def build_model(self, v):
-        return _controller.PulseControllerModel(v["Ts"], v["L"], v["sigma"], v["F0"], v["b_pre"],
-                                                v["offset"])
 
     def apply_input(self, name, value):
         self.model.y = value  # b = sgn(y) answers at once (direct feedthrough)

@@ -3,8 +3,9 @@
 ``pdo-fmu build`` bundles this file into each FMU's copy of the physics core
 (``_pdo_core_<hash>/slave.py``), next to the modules it imports relatively;
 it is not importable from the source tree. A model's slave (``modal_beam.py``,
-``pulse_controller.py``) only names its table entry, builds its core model and
-steps it.
+``pulse_controller.py``) only names its table entry and steps its core model; the
+core model is built from the parameter values and read output by output through
+``core.models`` (the one mapping of table and model, shared with the native build).
 
 Error policy (docs/design.md §2): a bad parameter value is refused at
 fmi2ExitInitializationMode, a change of a fixed parameter after it and a
@@ -19,13 +20,12 @@ import hashlib
 import json
 import math
 from functools import partial
-from operator import attrgetter
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from . import interface, slave_support
+from . import interface, models, slave_support
 from .limits import STEP_MAX
 
 _TYPES = {"Real": Real, "Integer": Integer}
@@ -41,16 +41,13 @@ def _guid_hash(guid):
 class TableSlave(Fmi2Slave):
     """A pythonfmu slave whose variables come from ``interface.TABLE[MODEL]``.
 
-    Subclasses set ``MODEL``, ``N_MODES`` and ``GUID`` (the build configuration),
-    ``OUTPUTS`` (output name → function of (model, 0-based index) where the
-    model attribute of that name does not give it), and implement
-    :meth:`build_model` and :meth:`do_step`.
+    Subclasses set ``MODEL``, ``N_MODES`` and ``GUID`` (the build configuration) and
+    implement :meth:`do_step`.
     """
 
     MODEL = ""
     N_MODES = 1
     GUID = None
-    OUTPUTS = {}
     author = "pdo-fmu"
 
     def __init__(self, **kwargs):
@@ -63,13 +60,7 @@ class TableSlave(Fmi2Slave):
         self.default_experiment = DefaultExperiment(
             experiment["startTime"], experiment["stopTime"], experiment["stepSize"])
         table = interface.expand(self.MODEL, self.N_MODES)
-        defaults = {}
-        for var in table:
-            if var.row.causality == "parameter":
-                if var.index is None:
-                    defaults[var.base] = var.start
-                else:
-                    defaults.setdefault(var.base, []).append(var.start)
+        defaults = interface.parameter_starts(self.MODEL, self.N_MODES)
         self._input_vars = [var for var in table if var.row.causality == "input"]
         self.inputs = {var.name: var.start for var in self._input_vars}
         self.params = slave_support.ParameterStore(
@@ -99,14 +90,9 @@ class TableSlave(Fmi2Slave):
         return kind(var.name, **common, getter=self._output_getter(var.base, var.index))
 
     def _output_getter(self, name, index):
-        special = self.OUTPUTS.get(name)
-        if special is not None:
-            return lambda: special(self.model, index)
-        # C-level attribute lookups (no Python frame of ours): getters run on every step
-        get = attrgetter("model." + name)
-        if index is None:
-            return partial(get, self)
-        return lambda: get(self)[index]
+        # of self.model: a C-level attribute lookup where the output is an attribute (no
+        # Python frame of ours; getters run on every step)
+        return partial(models.output_reader(self.MODEL, name, index, owner="model"), self)
 
     def _input_setter(self, name, limit):
         # one closure per input, no hook call where the model takes none: the setter is
@@ -144,9 +130,8 @@ class TableSlave(Fmi2Slave):
         root = super().to_xml(model_options or {})
         starts = {v.name: float(v.getter()) for v in self.vars.values()
                   if isinstance(v, Real) and v.start is not None}
-        feedthrough = {row.name: list(row.depends_on) for row in interface.TABLE[self.MODEL]
-                       if row.depends_on}
-        root = slave_support.finish_model_description(root, starts, feedthrough)
+        root = slave_support.finish_model_description(root, starts,
+                                                      interface.feedthrough(self.MODEL))
         units = {v.name: v.row.unit for v in interface.expand(self.MODEL, self.N_MODES)
                  if v.row.type == "Real"}
         return slave_support.add_units(root, units)
@@ -154,7 +139,7 @@ class TableSlave(Fmi2Slave):
     # ------------------------------------------------------------ lifecycle
     def build_model(self, values):
         """The core model (``core.beam``/``core.controller``) for the parameter values."""
-        raise NotImplementedError
+        return models.build_model(self.MODEL, self.N_MODES, values)
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         """fmi2SetupExperiment: the start time τ₀ (eq. (3) units)."""

@@ -108,3 +108,84 @@ def test_every_parameter_row_is_a_cli_option():
                 assert row.name in dests, row.name
                 assert row.description.split(" ")[0] in (dests[row.name].help or "") or (
                     row.name == "Ts"), row.name
+
+
+# ------------------------------------------------ the core models: built and read by table name
+def test_every_parameter_row_is_a_keyword_of_its_core_model():
+    import inspect
+
+    from pdo_fmu.core.models import MODEL_TYPES
+
+    for model, cls in MODEL_TYPES.items():
+        keywords = set(inspect.signature(cls).parameters) - {"n_modes"}
+        rows = {row.name for row in TABLE[model] if row.causality == "parameter"}
+        assert keywords == rows, model
+
+
+@pytest.mark.parametrize("m", [1, 3])
+def test_core_models_are_built_from_every_parameter_value(m):
+    from pdo_fmu.core.interface import parameter_starts
+    from pdo_fmu.core.models import build_model
+
+    starts = parameter_starts("ModalBeam", m)
+    assert starts == {var.base: var.start for var in expand("ModalBeam", m)
+                      if var.row.causality == "parameter" and var.index is None} | {
+        base: [v.start for v in expand("ModalBeam", m) if v.base == base]
+        for base in ("gamma", "x0", "xdot0")}
+    # a value other than the start reaches the model for every parameter (none dropped)
+    beam = build_model("ModalBeam", m, {**starts, "gamma": [0.01] * m, "xi_s": 0.7, "xi_a": 0.6,
+                                        "x0": [2e-3] * m, "xdot0": [1e-4] * m,
+                                        "pulse_duration": 0.05})
+    assert (beam.n_modes, beam.gamma, beam.xi_s, beam.xi_a, beam.x, beam.xdot,
+            beam.pulse_duration) == (m, [0.01] * m, 0.7, 0.6, [2e-3] * m, [1e-4] * m, 0.05)
+    ctrl = build_model("PulseController", m, {"Ts": 0.5, "L": 2, "sigma": -1, "F0": 3e-3,
+                                              "b_pre": 1, "offset": 1e-4})
+    assert (ctrl.Ts, ctrl.L, ctrl.sigma, ctrl.F0, ctrl.b_pre, ctrl.offset) == (
+        0.5, 2, -1, 3e-3, 1, 1e-4)
+    with pytest.raises(ValueError, match="offset = 1e\\+300 is invalid"):
+        build_model("PulseController", m, {**parameter_starts("PulseController"),
+                                           "offset": 1e300})
+
+
+def test_every_output_is_read_by_its_table_name():
+    from pdo_fmu.core.interface import parameter_starts
+    from pdo_fmu.core.limits import PROFILE_POINTS
+    from pdo_fmu.core.models import build_model, output_reader
+    from pdo_fmu.core.modes import mode_shapes
+
+    m = 2
+    starts = {**parameter_starts("ModalBeam", m), "x0": [3e-3, -1e-3], "xdot0": [2e-4, 5e-5]}
+    beam = build_model("ModalBeam", m, starts)
+    read = {var.name: output_reader("ModalBeam", var.base, var.index)(beam)
+            for var in expand("ModalBeam", m) if var.row.causality == "output"}
+    # independent: the deflection u(xi) = sum psi_i(xi) x_i of eq. (4)
+    for k, xi in enumerate(PROFILE_POINTS):
+        assert read[f"u[{k + 1}]"] == pytest.approx(float(mode_shapes(xi, m) @ [3e-3, -1e-3]),
+                                                     rel=1e-13, abs=1e-18)
+    assert read["x[2]"] == -1e-3 and read["xdot[1]"] == 2e-4 and read["y"] == beam.y
+    assert read["v[2]"] == beam.v(1)
+
+    class Holder:  # owner: the slaves read self.model.<output>
+        model = beam
+
+    assert output_reader("ModalBeam", "u", 10, owner="model")(Holder) == read["u[11]"]
+    assert output_reader("ModalBeam", "x", 0, owner="model")(Holder) == 3e-3
+    with pytest.raises(ValueError, match="output = 'gamma' is invalid for ModalBeam: allowed "
+                       "one of y, u_tip, x, xdot, v, energy"):
+        output_reader("ModalBeam", "gamma")
+
+
+def test_the_native_output_starts_are_the_default_core_models_outputs():
+    from pdo_fmu.core.beam import BeamModel
+    from pdo_fmu.core.controller import PulseControllerModel
+    from pdo_fmu.core.limits import default_x0, default_xdot0
+    from pdo_fmu.fmi.interface import default_outputs
+
+    beam = BeamModel(3, DEFAULTS["gamma"], DEFAULTS["xi_s"], DEFAULTS["xi_a"], default_x0(3),
+                     default_xdot0(3), DEFAULTS["pulse_duration"])
+    out = default_outputs("ModalBeam", 3)
+    assert out["y"] == beam.y and out["v[3]"] == beam.v(2) and out["energy"] == beam.energy
+    assert out["u[6]"] == beam.deflection_at(beam.psi_profile[5])
+    ctrl = PulseControllerModel(default_Ts(), DEFAULTS["L"], DEFAULTS["sigma"], DEFAULTS["F0"],
+                                DEFAULTS["b_pre"], DEFAULTS["offset"])
+    assert default_outputs("PulseController", 3) == {"impulse": ctrl.impulse, "b": ctrl.b}

@@ -32,7 +32,8 @@ from .limits import (
     default_xdot0,
 )
 
-__all__ = ["Variable", "ScalarVariable", "MODELS", "TABLE", "expand", "DEFAULT_EXPERIMENT"]
+__all__ = ["Variable", "ScalarVariable", "MODELS", "TABLE", "expand", "DEFAULT_EXPERIMENT",
+           "Clock", "CLOCKS", "parameter_starts", "feedthrough"]
 
 #: Model name → one-sentence description (the modelDescription's ``description``).
 MODELS: dict[str, str] = {
@@ -113,6 +114,40 @@ class ScalarVariable:
     start: float | int | None
 
 
+
+@dataclass(frozen=True)
+class Clock:
+    """The input clock of one model in the clocked FMI 3.0 variant (docs/design.md §6)."""
+
+    name: str
+    #: ``fixed``: time-based periodic, interval fixed at initialisation (a parameter);
+    #: ``triggered``: activated by the importer (FMI 3.0 §2.2.9.1, table-overview-clocks)
+    interval_variability: str
+    #: the causality of the model's variables this clock clocks (all of them)
+    clocked_causality: str
+    description: str
+    #: appended to the model description (MODELS) in the clocked variant
+    model_note: str
+
+
+#: The input clock of each model (clocked FMI 3.0 variant only): the modelDescription
+#: (pdo_fmu.fmi.model_description3), config.h and the master's clocked loop take it from here.
+CLOCKS: dict[str, Clock] = {
+    "PulseController": Clock(
+        "sample", "fixed", "output",
+        "sampling clock: ticks at tau_n = n Ts (time-based periodic, interval = the "
+        "parameter Ts, fixed at initialisation: read it with fmi3GetIntervalDecimal; shift 0)",
+        "In this clocked FMI 3.0 variant, instead: the sampling instants are the ticks of the "
+        "input clock sample; b and impulse are clocked by it (computed at the tick, readable "
+        "in Event Mode, committed by fmi3UpdateDiscreteStates) and held between ticks."),
+    "ModalBeam": Clock(
+        "kick", "triggered", "input",
+        "pulse clock: at a tick the impulse input J changes each modal velocity by "
+        "psi_i(xi_a)*J (triggered by the importer at the controller's sampling instants)",
+        "In this clocked FMI 3.0 variant, instead: the kick is a discrete state change in "
+        "Event Mode at a tick of the input clock kick (committed by "
+        "fmi3UpdateDiscreteStates); doStep only propagates."),
+}
 
 def _default_gamma(n_modes: int) -> tuple[float, ...]:
     """Default damping of every mode, γᵢ = DEFAULTS["gamma"] (eq. (3))."""
@@ -224,3 +259,33 @@ def expand(model: str, n_modes: int = int(DEFAULTS["n_modes"])) -> list[ScalarVa
                 text += f"; allowed {row.allowed.describe(name)}"
             out.append(ScalarVariable(name, row.name, index, len(out), row, text, start))
     return out
+
+
+def parameter_starts(model: str, n_modes: int = int(DEFAULTS["n_modes"])) -> dict[str, object]:
+    """The table's start of every parameter of ``model`` (M = ``n_modes``) by row name,
+    an array row as a list (0-based): the values its core model is built from by default
+    (:func:`pdo_fmu.core.models.build_model`; the slaves' parameter store, the native
+    FMUs' output starts).
+
+    Raises
+    ------
+    ValueError
+        For an unknown model name.
+    """
+    values: dict[str, object] = {}
+    for var in expand(model, n_modes):
+        if var.row.causality == "parameter":
+            if var.index is None:
+                values[var.base] = var.start
+            else:
+                values.setdefault(var.base, []).append(var.start)  # type: ignore[union-attr]
+    return values
+
+
+def feedthrough(model: str) -> dict[str, tuple[str, ...]]:
+    """Output row → the inputs it depends on directly (``depends_on``), for the outputs
+    that have any: the ModelStructure of both FMI 2.0 builds."""
+    if model not in TABLE:
+        raise ValueError(f"model = {model!r} is invalid: allowed one of {', '.join(TABLE)}")
+    return {row.name: row.depends_on for row in TABLE[model]
+            if row.causality == "output" and row.depends_on}

@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
 from .limits import INPUT_LIMITS, STEP_MAX, Limit
 
-__all__ = ["ParameterStore", "finish_model_description", "add_units", "CAPABILITIES"]
+__all__ = ["ParameterStore", "finish_model_description", "add_model_structure", "add_units",
+           "CAPABILITIES"]
 
 
 class ParameterStore:
@@ -158,34 +159,49 @@ def _child(root: Element, tag: str) -> Element:
 
 
 def finish_model_description(
-    root: Element, real_starts: dict[str, float], feedthrough: dict[str, list[str]]
+    root: Element, real_starts: dict[str, float], feedthrough: Mapping[str, Sequence[str]]
 ) -> Element:
     """Complete pythonfmu's modelDescription: capability flags, exact starts, ModelStructure.
 
     Real start values are rewritten with ``repr`` (pythonfmu writes 16 digits,
     which does not always round-trip a double); the generation date is dropped
-    (optional in FMI 2.0) so that a build is reproducible. Every output gets
-    ``dependencies`` — empty (no direct feedthrough) unless ``feedthrough``
-    names the inputs it depends on; calculated parameters are listed as
-    InitialUnknowns.
+    (optional in FMI 2.0) so that a build is reproducible; the ModelStructure is
+    :func:`add_model_structure`'s.
     """
     root.attrib.pop("generationDateAndTime", None)
     cosim = _child(root, "CoSimulation")
     for key, value in CAPABILITIES.items():
         cosim.set(key, value)
     variables = _child(root, "ModelVariables")
-    index = {sv.get("name"): k + 1 for k, sv in enumerate(variables)}
     for sv in variables:
         real = sv.find("Real")
         if real is not None and sv.get("name") in real_starts:
             real.set("start", repr(real_starts[sv.get("name")]))
-    structure = _child(root, "ModelStructure")
+    _child(root, "ModelStructure")
+    return add_model_structure(root, feedthrough)
+
+
+def add_model_structure(root: Element, feedthrough: Mapping[str, Sequence[str]]) -> Element:
+    """The FMI 2.0 ``<ModelStructure>`` of ``root``, from its ``<ModelVariables>`` (both
+    FMI 2.0 builds: the pythonfmu slaves and the native modelDescription).
+
+    Every output is an Unknown whose ``dependencies`` are empty (no direct feedthrough)
+    unless ``feedthrough`` (output row → input names,
+    :func:`~pdo_fmu.core.interface.feedthrough`) names the inputs its row depends on;
+    calculated parameters are InitialUnknowns. An existing ModelStructure is emptied and
+    filled in place, else one is appended.
+    """
+    variables = _child(root, "ModelVariables")
+    index = {sv.get("name"): k + 1 for k, sv in enumerate(variables)}
+    structure = root.find("ModelStructure")
+    if structure is None:
+        structure = SubElement(root, "ModelStructure")
     for child in list(structure):
         structure.remove(child)
     outputs = SubElement(structure, "Outputs")
     for sv in variables:
         if sv.get("causality") == "output":
-            deps = feedthrough.get(sv.get("name", ""), [])
+            deps = feedthrough.get(sv.get("name", "").partition("[")[0], ())
             attrib = {"index": str(index[sv.get("name")]),
                       "dependencies": " ".join(str(index[d]) for d in deps)}
             if deps:

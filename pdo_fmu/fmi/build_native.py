@@ -47,7 +47,7 @@ import uuid
 from pathlib import Path
 
 from .._version import __version__
-from ..core.interface import ScalarVariable, expand
+from ..core.interface import CLOCKS, ScalarVariable, expand
 from ..core.limits import (
     DEFAULTS,
     IMPULSE_LIMIT,
@@ -62,7 +62,7 @@ from ..core.limits import (
 from ..core.modes import cantilever_roots
 from ..physics.params import PDOParams
 from .model_description2 import model_description_xml
-from .model_description3 import CLOCKS, build_description_xml, model_description3_xml, variables3
+from .model_description3 import build_description_xml, model_description3_xml, variables3
 from .packaging import (
     BINARIES,
     GLUE_HEADERS,

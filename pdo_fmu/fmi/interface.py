@@ -9,7 +9,8 @@ variable tables.
 
 from __future__ import annotations
 
-from ..core.interface import MODELS, TABLE, ScalarVariable, Variable, expand
+from ..core.interface import MODELS, TABLE, ScalarVariable, Variable, expand, parameter_starts
+from ..core.models import build_model, output_reader
 from ..physics.params import PDOParams
 
 __all__ = ["MODELS", "TABLE", "ScalarVariable", "Variable", "expand", "parameter_values",
@@ -49,46 +50,23 @@ def _parameter_value(p: PDOParams, var: ScalarVariable) -> float | int:
 
 
 def default_outputs(model: str, n_modes: int) -> dict[str, float | int]:
-    """Output values of the default model of the Python core, by FMI name (the output starts).
+    """Output values of the default model of the Python core, by FMI name (the output starts
+    of the native FMUs).
 
-    The models are built from the table's parameter starts and stepped
-    nowhere: the values at the start time (docs/design.md §4).
+    The core model is built from the table's parameter starts
+    (:func:`~pdo_fmu.core.interface.parameter_starts`, :func:`~pdo_fmu.core.models.build_model`),
+    with the inputs it holds (the controller's ``y``) at their starts, stepped nowhere: the
+    values at the start time (docs/design.md §4), read as the pythonfmu slaves read them
+    (:func:`~pdo_fmu.core.models.output_reader`).
     """
-    from ..core.beam import BeamModel
-    from ..core.controller import PulseControllerModel
-
     table = expand(model, n_modes)
-    values: dict[str, list | float | int] = {}
+    core = build_model(model, n_modes, parameter_starts(model, n_modes))
     for var in table:
-        if var.row.causality == "parameter":
-            if var.index is None:
-                values[var.base] = var.start  # type: ignore[assignment]
-            else:
-                values.setdefault(var.base, []).append(var.start)  # type: ignore[union-attr]
-    if model == "ModalBeam":
-        core = BeamModel(n_modes, values["gamma"], values["xi_s"], values["xi_a"],
-                         values["x0"], values["xdot0"])
-        special = {"v": lambda i: core.v(i),
-                   "u": lambda k: core.deflection_at(core.psi_profile[k])}
-    else:
-        core = PulseControllerModel(values["Ts"], values["L"], values["sigma"], values["F0"],
-                                    values["b_pre"])
-        for var in table:
-            if var.row.causality == "input":
-                setattr(core, var.base, var.start)
-        special = {}
-    out: dict[str, float | int] = {}
-    for var in table:
-        if var.row.causality != "output":
-            continue
-        if var.base in special:
-            value = special[var.base](var.index)
-        else:
-            value = getattr(core, var.base)
-            if var.index is not None:
-                value = value[var.index]
-        out[var.name] = float(value) if var.row.type == "Real" else int(value)
-    return out
+        if var.row.causality == "input" and hasattr(core, var.base):
+            setattr(core, var.base, var.start)
+    return {var.name: (float if var.row.type == "Real" else int)(
+                output_reader(model, var.base, var.index)(core))
+            for var in table if var.row.causality == "output"}
 
 
 def connectors(model: str, n_modes: int) -> list[tuple[str, str, str]]:

@@ -53,13 +53,11 @@ from ctypes import c_bool, c_double, c_int32
 
 import numpy as np
 
+from ..core.interface import CLOCKS
 from .instance import LoadedFMU, loop_error, vr_array
 from .recording import RECORDED, Recording
 
-__all__ = ["run_plain", "run_clocked", "fmi3_calls", "MAX_EVENT_ITERATIONS", "CLOCKS"]
-
-#: The input clock of each model in the clocked variant (FMI 3 contract).
-CLOCKS = {"PulseController": "sample", "ModalBeam": "kick"}
+__all__ = ["run_plain", "run_clocked", "fmi3_calls", "MAX_EVENT_ITERATIONS"]
 
 #: Most fmi3UpdateDiscreteStates calls per instance and tick (ours need one).
 MAX_EVENT_ITERATIONS = 10
@@ -89,7 +87,7 @@ class _Flags:
 
 def _clock_vr(fmu: LoadedFMU) -> int:
     model = fmu.md.coSimulation.modelIdentifier
-    name = CLOCKS[model]
+    name = CLOCKS[model].name
     clocks = {v.name: v.valueReference for v in fmu.md.modelVariables if v.type == "Clock"}
     if name not in clocks:
         raise ValueError(f"{fmu.path.name} is invalid for the clocked loop: allowed a "

@@ -5,7 +5,8 @@ causality, variability, initial and start (Real starts with ``repr``; output sta
 are the outputs of the default model of the Python core,
 :func:`pdo_fmu.fmi.interface.default_outputs`), the capability flags
 (:data:`pdo_fmu.core.slave_support.CAPABILITIES`, as the pythonfmu FMUs), ModelStructure
-(outputs with ``depends_on``, n_modes as initial unknown), the units, LogCategories,
+(:func:`pdo_fmu.core.slave_support.add_model_structure`, also the pythonfmu FMUs': outputs
+with ``depends_on``, n_modes as initial unknown), the units, LogCategories,
 SourceFiles and the DefaultExperiment of the table
 (:data:`pdo_fmu.core.interface.DEFAULT_EXPERIMENT`: 100 sampling periods stepped by the
 default Ts, so each FMU runs alone in ``fmpy.simulate_fmu``); docs/design.md §2.
@@ -16,8 +17,8 @@ from __future__ import annotations
 from xml.etree import ElementTree as ET
 
 from .._version import __version__
-from ..core.interface import DEFAULT_EXPERIMENT, MODELS, ScalarVariable, expand
-from ..core.slave_support import CAPABILITIES, add_units
+from ..core.interface import DEFAULT_EXPERIMENT, MODELS, ScalarVariable, expand, feedthrough
+from ..core.slave_support import CAPABILITIES, add_model_structure, add_units
 from .interface import default_outputs
 from .packaging import c_sources
 
@@ -78,21 +79,6 @@ def model_description_xml(model: str, n_modes: int, guid: str) -> bytes:
         start = _start_text(var, outputs)
         ET.SubElement(sv, var.row.type, {} if start is None else {"start": start})
     add_units(root, {var.name: var.row.unit for var in table if var.row.type == "Real"})
-    index = {var.name: var.value_reference + 1 for var in table}
-    structure = ET.SubElement(root, "ModelStructure")
-    out_el = ET.SubElement(structure, "Outputs")
-    for var in table:
-        if var.row.causality == "output":
-            deps = list(var.row.depends_on)
-            attrib = {"index": str(index[var.name]),
-                      "dependencies": " ".join(str(index[d]) for d in deps)}
-            if deps:
-                attrib["dependenciesKind"] = " ".join("dependent" for _ in deps)
-            ET.SubElement(out_el, "Unknown", attrib)
-    calculated = [var for var in table if var.row.causality == "calculatedParameter"]
-    if calculated:
-        initial = ET.SubElement(structure, "InitialUnknowns")
-        for var in calculated:
-            ET.SubElement(initial, "Unknown", {"index": str(index[var.name]), "dependencies": ""})
+    add_model_structure(root, feedthrough(model))
     ET.indent(root, space="\t")
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root) + b"\n"

@@ -10,10 +10,10 @@ Everything is generated from the interface table (:data:`pdo_fmu.core.interface.
   one array variable (``<Dimension>``), Real → ``<Float64>``, Integer → ``<Int32>``,
   except ModalBeam's ``n_modes``: ``<UInt64 causality="structuralParameter"
   variability="fixed" start="M">`` that the per-mode dimensions refer to;
-- with clocks: the clock is the last variable, value reference len(TABLE[model]) + 1:
-  the controller's input clock ``sample`` (time-based periodic, ``fixed``, interval = Ts)
-  clocks its outputs ``b`` and ``impulse``; the beam's input clock ``kick``
-  (``triggered``) clocks its input ``impulse``.
+- with clocks: the clock is the last variable, value reference len(TABLE[model]) + 1
+  (:data:`pdo_fmu.core.interface.CLOCKS`): the controller's input clock ``sample``
+  (time-based periodic, ``fixed``, interval = Ts) clocks its outputs ``b`` and
+  ``impulse``; the beam's input clock ``kick`` (``triggered``) clocks its input ``impulse``.
 
 The same list (:func:`variables3`) gives the ``VARIABLES3[]`` section of the FMI 3
 ``config.h`` (:func:`pdo_fmu.fmi.build_native.config_header`), so the XML and the C
@@ -30,6 +30,7 @@ from xml.etree import ElementTree as ET
 
 from .._version import __version__
 from ..core.interface import (
+    CLOCKS,
     DEFAULT_EXPERIMENT,
     MODELS,
     TABLE,
@@ -43,46 +44,13 @@ from .interface import default_outputs
 from .model_description2 import LOG_CATEGORIES
 from .packaging import RESULT_FLAGS, c_sources
 
-__all__ = ["Clock", "CLOCKS", "Variable3", "variables3", "model_description3_xml",
-           "build_description_xml", "STRUCTURAL"]
+__all__ = ["Variable3", "variables3", "model_description3_xml", "build_description_xml",
+           "STRUCTURAL"]
 
 #: The table row that becomes the structural parameter M (FMI 3.0 §2.4.7.2: a Dimension's
 #: valueReference must name a UInt64 structural parameter or constant).
 STRUCTURAL = "n_modes"
 
-
-@dataclass(frozen=True)
-class Clock:
-    """The input clock of one model in the clocked variant (the FMI 3 contract, issue #11)."""
-
-    name: str
-    #: ``fixed``: time-based periodic, interval fixed at initialisation (a parameter);
-    #: ``triggered``: activated by the importer (FMI 3.0 §2.2.9.1, table-overview-clocks)
-    interval_variability: str
-    #: the causality of the model's variables this clock clocks (all of them)
-    clocked_causality: str
-    description: str
-    #: appended to the model description (MODELS) in the clocked variant
-    model_note: str
-
-
-#: The clock of each model (clocked variant only).
-CLOCKS: dict[str, Clock] = {
-    "PulseController": Clock(
-        "sample", "fixed", "output",
-        "sampling clock: ticks at tau_n = n Ts (time-based periodic, interval = the "
-        "parameter Ts, fixed at initialisation: read it with fmi3GetIntervalDecimal; shift 0)",
-        "In this clocked FMI 3.0 variant, instead: the sampling instants are the ticks of the "
-        "input clock sample; b and impulse are clocked by it (computed at the tick, readable "
-        "in Event Mode, committed by fmi3UpdateDiscreteStates) and held between ticks."),
-    "ModalBeam": Clock(
-        "kick", "triggered", "input",
-        "pulse clock: at a tick the impulse input J changes each modal velocity by "
-        "psi_i(xi_a)*J (triggered by the importer at the controller's sampling instants)",
-        "In this clocked FMI 3.0 variant, instead: the kick is a discrete state change in "
-        "Event Mode at a tick of the input clock kick (committed by "
-        "fmi3UpdateDiscreteStates); doStep only propagates."),
-}
 
 _TIME_DESCRIPTION = "time tau of eq. (3) (dimensionless), the independent variable"
 
