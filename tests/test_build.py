@@ -1,5 +1,6 @@
 """FMU build (pdo_fmu.fmi.build_pythonfmu): modelDescription, reproducibility, bundling, SSP."""
 
+import re
 import zipfile
 from xml.etree import ElementTree as ET
 
@@ -199,7 +200,6 @@ def test_a_missing_header_is_a_prerequisite_error_naming_it(monkeypatch, tmp_pat
 def test_compile_shared_library_runs_the_compiler_with_the_flags_and_refuses_warnings(
         monkeypatch, tmp_path):
     import ctypes
-    import re
     import shutil
 
     from pdo_fmu.fmi.packaging import CFLAGS, compile_shared_library
@@ -223,3 +223,35 @@ def test_compile_shared_library_runs_the_compiler_with_the_flags_and_refuses_war
     with pytest.raises(RuntimeError, match=rf"(?s)^{re.escape(str(wrapper))} failed \(or "
                        r"warned\) for a test:\n.*unused variable"):
         compile_shared_library([src], [], tmp_path / "b.so", what="a test")
+
+
+# ------------------------------------------------------------------ builds.build: the one entry
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"platforms": ["win64"]}, "platforms = ['win64'] is invalid: allowed None or "
+                               "['x86_64-linux'] (the host platform; no cross builds yet)"),
+    ({"platforms": "x86_64-linux"}, "platforms = 'x86_64-linux' is invalid: allowed None or"),
+    ({"platforms": []}, "platforms = [] is invalid"),
+    ({"platforms": ["x86_64-linux", "aarch64-linux"]}, "platforms = ['x86_64-linux', "
+                                                       "'aarch64-linux'] is invalid"),
+    ({"backend": "c"}, "backend = 'c' is invalid: allowed 'pythonfmu' or 'native'"),
+    ({"fmi": 3}, "backend = 'pythonfmu' with fmi = 3 is invalid: allowed 'native' with fmi = 3"),
+    ({"backend": "native", "fmi": 4}, "fmi = 4 is invalid: allowed 2 or 3"),
+    ({"backend": "native", "clocks": True}, "clocks = True with fmi = 2 is invalid"),
+    ({"backend": "native", "n_modes": 0}, "n_modes = 0 is invalid: allowed 1 <= n_modes"),
+])
+def test_build_refuses_a_bad_variant_naming_it_before_building(tmp_path, kwargs, message):
+    from pdo_fmu.fmi.builds import build
+
+    with pytest.raises(ValueError, match=re.escape(message)):
+        build(tmp_path / "out", **kwargs)
+    assert not (tmp_path / "out").exists()
+
+
+def test_build_for_the_host_platform_is_the_default_build(tmp_path):
+    from pdo_fmu.fmi.builds import build
+
+    a = build(tmp_path / "a", 1, backend="native", fmi=3, platforms=["x86_64-linux"])
+    b = build(tmp_path / "b", 1, backend="native", fmi=3)
+    assert a.ssp is None and a.n_modes == 1
+    assert a.beam.read_bytes() == b.beam.read_bytes()
+    assert a.controller.read_bytes() == b.controller.read_bytes()
