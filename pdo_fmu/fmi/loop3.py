@@ -6,9 +6,9 @@ Run by :func:`pdo_fmu.fmi.master.cosimulate` for FMI 3.0 FMUs (``pdo-fmu build
 recording (:class:`~pdo_fmu.fmi.recording.Recording` →
 :class:`~pdo_fmu.fmi.recording.CoSimResult`, the same arrays as the FMI 2.0 loop),
 parameter values (:func:`~pdo_fmu.fmi.interface.parameter_values`) and log routing are
-those of the FMI 2.0 loop. ``x``, ``xdot`` and ``v`` are one FMI 3.0 array variable each: one
-``fmi3GetFloat64`` call with the value references of (y, x, xdot, v, u_tip, energy,
-energy_injected, energy_dissipated) reads the whole record, flattened in element
+those of the FMI 2.0 loop. ``x``, ``xdot`` and ``v`` are one FMI 3.0 array variable each:
+one ``fmi3GetFloat64`` call with the value references of the recorded variables
+(:data:`~pdo_fmu.fmi.recording.RECORDED`) reads the whole record, flattened in element
 order (docs/design.md §3).
 
 Plain variant (``hasEventMode="false"``): the FMI 2.0 calling sequence of
