@@ -37,9 +37,9 @@ HEADERS = HERE.parent / "pdo_fmu" / "fmi" / "native" / "include"
 
 def main() -> None:
     from pdo_fmu import PDOParams
-    from pdo_fmu.fmi.build import build_fmus
+    from pdo_fmu.fmi.build_native import build_native_fmus
+    from pdo_fmu.fmi.build_pythonfmu import build_fmus
     from pdo_fmu.fmi.master import cosimulate
-    from pdo_fmu.fmi.native_build import build_native_fmus
     from tests.cases.native_cases import lean_loop
 
     n = int(sys.argv[1])

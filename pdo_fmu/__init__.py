@@ -11,20 +11,19 @@ are imported on first access (PEP 562), so ``import pdo_fmu`` stays light.
 
 from importlib import import_module
 
+from ._version import __version__ as __version__  # written once, in _version.py
 from .core.modes import cantilever_roots, mode_shapes
 from .physics.params import PDOParams
 from .physics.pdo_map import BatchResult, MapTrajectory, iterate_map, iterate_map_batch
 from .physics.units import PhysicalBeam
 
-__version__ = "0.1.0"
-
 #: Public name → module that defines it, imported on first access.
 _LAZY = {
-    "build_fmus": ".fmi.build",
-    "build_native_fmus": ".fmi.native_build",
+    "build_fmus": ".fmi.build_pythonfmu",
+    "build_native_fmus": ".fmi.build_native",
     "write_ssp": ".fmi.ssp",
     "cosimulate": ".fmi.master",
-    "CoSimResult": ".fmi.master",
+    "CoSimResult": ".fmi.recording",
     "verify": ".fmi.verify",
     "steady_amplitude": ".studies.analysis",
     "dominant_mode": ".studies.analysis",

@@ -21,7 +21,8 @@ Exit status and messages:
   2 — bad input (a message naming the parameter, its value and the allowed
   range), including an output path that cannot be written (checked before the
   work starts; missing parent folders of ``--csv``/``--plot``/``--gif`` are not
-  created, ``--out`` folders are).
+  created, ``--out`` folders are), and a missing prerequisite of an FMU build (a C
+  compiler, the Python headers: the message says what to install).
 * ``FMU error``: fmpy's ``FMICallException`` or an error raised while fmpy
   loads an FMU; printed with the FMU's own log lines.
 * ``internal error``: any other exception — a bug in pdo-fmu. One line with
@@ -51,16 +52,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .core.interface import TABLE, Variable
 from .core.limits import DEFAULTS, LIMITS
 from .core.validation import check_int, check_real
+from .fmi.packaging import PrerequisiteError
 from .physics.params import PDOParams
+from .physics.units import SI_DERIVED as _SI_DERIVED  # a physical beam determines them
+from .physics.units import SI_KEYS as _SI  # the SI options, one per key
 from .studies.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 from .studies.sweep import DEFAULT_F1_MAX, DEFAULT_F1_MIN, DEFAULT_POINTS, default_starts
 from .studies.sweep import DEFAULT_STEPS as SWEEP_STEPS
 
-if TYPE_CHECKING:  # the SI layer is imported only when a physical beam is given
+if TYPE_CHECKING:  # PhysicalBeam in annotations only
     from .physics.units import PhysicalBeam
 
 __all__ = ["main", "build_parser"]
@@ -120,9 +124,6 @@ def _floats(text: str) -> list[float]:
             f"{text!r} is not a comma-separated list of numbers (e.g. 1e-3,0)"
         ) from None
 
-
-#: The loop parameters a physical beam determines (refused together with one, eq. (3)).
-_SI_DERIVED = ("gamma", "f1", "Ts", "F0")
 
 
 def _loop_rows() -> list[Variable]:
@@ -223,10 +224,6 @@ def _add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = Fals
                     help="pulse duration d (s), 0 <= d < 1/fs: a finite pulse of width "
                     "delta = d*fs, the force impulse/d for the time d (without it: the "
                     "paper's kick)")
-
-
-_SI = ("length", "width", "thickness", "E", "density", "c", "Q", "fs", "impulse", "force",
-       "pulse_duration")
 
 
 def _q_factors(text: str) -> float | tuple[float, ...]:
@@ -450,15 +447,10 @@ def _variant_flags(fmi: int, clocks: bool) -> str:
 
 def _build(out: str | Path, n_modes: int, fmi: int, clocks: bool, native: bool):
     """The FMUs of one variant: FMI 3.0 (plain or clocked) is native only."""
-    if fmi == 3:
-        from .fmi.native_build import build_native_fmus
+    from .fmi.builds import build
 
-        return build_native_fmus(out, n_modes, fmi=3, clocks=clocks)
-    if native:
-        from .fmi.native_build import build_native_fmus as build_fmus
-    else:
-        from .fmi.build import build_fmus
-    return build_fmus(out, n_modes)
+    backend = "native" if native or fmi == 3 else "pythonfmu"
+    return build(out, n_modes, backend=backend, fmi=fmi, clocks=clocks)
 
 
 def _cmd_build(args: argparse.Namespace) -> dict[str, object]:
@@ -479,7 +471,8 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
     given; without --fmi the master reads their variant), else built afresh (FMI 2.0
     pythonfmu, or the requested FMI 3.0 variant). Sets ``args.fmu_variant`` (None: read
     from --fmu-dir after the run)."""
-    from .fmi.master import FMUVariant, check_pair
+    from .fmi.instance import FMUVariant
+    from .fmi.master import check_pair
 
     _check_clocks(args)
     if args.fmu_dir is not None:
@@ -581,7 +574,7 @@ def _cmd_simulate(args: argparse.Namespace) -> dict[str, object]:
 
 
 def _cmd_crosscheck(args: argparse.Namespace) -> dict[str, object]:
-    from .fmi.build import build_fmus
+    from .fmi.build_pythonfmu import build_fmus
     from .fmi.crosscheck import write_crosscheck
 
     n = check_int("--steps", args.steps, 1, 10**7)
@@ -604,7 +597,7 @@ def _cmd_spectrum(args: argparse.Namespace) -> dict[str, object]:
 
         bits = iterate_map(p, args.steps).bits
     else:
-        from .fmi.build import build_fmus
+        from .fmi.build_pythonfmu import build_fmus
         from .fmi.master import cosimulate
 
         with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
@@ -1018,12 +1011,12 @@ def run(argv: Sequence[str] | None = None) -> int:
     try:
         _check_outputs(args)
         summary = _COMMANDS[args.command](args)
-    except ValueError as err:
+    except (ValueError, PrerequisiteError) as err:  # bad input, or a tool to install
         print(f"pdo-fmu {args.command}: error: {err}", file=sys.stderr)
         return 2
     except Exception as err:
         if _is_fmu_error(err):  # an FMU call or load failed: report it with the FMU's log
-            from .fmi.master import fmu_messages
+            from .fmi.instance import fmu_messages
 
             print(f"pdo-fmu {args.command}: FMU error: {err}", file=sys.stderr)
             for status, _category, message in fmu_messages():

@@ -3,16 +3,18 @@
 The table itself is in the core, because the pythonfmu FMUs register their
 variables from it at run time; this module holds what only the build and the
 tools need: parameter values of a :class:`~pdo_fmu.physics.params.PDOParams`
-by FMI name, the SSP connectors and the README variable tables.
+by FMI name, the output starts of the native FMUs, the SSP connectors and the README
+variable tables.
 """
 
 from __future__ import annotations
 
-from ..core.interface import MODELS, TABLE, ScalarVariable, Variable, expand
+from ..core.interface import MODELS, TABLE, ScalarVariable, Variable, expand, parameter_starts
+from ..core.models import build_model, output_reader
 from ..physics.params import PDOParams
 
 __all__ = ["MODELS", "TABLE", "ScalarVariable", "Variable", "expand", "parameter_values",
-           "beam_parameters", "controller_parameters",
+           "beam_parameters", "controller_parameters", "default_outputs",
            "connectors", "markdown_table", "start_text"]
 
 
@@ -45,6 +47,26 @@ def _parameter_value(p: PDOParams, var: ScalarVariable) -> float | int:
     if isinstance(value, (int, float)):  # one value for every element (a scalar gamma)
         return value
     return value[var.index]  # type: ignore[index]
+
+
+def default_outputs(model: str, n_modes: int) -> dict[str, float | int]:
+    """Output values of the default model of the Python core, by FMI name (the output starts
+    of the native FMUs).
+
+    The core model is built from the table's parameter starts
+    (:func:`~pdo_fmu.core.interface.parameter_starts`, :func:`~pdo_fmu.core.models.build_model`),
+    with the inputs it holds (the controller's ``y``) at their starts, stepped nowhere: the
+    values at the start time (docs/design.md §4), read as the pythonfmu slaves read them
+    (:func:`~pdo_fmu.core.models.output_reader`).
+    """
+    table = expand(model, n_modes)
+    core = build_model(model, n_modes, parameter_starts(model, n_modes))
+    for var in table:
+        if var.row.causality == "input" and hasattr(core, var.base):
+            setattr(core, var.base, var.start)
+    return {var.name: (float if var.row.type == "Real" else int)(
+                output_reader(model, var.base, var.index)(core))
+            for var in table if var.row.causality == "output"}
 
 
 def connectors(model: str, n_modes: int) -> list[tuple[str, str, str]]:

@@ -11,7 +11,8 @@ def lean_loop(beam_path: str, ctrl_path: str, n: int, ts: float):
     preallocated arrays; returns the C host's summary."""
     from ctypes import c_double, c_int
 
-    from pdo_fmu.fmi.master import LoadedFMU, _vrs, fmi_calls
+    from pdo_fmu.fmi.instance import LoadedFMU, vr_array
+    from pdo_fmu.fmi.loop2 import fmi_calls
 
     with LoadedFMU(beam_path) as beam, LoadedFMU(ctrl_path) as ctrl:
         beam.initialize({})
@@ -20,8 +21,8 @@ def lean_loop(beam_path: str, ctrl_path: str, n: int, ts: float):
         bgr, bsr, bds = bf["fmi2GetReal"], bf["fmi2SetReal"], bf["fmi2DoStep"]
         cgr, csr, cgi, cds = cf["fmi2GetReal"], cf["fmi2SetReal"], cf["fmi2GetInteger"], cf[
             "fmi2DoStep"]
-        vy, vi = _vrs(beam.vr["y"]), _vrs(beam.vr["impulse"])
-        cy, ci, cb = _vrs(ctrl.vr["y"]), _vrs(ctrl.vr["impulse"]), _vrs(ctrl.vr["b"])
+        vy, vi = vr_array(beam.vr["y"]), vr_array(beam.vr["impulse"])
+        cy, ci, cb = vr_array(ctrl.vr["y"]), vr_array(ctrl.vr["impulse"]), vr_array(ctrl.vr["b"])
         y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int * 1)()
         ones, h = 0, 1469598103934665603
         t0 = time.perf_counter()

@@ -1,5 +1,6 @@
-"""FMU build (pdo_fmu.fmi.build): modelDescription quality, reproducibility, bundling, SSP."""
+"""FMU build (pdo_fmu.fmi.build_pythonfmu): modelDescription, reproducibility, bundling, SSP."""
 
+import re
 import zipfile
 from xml.etree import ElementTree as ET
 
@@ -69,7 +70,7 @@ def test_start_values_round_trip_doubles(fmu_dirs):
 
 
 def test_builds_are_byte_identical(tmp_path):
-    from pdo_fmu.fmi.build import build_fmus
+    from pdo_fmu.fmi.build_pythonfmu import build_fmus
 
     a = build_fmus(tmp_path / "a", 2)
     b = build_fmus(tmp_path / "b", 2)
@@ -128,3 +129,130 @@ def test_ssp_holds_the_loop_and_the_paper_case(fmu_dirs):
     assert values["sigma"] == "1" and float(values["gamma[1]"]) == 0.005
     assert float(values["gamma[2]"]) == 0.005 and float(values["offset"]) == 0.0
     assert ssd.find("ssd:DefaultExperiment", ns) is not None
+
+
+# ------------------------------------------------ the compiler and the prerequisites of a build
+INSTALL = "apt-get install gcc python3-dev"
+
+
+def _fake_compilers(folder, *names):
+    folder.mkdir(exist_ok=True)
+    for name in names:
+        script = folder / name
+        script.write_text("#!/bin/sh\nexit 0\n")
+        script.chmod(0o755)
+    return folder
+
+
+def test_the_compiler_is_cc_else_gcc_else_cc(monkeypatch, tmp_path):
+    from pdo_fmu.fmi.packaging import find_compiler
+
+    bin_dir = _fake_compilers(tmp_path / "bin", "gcc", "cc", "my-cc")
+    monkeypatch.setenv("PATH", str(bin_dir))
+    monkeypatch.delenv("CC", raising=False)
+    assert find_compiler() == ["gcc"]
+    (bin_dir / "gcc").unlink()
+    assert find_compiler() == ["cc"]
+    monkeypatch.setenv("CC", "  ")  # blank: as unset
+    assert find_compiler() == ["cc"]
+    monkeypatch.setenv("CC", "my-cc -m64")  # split like a shell word list
+    assert find_compiler() == ["my-cc", "-m64"]
+
+
+def test_a_missing_compiler_is_a_prerequisite_error_saying_what_to_install(monkeypatch,
+                                                                          tmp_path):
+    from pdo_fmu.fmi.builds import BACKENDS, build
+    from pdo_fmu.fmi.packaging import PrerequisiteError, find_compiler
+
+    monkeypatch.setenv("CC", "/nonexistent/bin/cc -O0")
+    with pytest.raises(PrerequisiteError, match=r"^CC = '/nonexistent/bin/cc -O0' is invalid: "
+                       r"allowed a C compiler command on PATH \('/nonexistent/bin/cc' is not "
+                       rf"found\); install it, or unset CC .*{INSTALL}"):
+        find_compiler()
+    monkeypatch.delenv("CC")
+    monkeypatch.setenv("PATH", str(_fake_compilers(tmp_path / "bin")))  # neither gcc nor cc
+    with pytest.raises(PrerequisiteError, match=r"^C compiler = None \(CC is not set, neither "
+                       rf"gcc nor cc is on PATH\): allowed a C compiler.*{INSTALL}"):
+        find_compiler()
+    assert issubclass(PrerequisiteError, RuntimeError)
+    for backend in BACKENDS:  # refused before anything is built
+        with pytest.raises(PrerequisiteError, match="C compiler = None"):
+            build(tmp_path / backend, 2, backend=backend)
+        assert not (tmp_path / backend).exists()
+
+
+def test_a_missing_header_is_a_prerequisite_error_naming_it(monkeypatch, tmp_path):
+    from pdo_fmu.fmi import build_pythonfmu
+    from pdo_fmu.fmi.packaging import PrerequisiteError, compile_shared_library
+
+    with pytest.raises(PrerequisiteError, match=r"^Python.h = None in .*include: allowed the "
+                       r"headers for a test"):
+        compile_shared_library([tmp_path / "a.c"], [tmp_path / "include"], tmp_path / "a.so",
+                               headers={"Python.h": "the headers"}, what="a test")
+    # the pythonfmu build checks this Python's headers before pythonfmu builds anything
+    monkeypatch.setattr(build_pythonfmu, "_python_include", lambda: tmp_path / "include")
+    with pytest.raises(PrerequisiteError, match=r"^Python.h = None in .*include: allowed the C "
+                       r"headers of this Python \(install them, e.g. apt-get install "
+                       r"python3-dev on Debian/Ubuntu\) for the pythonfmu FMUs' own binary"):
+        build_pythonfmu.build_fmus(tmp_path / "out", 2)
+    assert not (tmp_path / "out").exists()
+
+
+def test_compile_shared_library_runs_the_compiler_with_the_flags_and_refuses_warnings(
+        monkeypatch, tmp_path):
+    import ctypes
+    import shutil
+
+    from pdo_fmu.fmi.packaging import CFLAGS, compile_shared_library
+
+    log = tmp_path / "calls.txt"
+    wrapper = tmp_path / "wrapped-cc"  # a CC that records its arguments, then runs gcc
+    wrapper.write_text(f'#!/bin/sh\necho "$@" >> {log}\nexec {shutil.which("gcc")} "$@"\n')
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("CC", str(wrapper))
+    (tmp_path / "inc").mkdir()
+    (tmp_path / "inc" / "answer.h").write_text("#define ANSWER 42\n")
+    src = tmp_path / "a.c"
+    src.write_text('#include "answer.h"\n__attribute__((visibility("default"))) int answer(void)'
+                   " { return ANSWER; }\n")
+    lib = compile_shared_library([src], [tmp_path / "inc"], tmp_path / "a.so",
+                                 flags=["-DUNUSED=1"], what="a test")
+    assert ctypes.CDLL(str(lib)).answer() == 42
+    assert log.read_text().split() == [*CFLAGS, "-Wall", "-Wextra", "-DUNUSED=1",
+                                       f"-I{tmp_path / 'inc'}", "-o", str(lib), str(src), "-lm"]
+    src.write_text("int answer(void) { int unused; return 1; }\n")  # -Wall warns
+    with pytest.raises(RuntimeError, match=rf"(?s)^{re.escape(str(wrapper))} failed \(or "
+                       r"warned\) for a test:\n.*unused variable"):
+        compile_shared_library([src], [], tmp_path / "b.so", what="a test")
+
+
+# ------------------------------------------------------------------ builds.build: the one entry
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"platforms": ["win64"]}, "platforms = ['win64'] is invalid: allowed None or "
+                               "['x86_64-linux'] (the host platform; no cross builds yet)"),
+    ({"platforms": "x86_64-linux"}, "platforms = 'x86_64-linux' is invalid: allowed None or"),
+    ({"platforms": []}, "platforms = [] is invalid"),
+    ({"platforms": ["x86_64-linux", "aarch64-linux"]}, "platforms = ['x86_64-linux', "
+                                                       "'aarch64-linux'] is invalid"),
+    ({"backend": "c"}, "backend = 'c' is invalid: allowed 'pythonfmu' or 'native'"),
+    ({"fmi": 3}, "backend = 'pythonfmu' with fmi = 3 is invalid: allowed 'native' with fmi = 3"),
+    ({"backend": "native", "fmi": 4}, "fmi = 4 is invalid: allowed 2 or 3"),
+    ({"backend": "native", "clocks": True}, "clocks = True with fmi = 2 is invalid"),
+    ({"backend": "native", "n_modes": 0}, "n_modes = 0 is invalid: allowed 1 <= n_modes"),
+])
+def test_build_refuses_a_bad_variant_naming_it_before_building(tmp_path, kwargs, message):
+    from pdo_fmu.fmi.builds import build
+
+    with pytest.raises(ValueError, match=re.escape(message)):
+        build(tmp_path / "out", **kwargs)
+    assert not (tmp_path / "out").exists()
+
+
+def test_build_for_the_host_platform_is_the_default_build(tmp_path):
+    from pdo_fmu.fmi.builds import build
+
+    a = build(tmp_path / "a", 1, backend="native", fmi=3, platforms=["x86_64-linux"])
+    b = build(tmp_path / "b", 1, backend="native", fmi=3)
+    assert a.ssp is None and a.n_modes == 1
+    assert a.beam.read_bytes() == b.beam.read_bytes()
+    assert a.controller.read_bytes() == b.controller.read_bytes()

@@ -1,5 +1,5 @@
-"""Native (C) FMUs (pdo_fmu.fmi.native_build): same interface and results as the pythonfmu
-build, no Python in the host, and what native_build generates from the interface table
+"""Native (C) FMUs (pdo_fmu.fmi.build_native): same interface and results as the pythonfmu
+build, no Python in the host, and what build_native generates from the interface table
 (config.h, modelDescription.xml, the sources it ships). The shared FMU tests (validate,
 verification, state, several instances, libcosim/SSP) run for both backends through the
 `backend` fixture; their robustness against an adversarial importer, with the FMI 3.0
@@ -69,7 +69,7 @@ def test_binaries_need_no_python_and_an_old_glibc(native_fmus, tmp_path):
 
 
 def test_native_builds_are_byte_identical(tmp_path):
-    from pdo_fmu.fmi.native_build import build_native_fmus
+    from pdo_fmu.fmi.build_native import build_native_fmus
 
     a, b = build_native_fmus(tmp_path / "a", 2), build_native_fmus(tmp_path / "b", 2)
     assert a.beam.read_bytes() == b.beam.read_bytes()
@@ -135,7 +135,7 @@ def test_a_c_host_without_python_matches_fmpy(native_fmus, tmp_path):
     assert float.fromhex(got["x2"]) == float.fromhex(ref["x2"])
 
 
-# ------------------------- what native_build generates from the interface table
+# ------------------------- what build_native generates from the interface table
 def _variables(path: Path) -> list[dict]:
     from xml.etree import ElementTree as ET
 
@@ -196,7 +196,7 @@ def _defines(text: str) -> dict[str, str]:
 
 @pytest.mark.parametrize("m", [1, 3])
 def test_config_h_is_the_table(m):
-    from pdo_fmu.fmi.native_build import config_header
+    from pdo_fmu.fmi.build_native import config_header
 
     beam = config_header("ModalBeam", m, "g")
     d = _defines(beam)

@@ -74,7 +74,7 @@ def test_the_slave_module_is_imported_once_even_when_its_first_folder_is_gone(py
 _EXIT_NORMALLY = r"""
 import math, sys
 from fmpy.fmi1 import FMICallException
-from pdo_fmu.fmi.master import LoadedFMU
+from pdo_fmu.fmi.instance import LoadedFMU
 for _ in range(3):
     with LoadedFMU(sys.argv[1]) as beam, LoadedFMU(sys.argv[2]) as ctrl:
         beam.initialize({})
@@ -104,11 +104,11 @@ def test_a_process_that_used_the_fmus_exits_normally(python_fmus):
 
 # ---------------------------------------------------------- the Python ABI, re-entrancy
 def _glue_binary(model: str, guid: str, tmp: Path, *defines: str) -> bytes:
-    """Our binary compiled as pdo_fmu.fmi.build compiles it, with extra -D defines."""
+    """Our binary compiled as pdo_fmu.fmi.build_pythonfmu compiles it, with extra -D defines."""
     import sysconfig
 
-    from pdo_fmu.fmi.build import glue_sources
-    from pdo_fmu.fmi.native_build import CFLAGS
+    from pdo_fmu.fmi.build_pythonfmu import glue_sources
+    from pdo_fmu.fmi.packaging import CFLAGS
 
     src = tmp / "src"
     src.mkdir(parents=True)

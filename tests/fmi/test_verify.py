@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pdo_fmu import PDOParams, iterate_map
-from pdo_fmu.fmi.master import CoSimResult
+from pdo_fmu.fmi.recording import CoSimResult
 from pdo_fmu.fmi.verify import compare
 from tests.harness.isolated import run_isolated
 

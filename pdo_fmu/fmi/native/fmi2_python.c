@@ -49,7 +49,7 @@
 #include <string.h>
 
 #include "fmi2_runtime.h"
-#include "fmi2_python_config.h" /* MODEL_NAME, MODEL_GUID (pdo_fmu.fmi.build) */
+#include "fmi2_python_config.h" /* MODEL_NAME, MODEL_GUID (pdo_fmu.fmi.build_pythonfmu) */
 
 typedef struct {
     RtInstance rt;               /* name, resources, logging, state, time, failure, handles */
