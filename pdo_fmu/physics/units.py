@@ -44,12 +44,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..core.limits import Limit
 from ..core.modes import cantilever_roots
 from ..core.validation import check_real
 from .params import PDOParams
 
 __all__ = ["PhysicalBeam", "ModelValidityWarning", "TIP_AMPLITUDE_LIMIT",
-           "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN"]
+           "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN", "SI_INPUTS", "SI_DERIVED"]
 
 #: Largest tip amplitude, as a fraction of the length, of the linear beam (module docstring).
 TIP_AMPLITUDE_LIMIT = 0.05
@@ -57,6 +58,19 @@ TIP_AMPLITUDE_LIMIT = 0.05
 PULSE_PERIOD_LIMIT = 0.1
 #: Fewest decay times 2/γᵢ (of the slowest-decaying mode) a run should cover.
 DECAY_TIMES_MIN = 5.0
+
+_POSITIVE = Limit(0.0, 1e30, lo_open=True)
+_NONNEG = Limit(0.0, 1e30)
+#: The inputs of a physical beam by name, with their ranges: the CLI's SI options and the
+#: SI keys of a study's ``[base]`` (``c`` or ``Q``; ``impulse``, or ``force`` with
+#: ``pulse_duration``; :meth:`PhysicalBeam.pdo_params`).
+SI_INPUTS: dict[str, Limit] = {
+    "length": _POSITIVE, "width": _POSITIVE, "thickness": _POSITIVE, "E": _POSITIVE,
+    "density": _POSITIVE, "c": _NONNEG, "Q": Limit(0.5, 1e30, lo_open=True), "fs": _POSITIVE,
+    "impulse": _POSITIVE, "force": _POSITIVE, "pulse_duration": _NONNEG,
+}
+#: The loop parameters a physical beam determines (refused together with one, eq. (3)).
+SI_DERIVED = ("gamma", "f1", "Ts", "F0")
 
 
 class ModelValidityWarning(UserWarning):

@@ -59,6 +59,7 @@ from numpy.typing import NDArray
 
 from ..core.limits import DEFAULTS, LIMITS, MAX_MODES, Limit
 from ..physics.params import PDOParams
+from ..physics.units import SI_DERIVED, SI_INPUTS, PhysicalBeam
 
 __all__ = ["SpecError", "Study", "Varied", "Engine", "Criterion", "load_spec", "parse_spec",
            "STATES", "MAX_SAMPLES"]
@@ -79,7 +80,6 @@ SAFE_SDS = 8.0
 MIN_TRUNCATED_MASS = 1e-3
 
 _POSITIVE = Limit(0.0, 1e30, lo_open=True)
-_NONNEG = Limit(0.0, 1e30)
 #: the dimensionless loop keys (PDOParams) and their limits (None: checked by PDOParams)
 _LOOP: dict[str, Limit | None] = {
     "n_modes": LIMITS["n_modes"], "gamma": LIMITS["gamma"], "f1": _POSITIVE,
@@ -88,14 +88,9 @@ _LOOP: dict[str, Limit | None] = {
     "b_pre": LIMITS["b_pre"], "pulse_width": LIMITS["pulse_width"],
     "offset": LIMITS["offset"],
 }
-#: the SI keys (the CLI's SI options, physics/units.py) and their limits
-_SI: dict[str, Limit] = {
-    "length": _POSITIVE, "width": _POSITIVE, "thickness": _POSITIVE, "E": _POSITIVE,
-    "density": _POSITIVE, "c": _NONNEG, "Q": Limit(0.5, 1e30, lo_open=True), "fs": _POSITIVE,
-    "impulse": _POSITIVE, "force": _POSITIVE, "pulse_duration": _NONNEG,
-}
-#: what a physical beam determines (refused together with one, as by the CLI)
-_SI_DERIVED = ("gamma", "f1", "Ts", "F0")
+#: the SI keys (the CLI's SI options) and their limits, and what a physical beam
+#: determines (refused together with one, as by the CLI): physics/units.py
+_SI, _SI_DERIVED = SI_INPUTS, SI_DERIVED
 _INTEGER = ("n_modes", "L", "sigma", "b_pre")
 _PER_MODE = ("gamma", "Q", "x0", "xdot0")
 _NOT_VARIED = ("n_modes", "x0", "xdot0")
@@ -391,8 +386,6 @@ def loop_params(values: Mapping[str, Any], si: bool) -> PDOParams:
             loop[k] = tuple(loop[k])
     if not si:
         return PDOParams(**loop)
-    from ..physics.units import PhysicalBeam
-
     q = values.get("Q")
     beam = PhysicalBeam(values["length"], values["width"], values["thickness"], values["E"],
                         values["density"], damping=values.get("c"),
