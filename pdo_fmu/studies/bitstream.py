@@ -7,12 +7,18 @@ bitstream at the folded (aliased) frequency of its sample ratio fᵢ.
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..core.validation import check_int
 
-__all__ = ["spectrum", "alias", "bit_period"]
+if TYPE_CHECKING:
+    from ..physics.params import PDOParams
+
+__all__ = ["spectrum", "alias", "bit_period", "run_spectrum"]
 
 
 def alias(f: ArrayLike) -> NDArray[np.float64]:
@@ -74,3 +80,52 @@ def bit_period(bits: ArrayLike, max_period: int = 5000) -> int | None:
         if np.array_equal(b[p:], b[:-p]):
             return p
     return None
+
+
+def run_spectrum(params: PDOParams, bits: ArrayLike, out: str | Path, *, n_steps: int,
+                 source: str = "map") -> dict[str, object]:
+    """The spectrum of ``bits``, its strongest peaks and the bit period: spectrum.png in ``out``.
+
+    Parameters
+    ----------
+    params : PDOParams
+        The loop that made the bits (its sample ratios fᵢ give the mode aliases).
+    bits : array_like of ±1
+        The bits analysed (the steady-state tail of a run).
+    out : path
+        Output folder (created).
+    n_steps : int
+        Samples of the whole run (for the figure's title).
+    source : {"map", "fmu"}
+        Where the bits come from: the closed-form map or the FMU co-simulation.
+
+    Returns
+    -------
+    dict
+        ``params``, ``source``, ``n_bits``, ``period`` (None: none found), the five
+        strongest distinct ``peak_frequencies`` (cycles per sample), ``mode_aliases``,
+        ``power_at_mode_aliases`` and the ``figure`` path.
+    """
+    from .figures import case_label, plot_spectrum
+
+    b = np.asarray(bits)
+    freq, power = spectrum(b)
+    aliases = alias(params.f)
+    period = bit_period(b, min(10_000, len(b) // 2))
+    order = np.argsort(power)[::-1]
+    peaks: list[float] = []
+    for k in order:  # the strongest distinct peaks (at least 3 bins apart)
+        if all(abs(freq[k] - q) > 3 * freq[1] for q in peaks):
+            peaks.append(float(freq[k]))
+        if len(peaks) == 5:
+            break
+    at_modes = [float(power[int(np.argmin(np.abs(freq - a)))]) for a in aliases]
+    x0 = ",".join(f"{v:g}" for v in params.x0)
+    png = plot_spectrum(freq, power, aliases, params.f, Path(out) / "spectrum.png",
+                        f"{case_label(params)}, x0 = ({x0}):\n"
+                        f"last {len(b)} of {n_steps} bits "
+                        f"({'closed-form map' if source == 'map' else 'FMU co-simulation'})"
+                        f"; period {period if period else 'none found'}")
+    return {"params": params.summary(), "source": source, "n_bits": int(len(b)),
+            "period": period, "peak_frequencies": peaks, "mode_aliases": aliases.tolist(),
+            "power_at_mode_aliases": at_modes, "figure": str(png)}

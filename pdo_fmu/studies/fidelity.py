@@ -35,7 +35,9 @@ the run (docs/design.md §4). scipy is used here only (never in core/).
 
 from __future__ import annotations
 
+import json
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,7 +53,7 @@ from ..physics.pdo_map import iterate_map
 __all__ = [
     "ModalModel", "LoopRun", "MAP_MODES", "galerkin_model", "finite_element_model",
     "fe_matrices", "fe_factors", "hermite_shape", "analytic_modes", "run_loop", "map_open_loop",
-    "fidelity", "plot_fidelity", "DEFAULT_GALERKIN_MODES", "DEFAULT_ELEMENTS",
+    "fidelity", "plot_fidelity", "run_fidelity", "DEFAULT_GALERKIN_MODES", "DEFAULT_ELEMENTS",
 ]
 
 Array = NDArray[np.float64]
@@ -682,3 +684,42 @@ def plot_fidelity(result: dict[str, object], path: str | Path, title: str) -> Pa
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
     return _save(fig, path)
+
+
+def run_fidelity(params: PDOParams, out: str | Path, *, n_samples: int,
+                 map_modes: Sequence[int] = MAP_MODES,
+                 galerkin_modes: int = DEFAULT_GALERKIN_MODES, elements: int = DEFAULT_ELEMENTS,
+                 accuracy: float = 1e-3, bits_from: str = "reference",
+                 progress: Callable[[str, int, int], None] | None = None) -> dict[str, object]:
+    """:func:`fidelity` written into ``out``: fidelity.json, fidelity.png (``pdo-fmu fidelity``).
+
+    Parameters
+    ----------
+    params : PDOParams
+        The loop, as for :func:`fidelity`.
+    out : path
+        Output folder (created).
+    n_samples, map_modes, galerkin_modes, elements, accuracy, bits_from, progress
+        As for :func:`fidelity`.
+
+    Returns
+    -------
+    dict
+        The result of :func:`fidelity` with ``seconds``, as fidelity.json holds it, plus
+        the paths ``json`` and ``figure``.
+    """
+    from .figures import case_label
+
+    out = Path(out)
+    t0 = time.perf_counter()
+    result = fidelity(params, n_samples, map_modes=map_modes, galerkin_modes=galerkin_modes,
+                      elements=elements, accuracy=accuracy, bits_from=bits_from,
+                      progress=progress)
+    result["seconds"] = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    json_path = out / "fidelity.json"
+    json_path.write_text(json.dumps(result, indent=1) + "\n")
+    png = plot_fidelity(result, out / "fidelity.png",
+                        f"{case_label(params)}\n{n_samples} samples, open loop, the bits of "
+                        f"the {bits_from}; window: the last quarter")
+    return {**result, "json": str(json_path), "figure": str(png)}

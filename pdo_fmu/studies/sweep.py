@@ -20,6 +20,8 @@ the loop latches.
 from __future__ import annotations
 
 import csv
+import json
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,8 +36,9 @@ from ..physics.params import PDOParams
 from ..physics.pdo_map import iterate_map_batch
 from .analysis import loop_state
 
-__all__ = ["SweepResult", "sweep", "OffsetSweepResult", "offset_sweep", "STATES",
-           "DEFAULT_STEPS", "DEFAULT_F1_MIN", "DEFAULT_F1_MAX", "DEFAULT_POINTS", "default_starts"]
+__all__ = ["SweepResult", "sweep", "run_sweep", "OffsetSweepResult", "offset_sweep",
+           "run_offset_sweep", "STATES", "DEFAULT_STEPS", "DEFAULT_F1_MIN", "DEFAULT_F1_MAX",
+           "DEFAULT_POINTS", "default_starts", "SWEEP_FILES", "OFFSET_SWEEP_FILES"]
 
 #: loop states, coded 0, 1, 2 in the arrays
 STATES = ("oscillating", "latched", "chattering")
@@ -43,6 +46,9 @@ STATES = ("oscillating", "latched", "chattering")
 DEFAULT_STEPS = 200_000
 #: the f₁ grid of ``pdo-fmu sweep`` (inside the band 0 < f₁ < ½ of mode 1)
 DEFAULT_F1_MIN, DEFAULT_F1_MAX, DEFAULT_POINTS = 0.001, 0.499, 500
+#: the files :func:`run_sweep` and :func:`run_offset_sweep` write into their folder
+SWEEP_FILES = ("sweep.csv", "sweep.npz", "sweep.png")
+OFFSET_SWEEP_FILES = ("offset_sweep.png", "offset_sweep.json")
 
 
 def default_starts(n_modes: int) -> list[tuple[float, ...]]:
@@ -336,3 +342,82 @@ def offset_sweep(
     return OffsetSweepResult(f1=f1s, labels=labels, fractions=fr, sensed_amplitude=sensed,
                              rest_latch=reach, amplitude=amp, dominant=dominant, state=state,
                              base=base, n_steps=n, window=win)
+
+
+# --------------------------------------------------------------------------- runs
+def run_sweep(params: PDOParams, out: str | Path, *, f1: Sequence[float] | NDArray[np.float64],
+              starts: Sequence[Sequence[float]], n_steps: int = DEFAULT_STEPS,
+              progress: Callable[[int], None] | None = None) -> dict[str, object]:
+    """:func:`sweep`, written into ``out``: sweep.csv, sweep.npz, sweep.png (``pdo-fmu sweep``).
+
+    Parameters
+    ----------
+    params : PDOParams
+        The base loop (its f₁ and x₀ are replaced), as ``base`` of :func:`sweep`.
+    out : path
+        Output folder (created).
+    f1, starts, n_steps, progress
+        As for :func:`sweep`.
+
+    Returns
+    -------
+    dict
+        ``params``, ``seconds``, :meth:`SweepResult.summary` and the paths ``csv``, ``npz``
+        and ``figure``.
+    """
+    from .figures import case_label, plot_sweep
+
+    out = Path(out)
+    t0 = time.perf_counter()
+    result = sweep(f1, params, starts, n_steps, progress=progress)
+    seconds = time.perf_counter() - t0
+    csv_path = result.to_csv(out / SWEEP_FILES[0])
+    npz_path = result.to_npz(out / SWEEP_FILES[1])
+    png = plot_sweep(result, out / SWEEP_FILES[2],
+                     f"{case_label(params, with_f1=False)}: {len(result.f1)} values of f₁, "
+                     f"{result.n_steps} samples each (closed-form map)")
+    return {"params": params.summary(), "seconds": seconds, **result.summary(),
+            "csv": str(csv_path), "npz": str(npz_path), "figure": str(png)}
+
+
+def run_offset_sweep(params: PDOParams, out: str | Path, *,
+                     f1: Sequence[float] | NDArray[np.float64], fractions: Sequence[float],
+                     starts: Sequence[Sequence[float]], n_steps: int = DEFAULT_STEPS
+                     ) -> dict[str, object]:
+    """:func:`offset_sweep`, written into ``out``: offset_sweep.png and offset_sweep.json.
+
+    Parameters
+    ----------
+    params : PDOParams
+        The base loop, as ``base`` of :func:`offset_sweep`.
+    out : path
+        Output folder (created).
+    f1, fractions, starts, n_steps
+        As for :func:`offset_sweep`.
+
+    Returns
+    -------
+    dict
+        What offset_sweep.json holds (the command that wrote it, ``params``, ``seconds``,
+        :meth:`OffsetSweepResult.summary`, f₁, the sensed amplitudes, the rest-latch
+        offsets, ``figure``), plus its path ``json``.
+    """
+    from .figures import case_label, plot_offset_sweep
+
+    out = Path(out)
+    t0 = time.perf_counter()
+    result = offset_sweep(f1, params, fractions, starts, n_steps)
+    seconds = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    png = plot_offset_sweep(result, out / OFFSET_SWEEP_FILES[0],
+                            f"comparator offset y₀: {case_label(params, with_f1=False)}, "
+                            f"{len(result.f1)} values of f₁, {result.n_steps} samples each")
+    summary: dict[str, object] = {
+        "command": "sweep", "study": "offset", "params": params.summary(),
+        "seconds": seconds, **result.summary(), "f1": result.f1.tolist(),
+        "sensed_amplitude": result.sensed_amplitude.tolist(),
+        "rest_latch_offset": result.rest_latch.tolist(), "figure": str(png)}
+    path = out / OFFSET_SWEEP_FILES[1]
+    path.write_text(json.dumps(summary, indent=1))
+    summary["json"] = str(path)
+    return summary
