@@ -105,10 +105,10 @@ def _map_parser():
 
 
 def from_cli() -> dict[str, object]:
-    from pdo_fmu.cli import _params
+    from pdo_fmu.cli.options import loop_params
 
     parser, _ = _map_parser()
-    p = _params(parser.parse_args(["map"]))
+    p = loop_params(parser.parse_args(["map"]))
     return {k: tuple(getattr(p, k)) if k in ("x0", "xdot0") else getattr(p, k)
             for k in PARAMETERS}
 

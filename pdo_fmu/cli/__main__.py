@@ -1,0 +1,7 @@
+"""``python -m pdo_fmu.cli``: the ``pdo-fmu`` command."""
+
+import sys
+
+from .app import main
+
+sys.exit(main())

@@ -1,0 +1,154 @@
+"""The command registry, the parser, :func:`run` and :func:`main` of ``pdo-fmu``.
+
+:data:`COMMANDS` is the one list of the commands: name, help line, the functions that
+add the options and run the command (:mod:`pdo_fmu.cli.commands`), and whether the
+command may load FMUs into this process. :func:`run` maps every outcome to an exit
+status in one place (:func:`_failure`; the table in :mod:`pdo_fmu.cli`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from .. import __version__
+from .commands import demo, fidelity, fmus, loop, study, sweeps
+from .options import Parser, suggest_options
+from .outputs import check_outputs
+
+__all__ = ["COMMANDS", "Command", "build_parser", "run", "main", "DEBUG_ENV"]
+
+#: environment variable that makes internal errors print their traceback
+DEBUG_ENV = "PDO_FMU_DEBUG"
+
+
+@dataclass(frozen=True)
+class Command:
+    """One sub-command: its options, what it does, and how it ends."""
+
+    name: str
+    help: str
+    options: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], dict[str, object]]
+    #: may load an FMU into this process: the process ends with os._exit (docs/design.md §2)
+    loads_fmus: bool = False
+
+
+#: The commands, in the order ``pdo-fmu`` lists them.
+COMMANDS: tuple[Command, ...] = (
+    Command("map", "iterate the closed-form map, eq. (13)", loop.map_options,
+            loop.map_command),
+    Command("build", "build ModalBeam.fmu, PulseController.fmu and PDO.ssp",
+            fmus.build_options, fmus.build),
+    Command("simulate", "co-simulate the FMUs with fmpy", fmus.simulate_options,
+            fmus.simulate, loads_fmus=True),
+    Command("verify", "co-simulation vs closed-form map (exit 1 on disagreement)",
+            fmus.verify_options, fmus.verify, loads_fmus=True),
+    Command("sweep", "mode dominance over f1, from the batch map", sweeps.sweep_options,
+            sweeps.sweep),
+    Command("crosscheck", "FMI cross-check reference files for both FMUs",
+            fmus.crosscheck_options, fmus.crosscheck, loads_fmus=True),
+    Command("spectrum", "bitstream spectrum and limit-cycle period", loop.spectrum_options,
+            loop.spectrum, loads_fmus=True),
+    Command("demo", "the paper's two cases (Figs. 4, 5), figures into --out",
+            demo.demo_options, demo.demo, loads_fmus=True),
+    Command("fidelity", "modal truncation measured: the M-mode map against a Galerkin "
+            "(hundreds of modes) and a finite-element beam model", fidelity.fidelity_options,
+            fidelity.fidelity),
+    # the FMU engine may load FMUs in this process (--workers 0)
+    Command("study", "Monte Carlo / grid design study from a TOML spec, on "
+            "dask.distributed (resumable)", study.study_options, study.study,
+            loads_fmus=True),
+)
+_BY_NAME = {c.name: c for c in COMMANDS}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``pdo-fmu`` parser with one sub-parser per entry of :data:`COMMANDS`."""
+    parser = Parser(
+        prog="pdo-fmu",
+        description="MEMS cantilever in a Pulsed Digital Oscillator: closed-form map, "
+        "FMUs and figures.",
+        epilog="pdo-fmu COMMAND --help shows the options of one command.",
+    )
+    parser.add_argument("--version", action="version", version=f"pdo-fmu {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser.commands = sub.choices  # type: ignore[attr-defined]  # for "did you mean"
+    for command in COMMANDS:
+        command.options(sub.add_parser(command.name, help=command.help))
+    return parser
+
+
+def _is_fmu_error(err: BaseException) -> bool:
+    """fmpy's FMICallException, or an exception raised inside fmpy (loading an FMU)."""
+    try:
+        import fmpy
+        from fmpy.fmi1 import FMICallException
+    except ImportError:  # pragma: no cover - fmpy is a dependency
+        return False
+    if isinstance(err, FMICallException):
+        return True
+    root = os.path.dirname(os.path.abspath(fmpy.__file__)) + os.sep
+    return any(os.path.abspath(f.filename).startswith(root)
+               for f in traceback.extract_tb(err.__traceback__))
+
+
+def _failure(name: str, err: Exception) -> int:
+    """The message and exit status of a command that raised ``err``."""
+    if isinstance(err, ValueError):  # bad input: names the parameter, value and range
+        print(f"pdo-fmu {name}: error: {err}", file=sys.stderr)
+        return 2
+    if _is_fmu_error(err):  # an FMU call or load failed: report it with the FMU's log
+        from ..fmi.master import fmu_messages
+
+        print(f"pdo-fmu {name}: FMU error: {err}", file=sys.stderr)
+        for status, _category, message in fmu_messages():
+            if status >= 2:
+                print(f"  FMU log: {message}", file=sys.stderr)
+        return 1
+    print(f"pdo-fmu {name}: internal error (a bug in pdo-fmu, please report it "
+          f"with the command line): {type(err).__name__}: {err}", file=sys.stderr)
+    if os.environ.get(DEBUG_ENV, "0") not in ("", "0"):
+        traceback.print_exception(err)
+    else:
+        print(f"  (set {DEBUG_ENV}=1 for the traceback)", file=sys.stderr)
+    return 1
+
+
+def run(argv: Sequence[str] | None = None) -> int:
+    """Run one command; returns its exit status (0 ok, 1 disagreement/FMU/internal error,
+    2 bad input)."""
+    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv:  # no command: list the commands
+        parser.print_help()
+        return 2
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        sub = parser.commands[args.command]  # type: ignore[attr-defined]
+        sub.error(f"unrecognized arguments: {' '.join(unknown)}"
+                  + suggest_options(sub, unknown))
+    try:
+        check_outputs(args)
+        summary = _BY_NAME[args.command].run(args)
+    except Exception as err:
+        return _failure(args.command, err)
+    if getattr(args, "json", False):
+        print(json.dumps(summary))
+    return int(summary.get("exit_status", 0))  # type: ignore[call-overload]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``pdo-fmu``; commands that load FMUs end the process with os._exit."""
+    status = run(argv)
+    args = sys.argv[1:] if argv is None else list(argv)
+    if args and args[0] in _BY_NAME and _BY_NAME[args[0]].loads_fmus:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status

@@ -1,0 +1,49 @@
+"""``study``: a Monte Carlo / grid design study from a TOML spec on Dask (studies.study)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..options import add_json, count
+
+__all__ = ["study_options", "study"]
+
+
+def study_options(s: argparse.ArgumentParser) -> None:
+    """``pdo-fmu study SPEC.toml --out DIR [--workers N] [--scheduler ADDR] [--resume]``."""
+    s.add_argument("spec", type=Path, metavar="SPEC.toml",
+                   help="the study spec (pdo_fmu/studies/spec.py; examples/tolerance.toml)")
+    s.add_argument("--out", type=Path, required=True,
+                   help="output folder: study.json, chunks/, samples.csv/npz, summary.json, "
+                   "yield.png, histograms.png, failures.png")
+    s.add_argument("--workers", type=count, default=None,
+                   help="worker processes of a local Dask cluster (default: the machine's "
+                   "CPUs); 0 = serially in this process")
+    s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run on an existing Dask cluster instead (its workers must import "
+                   "pdo_fmu and, for the FMU engine, see --out)")
+    s.add_argument("--resume", action="store_true",
+                   help="continue the study in --out (same spec; finished chunks are kept)")
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_json(s)
+
+
+def study(args: argparse.Namespace) -> dict[str, object]:
+    from ...studies.study import run_study
+
+    s = run_study(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                  resume=args.resume, progress=not args.no_progress)
+    lo, hi = s["yield_ci95"]
+    print(f"{s['n_samples']} samples ({s['run']['mode']}, {s['run']['chunks_resumed']} of "
+          f"{s['run']['chunks']} chunks resumed, {s['run']['elapsed_s']:.1f} s): "
+          f"yield {s['yield']:.4f} [{lo:.4f}, {hi:.4f}] (Wilson 95 %), pass = {s['criterion']}")
+    for q in s["parameters"]:
+        rho = q["spearman_with_failure"]
+        print(f"  {q['name']}: Spearman with failure "
+              f"{'-' if rho is None else f'{rho:+.3f}'}, yield below/above median "
+              f"{q['yield_below_median']:.3f}/{q['yield_at_or_above_median']:.3f}")
+    print(f"most influential: {', '.join(s['ranking'][:2]) or '-'}")
+    for path in s["files"].values():
+        print(f"wrote {path}")
+    return {"command": "study", **s}

@@ -1,0 +1,55 @@
+"""The output paths of a command, checked before any work starts (docs/design.md §5).
+
+Files (``--csv``, ``--plot``, ``--gif``) must go into an existing folder; ``--out``
+folders are created (with their parents) when missing. A path that cannot be
+written is bad input (exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+from pathlib import Path
+
+__all__ = ["check_outputs"]
+
+
+def _probe(option: str, path: Path, folder: Path) -> None:
+    """ValueError unless a file can be created in ``folder`` (works for root too)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a writable location; "
+                         f"cannot write into {str(folder)!r} ({err.strerror})") from None
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a writable file; "
+                         "this one is read-only")
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuse unwritable output paths before any work starts (exit 2)."""
+    for dest in ("csv", "plot", "gif"):
+        path = getattr(args, dest, None)
+        if path is None:
+            continue
+        option, folder = f"--{dest}", path.parent
+        if path.is_dir():
+            raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a file name; "
+                             "this is a folder")
+        if not folder.is_dir():
+            what = "is not a folder" if folder.exists() else "does not exist"
+            raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a file in an "
+                             f"existing folder; {str(folder)!r} {what}")
+        _probe(option, path, folder)
+    out = getattr(args, "out", None)
+    if out is not None:
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"--out = {str(out)!r} is invalid: allowed a folder; this is a file")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ValueError(f"--out = {str(out)!r} is invalid: allowed a folder that can be "
+                             f"created; {err.strerror}") from None
+        _probe("--out", out, out)
