@@ -232,7 +232,7 @@ def test_no_arguments_lists_the_commands_and_version_prints_it():
     import pdo_fmu
 
     r = run()
-    assert r.returncode == 2
+    assert r.returncode == 0
     for name in ("map", "build", "simulate", "verify", "sweep", "spectrum", "demo"):
         assert f"\n    {name}" in r.stdout
     r = run("--version")

@@ -8,8 +8,9 @@ exit 1 on disagreement; both with ``--fmi 3 [--clocks]``), ``sweep`` (mode domin
 cases), ``fidelity`` (the M-mode map against a beam PDE: finite elements and
 a Galerkin model) and ``study`` (Monte Carlo / grid studies from a TOML spec
 on Dask). ``--json`` prints a machine-readable summary as the last line of output.
-``pdo-fmu`` alone prints the list of commands (exit 2), ``--version`` the
-version; a mistyped command or option gets the closest one suggested.
+``pdo-fmu`` alone prints the list of commands (exit 0), ``--version`` the
+version; a mistyped command or option gets the closest one suggested (options are
+never abbreviated: ``--step`` is not ``--steps``).
 
 Defaults: every loop default shown in ``--help`` comes from
 :data:`pdo_fmu.core.limits.DEFAULTS` (and ``default_x0``); counts (``--steps``,

@@ -125,9 +125,9 @@ def run(argv: Sequence[str] | None = None) -> int:
     2 bad input)."""
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
-    if not argv:  # no command: list the commands
+    if not argv:  # no command: list the commands (what the user asked for)
         parser.print_help()
-        return 2
+        return 0
     args, unknown = parser.parse_known_args(argv)
     if unknown:
         sub = parser.commands[args.command]  # type: ignore[attr-defined]

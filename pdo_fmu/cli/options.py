@@ -85,7 +85,15 @@ CLOCKS_HELP = ("with --fmi 3 only: the clocked FMI 3.0 variant (the controller's
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse with a "did you mean" for mistyped choices (commands, --source …)."""
+    """argparse with a "did you mean" for mistyped choices (commands, --source …).
+
+    No prefix matching (``allow_abbrev=False``, also for every sub-parser): ``--step 100``
+    is an unknown option with "did you mean '--steps'?", not ``--steps 100``.
+    """
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
 
     def error(self, message: str) -> None:  # type: ignore[override]
         m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)

@@ -18,7 +18,8 @@ def demo_options(d: argparse.ArgumentParser) -> None:
     d.add_argument("--scale", type=float, default=1.0,
                    help="factor on the samples per case (default %(default)s = the counts of "
                    "studies.demo.PAPER_CASES)")
-    d.add_argument("--fmu-dir", type=Path, help="use the FMUs in this folder (default: build)")
+    d.add_argument("--fmu-dir", type=Path,
+                   help="use the FMUs in this folder (default: build them afresh)")
     add_json(d)
 
 

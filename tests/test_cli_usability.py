@@ -1,0 +1,38 @@
+"""The CLI as a newcomer meets it: the rough edges, each in a child process as a user runs it."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(*args, cwd=None, env=None, timeout=300):
+    return subprocess.run([sys.executable, "-m", "pdo_fmu.cli", *args], capture_output=True,
+                          text=True, cwd=cwd, env=env, timeout=timeout)
+
+
+def test_no_arguments_lists_the_commands_and_exits_0():
+    r = run()
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("usage: pdo-fmu") and "\n    study" in r.stdout
+
+
+def test_demo_help_says_that_it_builds_the_fmus_afresh():
+    text = " ".join(run("demo", "--help").stdout.split())
+    assert "--fmu-dir FMU_DIR use the FMUs in this folder (default: build them afresh)" in text
+
+
+@pytest.mark.parametrize(("args", "typo", "hint"), [
+    (["map", "--step", "100"], "--step", "--steps"),
+    (["sweep", "--point", "3"], "--point", "--points"),
+    (["simulate", "--sub", "4"], "--sub", "--substeps"),
+    (["study", "x.toml", "--out", "o", "--res"], "--res", "--resume")])
+def test_an_abbreviated_option_is_not_taken_for_the_long_one(args, typo, hint):
+    # argparse would read "--step 100" as "--steps 100": a typo must not run silently
+    r = run(*args)
+    assert r.returncode == 2, r.stdout
+    assert f"unrecognized arguments: {typo}" in r.stderr
+    assert f"did you mean '{hint}'?" in r.stderr and "Traceback" not in r.stderr
