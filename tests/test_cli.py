@@ -40,7 +40,7 @@ def test_map_json_summary_is_the_last_line_and_matches_the_api(tmp_path):
         (["--xi-a", "1.2"], "xi_a = 1.2 is invalid: allowed 0 < xi_a <= 1"),
         (["--x0", "1e-3"], "x0 = [0.001] has 1 elements: allowed exactly 2"),
         (["--b-pre", "3"], "b_pre = 3 is invalid: allowed one of -1, 0, +1"),
-        (["--steps", "-5"], "n_steps = -5 is invalid"),
+        (["--steps", "-5"], "--steps = -5 is invalid: allowed 1 <= --steps <= 1e+09"),
         (["--x0", "a,b"], "argument --x0: 'a,b' is not a comma-separated list"),
         (["--f1", "0.1", "--Ts", "1"], "not allowed with argument --f1"),
     ],

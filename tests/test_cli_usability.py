@@ -36,3 +36,15 @@ def test_an_abbreviated_option_is_not_taken_for_the_long_one(args, typo, hint):
     assert r.returncode == 2, r.stdout
     assert f"unrecognized arguments: {typo}" in r.stderr
     assert f"did you mean '{hint}'?" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("command", ["map", "simulate", "verify", "sweep", "spectrum",
+                                     "fidelity", "crosscheck"])
+def test_a_run_of_no_steps_is_refused_naming_steps_and_its_range(command, tmp_path):
+    # map used to report "loop latched" from the start alone
+    out = ["--out", str(tmp_path)] if command in ("sweep", "spectrum", "fidelity",
+                                                  "crosscheck") else []
+    r = run(command, "--steps", "0", *out)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert "--steps = 0 is invalid: allowed 1 <= --steps <= 1e+09" in r.stderr
+    assert "latched" not in r.stdout and "Traceback" not in r.stderr

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 from .. import __version__
 from .commands import demo, fidelity, fmus, loop, study, sweeps
-from .options import Parser, suggest_options
+from .options import Parser, check_steps, suggest_options
 from .outputs import check_outputs
 
 __all__ = ["COMMANDS", "Command", "build_parser", "run", "main", "DEBUG_ENV"]
@@ -134,6 +134,7 @@ def run(argv: Sequence[str] | None = None) -> int:
         sub.error(f"unrecognized arguments: {' '.join(unknown)}"
                   + suggest_options(sub, unknown))
     try:
+        check_steps(args)
         check_outputs(args)
         summary = _BY_NAME[args.command].run(args)
     except Exception as err:

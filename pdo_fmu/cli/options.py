@@ -21,15 +21,18 @@ from typing import TYPE_CHECKING
 
 from ..core.interface import TABLE, Variable
 from ..core.limits import DEFAULTS, LIMITS
+from ..core.validation import check_int
 from ..physics.params import PDOParams
+from ..physics.pdo_map import MAX_STEPS
 from ..physics.units import SI_DERIVED, SI_INPUTS
 
 if TYPE_CHECKING:
     from ..physics.units import PhysicalBeam
 
 __all__ = ["Parser", "count", "floats", "per_mode", "csv_numbers", "flag", "add_loop_options",
-           "add_json", "out_option", "loop_params", "physical_beam", "suggest_options", "FMI_HELP",
-           "CLOCKS_HELP", "MAP_STEPS", "SPECTRUM_STEPS", "CROSSCHECK_STEPS"]
+           "add_json", "out_option", "check_steps", "loop_params", "physical_beam",
+           "suggest_options", "FMI_HELP", "CLOCKS_HELP", "MAP_STEPS", "SPECTRUM_STEPS",
+           "CROSSCHECK_STEPS"]
 
 #: samples of map/simulate/verify (and fidelity), spectrum and crosscheck without --steps
 MAP_STEPS, SPECTRUM_STEPS, CROSSCHECK_STEPS = 10_000, 100_000, 2000
@@ -212,6 +215,15 @@ def add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = False
     for name in SI_INPUTS:
         si.add_argument(flag(name), type=per_mode if name == "Q" else float,
                         help=_SI_HELP[name])
+
+
+def check_steps(args: argparse.Namespace) -> None:
+    """``--steps``: 1 ... MAX_STEPS samples (the map's longest run, as a study's run.steps).
+
+    A run of no steps has no loop state to report (the start alone is not a latched loop).
+    """
+    if getattr(args, "steps", None) is not None:
+        check_int("--steps", args.steps, 1, MAX_STEPS)
 
 
 def physical_beam(args: argparse.Namespace) -> PhysicalBeam | None:

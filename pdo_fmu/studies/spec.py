@@ -59,6 +59,7 @@ from numpy.typing import NDArray
 
 from ..core.limits import DEFAULTS, LIMITS, MAX_MODES, Limit
 from ..physics.params import PDOParams
+from ..physics.pdo_map import MAX_STEPS
 from ..physics.units import SI_DERIVED, SI_INPUTS, PhysicalBeam
 
 __all__ = ["SpecError", "Study", "Varied", "Engine", "Criterion", "load_spec", "parse_spec",
@@ -68,7 +69,6 @@ __all__ = ["SpecError", "Study", "Varied", "Engine", "Criterion", "load_spec", "
 STATES = ("oscillating", "latched", "chattering")
 #: largest number of samples of one study (grid points × draws)
 MAX_SAMPLES = 10**7
-MAX_STEPS = 10**9
 MAX_CHUNK = 100_000
 #: samples whose loop is built before a study starts (all of a study up to this size)
 CHECKED_SAMPLES = 50_000

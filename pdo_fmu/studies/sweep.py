@@ -33,7 +33,7 @@ from ..core.limits import default_x0
 from ..core.validation import check_int, check_real
 from ..physics.energy import growth_indicator
 from ..physics.params import PDOParams
-from ..physics.pdo_map import iterate_map_batch
+from ..physics.pdo_map import MAX_STEPS, iterate_map_batch
 from .analysis import loop_state
 
 __all__ = ["SweepResult", "sweep", "run_sweep", "OffsetSweepResult", "offset_sweep",
@@ -194,7 +194,7 @@ def sweep(
     f1s = np.array([check_real("f1", f, 0.0, 1e6, lo_open=True) for f in f1])
     if f1s.size == 0:
         raise ValueError("f1 = [] is invalid: allowed at least one sample ratio")
-    n = check_int("n_steps", n_steps, 1, 10**9)
+    n = check_int("n_steps", n_steps, 1, MAX_STEPS)
     win = max(1, (n + 1) // 4) if window is None else check_int("window", window, 1, n + 1)
     if len(starts) == 0:
         raise ValueError("starts = [] is invalid: allowed at least one initial condition")
@@ -317,7 +317,7 @@ def offset_sweep(
     if fr.size == 0:
         raise ValueError("fractions = [] is invalid: allowed at least one offset fraction")
     f1s = np.array([check_real("f1", f, 0.0, 1e6, lo_open=True) for f in f1])
-    n = check_int("n_steps", n_steps, 1, 10**9)
+    n = check_int("n_steps", n_steps, 1, MAX_STEPS)
     win = max(1, (n + 1) // 4) if window is None else check_int("window", window, 1, n + 1)
     if len(starts) == 0:
         raise ValueError("starts = [] is invalid: allowed at least one initial condition")
