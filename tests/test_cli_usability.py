@@ -48,3 +48,22 @@ def test_a_run_of_no_steps_is_refused_naming_steps_and_its_range(command, tmp_pa
     assert r.returncode == 2, (r.stdout, r.stderr)
     assert "--steps = 0 is invalid: allowed 1 <= --steps <= 1e+09" in r.stderr
     assert "latched" not in r.stdout and "Traceback" not in r.stderr
+
+
+def test_a_spec_that_is_not_toml_is_named_with_where_the_parser_stopped(tmp_path):
+    # it used to report the parser's message as SPEC's value: SPEC = "Expected ..." is invalid
+    import re
+
+    r = run("study", "README.md", "--out", str(tmp_path / "o"), cwd=ROOT)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert re.search(r"error: SPEC = 'README.md' is invalid: allowed a TOML file; this is not "
+                     r"valid TOML at line \d+, column \d+: \w", r.stderr), r.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[base]\nn_modes = 2\n[run\n")
+    r = run("study", str(bad), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2
+    assert (f"SPEC = '{bad}' is invalid: allowed a TOML file; this is not valid TOML at line "
+            "3, column 5: Expected ']' at the end of a table declaration") in r.stderr
+    bad.write_bytes(b"\xff\xfe[base]")
+    r = run("study", str(bad), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "this is not UTF-8 text" in r.stderr

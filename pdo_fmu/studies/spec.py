@@ -403,7 +403,21 @@ def load_spec(path: str | Path) -> Study:
         text = p.read_text(encoding="utf-8")
     except OSError as err:
         raise SpecError("SPEC", str(p), f"a readable TOML file ({err.strerror})") from None
-    return parse_spec(text)
+    except UnicodeDecodeError:
+        raise SpecError("SPEC", str(p), "a TOML file; this is not UTF-8 text") from None
+    return parse_spec(_toml(text, str(p)))
+
+
+def _toml(text: str, source: str) -> dict[str, Any]:
+    """The parsed TOML of ``text``; a SpecError naming ``source`` and where the parser stopped."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        # tomllib ends its message with "(at line L, column C)" or "(at end of document)"
+        reason, _, where = str(err).rpartition(" (at ")
+        where = f" at {where.rstrip(')')}" if reason else ""
+        raise SpecError("SPEC", source, f"a TOML file; this is not valid TOML{where}: "
+                        f"{reason or err}") from None
 
 
 def parse_spec(text: str | Mapping[str, Any]) -> Study:
@@ -415,10 +429,7 @@ def parse_spec(text: str | Mapping[str, Any]) -> Study:
         For the first mistake: the key path, its value and what is allowed.
     """
     if isinstance(text, str):
-        try:
-            raw = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise SpecError("SPEC", str(err), "valid TOML") from None
+        raw = _toml(text, "<the TOML text>")
     else:
         raw = dict(text)
     _keys("", raw, _TABLES)
