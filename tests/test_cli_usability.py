@@ -67,3 +67,19 @@ def test_a_spec_that_is_not_toml_is_named_with_where_the_parser_stopped(tmp_path
     bad.write_bytes(b"\xff\xfe[base]")
     r = run("study", str(bad), "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "this is not UTF-8 text" in r.stderr
+
+
+@pytest.mark.parametrize(("option", "name", "needle"), [
+    ("--plot", "tip.jpg", ".png (a PNG figure); this one ends in '.jpg'"),
+    ("--plot", "tip.txt", ".png (a PNG figure); this one ends in '.txt'"),
+    ("--plot", "tip", ".png (a PNG figure); this one has no suffix"),
+    ("--gif", "beam.png", ".gif (an animated GIF); this one ends in '.png'")])
+def test_a_figure_in_a_format_not_written_is_refused_before_the_work(tmp_path, option, name,
+                                                                    needle):
+    # --plot out/tip.jpg used to fail after the whole run, with matplotlib's message
+    path = tmp_path / name
+    r = run("simulate", "--steps", "20", option, str(path))
+    assert r.returncode == 2 and r.stdout == "", r.stdout  # no "FMUs: ..." report: no run
+    assert f"error: {option} = '{path}' is invalid: allowed a file name ending in {needle}" in (
+        r.stderr)
+    assert not path.exists()

@@ -1,8 +1,8 @@
 """The output paths of a command, checked before any work starts (docs/design.md §5).
 
-Files (``--csv``, ``--plot``, ``--gif``) must go into an existing folder; ``--out``
-folders are created (with their parents) when missing. A path that cannot be
-written is bad input (exit 2).
+Files (``--csv``, ``--plot``, ``--gif``) must go into an existing folder, the figures
+with the suffix of their format (:data:`SUFFIXES`); ``--out`` folders are created (with
+their parents) when missing. A path that cannot be written is bad input (exit 2).
 """
 
 from __future__ import annotations
@@ -12,7 +12,11 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["check_outputs"]
+__all__ = ["check_outputs", "SUFFIXES"]
+
+#: The file formats of the file options that have one: ``--plot`` is a PNG (the figures'
+#: fixed metadata is PNG's, studies/figures.py ``_save``), ``--gif`` an animated GIF.
+SUFFIXES = {"plot": (".png", "a PNG figure"), "gif": (".gif", "an animated GIF")}
 
 
 def _probe(option: str, path: Path, folder: Path) -> None:
@@ -35,6 +39,11 @@ def check_outputs(args: argparse.Namespace) -> None:
         if path is None:
             continue
         option, folder = f"--{dest}", path.parent
+        if dest in SUFFIXES and path.suffix.lower() != SUFFIXES[dest][0]:
+            suffix, what = SUFFIXES[dest]
+            ends = f"ends in {path.suffix!r}" if path.suffix else "has no suffix"
+            raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a file name ending "
+                             f"in {suffix} ({what}); this one {ends}")
         if path.is_dir():
             raise ValueError(f"{option} = {str(path)!r} is invalid: allowed a file name; "
                              "this is a folder")
