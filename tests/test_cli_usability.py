@@ -1,5 +1,6 @@
 """The CLI as a newcomer meets it: the rough edges, each in a child process as a user runs it."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -83,3 +84,45 @@ def test_a_figure_in_a_format_not_written_is_refused_before_the_work(tmp_path, o
     assert f"error: {option} = '{path}' is invalid: allowed a file name ending in {needle}" in (
         r.stderr)
     assert not path.exists()
+
+
+def _documented_si_maps() -> list[list[str]]:
+    """The `pdo-fmu map --length ...` examples of README.md and docs/ (continued lines joined).
+
+    An example whose comment mentions a warning demonstrates one and is left out.
+    """
+    import shlex
+
+    found = []
+    for doc in [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]:
+        lines = iter(doc.read_text().splitlines())
+        for line in lines:
+            if not line.lstrip().startswith("pdo-fmu map ") or "--length" not in line:
+                continue
+            while line.rstrip().endswith("\\"):
+                line = line.rstrip()[:-1] + " " + next(lines)
+            command, _, comment = line.partition("#")
+            if "warn" not in comment:
+                found.append(shlex.split(command)[1:])
+    return found
+
+
+def test_the_documented_si_example_is_inside_the_models_validity():
+    # the README's showcase used to print "warning: tip amplitude ... 3.21 of the length"
+    examples = _documented_si_maps()
+    assert examples, "no SI example (pdo-fmu map --length ...) found in README.md or docs/"
+    for args in examples:
+        r = run(*args)
+        assert r.returncode == 0, (args, r.stderr)
+        assert "warning:" not in r.stderr, (args, r.stderr)
+        if "--json" in args:
+            assert json.loads(r.stdout.strip().splitlines()[-1])["si"]["warnings"] == []
+
+
+def test_the_tip_amplitude_warning_says_times_the_length():
+    r = run("map", "--length", "200e-6", "--width", "20e-6", "--thickness", "2e-6", "--E",
+            "169e9", "--density", "2330", "--Q", "1000", "--fs", "1e6", "--force", "1e-5",
+            "--pulse-duration", "1e-7", "--steps", "200000")
+    assert r.returncode == 0, r.stderr
+    assert ("warning: tip amplitude 0.000642 m is 3.21 times the length 0.0002 m, above 0.05"
+            in r.stderr), r.stderr

@@ -140,7 +140,7 @@ def test_validity_warnings_each_with_its_threshold():
         assert beam.check_validity(p, n_steps=n_ok, tip_amplitude=0.049) == []
     with pytest.warns(ModelValidityWarning, match=r"covers 4\.978 decay times"):
         beam.check_validity(p, n_steps=n_ok - 100)
-    with pytest.warns(ModelValidityWarning, match=r"tip amplitude 1\.02e-05 m is 0\.051 of the "
+    with pytest.warns(ModelValidityWarning, match=r"tip amplitude 1\.02e-05 m is 0\.051 times the "
                                                   r"length 0\.0002 m, above 0\.05"):
         beam.check_validity(p, tip_amplitude=-0.051)
     # mode 2 rings at 431 090 Hz (T₂ = 2.3197 µs): 0.1 periods = 0.232 µs

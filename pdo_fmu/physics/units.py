@@ -281,7 +281,7 @@ class PhysicalBeam:
         if tip_amplitude is not None and abs(tip_amplitude) > TIP_AMPLITUDE_LIMIT:
             found.append(
                 f"tip amplitude {abs(tip_amplitude) * self.length:.3g} m is "
-                f"{abs(tip_amplitude):.3g} of the length {self.length:.3g} m, above "
+                f"{abs(tip_amplitude):.3g} times the length {self.length:.3g} m, above "
                 f"{TIP_AMPLITUDE_LIMIT:g}: the linear Euler-Bernoulli beam (small slopes, "
                 "curvature error ~1.5*slope^2) may not hold")
         periods = params.pulse_width * float(params.f[-1])
