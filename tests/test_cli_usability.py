@@ -126,3 +126,25 @@ def test_the_tip_amplitude_warning_says_times_the_length():
     assert r.returncode == 0, r.stderr
     assert ("warning: tip amplitude 0.000642 m is 3.21 times the length 0.0002 m, above 0.05"
             in r.stderr), r.stderr
+
+
+@pytest.mark.parametrize("extra", [[], ["--offset-fractions", "0,0.1"]])
+def test_sweep_without_out_does_not_replace_a_previous_sweep(tmp_path, extra):
+    # it used to overwrite out/sweep.* (or out/offset_sweep.*) silently
+    common = ["sweep", "--points", "2", "--steps", "200", *extra]
+    first = run(*common, cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    files = sorted((tmp_path / "out").iterdir())
+    stamps = [p.stat().st_mtime_ns for p in files]
+    again = run(*common, "--x0", "0.02,0", cwd=tmp_path)
+    assert again.returncode == 2 and again.stdout == ""
+    names = ", ".join(f"out/{p.name}" for p in files)
+    assert (f"error: --out = 'out' (the default) is invalid: it holds a previous "
+            f"{'offset sweep' if extra else 'sweep'} (") in again.stderr
+    assert all(f"out/{p.name}" in again.stderr for p in files), (names, again.stderr)
+    assert "allowed --out DIR for this one, or --overwrite to replace it" in again.stderr
+    assert [p.stat().st_mtime_ns for p in files] == stamps  # untouched
+    for flags in (["--overwrite"], ["--out", "out"]):  # asked for: replaced
+        r = run(*common, "--x0", "0.02,0", *flags, "--json", cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        assert json.loads(r.stdout.strip().splitlines()[-1])["command"] == "sweep"

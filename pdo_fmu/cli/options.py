@@ -269,7 +269,18 @@ def loop_params(args: argparse.Namespace) -> PDOParams:
     return PDOParams(**loop, **rate)
 
 
+class _StoreOut(argparse.Action):
+    """``--out``, remembering that it was given (``args.out_given``)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        setattr(namespace, self.dest, values)
+        namespace.out_given = True
+
+
 def out_option(p: argparse.ArgumentParser, default: str, text: str = "output folder") -> None:
-    """``--out DIR`` (created when missing, docs/design.md §5)."""
-    p.add_argument("--out", type=Path, default=Path(default),
+    """``--out DIR`` (created when missing, docs/design.md §5); ``args.out_given`` says
+    whether it was given or is the default."""
+    p.add_argument("--out", type=Path, default=Path(default), action=_StoreOut,
                    help=f"{text} (default %(default)s)")
+    p.set_defaults(out_given=False)

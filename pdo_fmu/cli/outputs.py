@@ -12,7 +12,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["check_outputs", "SUFFIXES"]
+__all__ = ["check_outputs", "refuse_previous", "SUFFIXES"]
 
 #: The file formats of the file options that have one: ``--plot`` is a PNG (the figures'
 #: fixed metadata is PNG's, studies/figures.py ``_save``), ``--gif`` an animated GIF.
@@ -62,3 +62,18 @@ def check_outputs(args: argparse.Namespace) -> None:
             raise ValueError(f"--out = {str(out)!r} is invalid: allowed a folder that can be "
                              f"created; {err.strerror}") from None
         _probe("--out", out, out)
+
+
+def refuse_previous(args: argparse.Namespace, names: tuple[str, ...], what: str) -> None:
+    """Without ``--out`` (the default folder) and ``--overwrite``: refuse to replace ``names``.
+
+    A run given no ``--out`` must not overwrite the results of an earlier one without a
+    word (docs/design.md §5); an explicit ``--out`` or ``--overwrite`` replaces them.
+    """
+    if getattr(args, "out_given", True) or getattr(args, "overwrite", False):
+        return
+    found = [str(args.out / name) for name in names if (args.out / name).exists()]
+    if found:
+        raise ValueError(f"--out = {str(args.out)!r} (the default) is invalid: it holds a "
+                         f"previous {what} ({', '.join(found)}); allowed --out DIR for this "
+                         "one, or --overwrite to replace it")

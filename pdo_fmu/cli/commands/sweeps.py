@@ -10,7 +10,14 @@ import numpy as np
 
 from ...core.validation import check_int, check_real
 from ...physics.params import PDOParams
-from ...studies.sweep import DEFAULT_F1_MAX, DEFAULT_F1_MIN, DEFAULT_POINTS, default_starts
+from ...studies.sweep import (
+    DEFAULT_F1_MAX,
+    DEFAULT_F1_MIN,
+    DEFAULT_POINTS,
+    OFFSET_SWEEP_FILES,
+    SWEEP_FILES,
+    default_starts,
+)
 from ...studies.sweep import DEFAULT_STEPS as SWEEP_STEPS
 from ..options import (
     add_json,
@@ -21,6 +28,7 @@ from ..options import (
     loop_params,
     out_option,
 )
+from ..outputs import refuse_previous
 
 __all__ = ["sweep_options", "sweep"]
 
@@ -43,6 +51,9 @@ def sweep_options(w: argparse.ArgumentParser) -> None:
                    "y0 = 0 of every f1, from the first start and from the running "
                    "oscillation; writes offset_sweep.png and offset_sweep.json")
     out_option(w, "out")
+    w.add_argument("--overwrite", action="store_true",
+                   help="replace a previous sweep in the default --out folder (refused "
+                   "without --overwrite; a sweep into a given --out replaces what it holds)")
     add_json(w)
 
 
@@ -64,7 +75,10 @@ def sweep(args: argparse.Namespace) -> dict[str, object]:
     starts = ([args.x0] if args.x0 is not None else []) + (args.starts or [])
     starts = starts or default_starts(base.n_modes)
     f1 = np.linspace(lo, hi, points)
-    if args.offset_fractions is not None:
+    offset = args.offset_fractions is not None
+    refuse_previous(args, OFFSET_SWEEP_FILES if offset else SWEEP_FILES,
+                    "offset sweep" if offset else "sweep")
+    if offset:
         return _offset_study(args, base, f1, starts)
     from tqdm import tqdm
 
