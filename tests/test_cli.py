@@ -24,10 +24,10 @@ def test_map_json_summary_is_the_last_line_and_matches_the_api(tmp_path):
     assert summary["params"]["n_modes"] == 3 and summary["params"]["L"] == 1
     assert set(summary) >= {"params", "amplitudes", "dominant_mode", "loop_state"}
     traj = iterate_map(PDOParams(n_modes=3, f1=0.21, L=1, xi_s=0.8), 3000)
-    data = np.genfromtxt(csv, delimiter=",", names=True)
+    data = np.genfromtxt(csv, delimiter=",", names=True, deletechars="")
     assert len(data) == 3001
     assert np.array_equal(data["b"], traj.bits)
-    assert np.array_equal(data["x2"], traj.x[:, 1])  # %.17g round-trips doubles
+    assert np.array_equal(data["x[2]"], traj.x[:, 1])  # %.17g round-trips doubles
     assert summary["bits_last_64"] == "".join("+" if b > 0 else "-" for b in traj.bits[-64:])
 
 
@@ -351,9 +351,9 @@ def test_issue12_loop_options_are_the_api(tmp_path):
     out = tmp_path / "t.csv"
     assert run(["map", "--pulse-width", "0.3", "--offset", "2e-4", "--steps", "300",
                 "--csv", str(out)]) == 0
-    data = np.genfromtxt(out, delimiter=",", names=True)
+    data = np.genfromtxt(out, delimiter=",", names=True, deletechars="")
     ref = iterate_map(PDOParams(pulse_width=0.3, offset=2e-4), 300)
-    assert np.array_equal(data["b"], ref.bits) and np.array_equal(data["x1"], ref.x[:, 0])
+    assert np.array_equal(data["b"], ref.bits) and np.array_equal(data["x[1]"], ref.x[:, 0])
 
 
 @pytest.mark.parametrize(("args", "needle"), [

@@ -148,3 +148,15 @@ def test_sweep_without_out_does_not_replace_a_previous_sweep(tmp_path, extra):
         r = run(*common, "--x0", "0.02,0", *flags, "--json", cwd=tmp_path)
         assert r.returncode == 0, r.stderr
         assert json.loads(r.stdout.strip().splitlines()[-1])["command"] == "sweep"
+
+
+def test_the_map_csv_names_its_columns_as_the_fmu_variables(tmp_path):
+    # one convention: the map CSV said x1, v1 where the co-simulation CSV says x[1], v[1]
+    from pdo_fmu.core.interface import expand
+
+    csv = tmp_path / "map.csv"
+    assert run("map", "--modes", "3", "--steps", "20", "--csv", str(csv)).returncode == 0
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header == ["t", "y", "b", "impulse", "x[1]", "x[2]", "x[3]", "v[1]", "v[2]", "v[3]"]
+    fmi = {v.name for model in ("ModalBeam", "PulseController") for v in expand(model, 3)}
+    assert set(header) - {"t"} <= fmi  # every column but the time is an FMU variable

@@ -48,6 +48,7 @@ import multiprocessing
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -110,6 +111,21 @@ class MapTrajectory:
         """
         return self.v - np.outer(self.impulse / (-self.params.sigma * self.params.F0),
                                  self.params.zeta)
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write one row per sample n: t, y, b, impulse, x[i], v[i] (post-pulse).
+
+        17 significant digits (round-trips doubles); the columns are named as the FMU
+        variables and the co-simulation CSV (``x[1]``, ``v[1]``, …); the folder must exist.
+        """
+        path = Path(path)
+        m = self.params.n_modes
+        names = (["t", "y", "b", "impulse"] + [f"x[{i + 1}]" for i in range(m)]
+                 + [f"v[{i + 1}]" for i in range(m)])
+        cols = [self.t, self.y, self.bits, self.impulse, *self.x.T, *self.v.T]
+        np.savetxt(path, np.column_stack(cols), delimiter=",", header=",".join(names),
+                   comments="", fmt="%.17g")
+        return path
 
 
 @dataclass(frozen=True)

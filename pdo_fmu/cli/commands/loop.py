@@ -40,11 +40,7 @@ def map_command(args: argparse.Namespace) -> dict[str, object]:
     summary = loop_summary(args, p, traj.x, traj.bits, {"command": "map",
                                                         "n_steps": args.steps})
     if args.csv:
-        cols = [traj.t, traj.y, traj.bits, traj.impulse, *traj.x.T, *traj.v.T]
-        names = ["t", "y", "b", "impulse"] + [f"x{i + 1}" for i in range(p.n_modes)] + [
-            f"v{i + 1}" for i in range(p.n_modes)]
-        np.savetxt(args.csv, np.column_stack(cols), delimiter=",", header=",".join(names),
-                   comments="", fmt="%.17g")
+        traj.to_csv(args.csv)
         print(f"trajectory (post-pulse states) written to {args.csv}")
     return summary
 
