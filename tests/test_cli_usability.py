@@ -160,3 +160,69 @@ def test_the_map_csv_names_its_columns_as_the_fmu_variables(tmp_path):
     assert header == ["t", "y", "b", "impulse", "x[1]", "x[2]", "x[3]", "v[1]", "v[2]", "v[3]"]
     fmi = {v.name for model in ("ModalBeam", "PulseController") for v in expand(model, 3)}
     assert set(header) - {"t"} <= fmi  # every column but the time is an FMU variable
+
+
+SMALL_SPEC = """
+[base]
+n_modes = 2
+f1 = 0.19
+[vary.f1]
+dist = "normal"
+sd = 0.01
+relative = true
+[run]
+samples = 4
+seed = 3
+steps = 2000
+window = 500
+chunk = 2
+"""
+
+
+def test_the_example_specs_ship_with_the_package_and_run_by_name(tmp_path):
+    # examples/tolerance.toml was not in the wheel: `pdo-fmu study --example NAME` finds the
+    # package's copy (package data pdo_fmu.examples, the checkout's examples/ folder)
+    from pdo_fmu.studies.spec import example_specs, load_spec
+
+    shipped = example_specs()
+    assert set(shipped) == {p.stem for p in (ROOT / "examples").glob("*.toml")} >= {"tolerance"}
+    for name, res in shipped.items():
+        assert res.read_text() == (ROOT / "examples" / f"{name}.toml").read_text()
+        load_spec(ROOT / "examples" / f"{name}.toml")  # valid
+    assert "--example {tolerance}" in run("study", "--help").stdout
+    # wired to run_study: a folder holding another study is refused, after saying where the
+    # example is (to copy it)
+    spec = tmp_path / "s.toml"
+    spec.write_text(SMALL_SPEC)
+    assert run("study", str(spec), "--out", str(tmp_path / "o"), "--workers", "0",
+               "--no-progress").returncode == 0
+    r = run("study", "--example", "tolerance", "--out", str(tmp_path / "o"), "--workers", "0")
+    assert r.returncode == 2 and "or --resume to continue the one it holds" in r.stderr
+    shown = Path(r.stdout.strip().removeprefix("example spec: "))
+    assert shown.name == "tolerance.toml" and shown.read_text() == shipped["tolerance"].read_text()
+    r = run("study", "--out", str(tmp_path / "p"))
+    assert r.returncode == 2
+    assert "SPEC.toml = None is invalid: allowed a study spec file, or --example NAME (one of " \
+        "tolerance)" in r.stderr
+    r = run("study", "--example", "tolerans", "--out", str(tmp_path / "p"))
+    assert r.returncode == 2 and "did you mean 'tolerance'?" in r.stderr
+
+
+@pytest.mark.slow
+def test_the_wheel_carries_the_cli_package_the_examples_and_the_description(tmp_path):
+    import email
+    import zipfile
+
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
+                        str(tmp_path), str(ROOT)], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    (whl,) = tmp_path.glob("pdo_fmu-*.whl")
+    with zipfile.ZipFile(whl) as z:
+        names = set(z.namelist())
+        (meta,) = [n for n in names if n.endswith(".dist-info/METADATA")]
+        summary = email.message_from_bytes(z.read(meta))["Summary"]
+    assert {"pdo_fmu/examples/tolerance.toml", "pdo_fmu/cli/__init__.py",
+            "pdo_fmu/cli/__main__.py", "pdo_fmu/cli/app.py",
+            "pdo_fmu/cli/commands/fmus.py"} <= names
+    # `pip show` used to say "... FMI 2.0 co-simulation FMUs" only
+    assert "FMI 2.0 and 3.0" in summary and "native C" in summary and "studies" in summary

@@ -46,11 +46,13 @@ the worker, nor the other parameters.
 
 from __future__ import annotations
 
+import importlib.resources
 import math
 import tomllib
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
@@ -63,7 +65,7 @@ from ..physics.pdo_map import MAX_STEPS
 from ..physics.units import SI_DERIVED, SI_INPUTS, PhysicalBeam
 
 __all__ = ["SpecError", "Study", "Varied", "Engine", "Criterion", "load_spec", "parse_spec",
-           "STATES", "MAX_SAMPLES"]
+           "example_specs", "STATES", "MAX_SAMPLES"]
 
 #: loop states, coded 0, 1, 2 in the result arrays (as :data:`pdo_fmu.studies.sweep.STATES`)
 STATES = ("oscillating", "latched", "chattering")
@@ -396,6 +398,17 @@ def loop_params(values: Mapping[str, Any], si: bool) -> PDOParams:
 
 
 # --------------------------------------------------------------------------- parse
+def example_specs() -> dict[str, Traversable]:
+    """The example specs shipped with the package (``pdo_fmu.examples``), by name.
+
+    ``{"tolerance": …/tolerance.toml}``: the files of ``examples/`` in a checkout, package
+    data in an installed wheel (``pdo-fmu study --example NAME``).
+    """
+    root = importlib.resources.files("pdo_fmu.examples")
+    return {f.name.removesuffix(".toml"): f for f in sorted(root.iterdir(), key=lambda f: f.name)
+            if f.name.endswith(".toml")}
+
+
 def load_spec(path: str | Path) -> Study:
     """Read and validate a study spec file (TOML)."""
     p = Path(path)

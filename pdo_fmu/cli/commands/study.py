@@ -12,8 +12,16 @@ __all__ = ["study_options", "study"]
 
 def study_options(s: argparse.ArgumentParser) -> None:
     """``pdo-fmu study SPEC.toml --out DIR [--workers N] [--scheduler ADDR] [--resume]``."""
-    s.add_argument("spec", type=Path, metavar="SPEC.toml",
-                   help="the study spec (pdo_fmu/studies/spec.py; examples/tolerance.toml)")
+    from ...studies.spec import example_specs
+
+    which = s.add_mutually_exclusive_group()
+    which.add_argument("spec", type=Path, metavar="SPEC.toml", nargs="?",
+                       help="the study spec (its format: pdo_fmu/studies/spec.py; "
+                       "examples/tolerance.toml), or --example NAME")
+    which.add_argument("--example", choices=sorted(example_specs()),
+                       help="run an example spec shipped with pdo-fmu instead of SPEC.toml "
+                       "(installed as package data pdo_fmu/examples/NAME.toml, in a checkout "
+                       "examples/NAME.toml; the command prints where it is, to copy it)")
     s.add_argument("--out", type=Path, required=True,
                    help="output folder: study.json, chunks/, samples.csv/npz, summary.json, "
                    "yield.png, histograms.png, failures.png")
@@ -30,10 +38,20 @@ def study_options(s: argparse.ArgumentParser) -> None:
 
 
 def study(args: argparse.Namespace) -> dict[str, object]:
+    import importlib.resources
+
+    from ...studies.spec import example_specs
     from ...studies.study import run_study
 
-    s = run_study(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                  resume=args.resume, progress=not args.no_progress)
+    if args.spec is None and args.example is None:
+        raise ValueError("SPEC.toml = None is invalid: allowed a study spec file, or --example "
+                         f"NAME (one of {', '.join(sorted(example_specs()))})")
+    spec = example_specs()[args.example] if args.example else args.spec
+    with importlib.resources.as_file(spec) as path:  # type: ignore[arg-type]
+        if args.example:
+            print(f"example spec: {path}")
+        s = run_study(path, args.out, workers=args.workers, scheduler=args.scheduler,
+                      resume=args.resume, progress=not args.no_progress)
     lo, hi = s["yield_ci95"]
     print(f"{s['n_samples']} samples ({s['run']['mode']}, {s['run']['chunks_resumed']} of "
           f"{s['run']['chunks']} chunks resumed, {s['run']['elapsed_s']:.1f} s): "
