@@ -226,3 +226,48 @@ def test_the_wheel_carries_the_cli_package_the_examples_and_the_description(tmp_
             "pdo_fmu/cli/commands/fmus.py"} <= names
     # `pip show` used to say "... FMI 2.0 co-simulation FMUs" only
     assert "FMI 2.0 and 3.0" in summary and "native C" in summary and "studies" in summary
+
+
+def test_a_failed_scheduler_run_leaves_a_folder_that_a_plain_rerun_accepts(tmp_path):
+    # the failed run used to leave out/study.json: "allowed a folder without a study, or
+    # --resume" for the plain rerun
+    import os
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(SMALL_SPEC)
+    out = tmp_path / "out"
+    env = {**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"}
+    r = run("study", str(spec), "--out", str(out), "--scheduler", "tcp://127.0.0.1:1",
+            "--no-progress", env=env, timeout=120)
+    assert r.returncode == 2 and "scheduler = 'tcp://127.0.0.1:1' is invalid" in r.stderr
+    assert not (out / "study.json").exists() and not (out / "chunks").exists()
+    r = run("study", str(spec), "--out", str(out), "--workers", "0", "--no-progress", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout.strip().splitlines()[-1])["n_samples"] == 4
+
+
+def test_a_new_study_that_fails_is_undone_only_before_its_first_chunk(tmp_path, monkeypatch):
+    # what has been computed stays for --resume; a study that failed before has nothing to keep
+    from pdo_fmu.studies import study as study_module
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(SMALL_SPEC)
+    real = study_module.run_chunk
+    calls = []
+
+    def second_fails(study, k, fmus=None):
+        calls.append(k)
+        if len(calls) == 2:
+            raise OSError("disk gone")
+        return real(study, k, fmus)
+
+    monkeypatch.setattr(study_module, "run_chunk", second_fails)
+    with pytest.raises(OSError, match="disk gone"):
+        study_module.run_study(spec, tmp_path / "half", workers=0, progress=False)
+    assert (tmp_path / "half" / "study.json").exists()  # chunk 0 is there: resumable
+    assert len(list((tmp_path / "half" / "chunks").glob("chunk_*.npz"))) == 1
+    calls.clear()
+    calls.append(-1)  # the next call is the second: fails at once, before any chunk
+    with pytest.raises(OSError, match="disk gone"):
+        study_module.run_study(spec, tmp_path / "none", workers=0, progress=False)
+    assert not (tmp_path / "none").exists()  # created by this run, empty: removed

@@ -303,8 +303,9 @@ def _first_difference(a: Any, b: Any, path: str = "") -> tuple[str, Any, Any] | 
     return None if a == b else (path, a, b)
 
 
-def _prepare(study: Study, out: Path, resume: bool) -> None:
-    """DIR/study.json: written for a new study, compared with the spec on resume."""
+def _prepare(study: Study, out: Path, resume: bool) -> bool:
+    """DIR/study.json: written for a new study (returns True), compared with the spec on
+    resume (returns False)."""
     meta = out / "study.json"
     (out / "chunks").mkdir(parents=True, exist_ok=True)
     for stale in (out / "chunks").glob(".*.tmp"):  # an interrupted write: never a result
@@ -319,12 +320,23 @@ def _prepare(study: Study, out: Path, resume: bool) -> None:
             key, here, there = diff
             raise SpecError(key, here, f"the stored study's value {there!r} (--resume "
                             f"continues the spec in {meta}; another spec needs another --out)")
-        return
+        return False
     if any((out / "chunks").glob("chunk_*.npz")):
         raise ValueError(f"--out = {str(out)!r} is invalid: it holds chunk files but no "
                          "study.json")
     meta_text = json.dumps({"format": FORMAT, "spec": study.canonical}, indent=1)
     _atomic_write(meta, lambda f: f.write(meta_text), mode="w")
+    return True
+
+
+def _discard(out: Path, created: bool) -> None:
+    """Undo a new study that failed before any chunk finished: nothing to resume, and a
+    plain rerun must find a folder without a study (the study.json of this run, the empty
+    chunks/ folder, and ``out`` itself when this run created it and it is empty)."""
+    (out / "study.json").unlink(missing_ok=True)
+    for folder in [out / "chunks"] + ([out] if created else []):
+        with contextlib.suppress(OSError):  # not empty: someone else's files stay
+            folder.rmdir()
 
 
 def _token(study: Study) -> str:
@@ -451,8 +463,20 @@ def run_study(spec: str | Path | dict[str, Any] | Study, out: str | Path, *,
                          "allowed one of them (the cluster has its own workers)")
     out = Path(out)
     study.check_samples()  # the samples' loops are valid, before anything runs
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    _prepare(study, out, resume)
+    new = _prepare(study, out, resume)
+    try:
+        return _run(study, out, workers, scheduler, progress)
+    except Exception:  # an interrupted study (KeyboardInterrupt) stays, to be resumed
+        if new and not any((out / "chunks").glob("chunk_*.npz")):
+            _discard(out, created)
+        raise
+
+
+def _run(study: Study, out: Path, workers: int | None, scheduler: str | None,
+         progress: bool) -> dict[str, Any]:
+    """The chunks not yet in ``out``, then the results of all of them (run_study)."""
     done = {k for k in range(study.n_chunks) if _read_chunk(study, out, k) is not None}
     todo = [k for k in range(study.n_chunks) if k not in done]
     fmus = _build_fmus(study, out) if study.engine.kind == "fmu" and todo else None
