@@ -271,3 +271,90 @@ def test_a_new_study_that_fails_is_undone_only_before_its_first_chunk(tmp_path, 
     with pytest.raises(OSError, match="disk gone"):
         study_module.run_study(spec, tmp_path / "none", workers=0, progress=False)
     assert not (tmp_path / "none").exists()  # created by this run, empty: removed
+
+
+# --- Ctrl-C ---------------------------------------------------------------------------------
+def _interrupt(args, ready, tmp_path, timeout=180):
+    """Run the CLI in a session of its own, wait until ``ready()``, then send SIGINT to its
+    process group (what Ctrl-C in a terminal does). Returns (status, stdout, stderr); the
+    child's TMPDIR is ``tmp_path / "tmp"``."""
+    import os
+    import signal
+    import time
+
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "pdo_fmu.cli", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, env={**os.environ, "TMPDIR": str(tmp)})
+    try:
+        deadline = time.monotonic() + timeout
+        while not ready(tmp):
+            assert proc.poll() is None, ("ended before it was interrupted", proc.communicate())
+            assert time.monotonic() < deadline, "never became ready"
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    return proc.returncode, out, err
+
+
+def _building(tmp):
+    return any(tmp.rglob("pdo_fmu_fmus_*"))  # the build's folder
+
+
+def _cosimulating(tmp):
+    import time
+
+    built = [p for p in tmp.rglob("PulseController.fmu") if p.parent.name.startswith(
+        "pdo_fmu_fmus_")]
+    if built and not hasattr(_cosimulating, "since"):
+        _cosimulating.since = time.monotonic()
+    return built and time.monotonic() - _cosimulating.since > 2.0  # loaded, stepping
+
+
+@pytest.mark.parametrize("ready", [_building, _cosimulating], ids=["build", "co-simulation"])
+def test_an_interrupted_simulate_says_so_once_and_leaves_no_temporary_folder(tmp_path, ready):
+    # it ended three ways: a KeyboardInterrupt traceback, an "FMU error" (the slave caught
+    # it), or "internal error ... Directory not empty" with its build folder left behind
+    if hasattr(_cosimulating, "since"):
+        del _cosimulating.since
+    status, out, err = _interrupt(["simulate", "--steps", "3e6"], ready, tmp_path)
+    assert (status, err) == (130, "pdo-fmu simulate: interrupted\n"), (status, out, err)
+    assert out == "" and list((tmp_path / "tmp").iterdir()) == []
+
+
+def test_an_interrupted_sweep_says_so_once(tmp_path):
+    out_dir = tmp_path / "out"
+    status, out, err = _interrupt(["sweep", "--points", "400", "--steps", "2e6", "--out",
+                                   str(out_dir)], lambda tmp: out_dir.exists(), tmp_path)
+    assert (status, err) == (130, "pdo-fmu sweep: interrupted\n"), (status, out, err)
+    assert not (out_dir / "sweep.csv").exists()
+
+
+LONG_SPEC = SMALL_SPEC.replace("samples = 4", "samples = 12").replace(
+    "steps = 2000", "steps = 2000000").replace("chunk = 2", "chunk = 1")
+
+
+@pytest.mark.parametrize("workers", ["0", pytest.param("2", marks=pytest.mark.slow)])
+def test_an_interrupted_study_says_how_to_resume_and_resumes(tmp_path, workers):
+    # it printed a KeyboardInterrupt traceback (and with a local cluster one per worker)
+    spec = tmp_path / "s.toml"
+    spec.write_text(LONG_SPEC)
+    out = tmp_path / "out"
+    status, text, err = _interrupt(
+        ["study", str(spec), "--out", str(out), "--workers", workers, "--no-progress"],
+        lambda tmp: len(list(out.glob("chunks/chunk_*.npz"))) >= 2, tmp_path)
+    assert (status, err) == (130, "pdo-fmu study: interrupted; resume with --resume\n"), (
+        status, text, err)
+    done = len(list(out.glob("chunks/chunk_*.npz")))
+    assert 2 <= done < 12 and not list(out.glob("chunks/.*"))  # no temporary chunk file
+    assert list((tmp_path / "tmp").iterdir()) == []
+    r = run("study", str(spec), "--out", str(out), "--resume", "--workers", "0",
+            "--no-progress", "--json", timeout=600)
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout.strip().splitlines()[-1])
+    assert s["n_samples"] == 12 and s["run"]["chunks_resumed"] == done

@@ -28,6 +28,10 @@ Exit status and messages:
 * ``internal error``: any other exception — a bug in pdo-fmu. One line with
   the exception, and a hint to report it; the traceback is printed only when
   the environment variable ``PDO_FMU_DEBUG`` is set (to anything but ``0``).
+* 130 — interrupted (Ctrl-C, SIGINT): one line, ``pdo-fmu NAME: interrupted``
+  (``study``: ``interrupted; resume with --resume``), whatever the interrupt hit (an
+  FMU that caught it, a half-removed folder); every temporary folder of the command
+  lives in one scratch folder, removed however the command ends.
 
 Commands that load FMUs end their process with ``os._exit`` after flushing
 their output: a process that loaded an FMU with pythonfmu 0.7's own binary

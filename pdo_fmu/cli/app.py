@@ -9,22 +9,30 @@ status in one place (:func:`_failure`; the table in :mod:`pdo_fmu.cli`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import shutil
+import signal
 import sys
+import tempfile
+import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 from .. import __version__
 from .commands import demo, fidelity, fmus, loop, study, sweeps
 from .options import Parser, check_steps, suggest_options
 from .outputs import check_outputs
 
-__all__ = ["COMMANDS", "Command", "build_parser", "run", "main", "DEBUG_ENV"]
+__all__ = ["COMMANDS", "Command", "build_parser", "run", "main", "DEBUG_ENV", "INTERRUPTED"]
 
 #: environment variable that makes internal errors print their traceback
 DEBUG_ENV = "PDO_FMU_DEBUG"
+#: exit status of an interrupted command (128 + SIGINT, as a shell reports it)
+INTERRUPTED = 130
 
 
 @dataclass(frozen=True)
@@ -37,6 +45,8 @@ class Command:
     run: Callable[[argparse.Namespace], dict[str, object]]
     #: may load an FMU into this process: the process ends with os._exit (docs/design.md §2)
     loads_fmus: bool = False
+    #: the line after "pdo-fmu NAME: " when Ctrl-C stops it
+    interrupted: str = "interrupted"
 
 
 #: The commands, in the order ``pdo-fmu`` lists them.
@@ -63,7 +73,7 @@ COMMANDS: tuple[Command, ...] = (
     # the FMU engine may load FMUs in this process (--workers 0)
     Command("study", "Monte Carlo / grid design study from a TOML spec, on "
             "dask.distributed (resumable)", study.study_options, study.study,
-            loads_fmus=True),
+            loads_fmus=True, interrupted="interrupted; resume with --resume"),
 )
 _BY_NAME = {c.name: c for c in COMMANDS}
 
@@ -120,9 +130,70 @@ def _failure(name: str, err: Exception) -> int:
     return 1
 
 
-def run(argv: Sequence[str] | None = None) -> int:
-    """Run one command; returns its exit status (0 ok, 1 disagreement/FMU/internal error,
-    2 bad input)."""
+class _Interrupt:
+    """SIGINT (Ctrl-C) while pdo-fmu runs: a KeyboardInterrupt, as Python's own handler
+    raises it, and a flag that stays set. The flag decides the outcome: an FMU or a library
+    may catch the KeyboardInterrupt and fail otherwise (an FMU error, an OSError of a
+    half-removed folder), and that is still an interrupted run."""
+
+    def __init__(self) -> None:
+        self.seen = False
+        self.command: Command | None = None
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.seen = True
+        raise KeyboardInterrupt
+
+    def message(self) -> str:
+        if self.command is None:
+            return "pdo-fmu: interrupted"
+        return f"pdo-fmu {self.command.name}: {self.command.interrupted}"
+
+
+@contextlib.contextmanager
+def _sigint(handler: Callable[[int, object], None] | int) -> Iterator[None]:
+    """SIGINT handled by ``handler`` inside the block (in the main thread only)."""
+    try:
+        previous = signal.signal(signal.SIGINT, handler)  # type: ignore[arg-type]
+    except ValueError:  # not the main thread: signals are not ours to handle
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
+def _scratch() -> Iterator[Path]:
+    """One folder for every temporary file of the command, removed when it ends.
+
+    The default folder of :mod:`tempfile` (and TMPDIR, for child processes such as the
+    compiler and Dask workers) points into it while the command runs, so the FMU builds,
+    fmpy's unpacked FMUs and the workers' scratch space go there, and nothing stays behind
+    when a layer's own clean-up is cut short by Ctrl-C.
+    """
+    root = Path(tempfile.mkdtemp(prefix="pdo_fmu_run_"))
+    saved = tempfile.tempdir, os.environ.get("TMPDIR")
+    tempfile.tempdir = os.environ["TMPDIR"] = str(root)
+    try:
+        yield root
+    finally:
+        with _sigint(signal.SIG_IGN):  # a second Ctrl-C does not cut the clean-up short
+            tempfile.tempdir = saved[0]
+            if saved[1] is None:
+                os.environ.pop("TMPDIR", None)
+            else:
+                os.environ["TMPDIR"] = saved[1]
+            for _ in range(50):  # a child process may still write into it for a moment
+                shutil.rmtree(root, ignore_errors=True)
+                if not root.exists():
+                    break
+                time.sleep(0.1)
+
+
+def _run(argv: Sequence[str] | None, interrupt: _Interrupt) -> int | None:
+    """Parse and run one command; None when it was interrupted."""
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv:  # no command: list the commands (what the user asked for)
@@ -133,15 +204,35 @@ def run(argv: Sequence[str] | None = None) -> int:
         sub = parser.commands[args.command]  # type: ignore[attr-defined]
         sub.error(f"unrecognized arguments: {' '.join(unknown)}"
                   + suggest_options(sub, unknown))
-    try:
-        check_steps(args)
-        check_outputs(args)
-        summary = _BY_NAME[args.command].run(args)
-    except Exception as err:
-        return _failure(args.command, err)
+    command = interrupt.command = _BY_NAME[args.command]
+    with _scratch():
+        try:
+            check_steps(args)
+            check_outputs(args)
+            summary = command.run(args)
+        except Exception as err:
+            return None if interrupt.seen else _failure(command.name, err)
+    if interrupt.seen:
+        return None
     if getattr(args, "json", False):
         print(json.dumps(summary))
     return int(summary.get("exit_status", 0))  # type: ignore[call-overload]
+
+
+def run(argv: Sequence[str] | None = None) -> int:
+    """Run one command; returns its exit status (0 ok, 1 disagreement/FMU/internal error,
+    2 bad input, 130 interrupted: one line, the temporary folders removed)."""
+    interrupt = _Interrupt()
+    with _sigint(interrupt):
+        try:
+            status = _run(argv, interrupt)
+        except KeyboardInterrupt:
+            status = None
+    if status is not None and not interrupt.seen:
+        return status
+    with _sigint(signal.SIG_IGN):
+        print(interrupt.message(), file=sys.stderr)
+    return INTERRUPTED
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -44,9 +44,10 @@ import json
 import logging
 import math
 import os
+import signal
 import time
 import zipfile
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -259,11 +260,15 @@ def summarise(study: Study, data: dict[str, NDArray[Any]]) -> dict[str, Any]:
 def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
     """Write through a temporary file in the same folder, then os.replace (atomic)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, mode) as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, mode) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # an error or Ctrl-C half-way: no temporary file stays behind
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _chunk_path(out: Path, k: int) -> Path:
@@ -373,6 +378,26 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while the block runs (main thread only; elsewhere a no-op).
+
+    Worker processes started inside inherit the ignored SIGINT (through exec, and
+    Python and asyncio then leave it alone): Ctrl-C in a terminal reaches the whole
+    process group, and the study's own process stops the cluster; the workers would
+    each print a KeyboardInterrupt traceback of their own.
+    """
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
              workers: int | None, scheduler: str | None,
              on_result: Callable[[dict[str, Any]], None]) -> dict[str, Any]:
@@ -396,11 +421,12 @@ def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
                    "workers": len(client.scheduler_info().get("workers", {}))}
         else:
             n = default_workers() if workers is None else workers
-            cluster = stack.enter_context(LocalCluster(
-                # ":0": the scheduler's HTTP server on a free port (None still takes 8787,
-                # and a second study or a notebook's cluster on the machine holds it)
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                silence_logs=logging.ERROR))
+            with _sigint_ignored():  # inherited by the worker processes spawned here
+                cluster = stack.enter_context(LocalCluster(
+                    # ":0": the scheduler's HTTP server on a free port (None still takes
+                    # 8787, and a second study or a notebook's cluster may hold it)
+                    n_workers=n, threads_per_worker=1, processes=True,
+                    dashboard_address=":0", silence_logs=logging.ERROR))
             client = stack.enter_context(Client(cluster, set_as_default=False))
             how = {"mode": "local cluster", "workers": n}
         token = _token(study)
