@@ -120,6 +120,7 @@ def suggest_options(sub: argparse.ArgumentParser, unknown: Sequence[str]) -> str
 
 
 def add_json(p: argparse.ArgumentParser) -> None:
+    """``--json``: the summary as the last line of output (docs/design.md §4)."""
     p.add_argument("--json", action="store_true", help="print a JSON summary as last line")
 
 

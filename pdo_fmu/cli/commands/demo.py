@@ -14,6 +14,7 @@ __all__ = ["demo_options", "demo"]
 
 
 def demo_options(d: argparse.ArgumentParser) -> None:
+    """``demo``'s options: --out, --scale, --fmu-dir."""
     out_option(d, "out")
     d.add_argument("--scale", type=float, default=1.0,
                    help="factor on the samples per case (default %(default)s = the counts of "
@@ -24,6 +25,7 @@ def demo_options(d: argparse.ArgumentParser) -> None:
 
 
 def demo(args: argparse.Namespace) -> dict[str, object]:
+    """Run both paper cases through the FMUs (run_demo); exit status 1 if one disagrees."""
     from ...studies.demo import run_demo
 
     scale = check_real("--scale", args.scale, 0.0, 100.0, lo_open=True)

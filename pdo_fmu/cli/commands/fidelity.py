@@ -36,6 +36,7 @@ def fidelity_options(f: argparse.ArgumentParser) -> None:
 
 
 def fidelity(args: argparse.Namespace) -> dict[str, object]:
+    """Run the fidelity study (run_fidelity) and report it."""
     from tqdm import tqdm
 
     from ...studies.fidelity import run_fidelity

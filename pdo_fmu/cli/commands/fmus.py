@@ -10,6 +10,7 @@ import argparse
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ...core.limits import DEFAULTS
 from ...core.validation import check_int, check_real
@@ -26,15 +27,20 @@ from ..options import (
 )
 from .summary import loop_summary
 
+if TYPE_CHECKING:
+    from ...fmi.build import BuiltFMUs
+
 __all__ = ["build_fmus", "build_options", "build", "simulate_options", "simulate",
            "verify_options", "verify", "crosscheck_options", "crosscheck"]
 
 
 def build_fmus(out: str | Path, n_modes: int, *, fmi: int = 2, clocks: bool = False,
-               native: bool = False):
+               native: bool = False) -> BuiltFMUs:
     """The two FMUs (and for FMI 2.0 the SSP) of one variant, built into ``out``.
 
     FMI 3.0 (plain or clocked) is native only; FMI 2.0 is pythonfmu unless ``native``.
+    The one place the CLI builds FMUs (``beam``, ``controller``, ``n_modes``, FMI 2.0
+    also ``ssp``).
     """
     if fmi == 3:
         from ...fmi.native_build import build_native_fmus
@@ -61,6 +67,7 @@ def _variant_flags(fmi: int, clocks: bool) -> str:
 
 # --- build ---------------------------------------------------------------------------------
 def build_options(b: argparse.ArgumentParser) -> None:
+    """``build``'s options: --modes, --out, --native, --fmi, --clocks."""
     b.add_argument("--modes", type=count, default=DEFAULTS["n_modes"],
                    help="number of beam modes M (default %(default)s)")
     b.add_argument("--out", type=Path, default=Path("build"),
@@ -75,6 +82,7 @@ def build_options(b: argparse.ArgumentParser) -> None:
 
 
 def build(args: argparse.Namespace) -> dict[str, object]:
+    """Build the FMUs of the variant asked for and name the files written."""
     _check_clocks(args)
     native = bool(args.native) or args.fmi == 3
     built = build_fmus(args.out, args.modes, fmi=args.fmi, clocks=args.clocks, native=native)
@@ -106,6 +114,7 @@ def _cosim_options(c: argparse.ArgumentParser) -> None:
 
 
 def simulate_options(c: argparse.ArgumentParser) -> None:
+    """``simulate``'s options: the loop, the FMUs, --csv, --plot, --gif."""
     _cosim_options(c)
     c.add_argument("--plot", type=Path,
                    help="PNG of u_tip(tau) over the last --plot-samples, pulses marked")
@@ -118,6 +127,7 @@ def simulate_options(c: argparse.ArgumentParser) -> None:
 
 
 def verify_options(c: argparse.ArgumentParser) -> None:
+    """``verify``'s options: the loop, the FMUs, --csv, --tol."""
     _cosim_options(c)
     c.add_argument("--tol", type=float, default=1e-9,
                    help="largest accepted relative state deviation (default "
@@ -170,6 +180,7 @@ def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,
 
 
 def simulate(args: argparse.Namespace) -> dict[str, object]:
+    """Co-simulate the FMUs; the loop report, the CSV and the figures asked for."""
     from ...fmi.master import cosimulate
 
     p = loop_params(args)
@@ -205,6 +216,7 @@ def simulate(args: argparse.Namespace) -> dict[str, object]:
 
 
 def verify(args: argparse.Namespace) -> dict[str, object]:
+    """Co-simulate the FMUs against the map; exit status 1 on disagreement."""
     from ...fmi.verify import verify as verify_pair
 
     p = loop_params(args)
@@ -224,6 +236,7 @@ def verify(args: argparse.Namespace) -> dict[str, object]:
 
 # --- crosscheck ----------------------------------------------------------------------------
 def crosscheck_options(cc: argparse.ArgumentParser) -> None:
+    """``crosscheck``'s options: --out, --steps."""
     cc.add_argument("--out", type=Path, default=Path("crosscheck"),
                     help="output folder (default %(default)s)")
     cc.add_argument("--steps", type=count, default=CROSSCHECK_STEPS,
@@ -232,6 +245,7 @@ def crosscheck_options(cc: argparse.ArgumentParser) -> None:
 
 
 def crosscheck(args: argparse.Namespace) -> dict[str, object]:
+    """Write the FMI cross-check reference files of both FMUs."""
     from ...fmi.crosscheck import write_crosscheck
 
     n = check_int("--steps", args.steps, 1, 10**7)

@@ -24,6 +24,7 @@ __all__ = ["map_options", "map_command", "spectrum_options", "spectrum"]
 
 
 def map_options(m: argparse.ArgumentParser) -> None:
+    """``map``'s options: the loop, --csv."""
     add_loop_options(m, MAP_STEPS)
     m.add_argument("--csv", type=Path,
                    help="write the trajectory to this CSV file (folder must exist)")
@@ -31,6 +32,7 @@ def map_options(m: argparse.ArgumentParser) -> None:
 
 
 def map_command(args: argparse.Namespace) -> dict[str, object]:
+    """Iterate the map; the loop report and the trajectory CSV asked for."""
     from ...physics.pdo_map import iterate_map
 
     p = loop_params(args)
@@ -46,6 +48,7 @@ def map_command(args: argparse.Namespace) -> dict[str, object]:
 
 
 def spectrum_options(sp: argparse.ArgumentParser) -> None:
+    """``spectrum``'s options: the loop, --tail, --source, --out."""
     add_loop_options(sp, SPECTRUM_STEPS)
     sp.add_argument("--tail", type=count, default=32_768,
                     help="analyse the last TAIL bits (default %(default)s; the steady state)")
@@ -56,6 +59,7 @@ def spectrum_options(sp: argparse.ArgumentParser) -> None:
 
 
 def spectrum(args: argparse.Namespace) -> dict[str, object]:
+    """The bits of the map or the FMUs, analysed by run_spectrum."""
     from ...studies.bitstream import run_spectrum
 
     p = loop_params(args)

@@ -38,6 +38,7 @@ def study_options(s: argparse.ArgumentParser) -> None:
 
 
 def study(args: argparse.Namespace) -> dict[str, object]:
+    """Run the study of SPEC.toml or of a shipped example (run_study) and report it."""
     import importlib.resources
 
     from ...studies.spec import example_specs

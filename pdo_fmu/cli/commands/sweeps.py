@@ -34,6 +34,7 @@ __all__ = ["sweep_options", "sweep"]
 
 
 def sweep_options(w: argparse.ArgumentParser) -> None:
+    """``sweep``'s options: the loop (without f1), the f1 grid, the starts, the offset study."""
     add_loop_options(w, SWEEP_STEPS, sweep=True)
     w.add_argument("--f1-min", type=float, default=DEFAULT_F1_MIN,
                    help="smallest f1 (default %(default)s)")
@@ -58,6 +59,7 @@ def sweep_options(w: argparse.ArgumentParser) -> None:
 
 
 def sweep(args: argparse.Namespace) -> dict[str, object]:
+    """Run the sweep (run_sweep) or the offset study (run_offset_sweep) and report it."""
     for opt in ("f1", "Ts"):  # the sweep sets f1 itself: refuse rather than ignore
         if getattr(args, opt) is not None:
             raise ValueError(f"--{opt} = {getattr(args, opt)!r} is invalid with sweep: allowed "
