@@ -358,3 +358,34 @@ def test_an_interrupted_study_says_how_to_resume_and_resumes(tmp_path, workers):
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout.strip().splitlines()[-1])
     assert s["n_samples"] == 12 and s["run"]["chunks_resumed"] == done
+
+
+_UNRAISABLE = """
+import dataclasses, signal, sys, time, weakref
+from pdo_fmu.cli import app
+
+class Obj:
+    pass
+
+def work(args):
+    obj = Obj()
+    # Ctrl-C arriving inside a weakref callback (as in an import's module lock), where
+    # Python can only print the exception and carry on
+    ref = weakref.ref(obj, lambda _: signal.getsignal(signal.SIGINT)(signal.SIGINT, None))
+    del obj
+    for _ in range(200):
+        time.sleep(0.01)
+    print("ran to the end")
+    return {}
+
+app._BY_NAME["map"] = dataclasses.replace(app._BY_NAME["map"], run=work)
+sys.exit(app.run(["map"]))
+"""
+
+
+def test_an_interrupt_that_python_could_only_print_still_stops_the_command():
+    # seen as "Exception ignored in: <function _get_module_lock.<locals>.cb ...>
+    # KeyboardInterrupt" on an interrupted sweep, which then ran on
+    r = subprocess.run([sys.executable, "-c", _UNRAISABLE], capture_output=True, text=True,
+                       timeout=60)
+    assert (r.returncode, r.stdout, r.stderr) == (130, "", "pdo-fmu map: interrupted\n")

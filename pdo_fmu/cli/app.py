@@ -8,6 +8,7 @@ status in one place (:func:`_failure`; the table in :mod:`pdo_fmu.cli`).
 
 from __future__ import annotations
 
+import _thread
 import argparse
 import contextlib
 import json
@@ -16,6 +17,7 @@ import shutil
 import signal
 import sys
 import tempfile
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
@@ -139,10 +141,34 @@ class _Interrupt:
     def __init__(self) -> None:
         self.seen = False
         self.command: Command | None = None
+        self._active = False
 
     def __call__(self, signum: int, frame: object) -> None:
         self.seen = True
         raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def redelivered(self) -> Iterator[None]:
+        """A KeyboardInterrupt that Python could only print (it hit a weakref callback or
+        a ``__del__``, e.g. an import's module lock) is delivered again 50 ms later, once
+        back in ordinary code, instead of being printed and lost."""
+        previous = sys.unraisablehook
+
+        def hook(unraisable: sys.UnraisableHookArgs) -> None:
+            if self._active and issubclass(unraisable.exc_type, KeyboardInterrupt):
+                threading.Timer(0.05, self._again).start()
+            else:
+                previous(unraisable)
+
+        sys.unraisablehook, self._active = hook, True
+        try:
+            yield
+        finally:
+            sys.unraisablehook, self._active = previous, False
+
+    def _again(self) -> None:
+        if self._active:  # still inside run(): our handler gets it
+            _thread.interrupt_main()
 
     def message(self) -> str:
         if self.command is None:
@@ -223,7 +249,7 @@ def run(argv: Sequence[str] | None = None) -> int:
     """Run one command; returns its exit status (0 ok, 1 disagreement/FMU/internal error,
     2 bad input, 130 interrupted: one line, the temporary folders removed)."""
     interrupt = _Interrupt()
-    with _sigint(interrupt):
+    with _sigint(interrupt), interrupt.redelivered():
         try:
             status = _run(argv, interrupt)
         except KeyboardInterrupt:
