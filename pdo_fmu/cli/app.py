@@ -156,7 +156,9 @@ class _Interrupt:
 
         def hook(unraisable: sys.UnraisableHookArgs) -> None:
             if self._active and issubclass(unraisable.exc_type, KeyboardInterrupt):
-                threading.Timer(0.05, self._again).start()
+                timer = threading.Timer(0.05, self._again)
+                timer.daemon = True  # never keeps the process alive
+                timer.start()
             else:
                 previous(unraisable)
 
