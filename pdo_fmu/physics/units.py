@@ -50,22 +50,7 @@ from ..core.validation import check_real
 from .params import PDOParams
 
 __all__ = ["PhysicalBeam", "ModelValidityWarning", "TIP_AMPLITUDE_LIMIT",
-           "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN", "SI_KEYS", "SI_DERIVED"]
-
-_POSITIVE = Limit(0.0, 1e30, lo_open=True)
-_NONNEG = Limit(0.0, 1e30)
-#: The SI inputs of a physical beam and their allowed values, as the CLI's SI options
-#: (``--length`` …) and a study spec's SI keys name them: l, b, h (m), E (Pa), ρ (kg/m³),
-#: the damping c (N·s/m²) or the quality factor Q (of mode 1, or one per mode), fs (Hz),
-#: the impulse P (N·s) or the force (N) with the pulse duration d (s); the checks of
-#: :class:`PhysicalBeam` and :meth:`PhysicalBeam.pdo_params`.
-SI_KEYS: dict[str, Limit] = {
-    "length": _POSITIVE, "width": _POSITIVE, "thickness": _POSITIVE, "E": _POSITIVE,
-    "density": _POSITIVE, "c": _NONNEG, "Q": Limit(0.5, 1e30, lo_open=True), "fs": _POSITIVE,
-    "impulse": _POSITIVE, "force": _POSITIVE, "pulse_duration": _NONNEG,
-}
-#: The loop parameters a physical beam determines (refused together with one, eq. (3)).
-SI_DERIVED = ("gamma", "f1", "Ts", "F0")
+           "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN", "SI_INPUTS", "SI_DERIVED"]
 
 #: Largest tip amplitude, as a fraction of the length, of the linear beam (module docstring).
 TIP_AMPLITUDE_LIMIT = 0.05
@@ -73,6 +58,19 @@ TIP_AMPLITUDE_LIMIT = 0.05
 PULSE_PERIOD_LIMIT = 0.1
 #: Fewest decay times 2/γᵢ (of the slowest-decaying mode) a run should cover.
 DECAY_TIMES_MIN = 5.0
+
+_POSITIVE = Limit(0.0, 1e30, lo_open=True)
+_NONNEG = Limit(0.0, 1e30)
+#: The inputs of a physical beam by name, with their ranges: the CLI's SI options and the
+#: SI keys of a study's ``[base]`` (``c`` or ``Q``; ``impulse``, or ``force`` with
+#: ``pulse_duration``; :meth:`PhysicalBeam.pdo_params`).
+SI_INPUTS: dict[str, Limit] = {
+    "length": _POSITIVE, "width": _POSITIVE, "thickness": _POSITIVE, "E": _POSITIVE,
+    "density": _POSITIVE, "c": _NONNEG, "Q": Limit(0.5, 1e30, lo_open=True), "fs": _POSITIVE,
+    "impulse": _POSITIVE, "force": _POSITIVE, "pulse_duration": _NONNEG,
+}
+#: The loop parameters a physical beam determines (refused together with one, eq. (3)).
+SI_DERIVED = ("gamma", "f1", "Ts", "F0")
 
 
 class ModelValidityWarning(UserWarning):
@@ -283,7 +281,7 @@ class PhysicalBeam:
         if tip_amplitude is not None and abs(tip_amplitude) > TIP_AMPLITUDE_LIMIT:
             found.append(
                 f"tip amplitude {abs(tip_amplitude) * self.length:.3g} m is "
-                f"{abs(tip_amplitude):.3g} of the length {self.length:.3g} m, above "
+                f"{abs(tip_amplitude):.3g} times the length {self.length:.3g} m, above "
                 f"{TIP_AMPLITUDE_LIMIT:g}: the linear Euler-Bernoulli beam (small slopes, "
                 "curvature error ~1.5*slope^2) may not hold")
         periods = params.pulse_width * float(params.f[-1])

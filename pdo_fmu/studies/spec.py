@@ -46,11 +46,13 @@ the worker, nor the other parameters.
 
 from __future__ import annotations
 
+import importlib.resources
 import math
 import tomllib
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any
 
@@ -59,17 +61,16 @@ from numpy.typing import NDArray
 
 from ..core.limits import DEFAULTS, LIMITS, MAX_MODES, Limit
 from ..physics.params import PDOParams
-from ..physics.units import SI_DERIVED as _SI_DERIVED  # what a physical beam determines
-from ..physics.units import SI_KEYS as _SI  # the SI keys (the CLI's SI options), their limits
+from ..physics.pdo_map import MAX_STEPS
+from ..physics.units import SI_DERIVED, SI_INPUTS, PhysicalBeam
 
 __all__ = ["SpecError", "Study", "Varied", "Engine", "Criterion", "load_spec", "parse_spec",
-           "STATES", "MAX_SAMPLES"]
+           "example_specs", "STATES", "MAX_SAMPLES"]
 
 #: loop states, coded 0, 1, 2 in the result arrays (as :data:`pdo_fmu.studies.sweep.STATES`)
 STATES = ("oscillating", "latched", "chattering")
 #: largest number of samples of one study (grid points × draws)
 MAX_SAMPLES = 10**7
-MAX_STEPS = 10**9
 MAX_CHUNK = 100_000
 #: samples whose loop is built before a study starts (all of a study up to this size)
 CHECKED_SAMPLES = 50_000
@@ -89,6 +90,9 @@ _LOOP: dict[str, Limit | None] = {
     "b_pre": LIMITS["b_pre"], "pulse_width": LIMITS["pulse_width"],
     "offset": LIMITS["offset"],
 }
+#: the SI keys (the CLI's SI options) and their limits, and what a physical beam
+#: determines (refused together with one, as by the CLI): physics/units.py
+_SI, _SI_DERIVED = SI_INPUTS, SI_DERIVED
 _INTEGER = ("n_modes", "L", "sigma", "b_pre")
 _PER_MODE = ("gamma", "Q", "x0", "xdot0")
 _NOT_VARIED = ("n_modes", "x0", "xdot0")
@@ -384,8 +388,6 @@ def loop_params(values: Mapping[str, Any], si: bool) -> PDOParams:
             loop[k] = tuple(loop[k])
     if not si:
         return PDOParams(**loop)
-    from ..physics.units import PhysicalBeam
-
     q = values.get("Q")
     beam = PhysicalBeam(values["length"], values["width"], values["thickness"], values["E"],
                         values["density"], damping=values.get("c"),
@@ -396,6 +398,17 @@ def loop_params(values: Mapping[str, Any], si: bool) -> PDOParams:
 
 
 # --------------------------------------------------------------------------- parse
+def example_specs() -> dict[str, Traversable]:
+    """The example specs shipped with the package (``pdo_fmu.examples``), by name.
+
+    ``{"tolerance": …/tolerance.toml}``: the files of ``examples/`` in a checkout, package
+    data in an installed wheel (``pdo-fmu study --example NAME``).
+    """
+    root = importlib.resources.files("pdo_fmu.examples")
+    return {f.name.removesuffix(".toml"): f for f in sorted(root.iterdir(), key=lambda f: f.name)
+            if f.name.endswith(".toml")}
+
+
 def load_spec(path: str | Path) -> Study:
     """Read and validate a study spec file (TOML)."""
     p = Path(path)
@@ -403,7 +416,21 @@ def load_spec(path: str | Path) -> Study:
         text = p.read_text(encoding="utf-8")
     except OSError as err:
         raise SpecError("SPEC", str(p), f"a readable TOML file ({err.strerror})") from None
-    return parse_spec(text)
+    except UnicodeDecodeError:
+        raise SpecError("SPEC", str(p), "a TOML file; this is not UTF-8 text") from None
+    return parse_spec(_toml(text, str(p)))
+
+
+def _toml(text: str, source: str) -> dict[str, Any]:
+    """The parsed TOML of ``text``; a SpecError naming ``source`` and where the parser stopped."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        # tomllib ends its message with "(at line L, column C)" or "(at end of document)"
+        reason, _, where = str(err).rpartition(" (at ")
+        where = f" at {where.rstrip(')')}" if reason else ""
+        raise SpecError("SPEC", source, f"a TOML file; this is not valid TOML{where}: "
+                        f"{reason or err}") from None
 
 
 def parse_spec(text: str | Mapping[str, Any]) -> Study:
@@ -415,10 +442,7 @@ def parse_spec(text: str | Mapping[str, Any]) -> Study:
         For the first mistake: the key path, its value and what is allowed.
     """
     if isinstance(text, str):
-        try:
-            raw = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise SpecError("SPEC", str(err), "valid TOML") from None
+        raw = _toml(text, "<the TOML text>")
     else:
         raw = dict(text)
     _keys("", raw, _TABLES)

@@ -44,9 +44,10 @@ import json
 import logging
 import math
 import os
+import signal
 import time
 import zipfile
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -259,11 +260,15 @@ def summarise(study: Study, data: dict[str, NDArray[Any]]) -> dict[str, Any]:
 def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
     """Write through a temporary file in the same folder, then os.replace (atomic)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, mode) as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, mode) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # an error or Ctrl-C half-way: no temporary file stays behind
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _chunk_path(out: Path, k: int) -> Path:
@@ -303,8 +308,9 @@ def _first_difference(a: Any, b: Any, path: str = "") -> tuple[str, Any, Any] | 
     return None if a == b else (path, a, b)
 
 
-def _prepare(study: Study, out: Path, resume: bool) -> None:
-    """DIR/study.json: written for a new study, compared with the spec on resume."""
+def _prepare(study: Study, out: Path, resume: bool) -> bool:
+    """DIR/study.json: written for a new study (returns True), compared with the spec on
+    resume (returns False)."""
     meta = out / "study.json"
     (out / "chunks").mkdir(parents=True, exist_ok=True)
     for stale in (out / "chunks").glob(".*.tmp"):  # an interrupted write: never a result
@@ -319,12 +325,23 @@ def _prepare(study: Study, out: Path, resume: bool) -> None:
             key, here, there = diff
             raise SpecError(key, here, f"the stored study's value {there!r} (--resume "
                             f"continues the spec in {meta}; another spec needs another --out)")
-        return
+        return False
     if any((out / "chunks").glob("chunk_*.npz")):
         raise ValueError(f"--out = {str(out)!r} is invalid: it holds chunk files but no "
                          "study.json")
     meta_text = json.dumps({"format": FORMAT, "spec": study.canonical}, indent=1)
     _atomic_write(meta, lambda f: f.write(meta_text), mode="w")
+    return True
+
+
+def _discard(out: Path, created: bool) -> None:
+    """Undo a new study that failed before any chunk finished: nothing to resume, and a
+    plain rerun must find a folder without a study (the study.json of this run, the empty
+    chunks/ folder, and ``out`` itself when this run created it and it is empty)."""
+    (out / "study.json").unlink(missing_ok=True)
+    for folder in [out / "chunks"] + ([out] if created else []):
+        with contextlib.suppress(OSError):  # not empty: someone else's files stay
+            folder.rmdir()
 
 
 def _token(study: Study) -> str:
@@ -356,6 +373,26 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while the block runs (main thread only; elsewhere a no-op).
+
+    Worker processes started inside inherit the ignored SIGINT (through exec, and
+    Python and asyncio then leave it alone): Ctrl-C in a terminal reaches the whole
+    process group, and the study's own process stops the cluster; the workers would
+    each print a KeyboardInterrupt traceback of their own.
+    """
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
              workers: int | None, scheduler: str | None,
              on_result: Callable[[dict[str, Any]], None]) -> dict[str, Any]:
@@ -379,11 +416,12 @@ def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
                    "workers": len(client.scheduler_info().get("workers", {}))}
         else:
             n = default_workers() if workers is None else workers
-            cluster = stack.enter_context(LocalCluster(
-                # ":0": the scheduler's HTTP server on a free port (None still takes 8787,
-                # and a second study or a notebook's cluster on the machine holds it)
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                silence_logs=logging.ERROR))
+            with _sigint_ignored():  # inherited by the worker processes spawned here
+                cluster = stack.enter_context(LocalCluster(
+                    # ":0": the scheduler's HTTP server on a free port (None still takes
+                    # 8787, and a second study or a notebook's cluster may hold it)
+                    n_workers=n, threads_per_worker=1, processes=True,
+                    dashboard_address=":0", silence_logs=logging.ERROR))
             client = stack.enter_context(Client(cluster, set_as_default=False))
             how = {"mode": "local cluster", "workers": n}
         token = _token(study)
@@ -446,8 +484,20 @@ def run_study(spec: str | Path | dict[str, Any] | Study, out: str | Path, *,
                          "allowed one of them (the cluster has its own workers)")
     out = Path(out)
     study.check_samples()  # the samples' loops are valid, before anything runs
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    _prepare(study, out, resume)
+    new = _prepare(study, out, resume)
+    try:
+        return _run(study, out, workers, scheduler, progress)
+    except Exception:  # an interrupted study (KeyboardInterrupt) stays, to be resumed
+        if new and not any((out / "chunks").glob("chunk_*.npz")):
+            _discard(out, created)
+        raise
+
+
+def _run(study: Study, out: Path, workers: int | None, scheduler: str | None,
+         progress: bool) -> dict[str, Any]:
+    """The chunks not yet in ``out``, then the results of all of them (run_study)."""
     done = {k for k in range(study.n_chunks) if _read_chunk(study, out, k) is not None}
     todo = [k for k in range(study.n_chunks) if k not in done]
     fmus = _build_fmus(study, out) if study.engine.kind == "fmu" and todo else None

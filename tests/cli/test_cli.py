@@ -24,10 +24,10 @@ def test_map_json_summary_is_the_last_line_and_matches_the_api(tmp_path):
     assert summary["params"]["n_modes"] == 3 and summary["params"]["L"] == 1
     assert set(summary) >= {"params", "amplitudes", "dominant_mode", "loop_state"}
     traj = iterate_map(PDOParams(n_modes=3, f1=0.21, L=1, xi_s=0.8), 3000)
-    data = np.genfromtxt(csv, delimiter=",", names=True)
+    data = np.genfromtxt(csv, delimiter=",", names=True, deletechars="")
     assert len(data) == 3001
     assert np.array_equal(data["b"], traj.bits)
-    assert np.array_equal(data["x2"], traj.x[:, 1])  # %.17g round-trips doubles
+    assert np.array_equal(data["x[2]"], traj.x[:, 1])  # %.17g round-trips doubles
     assert summary["bits_last_64"] == "".join("+" if b > 0 else "-" for b in traj.bits[-64:])
 
 
@@ -40,7 +40,7 @@ def test_map_json_summary_is_the_last_line_and_matches_the_api(tmp_path):
         (["--xi-a", "1.2"], "xi_a = 1.2 is invalid: allowed 0 < xi_a <= 1"),
         (["--x0", "1e-3"], "x0 = [0.001] has 1 elements: allowed exactly 2"),
         (["--b-pre", "3"], "b_pre = 3 is invalid: allowed one of -1, 0, +1"),
-        (["--steps", "-5"], "n_steps = -5 is invalid"),
+        (["--steps", "-5"], "--steps = -5 is invalid: allowed 1 <= --steps <= 1e+09"),
         (["--x0", "a,b"], "argument --x0: 'a,b' is not a comma-separated list"),
         (["--f1", "0.1", "--Ts", "1"], "not allowed with argument --f1"),
     ],
@@ -232,7 +232,7 @@ def test_no_arguments_lists_the_commands_and_version_prints_it():
     import pdo_fmu
 
     r = run()
-    assert r.returncode == 2
+    assert r.returncode == 0
     for name in ("map", "build", "simulate", "verify", "sweep", "spectrum", "demo"):
         assert f"\n    {name}" in r.stdout
     r = run("--version")
@@ -351,9 +351,9 @@ def test_pulse_damping_offset_options_are_the_api(tmp_path):
     out = tmp_path / "t.csv"
     assert run(["map", "--pulse-width", "0.3", "--offset", "2e-4", "--steps", "300",
                 "--csv", str(out)]) == 0
-    data = np.genfromtxt(out, delimiter=",", names=True)
+    data = np.genfromtxt(out, delimiter=",", names=True, deletechars="")
     ref = iterate_map(PDOParams(pulse_width=0.3, offset=2e-4), 300)
-    assert np.array_equal(data["b"], ref.bits) and np.array_equal(data["x1"], ref.x[:, 0])
+    assert np.array_equal(data["b"], ref.bits) and np.array_equal(data["x[1]"], ref.x[:, 0])
 
 
 @pytest.mark.parametrize(("args", "needle"), [

@@ -7,7 +7,7 @@
  * the refusals of fixed ones after it and of a wrong-type set), the FMU states and their
  * serialisation, time, clocks and the status queries. A model (modal_beam.c,
  * pulse_controller.c) provides only its physics through the functions below; its generated
- * config.h (pdo_fmu.fmi.native_build, from the interface table pdo_fmu.core.interface and
+ * config.h (pdo_fmu.fmi.build_native, from the interface table pdo_fmu.core.interface and
  * pdo_fmu.core.limits) provides the value references, the variable and parameter
  * descriptors and the constants. Value references here are the scalar ones of FMI 2.0 (the
  * position in pdo_fmu.core.interface.expand); the FMI 3.0 glue maps its array variables onto

@@ -220,7 +220,7 @@ void ng_write_integer(Instance *c, unsigned vr, int v) {
 /* ------------------------------------------------------------ step */
 int ng_do_step(Instance *c, const char *function, double h) {
     char why[512];
-    /* h <= STEP_MAX keeps every derived quantity finite (config.h, pdo_fmu.fmi.native_build) */
+    /* h <= STEP_MAX keeps every derived quantity finite (config.h, pdo_fmu.fmi.build_native) */
     if (!(h > 0.0 && h <= STEP_MAX && isfinite(c->rt.time + h))) {
         logmsg(c, RT_DISCARD, "communication step size h = %s is invalid: allowed 0 < h <= %g "
                "(a finite real number; step %.0f from t = %s refused, the state is unchanged)",
