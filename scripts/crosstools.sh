@@ -7,8 +7,10 @@
 #       holding build.sh; by default the copy vendored in third_party/fmusim, see
 #       third_party/README.md); skipped when build/tools/fmusim exists and is newer than
 #       this script;
-#   (b) Debian's libtbb12, the oneTBB runtime ecospy's libecos links, with apt-get when
-#       dpkg-query does not list it as installed (the machines here are root).
+#   (b) Debian's libtbb12, the oneTBB runtime ecospy's libecos links, and Debian's
+#       chromium, the headless browser tests/test_docs_site.py opens the documentation
+#       site in, with apt-get when dpkg-query does not list them as installed (the
+#       machines here are root).
 #
 # Run from anywhere: paths are relative to the repository root.
 set -eu
@@ -25,8 +27,16 @@ else
   fi
   sh "$src/build.sh" build/tools
 fi
-if ! dpkg-query -W -f='${Status}' libtbb12 2>/dev/null | grep -q "install ok installed"; then
-  echo "crosstools: installing libtbb12 (needed by ecospy)"
+missing=""
+for pkg in libtbb12 chromium; do
+  if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
+    missing="$missing $pkg"
+  fi
+done
+if [ -n "$missing" ]; then
+  # libtbb12: ecospy's libecos; chromium: the documentation site test
+  echo "crosstools: installing$missing"
   apt-get update -qq >/dev/null
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null
+  # shellcheck disable=SC2086
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $missing >/dev/null
 fi
