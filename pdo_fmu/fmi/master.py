@@ -214,6 +214,12 @@ class LoadedFMU:
     Use as a context manager: the instance is terminated and freed and the
     extracted files are removed on exit, also after an error.
 
+    FMI 2.0 files get an fmpy ``FMU2Slave``, FMI 3.0 files an ``FMU3Slave``
+    instantiated with ``eventModeUsed`` for the clocked variant (:attr:`variant`);
+    :meth:`set` and :meth:`initialize` take the FMI 2.0 names of
+    :func:`~pdo_fmu.fmi.interface.parameter_values` for both (``x0[1]`` … are
+    collected into the FMI 3.0 array ``x0``).
+
     Parameters
     ----------
     path : path
@@ -226,12 +232,6 @@ class LoadedFMU:
         e.g. ``"ModalBeam"``); checked before anything is extracted.
     argument : str
         The name of the file in error messages (e.g. ``"beam_fmu"``).
-
-    FMI 2.0 files get an fmpy ``FMU2Slave``, FMI 3.0 files an ``FMU3Slave``
-    instantiated with ``eventModeUsed`` for the clocked variant (:attr:`variant`);
-    :meth:`set` and :meth:`initialize` take the FMI 2.0 names of
-    :func:`~pdo_fmu.fmi.interface.parameter_values` for both (``x0[1]`` … are
-    collected into the FMI 3.0 array ``x0``).
 
     Raises
     ------
@@ -562,6 +562,9 @@ def cosimulate(
 ) -> CoSimResult:
     """Run the closed loop over ``n_samples`` sampling periods with fmpy.
 
+    The FMI version (2.0, or 3.0 plain or clocked) is read from both files; FMI 3.0
+    FMUs run in the loop of :func:`pdo_fmu.fmi.master3.cosimulate3`.
+
     Parameters
     ----------
     params : PDOParams
@@ -574,9 +577,6 @@ def cosimulate(
         k ≥ 1: communication step h = Ts/k, to record the motion between pulses.
     record_every : int
         Keep every r-th communication point (1 = all; for long runs).
-
-    The FMI version (2.0, or 3.0 plain or clocked) is read from both files; FMI 3.0
-    FMUs run in the loop of :func:`pdo_fmu.fmi.master3.cosimulate3`.
 
     Raises
     ------
