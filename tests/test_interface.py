@@ -9,18 +9,19 @@ from pdo_fmu.core.interface import MODELS, TABLE, expand
 from pdo_fmu.core.limits import DEFAULTS, LIMITS, default_Ts
 from pdo_fmu.fmi.interface import markdown_table, parameter_values, update_readme
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+# the variable tables live on the FMU page of the documentation site
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "fmus.md"
 
 
-def test_readme_variable_tables_are_the_interface_table():
-    text = README.read_text()
+def test_docs_variable_tables_are_the_interface_table():
+    text = PAGE.read_text()
     assert update_readme(text) == text, (
-        "README.md's variable tables differ from the interface table: run "
-        "`.venv/bin/python -m pdo_fmu.fmi.interface README.md`")
+        "docs/fmus.md's variable tables differ from the interface table: run "
+        "`.venv/bin/python -m pdo_fmu.fmi.interface docs/fmus.md`")
 
 
-def test_readme_check_can_fail():
-    text = README.read_text()
+def test_docs_table_check_can_fail():
+    text = PAGE.read_text()
     first = markdown_table("PulseController").splitlines()[2]
     assert first in text
     assert update_readme(text.replace(first, first.replace("fixed", "tunable"))) != text.replace(
