@@ -8,14 +8,14 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench lint clean venv gallery crosstools
+.PHONY: demo test bench lint clean venv gallery crosstools docs
 
 venv: $(STAMP)
 
 $(STAMP): pyproject.toml pdo_fmu/physics/_kernel.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,docs]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -29,9 +29,14 @@ demo: $(STAMP)
 crosstools:
 	sh scripts/crosstools.sh
 
-test: $(STAMP) | crosstools
+test: $(STAMP) docs | crosstools
 	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery
 	$(BIN)/python -m pytest
+
+# The documentation site (mkdocs.yml: Material + mkdocstrings, from docs/) into site/;
+# --strict: a broken link, a missing page or a docstring mkdocstrings cannot render fails.
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict --site-dir site
 
 bench: $(STAMP) | crosstools
 	$(BIN)/python bench/run_bench.py --out bench/results.json
@@ -43,4 +48,4 @@ lint: $(STAMP)
 	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery
 
 clean:
-	rm -rf $(VENV) out build *.egg-info .pytest_cache .hypothesis
+	rm -rf $(VENV) out build site *.egg-info .pytest_cache .hypothesis
