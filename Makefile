@@ -30,7 +30,7 @@ crosstools:
 	sh scripts/crosstools.sh
 
 test: $(STAMP) docs | crosstools
-	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery
+	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery docs/hooks.py
 	$(BIN)/python -m pytest
 
 # The documentation site (mkdocs.yml: Material + mkdocstrings, from docs/) into site/;
@@ -45,7 +45,7 @@ gallery: $(STAMP)
 	$(BIN)/python docs/gallery/make_gallery.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery
+	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery docs/hooks.py
 
 clean:
 	rm -rf $(VENV) out build site *.egg-info .pytest_cache .hypothesis

@@ -10,6 +10,11 @@ strict: true
 
 exclude_docs: |
   gallery/make_gallery.py
+  hooks.py
+
+# the docstrings' Sphinx roles (:func:`x`) as plain code on the API page
+hooks:
+  - docs/hooks.py
 
 theme:
   name: material
