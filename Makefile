@@ -34,9 +34,10 @@ test: $(STAMP) docs | crosstools
 	$(BIN)/python -m pytest
 
 # The documentation site (mkdocs.yml: Material + mkdocstrings, from docs/) into site/;
-# --strict: a broken link, a missing page or a docstring mkdocstrings cannot render fails.
+# --strict: a broken link, a missing page or a docstring mkdocstrings cannot render fails
+# (NO_MKDOCS_2_WARNING: without the theme's banner about its successor).
 docs: $(STAMP)
-	$(BIN)/mkdocs build --strict --site-dir site
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
 
 bench: $(STAMP) | crosstools
 	$(BIN)/python bench/run_bench.py --out bench/results.json
