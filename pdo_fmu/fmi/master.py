@@ -53,6 +53,9 @@ def cosimulate(
 ) -> CoSimResult:
     """Run the closed loop over ``n_samples`` sampling periods with fmpy.
 
+    The FMI version (2.0, or 3.0 plain or clocked) is read from both files; FMI 3.0
+    FMUs run in the loop of :func:`pdo_fmu.fmi.master3.cosimulate3`.
+
     Parameters
     ----------
     params : PDOParams
