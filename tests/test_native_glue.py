@@ -368,10 +368,11 @@ def test_sources_and_source_files(native_fmus):
             xml = z.read("modelDescription.xml").decode()
         files = re.findall(r'<File name="([^"]+)"', xml)
         # the FMI 2.0 API glue, the glue common to FMI 2.0 and 3.0, the version-independent
-        # runtime, the model
-        assert files == ["fmi2_glue.c", "fmi2_runtime.c", "native_glue.c", "runtime.c", model_c]
+        # runtime, the portable math, the model
+        assert files == ["fmi2_glue.c", "fmi2_runtime.c", "native_glue.c", "runtime.c",
+                         "pdo_math.c", model_c]
         for name in (*files, "config.h", "fmi2_runtime.h", "native_glue.h", "runtime.h",
-                     "model.h", "quantise.h",
+                     "model.h", "quantise.h", "pdo_math.h",
                      "fmi2Functions.h",
                      "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
             assert f"sources/{name}" in names, name

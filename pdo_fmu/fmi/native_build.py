@@ -102,12 +102,14 @@ CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", *RESULT_
 MODEL_SOURCES = {"ModalBeam": "modal_beam.c", "PulseController": "pulse_controller.c"}
 
 #: The generic C files of a native FMU, by FMI major version: the version's API glue, the
-#: glue common to both versions (native_glue.c) and the version-independent runtime.
-GLUE_SOURCES = {2: ("fmi2_glue.c", "fmi2_runtime.c", "native_glue.c", "runtime.c"),
-                3: ("fmi3_glue.c", "native_glue.c", "runtime.c")}
+#: glue common to both versions (native_glue.c), the version-independent runtime and the
+#: portable math (pdo_math.c: exp, expm1, sin, cos of musl, the same bits on every platform).
+GLUE_SOURCES = {2: ("fmi2_glue.c", "fmi2_runtime.c", "native_glue.c", "runtime.c", "pdo_math.c"),
+                3: ("fmi3_glue.c", "native_glue.c", "runtime.c", "pdo_math.c")}
 #: The headers of the C sources (the FMI headers aside), by FMI major version.
-GLUE_HEADERS = {2: ("fmi2_runtime.h", "native_glue.h", "runtime.h", "model.h", "quantise.h"),
-                3: ("native_glue.h", "runtime.h", "model.h", "quantise.h")}
+GLUE_HEADERS = {2: ("fmi2_runtime.h", "native_glue.h", "runtime.h", "model.h", "quantise.h",
+                    "pdo_math.h"),
+                3: ("native_glue.h", "runtime.h", "model.h", "quantise.h", "pdo_math.h")}
 #: The FMI headers (vendored in include/, Reference-FMUs v0.0.39), by FMI major version.
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
                3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}

@@ -17,21 +17,14 @@
  * over the rest; an impulse while a pulse still acts is refused.
  * Units: dimensionless time and deflection of eq. (3), docs/design.md §1.
  * The arithmetic is that of pdo_fmu.core.beam term by term, so results agree
- * with the pythonfmu build to rounding (tests/test_native.py).
+ * with the pythonfmu build to rounding (tests/test_native.py); exp, expm1, sin and
+ * cos are pdo_math.c's, not the platform's libm, and nothing is fused (pdo_math.h),
+ * so every platform computes the same bits (docs/platforms.md).
  */
-#include <math.h>
 #include <stdio.h>
 
+#include "pdo_math.h" /* first: no fused multiply-add in this file */
 #include "model.h"
-
-#if defined(PDO_PIN_GLIBC) && defined(__x86_64__) && defined(__GLIBC__)
-/* keep the glibc requirement low: these got new symbol versions in glibc 2.29
- * (pdo-fmu's own build links -lm and defines PDO_PIN_GLIBC; a rebuild from
- * sources/ with another tool, e.g. fmpy compile, simply takes the default versions) */
-__asm__(".symver exp,exp@GLIBC_2.2.5");
-__asm__(".symver log,log@GLIBC_2.2.5");
-__asm__(".symver pow,pow@GLIBC_2.2.5");
-#endif
 
 struct ModelData {
     double gamma[N_MODES];                            /* damping gamma_i per mode */
@@ -52,13 +45,13 @@ const size_t MODEL_DATA_SIZE = sizeof(ModelData);
 /* psi_i(xi), the stable closed form of pdo_fmu.core.modes (eq. (4)-(5)) */
 static void mode_shapes(double xi, double *psi) {
     for (int i = 0; i < N_MODES; i++) {
-        double w = OMEGA[i], e1 = exp(-w);
-        double d = 1.0 - e1 * e1 + 2.0 * e1 * sin(w);
-        double nu = (1.0 + e1 * e1 + 2.0 * e1 * cos(w)) / d;
-        double kappa = sin(w) - cos(w) - e1;
+        double w = OMEGA[i], e1 = pdo_exp(-w);
+        double d = 1.0 - e1 * e1 + 2.0 * e1 * pdo_sin(w);
+        double nu = (1.0 + e1 * e1 + 2.0 * e1 * pdo_cos(w)) / d;
+        double kappa = pdo_sin(w) - pdo_cos(w) - e1;
         double t = w * xi;
-        psi[i] = exp(-t) - cos(t) + nu * sin(t)
-                 + kappa * (exp(w * (xi - 1.0)) - exp(-w * (xi + 1.0))) / d;
+        psi[i] = pdo_exp(-t) - pdo_cos(t) + nu * pdo_sin(t)
+                 + kappa * (pdo_exp(w * (xi - 1.0)) - pdo_exp(-w * (xi + 1.0))) / d;
     }
 }
 
@@ -66,19 +59,19 @@ static void mode_shapes(double xi, double *psi) {
 static void coefficients_at(const ModelData *m, double h, double phi[N_MODES][4],
                             double q[N_MODES][3]) {
     for (int i = 0; i < N_MODES; i++) {
-        double a = 0.5 * m->gamma[i], decay = exp(-a * h);
+        double a = 0.5 * m->gamma[i], decay = pdo_exp(-a * h);
         double w0 = m->omega0[i], wd = m->wd[i];
-        double cs = decay * cos(wd * h), sn = decay * sin(wd * h) / wd;
+        double cs = decay * pdo_cos(wd * h), sn = decay * pdo_sin(wd * h) / wd;
         phi[i][0] = cs + a * sn;
         phi[i][1] = sn;
         phi[i][2] = -(w0 * w0) * sn;
         phi[i][3] = cs - a * sn;
         /* dissipation form (pdo_fmu.core.oscillator.dissipation_form) */
-        double i0 = a > 0.0 ? -expm1(-2.0 * a * h) / (2.0 * a) : h;
-        double em = expm1(-2.0 * a * h);
+        double i0 = a > 0.0 ? -pdo_expm1(-2.0 * a * h) / (2.0 * a) : h;
+        double em = pdo_expm1(-2.0 * a * h);
         /* growth = em*e^{2i wd h} + 2i sin(wd h) e^{i wd h}; ic_is = growth/(-2a + 2i wd) */
-        double gr = em * cos(2.0 * wd * h) - 2.0 * sin(wd * h) * sin(wd * h);
-        double gi = em * sin(2.0 * wd * h) + 2.0 * sin(wd * h) * cos(wd * h);
+        double gr = em * pdo_cos(2.0 * wd * h) - 2.0 * pdo_sin(wd * h) * pdo_sin(wd * h);
+        double gi = em * pdo_sin(2.0 * wd * h) + 2.0 * pdo_sin(wd * h) * pdo_cos(wd * h);
         double cr = -2.0 * a, ci = 2.0 * wd, den = cr * cr + ci * ci;
         double i_c = (gr * cr + gi * ci) / den, i_s = (gi * cr - gr * ci) / den;
         double bx = -w0 * w0 / wd, bv = -a / wd;
@@ -98,10 +91,10 @@ static void coefficients(ModelData *m, double h) {
  * (pdo_fmu.core.oscillator.forced_response_coefficients) */
 static void forced_at(const ModelData *m, double h, double g[N_MODES][2]) {
     for (int i = 0; i < N_MODES; i++) {
-        double a = 0.5 * m->gamma[i], decay = exp(-a * h);
+        double a = 0.5 * m->gamma[i], decay = pdo_exp(-a * h);
         double w0 = m->omega0[i], wd = m->wd[i];
-        double sn = decay * sin(wd * h) / wd, half = sin(0.5 * wd * h);
-        double one_minus_p11 = -expm1(-a * h) * cos(wd * h) + 2.0 * half * half - a * sn;
+        double sn = decay * pdo_sin(wd * h) / wd, half = pdo_sin(0.5 * wd * h);
+        double one_minus_p11 = -pdo_expm1(-a * h) * pdo_cos(wd * h) + 2.0 * half * half - a * sn;
         g[i][0] = one_minus_p11 / (w0 * w0);
         g[i][1] = sn;
     }

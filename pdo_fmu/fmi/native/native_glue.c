@@ -2,7 +2,7 @@
  * pdo-fmu native runtime: the glue of a native model common to FMI 2.0 and 3.0
  * (native_glue.h): parameters, inputs, steps, FMU states. docs/design.md §2, §3.
  */
-#include <math.h>
+#include "pdo_math.h" /* math.h, and no fused multiply-add in this file */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>

@@ -11,7 +11,7 @@
  * b = sgn(y - y0) answers the current input at once (direct feedthrough).
  * docs/design.md §1 (sgn(0) = +1) and §3 (communication steps Ts/k).
  */
-#include <math.h>
+#include "pdo_math.h" /* math.h, and no fused multiply-add in this file */
 #include <stdio.h>
 
 #include "model.h"
