@@ -9,9 +9,25 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <pthread.h>
 
 #include "runtime.h"
+
+#ifdef _WIN32
+/* a slim reader/writer lock of KERNEL32 (Vista and later): no pthread DLL (libwinpthread) that
+ * a user's PC may lack, and the same code for any Windows compiler */
+#define WIN32_LEAN_AND_MEAN
+#include <windows.h>
+typedef SRWLOCK RtLock;
+#define RT_LOCK_INIT SRWLOCK_INIT
+#define rt_lock(l) AcquireSRWLockExclusive(l)
+#define rt_unlock(l) ReleaseSRWLockExclusive(l)
+#else
+#include <pthread.h>
+typedef pthread_mutex_t RtLock;
+#define RT_LOCK_INIT PTHREAD_MUTEX_INITIALIZER
+#define rt_lock(l) pthread_mutex_lock(l)
+#define rt_unlock(l) pthread_mutex_unlock(l)
+#endif
 
 /* -------------------------------------------- numbers as Python repr */
 /* The shortest text that reads back as v, in Python's repr style (0.0, -0.1, 1000000.0,
@@ -59,8 +75,8 @@ void rt_log_text(RtInstance *rt, int status, const char *cat, const char *text) 
  * (at most one chunk per LIVE_CHUNK instances alive at once), so a reader never meets freed
  * memory: rt_live reads the slots below the high-water mark with atomic loads and no lock (a
  * few ns per call; every call of the API asks). rt_register and rt_unregister change slots under
- * the mutex (pthread_mutex_lock/unlock: in libc at GLIBC_2.2.5), so of two concurrent
- * FreeInstance of one instance exactly one finds it. */
+ * the lock (pthread_mutex_lock/unlock: in libc at GLIBC_2.2.5; Windows: an SRW lock), so of two
+ * concurrent FreeInstance of one instance exactly one finds it. */
 #define LIVE_CHUNK 64
 typedef struct LiveChunk {
     const void *slot[LIVE_CHUNK];
@@ -68,11 +84,11 @@ typedef struct LiveChunk {
     struct LiveChunk *next;     /* set once, atomically */
 } LiveChunk;
 static LiveChunk live_first;
-static pthread_mutex_t live_lock = PTHREAD_MUTEX_INITIALIZER;
+static RtLock live_lock = RT_LOCK_INIT;
 
 int rt_register(const void *comp) {
     int ok = -1;
-    pthread_mutex_lock(&live_lock);
+    rt_lock(&live_lock);
     for (LiveChunk *ch = &live_first; ch; ch = ch->next) {
         for (size_t k = 0; k < ch->used; k++) /* a hole left by rt_unregister */
             if (!ch->slot[k]) {
@@ -93,14 +109,14 @@ int rt_register(const void *comp) {
         }
     }
 done:
-    pthread_mutex_unlock(&live_lock);
+    rt_unlock(&live_lock);
     return ok;
 }
 
 int rt_unregister(const void *comp) {
     int found = 0;
     if (!comp) return 0;
-    pthread_mutex_lock(&live_lock);
+    rt_lock(&live_lock);
     for (LiveChunk *ch = &live_first; ch && !found; ch = ch->next)
         for (size_t k = 0; k < ch->used; k++)
             if (ch->slot[k] == comp) {
@@ -108,7 +124,7 @@ int rt_unregister(const void *comp) {
                 found = 1;
                 break;
             }
-    pthread_mutex_unlock(&live_lock);
+    rt_unlock(&live_lock);
     return found;
 }
 

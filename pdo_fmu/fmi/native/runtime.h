@@ -88,9 +88,9 @@ typedef struct RtInstance {
  * FMU's or garbage) is answered Error without being read -- and without a log line: there
  * are no callbacks to log through (the last known logger is not used). rt_live reads without
  * a lock (atomic loads of slots that are never freed); rt_register and rt_unregister take a
- * mutex (pthread_mutex_lock/unlock: in libc at GLIBC_2.2.5). rt_register: 0, or -1 when out
- * of memory; rt_unregister: 1 if comp was live (exactly one of two concurrent calls gets 1),
- * else 0. */
+ * lock (pthread_mutex_lock/unlock: in libc at GLIBC_2.2.5; Windows: an SRW lock of KERNEL32).
+ * rt_register: 0, or -1 when out of memory; rt_unregister: 1 if comp was live (exactly one of
+ * two concurrent calls gets 1), else 0. */
 int rt_register(const void *comp);
 int rt_unregister(const void *comp);
 int rt_live(const void *comp);
