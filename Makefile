@@ -15,7 +15,7 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml pdo_fmu/physics/_kernel.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,platforms]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -26,8 +26,11 @@ demo: $(STAMP)
 # The other FMI importers of tests/test_crosstool.py: fmusim built from source into
 # build/tools/fmusim (FMUSIM_SRC: the folder of its sources and build.sh, default in the
 # script) and Debian's libtbb12 for ecospy; scripts/crosstools.sh skips what is there.
+# The emulators of tests/test_platforms.py (wine64, qemu-user + the aarch64 C library, a wine
+# prefix) and zig's cache: scripts/platforms.sh, which skips what is there too.
 crosstools:
 	sh scripts/crosstools.sh
+	sh scripts/platforms.sh
 
 test: $(STAMP) | crosstools
 	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery

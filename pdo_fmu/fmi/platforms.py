@@ -370,8 +370,10 @@ def warm() -> None:
     scripts/platforms.sh (``python -m pdo_fmu.fmi.platforms warm``)."""
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_warm_") as tmp:
         src = Path(tmp) / "warm.c"
+        # one exported function: zig 0.17.1's Mach-O linker crashes on a dylib exporting none
         src.write_text("#include <math.h>\n#include <stdio.h>\n"
-                       "int pdo_warm(double x) { return snprintf(0, 0, \"%g\", sqrt(x)); }\n")
+                       "__attribute__((visibility(\"default\"))) int pdo_warm(double x)\n"
+                       "{ return snprintf(0, 0, \"%g\", sqrt(x)); }\n")
         for name in PLATFORM_TUPLES:
             compile_for(name, [src], [], Path(tmp) / name / f"warm{PLATFORMS[name].suffix}")
             print(f"platforms: zig cc is ready for {name}")
