@@ -336,25 +336,23 @@ def write_universal(slices: Sequence[str | Path], out: str | Path) -> Path:
         For a slice that is not a thin 64-bit Mach-O file, or two of one architecture.
     """
     blobs = [Path(s).read_bytes() for s in slices]
-    header, body, offset = bytearray(), bytearray(), 0
     heads = []
     for blob, path in zip(blobs, slices, strict=True):
         if len(blob) < 32 or struct.unpack_from("<I", blob, 0)[0] != _MH_MAGIC_64:
             raise FormatError(f"{path} is not a thin 64-bit Mach-O file")
-        heads.append(struct.unpack_from("<ii", blob, 4))
+        heads.append(struct.unpack_from("<ii", blob, 4))  # cputype, cpusubtype
     if len({cpu for cpu, _ in heads}) != len(heads):
         raise FormatError(f"slices = {[str(s) for s in slices]!r}: two of one architecture")
-    header += struct.pack(">II", _FAT_MAGIC, len(blobs))
+    body = bytearray(struct.pack(">II", _FAT_MAGIC, len(blobs)))
     offset = 8 + 20 * len(blobs)
     places = []
     for blob, (cpu, sub) in zip(blobs, heads, strict=True):
         align = 14 if cpu == CPU_TYPES["aarch64"] else 12
-        offset = -(-offset // (1 << align)) * (1 << align)
+        offset = -(-offset // (1 << align)) * (1 << align)  # up to a multiple of 2^align
         places.append((cpu, sub, offset, len(blob), align))
         offset += len(blob)
     for place in places:
-        header += struct.pack(">iiIII", *place)
-    body = bytearray(header)
+        body += struct.pack(">iiIII", *place)
     for blob, (_cpu, _sub, off, _size, _align) in zip(blobs, places, strict=True):
         body += b"\0" * (off - len(body)) + blob
     out = Path(out)
