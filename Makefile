@@ -12,10 +12,13 @@ STAMP  := $(VENV)/.installed
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml pdo_fmu/physics/_kernel.c
+# setuptools announces every editable install with an information-only warning (it has no
+# other channel through pip, pypa/packaging-problems#558): not shown
+$(STAMP): pyproject.toml setup.py pdo_fmu/physics/_kernel.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,docs,platforms]'
+	PYTHONWARNINGS='ignore:Editable installation' \
+	  $(BIN)/python -m pip install --quiet -e '.[test,docs,platforms]'
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -1,0 +1,15 @@
+"""The compiled kernel of the map (pdo_fmu.physics.pdo_map.KERNEL); everything else of the
+build is in pyproject.toml.
+
+A C extension using the CPython C API and the buffer protocol only (no numpy headers at
+build time), built by ``pip install`` (editable or not). ``-ffp-contract=off``: no fused
+multiply-add the numpy reference does not do (bit-identical results). ``optional``: without
+a C compiler the package still installs and the numpy loop runs
+(tests/physics/test_map_kernel.py fails that under CI=true). Declared here rather than in
+pyproject.toml, whose ``ext-modules`` table setuptools still calls experimental.
+"""
+
+from setuptools import Extension, setup
+
+setup(ext_modules=[Extension("pdo_fmu.physics._kernel", sources=["pdo_fmu/physics/_kernel.c"],
+                             extra_compile_args=["-O3", "-ffp-contract=off"], optional=True)])
