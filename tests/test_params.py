@@ -122,8 +122,8 @@ BAD = [
     ("L", 0.5, "an integer"),
     ("sigma", 0, "one of -1, +1"),
     ("sigma", True, "one of -1, +1"),
-    ("F0", 0.0, "0 < F0"),
-    ("F0", "1e-3", "0 < F0"),
+    ("F0", -1e-3, "0 <= F0"),  # F0 = 0 is the open loop (docs/model.md §11)
+    ("F0", "1e-3", "0 <= F0"),
     ("xi_s", 0.0, "0 < xi_s <= 1"),
     ("xi_a", 1.01, "0 < xi_a <= 1"),
     ("b_pre", 2, "one of -1, 0, +1"),
@@ -178,7 +178,7 @@ F1_MAX = math.sqrt(1.8751040687119611**4 - 0.0025**2) * 1e6 / (2 * math.pi)
 DOCUMENTED = {
     "gamma": lambda v: 0 <= v < GAMMA_MAX,
     "f1": lambda v: 0 < v <= F1_MAX * (1 - 1e-15),
-    "F0": lambda v: 0 < v <= 1e100,
+    "F0": lambda v: 0 <= v <= 1e100,  # 0: the open loop
     "xi_s": lambda v: 0 < v <= 1,
     "xi_a": lambda v: 0 < v <= 1,
 }
@@ -201,7 +201,7 @@ def test_reals_outside_the_documented_range_raise_naming_the_parameter(name, val
 INSIDE = {
     "gamma": st.floats(0.0, GAMMA_MAX, exclude_max=True),
     "f1": st.floats(0.0, F1_MAX * (1 - 1e-15), exclude_min=True),
-    "F0": st.floats(0.0, 1e100, exclude_min=True),
+    "F0": st.floats(0.0, 1e100),
     "xi_s": st.floats(0.0, 1.0, exclude_min=True),
     "xi_a": st.floats(0.0, 1.0, exclude_min=True),
 }

@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 from .modes import MAX_MODES, cantilever_roots
+from .noise import SEED_MAX
 from .validation import check_choice, check_int, check_real, range_text
 
 __all__ = [
@@ -23,6 +24,7 @@ __all__ = [
     "gamma_limit",
     "default_Ts", "default_x0", "default_xdot0", "check", "check_gamma", "check_position",
     "check_Ts", "check_L", "check_sigma", "check_F0", "check_b_pre",
+    "MAP_LIMITS", "KT_MAX", "PULSE_NOISE_MAX", "SEED_MAX", "check_map", "check_seed",
 ]
 
 #: Largest extra loop delay L accepted.
@@ -46,6 +48,11 @@ PROFILE_POINTS = tuple(k / 10 for k in range(11))
 #: Relative tolerance on Ts when counting sampling instants from step sizes
 #: (engines such as libcosim step in whole nanoseconds).
 STEP_TOLERANCE = 1e-6
+#: Largest thermal energy kT (in the units of the energy, model §11): the stationary
+#: amplitudes √(kT)/Ωᵢ² and the energy stay far from overflow.
+KT_MAX = 1e100
+#: Largest relative standard deviation of the pulse amplitude (model §11.3).
+PULSE_NOISE_MAX = 1.0
 
 #: Scalar defaults of the loop (dimensionless, eq. (3)); x0/xdot0 per mode below.
 #: ``pulse_width`` δ is the pulse's duration as a fraction of Ts (0: the paper's kick),
@@ -65,6 +72,11 @@ DEFAULTS: dict[str, float | int] = {
     "pulse_width": 0.0,
     "offset": 0.0,
     "pulse_duration": 0.0,
+    # noise (model §11): none by default, so the map runs today's operations
+    "kT": 0.0,
+    "comparator_noise": 0.0,
+    "pulse_noise": 0.0,
+    "seed": 0,
 }
 
 
@@ -141,6 +153,19 @@ LIMITS: dict[str, Limit] = {
 }
 
 
+#: The map's parameters that the FMUs and the Modelica package do not have (yet): the noise
+#: of model §11 and the open loop F₀ = 0 (``LIMITS["F0"]``, 0 < F₀, stays the FMUs' and
+#: Modelica's). ``seed`` is 0 … 2⁶⁴ − 1 (:func:`check_seed`). tests/test_defaults.py checks
+#: that every key of LIMITS has its Modelica assert, so these join LIMITS with theirs.
+MAP_LIMITS: dict[str, Limit] = {
+    "F0": Limit(0.0, F0_MAX),
+    "kT": Limit(0.0, KT_MAX),
+    "comparator_noise": Limit(0.0, STATE_LIMIT),
+    "pulse_noise": Limit(0.0, PULSE_NOISE_MAX),
+    "seed": Limit(0, SEED_MAX, integer=True),
+}
+
+
 #: The allowed values of the FMUs' inputs that are limited beyond being finite, and of the
 #: communication step h (refused at the set call and at doStep).
 INPUT_LIMITS: dict[str, Limit] = {
@@ -187,3 +212,19 @@ def check_F0(value: object) -> float:
 def check_b_pre(value: object) -> int:
     """Pre-history bit b_pre ∈ {−1, 0, +1}: the bits b₋L … b₋₁ of eq. (8) (0 = no pulse)."""
     return int(check("b_pre", value))
+
+
+def check_map(name: str, value: object) -> float | int:
+    """``value`` checked against ``MAP_LIMITS[name]`` (the seed: :func:`check_seed`)."""
+    if name == "seed":
+        return check_seed(value)
+    return MAP_LIMITS[name].check(name, value)
+
+
+def check_seed(value: object, name: str = "seed") -> int:
+    """A noise seed, an integer 0 ≤ seed ≤ 2⁶⁴ − 1 (model §11.1), numpy integers included."""
+    try:
+        return check_int(name, value, 0, SEED_MAX)
+    except ValueError:
+        raise ValueError(f"{name} = {value!r} is invalid: allowed 0 <= {name} <= {SEED_MAX} "
+                         "(an integer, 2**64 - 1)") from None

@@ -10,7 +10,9 @@ eq. (14) consistent only if fs is the *angular* sampling frequency 2π/Ts.
 Beyond the paper (issue #12, docs/model.md §10): a finite rectangular pulse of
 width δ·Ts (``pulse_width``), one damping γᵢ per mode (``gamma`` a sequence) and a
 comparator offset y₀ (``offset``); their defaults (δ = 0, scalar γ, y₀ = 0) give
-the paper's map, bit for bit.
+the paper's map, bit for bit. Noise (docs/model.md §11): thermomechanical force noise
+at thermal energy ``kT``, comparator noise, pulse-amplitude noise, drawn from ``seed``
+by the counter-based generator of :mod:`pdo_fmu.core.noise`; none by default.
 """
 
 from __future__ import annotations
@@ -31,10 +33,11 @@ from ..core.limits import (
     TS_MAX,
     check,
     check_b_pre,
-    check_F0,
     check_gamma,
     check_L,
+    check_map,
     check_position,
+    check_seed,
     check_sigma,
     check_Ts,
     default_x0,
@@ -42,6 +45,13 @@ from ..core.limits import (
     omega_d1,
 )
 from ..core.modes import cantilever_roots, mode_shapes
+from ..core.noise import (
+    STREAM_COMPARATOR,
+    STREAM_PULSE,
+    stream_key,
+    thermal_factor_map,
+    thermal_stream,
+)
 from ..core.oscillator import to_map_coordinates
 from ..core.validation import check_real, check_real_vector
 
@@ -93,7 +103,8 @@ class PDOParams:
         The default +1 is the sign that sustains the oscillations of the
         paper's Figs. 4–5 (see README, "Loop sign").
     F0 : float
-        Pulse strength F₀ > 0 of eq. (8) (impulse per pulse, dimensionless).
+        Pulse strength F₀ of eq. (8) (impulse per pulse, dimensionless),
+        0 ≤ F₀ ≤ 10¹⁰⁰; F₀ = 0 opens the loop (the free beam, e.g. with noise).
     xi_s, xi_a : float
         Sensing and actuation points, 0 < ξ ≤ 1 (1 = tip).
     x0, xdot0 : sequence of float, optional
@@ -109,6 +120,20 @@ class PDOParams:
     offset : float
         Comparator offset y₀, |y₀| ≤ 10¹⁵⁰: bₙ = sgn(u(ξs, τₙ) − y₀), sgn(0) = +1
         (eq. (10) with a threshold; 0 = the paper's ideal comparator).
+    kT : float
+        Thermal energy of the force noise on every mode, 0 ≤ kT ≤ 10¹⁰⁰, in the
+        units of the energy Σ½(ẋᵢ² + Ωᵢ⁴xᵢ²): white force noise of intensity 2γᵢkT on
+        mode i, added as the exact increment of each step, so that ⟨ẋᵢ²⟩ = kT and
+        Ωᵢ⁴⟨xᵢ²⟩ = kT (docs/model.md §11.2). 0: none.
+    comparator_noise : float
+        Standard deviation of a Gaussian added to the sensed deflection before the
+        quantiser, bₙ = sgn(u(ξs, τₙ) + eₙ − y₀), 0 ≤ … ≤ 10¹⁵⁰ (§11.3). 0: none.
+    pulse_noise : float
+        Relative standard deviation of each pulse's strength, F₀(1 + pulse_noise·gₙ)
+        with gₙ standard normal, 0 ≤ pulse_noise ≤ 1 (§11.3). 0: none.
+    seed : int
+        Seed of the noise, 0 ≤ seed ≤ 2⁶⁴ − 1: the draws of sample n depend only on
+        (seed, stream, n) (§11.1).
 
     Raises
     ------
@@ -137,6 +162,10 @@ class PDOParams:
     b_pre: int = int(DEFAULTS["b_pre"])
     pulse_width: float = float(DEFAULTS["pulse_width"])
     offset: float = float(DEFAULTS["offset"])
+    kT: float = float(DEFAULTS["kT"])
+    comparator_noise: float = float(DEFAULTS["comparator_noise"])
+    pulse_noise: float = float(DEFAULTS["pulse_noise"])
+    seed: int = int(DEFAULTS["seed"])
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -161,7 +190,7 @@ class PDOParams:
             set_(self, "Ts", 2.0 * math.pi * f1 / wd1)
         set_(self, "L", check_L(self.L))
         set_(self, "sigma", check_sigma(self.sigma))
-        set_(self, "F0", check_F0(self.F0))
+        set_(self, "F0", float(check_map("F0", self.F0)))  # F₀ = 0: the open loop
         set_(self, "xi_s", check_position("xi_s", self.xi_s))
         set_(self, "xi_a", check_position("xi_a", self.xi_a))
         x0 = default_x0(m) if self.x0 is None else self.x0
@@ -172,6 +201,9 @@ class PDOParams:
         set_(self, "b_pre", check_b_pre(self.b_pre))
         set_(self, "pulse_width", float(check("pulse_width", self.pulse_width)))
         set_(self, "offset", float(check("offset", self.offset)))
+        for name in ("kT", "comparator_noise", "pulse_noise"):
+            set_(self, name, float(check_map(name, getattr(self, name))))
+        set_(self, "seed", check_seed(self.seed))
 
     # ----------------------------------------------------------------- modes
     @property
@@ -309,6 +341,35 @@ class PDOParams:
             alpha=np.full(self.n_modes, self.alpha[0]),
         )
 
+    # ----------------------------------------------------------------- noise
+    @property
+    def thermal_noise(self) -> bool:
+        """Whether the thermal force noise acts: kT > 0 and some γᵢ > 0 (§11.2)."""
+        return self.kT > 0.0 and bool(np.any(self.gamma_modes > 0.0))
+
+    @property
+    def noisy(self) -> bool:
+        """Whether any noise source is on (docs/model.md §11); False: today's map exactly."""
+        return self.thermal_noise or self.comparator_noise > 0.0 or self.pulse_noise > 0.0
+
+    @cached_property
+    def thermal_factor(self) -> Array:
+        """(m₁₁, m₂₁, m₂₂) per mode, shape (3, M): the thermal increment over Ts in (x, v).
+
+        Δxᵢ = m₁₁n₁, Δvᵢ = m₂₁n₁ + m₂₂n₂ for the normal pair (n₁, n₂) of mode i's stream at
+        the step's counter: the Cholesky factor of Σ∞ − ΦΣ∞Φᵀ (docs/model.md §11.2).
+        """
+        return np.array(thermal_factor_map(self.Ts, self.omega0, self.gamma_modes, self.kT))
+
+    @property
+    def noise_keys(self) -> tuple[tuple[int, ...], int, int]:
+        """The stream keys of the noise: (one per mode for the thermal force, the
+        comparator's, the pulse amplitude's) under ``seed`` (:mod:`pdo_fmu.core.noise`)."""
+        thermal = tuple(stream_key(self.seed, thermal_stream(i + 1))
+                        for i in range(self.n_modes))
+        return (thermal, stream_key(self.seed, STREAM_COMPARATOR),
+                stream_key(self.seed, STREAM_PULSE))
+
     # ------------------------------------------------------- initial state
     def initial_map_state(self) -> tuple[Array, Array]:
         """(x, v) at τ₀ (post-pulse) in the coordinates of eq. (13)."""
@@ -325,7 +386,8 @@ class PDOParams:
             name: getattr(self, name)
             for name in (
                 "n_modes", "gamma", "f1", "L", "sigma", "F0", "xi_s", "xi_a", "x0",
-                "xdot0", "b_pre", "pulse_width", "offset",
+                "xdot0", "b_pre", "pulse_width", "offset", "kT", "comparator_noise",
+                "pulse_noise", "seed",
             )
         }
         if "Ts" in changes:
@@ -353,6 +415,10 @@ class PDOParams:
             "b_pre": self.b_pre,
             "pulse_width": self.pulse_width,
             "offset": self.offset,
+            "kT": self.kT,
+            "comparator_noise": self.comparator_noise,
+            "pulse_noise": self.pulse_noise,
+            "seed": self.seed,
             "Omega": self.Omega.tolist(),
             "gamma_modes": self.gamma_modes.tolist(),
             "omega_d": self.omega_d.tolist(),
