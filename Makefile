@@ -1,7 +1,8 @@
 # pdo-fmu: the two set-up commands are `make demo` and `make test`.
 # Each creates .venv (python3 -m venv) if missing and installs the package with
-# its extras from pyproject.toml before running (again when pyproject.toml or the
-# compiled map kernel pdo_fmu/physics/_kernel.c changed: pip rebuilds the extension).
+# its extras from pyproject.toml before running (again when pyproject.toml, the
+# compiled map kernel pdo_fmu/physics/_kernel.c or the noise.h it includes changed:
+# pip rebuilds the extension).
 
 PYTHON ?= python3
 VENV   := .venv
@@ -12,7 +13,7 @@ STAMP  := $(VENV)/.installed
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml pdo_fmu/physics/_kernel.c
+$(STAMP): pyproject.toml pdo_fmu/physics/_kernel.c pdo_fmu/core/noise.h
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'

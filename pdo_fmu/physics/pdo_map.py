@@ -25,6 +25,14 @@ quantiser bₙ = sgn(u(ξs, τₙ) − y₀); per-mode γᵢ only change αᵢ, 
 sets all have δ = 0 and y₀ = 0 runs exactly today's operations (same bits, same
 states); otherwise the general loop runs, with the extra terms only where needed.
 
+Noise (docs/model.md §11): with ``kT``, ``comparator_noise`` or ``pulse_noise`` of some
+set > 0 a third loop runs (the other two are untouched, so noise-free runs keep their
+operations and bits): the exact thermal increment of each step is added after the free
+motion (zᵢ += Δxᵢ + iΔvᵢ), the pulse at τₙ has the amplitude b₍ₙ₋L₋₁₎(1 + pulse_noise·gₙ),
+and bₙ = sgn((u(ξs, τₙ) + eₙ) − y₀). The draws are counter-based
+(:mod:`pdo_fmu.core.noise`): those of sample n depend only on the seed's stream keys and
+n, so they are computed ahead for a chunk of steps, vectorised.
+
 Two paths: :func:`iterate_map` records one whole trajectory;
 :func:`iterate_map_batch` runs many parameter sets at once (vectorised over the
 batch) and keeps only what sweeps need.
@@ -52,6 +60,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..core.noise import STREAM_PULSE as _STREAM_PULSE
+from ..core.noise import normal_pairs, normals, single_normal_run
 from ..core.validation import check_int
 from .params import PDOParams
 
@@ -87,7 +97,12 @@ class MapTrajectory:
     bits : ndarray of int8, shape (N+1,)
         bₙ = sgn(u(ξs, τₙ) − y₀) (y₀ = ``params.offset``, 0 by default).
     impulse : ndarray, shape (N+1,)
-        Jₙ = −σF₀b₍ₙ₋L₋₁₎ applied at τₙ (J₀ = 0; b_pre before the start).
+        Jₙ = −σF₀b₍ₙ₋L₋₁₎ applied at τₙ (J₀ = 0; b_pre before the start); with pulse
+        noise −σF₀b₍ₙ₋L₋₁₎(1 + pulse_noise·gₙ) (docs/model.md §11.3).
+    pulse : ndarray, shape (N+1,), optional
+        The pulse amplitudes Jₙ/(−σF₀) the map applied (b₍ₙ₋L₋₁₎, times 1 + pulse_noise·gₙ
+        with pulse noise), kept where they are not impulse/(−σF₀) exactly: with pulse
+        noise or F₀ = 0 (the open loop); else None.
     """
 
     params: PDOParams
@@ -96,6 +111,7 @@ class MapTrajectory:
     v: Array
     bits: NDArray[np.int8]
     impulse: Array
+    pulse: Array | None = None
 
     @property
     def y(self) -> Array:
@@ -108,6 +124,8 @@ class MapTrajectory:
         vₙ − ζ b₍ₙ₋L₋₁₎: for δ > 0 exactly the velocity coordinate of the true state
         at τₙ, the instant the pulse starts (docs/model.md §10).
         """
+        if self.pulse is not None:
+            return self.v - np.outer(self.pulse, self.params.zeta)
         return self.v - np.outer(self.impulse / (-self.params.sigma * self.params.F0),
                                  self.params.zeta)
 
@@ -170,7 +188,41 @@ def _stack(params: Sequence[PDOParams]) -> dict[str, np.ndarray]:
         c["corr"] = np.array([p.pulse_correction for p in params]).T.copy()
     if any(p.offset != 0.0 for p in params):
         c["offset"] = np.array([p.offset for p in params])
+    # noise (docs/model.md §11): only the sources some set has; sets without get 0
+    if any(p.thermal_noise for p in params):
+        c["thermal_keys"] = np.array([p.noise_keys[0] for p in params], dtype=np.uint64).T.copy()
+        c["thermal_factor"] = np.ascontiguousarray(
+            np.array([p.thermal_factor for p in params]).transpose(1, 2, 0))
+    if any(p.comparator_noise > 0.0 for p in params):
+        c["comparator_keys"] = np.array([p.noise_keys[1] for p in params], dtype=np.uint64)
+        c["comparator_sd"] = np.array([p.comparator_noise for p in params])
+    if any(p.pulse_noise > 0.0 for p in params):
+        c["pulse_keys"] = np.array([p.noise_keys[2] for p in params], dtype=np.uint64)
+        c["pulse_sd"] = np.array([p.pulse_noise for p in params])
     return c
+
+
+_NOISE_KEYS = ("thermal_keys", "comparator_keys", "pulse_keys")
+#: steps whose draws the numpy noise loop computes at once
+_NOISE_SPAN = 256
+
+
+def _noise_draws(c: dict[str, np.ndarray], lo: int, hi: int) -> dict[str, np.ndarray]:
+    """The draws of steps lo … hi−1 (docs/model.md §11): thermal (Δx, Δv) of shape (S, M, B),
+    comparator noise e and pulse factors g of shape (S, B). State-independent (counter-based),
+    so computed ahead, vectorised; the compiled kernel computes the same bits."""
+    n = np.arange(lo, hi, dtype=np.uint64)
+    out = {}
+    if "thermal_keys" in c:
+        n1, n2 = normal_pairs(c["thermal_keys"][None], n[:, None, None])
+        m11, m21, m22 = c["thermal_factor"]
+        out["dx"] = m11 * n1
+        out["dv"] = m21 * n1 + m22 * n2
+    if "comparator_keys" in c:
+        out["e"] = c["comparator_sd"] * single_normal_run(c["comparator_keys"], lo, hi)
+    if "pulse_keys" in c:
+        out["g"] = 1.0 + c["pulse_sd"] * single_normal_run(c["pulse_keys"], lo, hi)
+    return out
 
 
 def _run(
@@ -187,8 +239,11 @@ def _run(
     (M, B) arrays. ``kernel``: "compiled" runs :func:`_run_compiled` instead
     (default :data:`KERNEL`); what follows is the numpy reference.
     """
-    if (KERNEL if kernel is None else kernel) == "compiled":
+    noisy = any(k in c for k in _NOISE_KEYS)
+    if (KERNEL if kernel is None else kernel) == "compiled" and (not noisy or _noise_compiled()):
         return _run_compiled(c, lag, n_steps, record_from, window_start, bits_from, progress)
+    if noisy:
+        return _run_noise(c, lag, n_steps, record_from, window_start, bits_from, progress)
     if "corr" in c or "offset" in c:
         return _run_general(c, lag, n_steps, record_from, window_start, bits_from, progress)
     bits_from = record_from if bits_from is None else bits_from
@@ -317,6 +372,80 @@ def _run_general(
     return z, z_rec, bits_rec, x_max, x_min
 
 
+def _run_noise(
+    c: dict[str, np.ndarray], lag: int, n_steps: int, record_from: int, window_start: int,
+    bits_from: int | None = None, progress: Callable[[int], None] | None = None,
+) -> tuple[np.ndarray, ...]:
+    """:func:`_run_general` with noise (docs/model.md §11), the numpy reference.
+
+    The step n−1 → n: z ← αRz (+ c·a₍ₙ₋₁₎ of a finite pulse), z += Δx + iΔv (thermal, counter
+    n), then the kick v += ζ·aₙ with the amplitude aₙ = b₍ₙ₋L₋₁₎·gₙ (gₙ = 1 + sd·normal with
+    pulse noise, else aₙ = b₍ₙ₋L₋₁₎); bₙ = sgn((Σψᵢ(ξs)xᵢ + eₙ) − y₀), eₙ = sd·normal at n.
+    """
+    bits_from = record_from if bits_from is None else bits_from
+    rot, zeta, psi_s = c["rot"], c["zeta"], c["psi_s"]
+    corr, y0 = c.get("corr"), c.get("offset")
+    thermal, comparator, pulse = (k in c for k in _NOISE_KEYS)
+    z = c["z0"].copy()
+    n_modes, n_batch = z.shape
+    z_rec = np.empty((n_steps + 1 - record_from, n_modes, n_batch), dtype=complex)
+    bits_rec = np.empty((n_steps + 1 - bits_from, n_batch), dtype=np.int8)
+    ring = np.empty((lag + 1, n_batch))  # ring[k mod (L+1)] = b_k, k = n-L … n
+    ring[:] = c["b_pre"]
+    slots = list(ring)
+    prev = np.zeros(n_batch)  # the amplitude of the pulse that started at τ_{n-1}
+    amp = np.empty(n_batch)
+    zr, zi = z.real, z.imag
+    y = np.empty(n_batch)
+    tmp = np.empty((n_modes, n_batch))
+    ctmp = np.empty((n_modes, n_batch), dtype=complex)
+    x_max = np.full((n_modes, n_batch), -np.inf)
+    x_min = np.full((n_modes, n_batch), np.inf)
+    mul, add, sub, csign, reduce_ = np.multiply, np.add, np.subtract, np.copysign, np.add.reduce
+    chunk = max(1000, n_steps // 100)
+    for lo in range(0, n_steps + 1, _NOISE_SPAN):
+        hi = min(lo + _NOISE_SPAN, n_steps + 1)
+        draws = _noise_draws(c, lo, hi)
+        for n in range(lo, hi):
+            k = n - lo
+            slot = slots[n % (lag + 1)]  # holds b_{(n-1)-L}, drives the pulse at τ_n
+            if n:
+                mul(z, rot, z)  # free motion over Ts: α R(2πf)
+                if corr is not None:  # the rest of the finite pulse that started at τ_{n-1}
+                    mul(corr, prev, ctmp)
+                    add(z, ctmp, z)
+                if thermal:  # the exact thermal increment over the step
+                    add(zr, draws["dx"][k], zr)
+                    add(zi, draws["dv"][k], zi)
+                a = slot
+                if pulse:
+                    mul(slot, draws["g"][k], amp)
+                    a = amp
+                if corr is not None:
+                    np.copyto(prev, a)
+                mul(zeta, a, tmp)  # the kick (part) of the pulse starting at τ_n
+                add(zi, tmp, zi)
+            mul(zr, psi_s, tmp)  # b_n = sgn((Σ ψᵢ(ξs) xᵢ + e_n) − y₀), sgn(0) = +1
+            reduce_(tmp, 0, None, y, False, 0.0)
+            if comparator:
+                add(y, draws["e"][k], y)
+            if y0 is not None:
+                sub(y, y0, y)
+            csign(1.0, y, slot)
+            if n >= window_start:
+                np.maximum(x_max, zr, out=x_max)
+                np.minimum(x_min, zr, out=x_min)
+            if n >= record_from:
+                z_rec[n - record_from] = z
+            if n >= bits_from:
+                bits_rec[n - bits_from] = slot
+            if progress is not None and n % chunk == 0:
+                progress(n)
+    if progress is not None:
+        progress(n_steps)
+    return z, z_rec, bits_rec, x_max, x_min
+
+
 def _run_compiled(
     c: dict[str, np.ndarray], lag: int, n_steps: int, record_from: int, window_start: int,
     bits_from: int | None = None, progress: Callable[[int], None] | None = None,
@@ -345,6 +474,12 @@ def _run_compiled(
     if y0 is not None:
         y0 = np.ascontiguousarray(y0, dtype=np.float64)
         flags |= 4
+    noise = None
+    if any(k in c for k in _NOISE_KEYS):
+        noise = tuple(np.ascontiguousarray(c[k]) if k in c else None for k in (
+            "thermal_keys", "thermal_factor", "comparator_keys", "comparator_sd", "pulse_keys",
+            "pulse_sd"))
+        flags |= sum(bit for bit, k in zip((32, 64, 128), _NOISE_KEYS, strict=True) if k in c)
     z = np.array(c["z0"], dtype=np.complex128, order="C")
     n_modes, n_batch = z.shape
     ring = np.empty((lag + 1, n_batch))  # ring[k mod (L+1)] = b_k, as in _run
@@ -363,13 +498,14 @@ def _run_compiled(
         hi = min(lo + chunk, n_steps + 1)
         _kernel.run(rot, zeta, psi_s, corr, y0, z, ring, prev, x_max, x_min, z_rec, bits_rec,
                     n_modes, n_batch, lag, lo, hi, n_steps, record_from, window_start,
-                    bits_from, flags)
+                    bits_from, flags, noise)
         if progress is not None:
             progress(hi - 1)
     return z, z_rec, bits_rec, x_max, x_min
 
 
-def _probe_constants(n_modes: int, n_batch: int, general: bool) -> dict[str, np.ndarray]:
+def _probe_constants(n_modes: int, n_batch: int, general: bool,
+                     noisy: bool = False) -> dict[str, np.ndarray]:
     """Constants of a small chaotic batch for the import-time self-check (fixed seed)."""
     rng = np.random.default_rng(20261215)
     shape = (n_modes, n_batch)
@@ -383,11 +519,22 @@ def _probe_constants(n_modes: int, n_batch: int, general: bool) -> dict[str, np.
     if general:
         c["corr"] = 0.01 * (rng.standard_normal(shape) + 1j * rng.standard_normal(shape))
         c["offset"] = rng.uniform(-0.01, 0.01, n_batch)
+    if noisy:  # every source, mixed levels (some sets without)
+        c["thermal_keys"] = rng.integers(0, 2**63, shape, dtype=np.uint64)
+        c["thermal_factor"] = np.stack([rng.uniform(0.0, 1e-3, shape),
+                                        rng.uniform(-1e-3, 1e-3, shape),
+                                        rng.uniform(0.0, 1e-3, shape)])
+        c["comparator_keys"] = rng.integers(0, 2**63, n_batch, dtype=np.uint64)
+        c["comparator_sd"] = rng.choice([0.0, 1e-3], n_batch)
+        c["pulse_keys"] = rng.integers(0, 2**63, n_batch, dtype=np.uint64)
+        c["pulse_sd"] = rng.choice([0.0, 0.1], n_batch)
     return c
 
 
 _PROBES = ((9, 1, False, 0), (2, 1, True, 1), (3, 5, False, 1), (2, 70, True, 0),
            (1, 1, False, 0), (1, 1, True, 2))
+#: probes of the noise loop (docs/model.md §11): one run, a narrow and a wide block with tails
+_NOISE_PROBES = ((2, 1, True, 1), (3, 5, False, 0), (2, 130, True, 2))
 
 
 def _self_check(fused: int, _refs: dict | None = None) -> bool:
@@ -405,6 +552,20 @@ def _self_check(fused: int, _refs: dict | None = None) -> bool:
             refs[probe] = _run(c, lag, 48, 0, 10, 0, kernel="numpy")
         got = _run_compiled(c, lag, 48, 0, 10, 0, fused=fused)
         if any(a.tobytes() != b.tobytes() for a, b in zip(refs[probe], got, strict=True)):
+            return False
+    return True
+
+
+def _noise_self_check(fused: int) -> bool:
+    """Whether the kernel's noise loop gives the numpy noise loop's bits (and noise.h its
+    known draws) on the probes."""
+    if _kernel.noise_self_test() != 0:  # type: ignore[attr-defined]
+        return False
+    for n_modes, n_batch, general, lag in _NOISE_PROBES:
+        c = _probe_constants(n_modes, n_batch, general, noisy=True)
+        ref = _run(c, lag, 48, 0, 10, 0, kernel="numpy")
+        got = _run_compiled(c, lag, 48, 0, 10, 0, fused=fused)
+        if any(a.tobytes() != b.tobytes() for a, b in zip(ref, got, strict=True)):
             return False
     return True
 
@@ -456,11 +617,36 @@ def _check_kernel(kernel: str | None) -> str:
 
 _kernel = None
 _FUSED = 0
+_NOISE_CHECKED: bool | None = None
 KERNEL = "numpy"
 _kernel, _FUSED, KERNEL, KERNEL_INFO = _load_kernel()
+
+
+def _noise_compiled() -> bool:
+    """Whether noisy runs may take the compiled kernel: its noise self-check, run once at the
+    first noisy run (not at import: noise-free use pays nothing). If it fails, noisy runs
+    take the numpy loop and :data:`KERNEL_INFO` says so."""
+    global _NOISE_CHECKED, KERNEL_INFO
+    if _NOISE_CHECKED is None:
+        _NOISE_CHECKED = _kernel is not None and _noise_self_check(_FUSED)
+        if _kernel is not None and not _NOISE_CHECKED:
+            KERNEL_INFO += ("; its noise loop does not reproduce the numpy noise loop's bits "
+                            "(self-check failed): noisy runs take the numpy loop")
+    return _NOISE_CHECKED
 #: KERNEL: the loop that runs the map, "compiled" (pdo_fmu/physics/_kernel.c) or "numpy".
 #: KERNEL_INFO: why (the extension's file and numpy's complex-multiply variant, or the
 #: reason the numpy loop runs).
+
+
+def _pulse_normals(params: PDOParams, n: int, kernel: str) -> Array:
+    """The pulse stream's normals of samples 1 … n (:func:`pdo_fmu.core.noise.single_normals`),
+    by the compiled noise.h when the kernel is compiled (the same bits, faster)."""
+    if kernel != "compiled" or n == 0 or not _noise_compiled():
+        return normals(params.seed, _STREAM_PULSE, np.arange(1, n + 1, dtype=np.uint64))
+    pairs = np.arange(0, (n >> 1) + 1, dtype=np.uint64)
+    out = np.empty((2, 1, len(pairs)))
+    _kernel.noise_pairs(np.array([params.noise_keys[2]], dtype=np.uint64), pairs, out)
+    return out[:, 0, :].T.reshape(-1)[1 : n + 1]
 
 
 def iterate_map(params: PDOParams, n_steps: int, *, kernel: str | None = None) -> MapTrajectory:
@@ -487,7 +673,9 @@ def iterate_map(params: PDOParams, n_steps: int, *, kernel: str | None = None) -
     [1, 1, -1, -1, 1, 1, 1, -1]
     """
     n = check_int("n_steps", n_steps, 0, MAX_STEPS)
-    if _check_kernel(kernel) == "compiled":  # x and v written by the kernel: no copies
+    kernel = _check_kernel(kernel)
+    if kernel == "compiled" and (not params.noisy or _noise_compiled()):
+        # x and v written by the kernel: no copies
         _, xv, bits_rec, _, _ = _run_compiled(_stack([params]), params.L, n, 0, n + 1,
                                               split=True)
         x, v = xv[0, :, :, 0], xv[1, :, :, 0]
@@ -496,13 +684,27 @@ def iterate_map(params: PDOParams, n_steps: int, *, kernel: str | None = None) -
         x = np.ascontiguousarray(z_rec[:, :, 0].real)
         v = np.ascontiguousarray(z_rec[:, :, 0].imag)
     bits = bits_rec[:, 0]
-    # impulse[k] = -σF₀ b_{k-L-1} (J₀ = 0): the pre-history b_pre for k ≤ L, then the bits
-    # (written in place: a long trajectory's time goes into touching fresh memory)
-    impulse = np.empty(n + 1)
-    impulse[0] = 0.0
     j = min(params.L, n)
-    impulse[1 : j + 1] = -params.sigma * params.F0 * float(params.b_pre)
-    np.multiply(bits[: n - j], -params.sigma * params.F0, out=impulse[j + 1 :])
+    pulse = None
+    if params.pulse_noise > 0.0 or params.F0 == 0.0:
+        # the amplitudes the map applied: b_{k-L-1}·g_k, g_k = 1 + sd·normal of counter k (the
+        # kernel's operations; counter-based, so drawn again here), or b_{k-L-1} alone
+        pulse = np.empty(n + 1)
+        pulse[0] = 0.0
+        pulse[1 : j + 1] = float(params.b_pre)
+        pulse[j + 1 :] = bits[: n - j]
+        if params.pulse_noise > 0.0:
+            g = 1.0 + params.pulse_noise * _pulse_normals(params, n, kernel)
+            pulse[1:] = pulse[1:] * g
+        impulse = pulse * (-params.sigma * params.F0)
+        impulse[0] = 0.0
+    else:
+        # impulse[k] = -σF₀ b_{k-L-1} (J₀ = 0): the pre-history b_pre for k ≤ L, then the bits
+        # (written in place: a long trajectory's time goes into touching fresh memory)
+        impulse = np.empty(n + 1)
+        impulse[0] = 0.0
+        impulse[1 : j + 1] = -params.sigma * params.F0 * float(params.b_pre)
+        np.multiply(bits[: n - j], -params.sigma * params.F0, out=impulse[j + 1 :])
     t = np.arange(n + 1, dtype=np.float64)
     t *= params.Ts
     return MapTrajectory(
@@ -512,6 +714,7 @@ def iterate_map(params: PDOParams, n_steps: int, *, kernel: str | None = None) -
         v=v,
         bits=bits,
         impulse=impulse,
+        pulse=pulse,
     )
 
 
