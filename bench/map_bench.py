@@ -7,7 +7,9 @@ scalar C loop of the same map (bench/ref_map.c, compiled here with ``cc -O2
 * single trajectory: :func:`~pdo_fmu.iterate_map`, M = 2 (every state recorded), steps/s,
   against the reference's steps/s of one run;
 * batch: :func:`~pdo_fmu.iterate_map_batch`, M = 2, one process, mode-steps/s, against the
-  reference's mode-steps/s on the same sets;
+  reference's mode-steps/s on the same sets; and with noise (docs/model.md §11) on the same
+  sets — thermal noise on every mode, and every source (thermal, comparator, pulse) —
+  against the noise-free batch measured interleaved with them (target ≥ 0.5×);
 * the paper's f₁ sweep: :func:`pdo_fmu.studies.sweep.sweep`, 500 f₁ × 200 000 steps from
   the CLI's two default starts (1000 runs, amplitudes, dominant mode and loop state);
 * a design study: 10 000 map samples × 200 000 steps (examples/tolerance.toml's loop and
@@ -165,6 +167,26 @@ def run(quick: bool, repeat: int) -> dict[str, object]:
         "seconds_2_workers": t2, "mode_steps_per_s_2_workers": mode_steps / t2,
         "target_mode_steps_per_s": 5e8, "target_ratio": 1.0,
     }
+
+    # noise on (docs/model.md §11): the same sets, timed interleaved with the noise-free batch
+    thermal = [p.replace(kT=1e-8, seed=k) for k, p in enumerate(sets)]
+    every = [p.replace(kT=1e-8, comparator_noise=1e-5, pulse_noise=0.01, seed=k)
+             for k, p in enumerate(sets)]
+    iterate_map_batch(thermal[:2], 10)  # the noise loop's one-time self-check, not timed
+    free = th = al = float("inf")
+    for _ in range(repeat):
+        free = min(free, best_of(lambda: iterate_map_batch(sets, batch_steps), 1))
+        th = min(th, best_of(lambda: iterate_map_batch(thermal, batch_steps), 1))
+        al = min(al, best_of(lambda: iterate_map_batch(every, batch_steps), 1))
+    r["batch"].update({
+        "noise_what": "the same sets with thermal noise on every mode (kT = 1e-8), and with "
+                      "every source (kT, comparator_noise = 1e-5, pulse_noise = 0.01)",
+        "noise_thermal_mode_steps_per_s": mode_steps / th,
+        "noise_thermal_ratio_to_noise_free": free / th,
+        "noise_all_mode_steps_per_s": mode_steps / al,
+        "noise_all_ratio_to_noise_free": free / al,
+        "noise_target_ratio": 0.5,
+    })
 
     f1 = np.linspace(0.001, 0.499, sweep_points)
     base = PDOParams(n_modes=2)
