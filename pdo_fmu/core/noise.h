@@ -72,9 +72,10 @@ static inline double pdo_noise_uniform(uint64_t w)
     return d - 3.0;
 }
 
+/* 0 < s < 1, as a bitwise and (no branch: loops over many draws stay branch-free) */
 static inline int pdo_noise_accept(double s)
 {
-    return s > 0.0 && s < 1.0;
+    return (s > 0.0) & (s < 1.0);
 }
 
 /* ln s for a positive normal double s (<= 2 ulp): s = 2^e m, m in (sqrt(1/2), sqrt(2)],

@@ -290,8 +290,19 @@ PDO_INLINE void noise_chunk(const Noise *nz, Py_ssize_t M, uint64_t n0, const in
 }
 
 /* MODE_STEP with noise: the thermal increment after the free motion (and the finite
- * pulse's rest), the kick of amplitude amp[w] (the bit times 1 + sd*g with pulse noise) */
-#define MODE_STEP_NOISE(MUL, CORR, TH) do { \
+ * pulse's rest), the kick of amplitude amp[w] (the bit times 1 + sd*g with pulse noise).
+ * A function with restrict parameters, not a macro on local pointers: GCC keeps the
+ * parameters' restrict through inlining, so the loop vectorises without the run-time alias
+ * checks it would otherwise need (more than its limit of 10, the loop then stays scalar). */
+PDO_INLINE void mode_step_noise(const int W, const int fused, const int CORR, const int TH,
+                                double *restrict a, double *restrict b,
+                                const double *restrict c, const double *restrict d,
+                                const double *restrict e, const double *restrict p,
+                                const double *restrict q, const double *restrict prev,
+                                const double *restrict dx, const double *restrict dv,
+                                const double *restrict amp)
+{
+#define MODE_STEP_NOISE(MUL) do { \
     for (int w = 0; w < W; w++) { \
         double re, im; \
         MUL(a[w], b[w], c[w], d[w], re, im); \
@@ -308,9 +319,12 @@ PDO_INLINE void noise_chunk(const Noise *nz, Py_ssize_t M, uint64_t n0, const in
         a[w] = re; \
         b[w] = im + e[w] * amp[w]; \
     } } while (0)
-#define MODE_STEP_NOISE_MUL(CORR, TH) do { \
-    if (fused) MODE_STEP_NOISE(FMA_MUL, CORR, TH); else MODE_STEP_NOISE(PLAIN_MUL, CORR, TH); \
-    } while (0)
+    if (fused)
+        MODE_STEP_NOISE(FMA_MUL);
+    else
+        MODE_STEP_NOISE(PLAIN_MUL);
+#undef MODE_STEP_NOISE
+}
 
 /* One block of W runs (columns b0 ... b0+nb-1, nb <= W; the rest padding),
  * steps n_lo ... n_hi-1. W is a compile-time constant in every caller. */
@@ -422,13 +436,13 @@ PDO_INLINE void run_block(const Map *m, Py_ssize_t b0, Py_ssize_t nb, const int 
                 if (!n) {
                     /* tau_0: no step, the first bit only */
                 } else if (has_corr && has_th) {
-                    MODE_STEP_NOISE_MUL(1, 1);
+                    mode_step_noise(W, fused, 1, 1, a, b, c, d, e, p, q, prev, dx, dv, amp);
                 } else if (has_corr) {
-                    MODE_STEP_NOISE_MUL(1, 0);
+                    mode_step_noise(W, fused, 1, 0, a, b, c, d, e, p, q, prev, dx, dv, amp);
                 } else if (has_th) {
-                    MODE_STEP_NOISE_MUL(0, 1);
+                    mode_step_noise(W, fused, 0, 1, a, b, c, d, e, p, q, prev, dx, dv, amp);
                 } else {
-                    MODE_STEP_NOISE_MUL(0, 0);
+                    mode_step_noise(W, fused, 0, 0, a, b, c, d, e, p, q, prev, dx, dv, amp);
                 }
             } else if (!n) {
                 /* tau_0: no step, the first bit only */
