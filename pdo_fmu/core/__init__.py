@@ -1,4 +1,4 @@
-"""The numpy-only core bundled into the FMUs: modes, exact oscillator, limits, beam, controller.
+"""The numpy-only core bundled into the FMUs: modes, oscillator, limits, beam, controller, noise.
 
 Everything here imports only the standard library, numpy and this package
 (``tests/test_architecture.py`` enforces it): ``pdo-fmu build`` copies this
