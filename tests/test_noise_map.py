@@ -151,7 +151,7 @@ def test_pulse_noise_with_a_finite_pulse_keeps_each_pulses_amplitude():
     q = p.replace(pulse_noise=0.0)
     tr = iterate_map(p, 400)
     z = tr.x + 1j * tr.v
-    step = z[1:] - z[:-1] * p.rotation  # = c·a_{n−1} + iζ·a_n (model §10.1, a: amplitudes)
+    step = z[1:] - z[:-1] * p.rotation  # = c·a_{n−1} + iζ·a_n (docs/model.md §10.1, a: amplitudes)
     want = np.outer(tr.pulse[:-1], q.pulse_correction) + 1j * np.outer(tr.pulse[1:], q.zeta)
     np.testing.assert_allclose(step, want, rtol=0, atol=1e-15)
 

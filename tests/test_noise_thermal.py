@@ -107,7 +107,7 @@ def test_the_step_is_the_stationary_covariance_after_long_steps_and_vanishes_at_
 @pytest.mark.parametrize("h", [1e-6, 0.01, 0.34, 5.0])
 def test_cholesky_factors_in_both_coordinates(h, w0, g):
     """L Lᵀ = Q in (x, ẋ); in the map's (x, v) the factor is T·L (v = −(γx/2 + ẋ)/ω_d), its
-    product equal to the complex form of model §11.2: E|Δz|² = 2kT(1 − e^{−γh})/ω_d² and
+    product equal to the complex form of docs/model.md §11.2: E|Δz|² = 2kT(1 − e^{−γh})/ω_d² and
     E Δz² = (γkT/ω_d²)(1 − e^{2λh})/λ, λ = −γ/2 + iω_d (Δz = Δx + iΔv)."""
     q = np.array(noise.thermal_covariance(h, w0, g, KT))
     l11, l21, l22 = noise.thermal_factor(h, w0, g, KT)
@@ -171,7 +171,7 @@ def _relative_sd(w0: float, g: float, ts: float, n: int, velocity: bool) -> floa
     """Standard deviation of the sample mean of x²/⟨x²⟩ (or ẋ²) over n samples spaced Ts
     of the stationary Gaussian process, from its normalised autocovariance ρ(k):
     Var = (2/n²) Σⱼₖ ρ(j − k)² ≈ (2/n) Σ_k ρ(k)² — for light damping ≈ 2τ_c/T with
-    τ_c = 1/γ the correlation time of the energy (model §11.2)."""
+    τ_c = 1/γ the correlation time of the energy (docs/model.md §11.2)."""
     a = 0.5 * g
     wd = math.sqrt((w0 - a) * (w0 + a))
     k = np.arange(0, 40 * int(1 / (g * ts)) + 10)

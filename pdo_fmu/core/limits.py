@@ -48,10 +48,10 @@ PROFILE_POINTS = tuple(k / 10 for k in range(11))
 #: Relative tolerance on Ts when counting sampling instants from step sizes
 #: (engines such as libcosim step in whole nanoseconds).
 STEP_TOLERANCE = 1e-6
-#: Largest thermal energy kT (in the units of the energy, model §11): the stationary
+#: Largest thermal energy kT (in the units of the energy, docs/model.md §11): the stationary
 #: amplitudes √(kT)/Ωᵢ² and the energy stay far from overflow.
 KT_MAX = 1e100
-#: Largest relative standard deviation of the pulse amplitude (model §11.3).
+#: Largest relative standard deviation of the pulse amplitude (docs/model.md §11.3).
 PULSE_NOISE_MAX = 1.0
 
 #: Scalar defaults of the loop (dimensionless, eq. (3)); x0/xdot0 per mode below.
@@ -72,7 +72,7 @@ DEFAULTS: dict[str, float | int] = {
     "pulse_width": 0.0,
     "offset": 0.0,
     "pulse_duration": 0.0,
-    # noise (model §11): none by default, so the map runs today's operations
+    # noise (docs/model.md §11): none by default, so the map runs today's operations
     "kT": 0.0,
     "comparator_noise": 0.0,
     "pulse_noise": 0.0,
@@ -154,7 +154,7 @@ LIMITS: dict[str, Limit] = {
 
 
 #: The map's parameters that the FMUs and the Modelica package do not have (yet): the noise
-#: of model §11 and the open loop F₀ = 0 (``LIMITS["F0"]``, 0 < F₀, stays the FMUs' and
+#: of docs/model.md §11 and the open loop F₀ = 0 (``LIMITS["F0"]``, 0 < F₀, stays the FMUs' and
 #: Modelica's). ``seed`` is 0 … 2⁶⁴ − 1 (:func:`check_seed`). tests/test_defaults.py checks
 #: that every key of LIMITS has its Modelica assert, so these join LIMITS with theirs.
 MAP_LIMITS: dict[str, Limit] = {
@@ -222,7 +222,7 @@ def check_map(name: str, value: object) -> float | int:
 
 
 def check_seed(value: object, name: str = "seed") -> int:
-    """A noise seed, an integer 0 ≤ seed ≤ 2⁶⁴ − 1 (model §11.1), numpy integers included."""
+    """A noise seed: an integer 0 ≤ seed ≤ 2⁶⁴ − 1, numpy's too (docs/model.md §11.1)."""
     try:
         return check_int(name, value, 0, SEED_MAX)
     except ValueError:

@@ -1,4 +1,4 @@
-"""Counter-based Gaussian noise, the same bits in numpy and in C on every platform (model §11).
+"""Counter-based Gaussian noise: the same bits in numpy and in C everywhere (docs/model.md §11).
 
 The draw for counter n of a stream depends only on (seed, stream, n): no generator state,
 so a run can be replayed from any sample, an FMU state restored, and a batch split in
@@ -11,7 +11,7 @@ in ``noise.h`` (C, next to this file), and both use only
 so they agree bit for bit (tests/test_noise_kernel.py) — no libm exp/log/sin/cos in the
 noise path: ln is :func:`log_positive`, written with those operations only.
 
-The generator (model §11.1):
+The generator (docs/model.md §11.1):
 
 * ``mix(z)``: SplitMix64's finaliser (Stafford's Mix13), a bijection of uint64;
 * the key of a stream: ``key = mix(mix(seed + G) + stream·G)``, G = 0x9E3779B97F4A7C15;
@@ -28,7 +28,7 @@ Streams (one per noise source, one per mode for the thermal force): see
 uses both normals of its counter; the streams of one normal per sample (comparator,
 pulse) take z₁ of pair ⌊n/2⌋ for even n and its z₂ for odd n (:func:`single_normals`).
 
-The thermomechanical increment of one mode over a step h (model §11.2):
+The thermomechanical increment of one mode over a step h (docs/model.md §11.2):
 :func:`thermal_covariance`, :func:`thermal_factor`, :func:`thermal_factor_map`.
 """
 
@@ -101,7 +101,7 @@ def mix(z: U64) -> U64:
 
 
 def stream_key(seed: int, stream: int) -> int:
-    """The key of ``stream`` under ``seed``: mix(mix(seed + G) + stream·G) (model §11.1)."""
+    """The key of ``stream`` under ``seed``: mix(mix(seed + G) + stream·G) (docs/model.md §11.1)."""
     inner = mix_int((int(seed) + GOLDEN) & _MASK)
     return mix_int((inner + int(stream) * GOLDEN) & _MASK)
 
@@ -131,7 +131,7 @@ def uniform(w: U64) -> Array:
 
 
 def log_positive(s: ArrayLike) -> Array:
-    """ln s for positive normal doubles, with IEEE +, −, ×, ÷ only (≤ 2 ulp; model §11.1).
+    """ln s for positive normal doubles, with IEEE +, −, ×, ÷ only (≤ 2 ulp; docs/model.md §11.1).
 
     s = 2ᵉ·m with e and m ∈ [1, 2) read from the bits, then m ∈ (√½, √2] (halved, e + 1,
     when above the double nearest √2; integer operations on the bits, as in noise.h);
@@ -165,7 +165,7 @@ def _try(x: U64, t: int) -> tuple[Array, Array, Array]:
 def normal_pairs(keys: ArrayLike, n: ArrayLike) -> tuple[Array, Array]:
     """The two standard normals of counter ``n`` of each stream key (broadcast shapes).
 
-    Marsaglia's polar method on the words of :func:`counter_words` (model §11.1): try t
+    Marsaglia's polar method on the words of :func:`counter_words` (docs/model.md §11.1): try t
     uses words 2t and 2t + 1; the first accepted try gives (u·r, v·r), r = sqrt((−2 ln s)/s).
     """
     x = counter_words(keys, n)
@@ -236,7 +236,7 @@ def _integral_s2_series(h: Array, w0: Array, g: Array) -> Array:
 
 def thermal_covariance(h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike,
                        kT: ArrayLike) -> tuple[Array, Array, Array]:
-    """Covariance of the exact thermal increment of (x, ẋ) over a step h (model §11.2).
+    """Covariance of the exact thermal increment of (x, ẋ) over a step h (docs/model.md §11.2).
 
     The force noise of intensity 2γkT on ẍ + γẋ + ω₀²x = ξ(τ) adds over h the Gaussian
     increment of covariance Q = 2γkT ∫₀ʰ (s, ṡ)ᵀ(s, ṡ) du = Σ∞ − ΦΣ∞Φᵀ, s the impulse
@@ -279,7 +279,7 @@ def thermal_factor(h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike,
     """Lower Cholesky factor (l₁₁, l₂₁, l₂₂) of :func:`thermal_covariance` in (x, ẋ).
 
     The increment is (Δx, Δẋ) = (l₁₁n₁, l₂₁n₁ + l₂₂n₂) for the normal pair (n₁, n₂) of the
-    mode's stream (model §11.2); all zero where kT = 0 or γ = 0 (no bath coupling).
+    mode's stream (docs/model.md §11.2); all zero where kT = 0 or γ = 0 (no bath coupling).
     """
     q_xx, q_xv, q_vv = thermal_covariance(h, omega0, gamma, kT)
     l11 = np.sqrt(q_xx)
@@ -294,7 +294,7 @@ def thermal_factor_map(h: ArrayLike, omega0: ArrayLike, gamma: ArrayLike,
     """:func:`thermal_factor` in the map's coordinates (x, v), v = −(γx/2 + ẋ)/ω_d (eq. (13)).
 
     (Δx, Δv) = (m₁₁n₁, m₂₁n₁ + m₂₂n₂) with m₁₁ = l₁₁, m₂₁ = −(γl₁₁/2 + l₂₁)/ω_d,
-    m₂₂ = −l₂₂/ω_d: the same increment as in (x, ẋ) for the same normals (model §11.2).
+    m₂₂ = −l₂₂/ω_d: the same increment as in (x, ẋ) for the same normals (docs/model.md §11.2).
     """
     l11, l21, l22 = thermal_factor(h, omega0, gamma, kT)
     _, w0, g = _broadcast(h, omega0, gamma)
