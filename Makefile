@@ -1,7 +1,8 @@
 # pdo-fmu: the two set-up commands are `make demo` and `make test`.
 # Each creates .venv (python3 -m venv) if missing and installs the package with
-# its extras from pyproject.toml before running (again when pyproject.toml or the
-# compiled map kernel pdo_fmu/physics/_kernel.c changed: pip rebuilds the extension).
+# its extras from pyproject.toml before running (again when pyproject.toml, the
+# compiled map kernel pdo_fmu/physics/_kernel.c or the noise.h it includes changed:
+# pip rebuilds the extension).
 
 PYTHON ?= python3
 VENV   := .venv
@@ -14,7 +15,7 @@ venv: $(STAMP)
 
 # setuptools announces every editable install with an information-only warning (it has no
 # other channel through pip, pypa/packaging-problems#558): not shown
-$(STAMP): pyproject.toml setup.py pdo_fmu/physics/_kernel.c
+$(STAMP): pyproject.toml setup.py pdo_fmu/physics/_kernel.c pdo_fmu/core/noise.h
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	PYTHONWARNINGS='ignore:Editable installation' \
@@ -36,7 +37,7 @@ crosstools:
 	sh scripts/platforms.sh
 
 test: $(STAMP) docs | crosstools
-	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery docs/hooks.py
+	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery docs/hooks.py setup.py
 	$(BIN)/python -m pytest
 
 # The documentation site (mkdocs.yml: Material + mkdocstrings, from docs/) into site/;
@@ -52,7 +53,7 @@ gallery: $(STAMP)
 	$(BIN)/python docs/gallery/make_gallery.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery docs/hooks.py
+	$(BIN)/ruff check pdo_fmu tests bench fmu_src docs/gallery docs/hooks.py setup.py
 
 clean:
 	rm -rf $(VENV) out build site *.egg-info .pytest_cache .hypothesis

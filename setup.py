@@ -11,5 +11,9 @@ pyproject.toml, whose ``ext-modules`` table setuptools still calls experimental.
 
 from setuptools import Extension, setup
 
+# depends: the noise generator it includes (core/noise.h, package data); -fno-math-errno
+# changes no result (sqrt of a negative is NaN either way) and lets sqrt vectorise
 setup(ext_modules=[Extension("pdo_fmu.physics._kernel", sources=["pdo_fmu/physics/_kernel.c"],
-                             extra_compile_args=["-O3", "-ffp-contract=off"], optional=True)])
+                             depends=["pdo_fmu/core/noise.h"],
+                             extra_compile_args=["-O3", "-ffp-contract=off", "-fno-math-errno"],
+                             optional=True)])

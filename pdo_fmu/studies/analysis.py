@@ -14,9 +14,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..core.validation import check_real
 
-__all__ = ["steady_amplitude", "dominant_mode", "loop_state", "bit_string"]
+__all__ = ["steady_amplitude", "dominant_mode", "loop_state", "bit_string", "STATES"]
 
-LoopState = Literal["oscillating", "latched", "chattering"]
+#: The loop states of :func:`loop_state`, coded 0, 1, 2 in the arrays of sweeps and studies.
+STATES = ("oscillating", "latched", "chattering")
+LoopState = Literal["oscillating", "latched", "chattering"]  # one of STATES
 
 #: An oscillation counts as sustained when its amplitude exceeds this many
 #: pulse increments |ζ|: the energy rule (pdo_fmu.physics.energy, E3) gives limit

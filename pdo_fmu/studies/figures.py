@@ -149,7 +149,7 @@ def plot_sweep(result, path: str | Path, title: str) -> Path:
     (bistable). (b) the amplitudes of the first start and a strip with its loop
     state at every f₁. Legends sit outside the axes, so no data is covered.
     """
-    from .sweep import STATES
+    from .analysis import STATES
 
     f1 = result.f1
     n_modes = result.amplitude.shape[2]
@@ -210,7 +210,7 @@ def plot_offset_sweep(result, path: str | Path, title: str) -> Path:
     from matplotlib.colors import ListedColormap
 
     from ..physics.energy import offset_amplitude_factor
-    from .sweep import STATES
+    from .analysis import STATES
 
     f1 = np.asarray(result.f1)
     keep = result.fractions > 0

@@ -63,12 +63,11 @@ from ..core.limits import DEFAULTS, LIMITS, MAX_MODES, Limit
 from ..physics.params import PDOParams
 from ..physics.pdo_map import MAX_STEPS
 from ..physics.units import SI_DERIVED, SI_INPUTS, PhysicalBeam
+from .analysis import STATES
 
 __all__ = ["SpecError", "Study", "Varied", "Engine", "Criterion", "load_spec", "parse_spec",
            "example_specs", "STATES", "MAX_SAMPLES"]
 
-#: loop states, coded 0, 1, 2 in the result arrays (as :data:`pdo_fmu.studies.sweep.STATES`)
-STATES = ("oscillating", "latched", "chattering")
 #: largest number of samples of one study (grid points × draws)
 MAX_SAMPLES = 10**7
 MAX_CHUNK = 100_000

@@ -34,14 +34,12 @@ from ..core.validation import check_int, check_real
 from ..physics.energy import growth_indicator
 from ..physics.params import PDOParams
 from ..physics.pdo_map import MAX_STEPS, iterate_map_batch
-from .analysis import loop_state
+from .analysis import STATES, loop_state
 
 __all__ = ["SweepResult", "sweep", "run_sweep", "OffsetSweepResult", "offset_sweep",
            "run_offset_sweep", "STATES", "DEFAULT_STEPS", "DEFAULT_F1_MIN", "DEFAULT_F1_MAX",
            "DEFAULT_POINTS", "default_starts", "SWEEP_FILES", "OFFSET_SWEEP_FILES"]
 
-#: loop states, coded 0, 1, 2 in the arrays
-STATES = ("oscillating", "latched", "chattering")
 #: samples per run: several decay times 1/(1−α) for f₁ ≳ 0.02 at γ = 0.005
 DEFAULT_STEPS = 200_000
 #: the f₁ grid of ``pdo-fmu sweep`` (inside the band 0 < f₁ < ½ of mode 1)
