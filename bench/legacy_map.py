@@ -1,7 +1,8 @@
-"""The numpy loop of the map as it was before issue #12 (commit 727fb5f^ of
-pdo_fmu/physics/pdo_map.py: ``_stack`` and ``_run``, verbatim), kept only so that `make
-bench` can time today's δ = 0, y₀ = 0 numpy path against it in the same run (issue #12:
-"make bench shows no slowdown of the δ = 0 path"). Not used by the package."""
+"""The numpy loop of the map as it was before the extensions of docs/model.md §10 (commit
+727fb5f^ of pdo_fmu/physics/pdo_map.py: ``_stack`` and ``_run``, verbatim), kept only so
+that `make bench` can time today's δ = 0, y₀ = 0 numpy path against it in the same run: the
+extensions must not slow the paper's map down (docs/performance.md). Not used by the
+package."""
 
 from __future__ import annotations
 

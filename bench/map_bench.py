@@ -143,8 +143,8 @@ def run(quick: bool, repeat: int) -> dict[str, object]:
     t = best_of(lambda: iterate_map_batch(sets, batch_steps), repeat)
     tn = best_of(lambda: iterate_map_batch(sets, batch_steps, kernel="numpy"), min(repeat, 3))
     t2 = best_of(lambda: iterate_map_batch(sets, batch_steps, workers=2), repeat)
-    # today's numpy δ = 0 path against the numpy loop of before issue #12 (bench/legacy_map.py),
-    # interleaved in this run: issue #12's "no slowdown of the δ = 0 path"
+    # today's numpy δ = 0 path against the frozen pre-finite-pulse loop (bench/legacy_map.py),
+    # interleaved in this run: the extensions of model §10 must not slow the δ = 0 path
     import legacy_map
 
     win = max(1, (batch_steps + 1) // 4)
@@ -160,8 +160,8 @@ def run(quick: bool, repeat: int) -> dict[str, object]:
         "seconds": t, "mode_steps_per_s": mode_steps / t,
         "ratio_to_reference": mode_steps / t / ref_batch["mode_steps_per_s"],
         "numpy_mode_steps_per_s": mode_steps / tn,
-        "numpy_before_issue12_mode_steps_per_s": mode_steps / old,
-        "ratio_numpy_today_to_before_issue12": old / new,
+        "numpy_legacy_mode_steps_per_s": mode_steps / old,
+        "ratio_numpy_today_to_legacy": old / new,
         "seconds_2_workers": t2, "mode_steps_per_s_2_workers": mode_steps / t2,
         "target_mode_steps_per_s": 5e8, "target_ratio": 1.0,
     }

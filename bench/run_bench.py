@@ -44,8 +44,8 @@ def targets(r: dict) -> list[dict[str, object]]:
         (f"batch map, {b['sets']} sets x {b['steps']} steps, M = 2, one process",
          b["mode_steps_per_s"], ">=", 5e8, "mode-steps/s"),
         ("batch map / plain scalar C loop", b["ratio_to_reference"], ">=", 1.0, "x"),
-        ("numpy batch map, delta = 0: today / before issue #12 (same run)",
-         b["ratio_numpy_today_to_before_issue12"], ">=", 0.9, "x"),
+        ("numpy batch map, delta = 0: today / the frozen pre-finite-pulse loop (same run)",
+         b["ratio_numpy_today_to_legacy"], ">=", 0.9, "x"),
         (f"f1 sweep, {w['points']} points x {w['starts']} starts x {w['steps']} steps, "
          "one process", w["seconds"], "<=", 1.0, "s"),
         (f"study, {st['samples']} map samples x {st['steps']} steps, 2 workers",
@@ -104,9 +104,9 @@ def markdown(r: dict) -> str:
         f"{b['numpy_mode_steps_per_s']:.3g} mode-steps/s |",
         f"| the same batch, 2 worker processes | {b['mode_steps_per_s_2_workers']:.3g} "
         "mode-steps/s | | |",
-        f"| the same batch, numpy loop of before issue #12 (bench/legacy_map.py) | | | "
-        f"{b['numpy_before_issue12_mode_steps_per_s']:.3g} mode-steps/s (today / before: "
-        f"{b['ratio_numpy_today_to_before_issue12']:.2f}) |",
+        f"| the same batch, the frozen pre-finite-pulse numpy loop (bench/legacy_map.py) | | | "
+        f"{b['numpy_legacy_mode_steps_per_s']:.3g} mode-steps/s (today / before: "
+        f"{b['ratio_numpy_today_to_legacy']:.2f}) |",
         f"| f1 sweep (pdo_fmu.studies.sweep), {w['points']} points x {w['starts']} starts x "
         f"{w['steps']} steps | {w['seconds']:.2f} s | | |",
         "",

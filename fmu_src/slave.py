@@ -30,7 +30,7 @@ from .limits import STEP_MAX
 
 _TYPES = {"Real": Real, "Integer": Integer}
 #: Serialised FMU states: format name and version (bump the version when the layout changes).
-#: Version 2: the beam's state carries the active pulse (issue #12).
+#: Version 2: the beam's state carries the active pulse (docs/model.md §10.1).
 STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 2
 
 

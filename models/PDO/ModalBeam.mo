@@ -73,7 +73,7 @@ oscillator (eq. (6))</p>
 with the current value of the input <code>impulse</code> (the FMU ModalBeam does the
 same at the start of each doStep). Between the instants the motion is free. With
 <code>pulse_duration</code> d &gt; 0 the impulse is a rectangular force instead: J/d on
-[&tau;<sub>n</sub>, &tau;<sub>n</sub> + d), the same impulse J per pulse (issue #12; the
+[&tau;<sub>n</sub>, &tau;<sub>n</sub> + d), the same impulse J per pulse (docs/model.md &sect;10.1; the
 loop's pulse width &delta; = d/Ts &lt; 1; the FMU integrates the same force exactly). Each
 mode has its own damping &gamma;<sub>i</sub> (<code>gamma[i]</code>, default 0.005 for
 every mode). Outputs:

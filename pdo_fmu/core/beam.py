@@ -6,7 +6,7 @@ then the exact free motion over h (:mod:`pdo_fmu.core.oscillator`). Outputs are
 read at communication points, **before** the impulse of that point
 (docs/design.md §2).
 
-With ``pulse_duration`` d > 0 (issue #12) an impulse J does not jump the velocity:
+With ``pulse_duration`` d > 0 (docs/model.md §10.1) an impulse J does not jump the velocity:
 it starts a rectangular force J/d on [t, t + d) (modal force ψᵢ(ξa)J/d) that the
 steps integrate exactly (:func:`~pdo_fmu.core.oscillator.forced_response_coefficients`),
 across as many steps as it spans; a pulse ending inside a step is split there. The

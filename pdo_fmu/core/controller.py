@@ -4,7 +4,7 @@ Semantics (docs/design.md §1–2): at a sampling instant τₙ the controller o
 impulse Jₙ = −σF₀b₍ₙ₋L₋₁₎ (J₀ = 0: the initial state is post-pulse; the bits
 before the start are ``b_pre``) and, when the step from τₙ begins, samples
 bₙ = sgn(y − y₀) with sgn(0) = +1 into its delay line of L + 1 bits (y₀ the
-comparator offset ``offset``, issue #12; y₀ = 0 compares y itself, no subtraction).
+comparator offset ``offset``, docs/model.md §10.3; y₀ = 0 compares y itself, no subtraction).
 Between sampling instants the impulse output is 0. The bit output b = sgn(y − y₀)
 of the current input is for monitoring (direct feedthrough); the impulse does not depend on y at the
 same instant, so the closed loop has no algebraic loop.

@@ -122,8 +122,8 @@ def forced_response_coefficients(
 ) -> tuple[Array, Array]:
     """Response over h to a constant force f from rest: Δx = g₁·f, Δẋ = g₂·f (eq. (6)).
 
-    The motion under ẍ + γẋ + ω₀²x = f (f constant, the finite pulse of issue #12
-    over one segment) is the free motion of x − f/ω₀² (:func:`propagate`) shifted
+    The motion under ẍ + γẋ + ω₀²x = f (f constant, the finite pulse of docs/model.md
+    §10.1 over one segment) is the free motion of x − f/ω₀² (:func:`propagate`) shifted
     back, so that
 
         x(h) = Φ₁₁x₀ + Φ₁₂ẋ₀ + g₁f,   ẋ(h) = Φ₂₁x₀ + Φ₂₂ẋ₀ + g₂f,

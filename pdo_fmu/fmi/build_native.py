@@ -11,12 +11,12 @@ build registers its variables from, so both builds have the same interface
   slot, input start) and the parameter descriptors (start, limit: bounds, open
   ends, choices) the generic glue loops over, M and the roots Ωᵢ and the
   profile points as bit-exact hex floats (``float.hex``), the GUID, the default
-  Ts, STEP_TOLERANCE, MAX_DELAY and the bounds of issue #10 from
+  Ts, STEP_TOLERANCE, MAX_DELAY and the bounds of docs/design.md §5 (decision 20) from
   :mod:`pdo_fmu.core.limits`: STEP_MAX (0 < h ≤ 10⁶), IMPULSE_MAX (|J| ≤ 10¹⁰⁰,
   also each input's bound in its descriptor, from ``INPUT_LIMITS``);
 - ``modelDescription.xml``: :mod:`pdo_fmu.fmi.model_description2`.
 
-FMI 3.0 (``build_native_fmus(fmi=3, clocks=...)``, issue #11): the same model code and
+FMI 3.0 (``build_native_fmus(fmi=3, clocks=...)``, docs/design.md §6): the same model code and
 table; ``config.h`` gets the FMI 3 section (``FMI_MAJOR 3``, ``CLOCKED``,
 ``VARIABLES3[]``: one entry per FMI 3 variable, arrays as one; with clocks ``VR3_CLOCK``,
 ``CLOCK_FIXED_INTERVAL``), the modelDescription and ``sources/buildDescription.xml`` come
@@ -85,7 +85,7 @@ __all__ = ["build_native_fmus", "config_header"]
 def _input_bound(model: str, var: ScalarVariable) -> float:
     """Largest |value| of a Real input beyond finiteness (pdo_fmu.core.limits.INPUT_LIMITS), 0
     if none: the impulse |J| <= IMPULSE_LIMIT keeps every velocity jump, its energy and the
-    tallies finite (issue #10)."""
+    tallies finite (docs/design.md §5, decision 20)."""
     limit = INPUT_LIMITS.get(var.name)
     if var.row.causality != "input" or limit is None:
         return 0.0
@@ -225,7 +225,7 @@ _KIND3 = {"time": "KIND3_TIME", "elements": "KIND3_ELEMENTS", "structural": "KIN
 
 
 def _config3(model: str, n_modes: int, clocks: bool) -> list[str]:
-    """The FMI 3 section of config.h (the FMI 3 contract of issue #11)."""
+    """The FMI 3 section of config.h (the FMI 3 contract, docs/design.md §6)."""
     table = variables3(model, n_modes, clocks)
     out = ["", "/* FMI 3.0 variables (pdo_fmu.fmi.model_description3.variables3): the FMI 3 value "
            "reference is the index;\n * name, kind, first FMI-2-style scalar value reference "
@@ -290,7 +290,7 @@ def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi
     n_modes : int
         Number of beam modes M fixed in the ModalBeam FMU (1 … 100).
     fmi : int
-        FMI major version: 2 (FMI 2.0, the default) or 3 (FMI 3.0, issue #11: array
+        FMI major version: 2 (FMI 2.0, the default) or 3 (FMI 3.0, docs/design.md §6: array
         variables, binaries/x86_64-linux/, sources/buildDescription.xml).
     clocks : bool
         FMI 3.0 only: the clocked variant (the controller's input clock ``sample``, the

@@ -27,7 +27,7 @@ def parameter_values(model: str, p: PDOParams) -> dict[str, float | int]:
     Table rows are named after the :class:`PDOParams` fields they carry, except
     ``gamma[i]`` (γᵢ of mode i: the one γ for every mode, or the i-th of a
     per-mode tuple) and ``pulse_duration`` (d = δ·Ts, the pulse width as a time;
-    issue #12). Fields a PDOParams does not have take the table's start.
+    docs/model.md §10.1). Fields a PDOParams does not have take the table's start.
     """
     values: dict[str, float | int] = {}
     for var in expand(model, p.n_modes):

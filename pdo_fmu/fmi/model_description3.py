@@ -1,9 +1,9 @@
-"""FMI 3.0 modelDescription.xml and buildDescription.xml of the native FMUs (issue #11).
+"""FMI 3.0 modelDescription.xml and buildDescription.xml of the native FMUs (docs/design.md §6).
 
 Everything is generated from the interface table (:data:`pdo_fmu.core.interface.TABLE`,
 :func:`~pdo_fmu.core.interface.expand`) and the limits, as the FMI 2.0 description of
 :mod:`pdo_fmu.fmi.model_description2`; no variable is listed by hand here. The layout
-(docs/design.md §2, the FMI 3 contract of issue #11):
+(docs/design.md §2 and §6, the FMI 3 contract):
 
 - value reference 0: ``time``, the independent variable (FMI 3.0 requires exactly one);
 - table row r (0-based) → one FMI 3 variable with value reference r + 1; an array row is

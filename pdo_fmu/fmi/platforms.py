@@ -74,7 +74,7 @@ class Platform:
 
 
 _GLIBC = ".".join(map(str, GLIBC_FLOOR))
-#: The platforms, in the order of the issue and of every FMU's ``binaries/``. FMI 2.0 names
+#: The platforms, in the order of every FMU's ``binaries/``. FMI 2.0 names
 #: folders for x86 only (win64, linux64, darwin64); aarch64 Linux gets the FMI 3.0 tuple as
 #: its folder, as FMI 2.0.5 §2.1.13 asks "for any other platform" (docs/platforms.md: which
 #: importers look where); both macOS slices go into one universal dylib in darwin64.

@@ -27,7 +27,7 @@ from .recording import CoSimResult
 
 __all__ = ["Verification", "compare", "verify", "TOLERANCE"]
 
-#: Largest accepted relative state deviation over the run (issue #3).
+#: Largest accepted relative state deviation over the run (docs/design.md §3).
 TOLERANCE = 1e-9
 
 

@@ -36,8 +36,8 @@ and the mode stays at the ζ-level set by the last term. At the tip
 0 < f₁ < ½ only σ = +1 sustains mode 1. With physical energy (E1) instead of
 rᵢ² the phase φᵢ gains the O(ρᵢ) shift arcsin ρᵢ; ρ₁ ≈ 7·10⁻⁴ in the paper.
 
-Per-mode damping and the finite pulse (issue #12, docs/model.md §10)
--------------------------------------------------------------------
+Per-mode damping and the finite pulse (docs/model.md §10)
+--------------------------------------------------------
 With one γᵢ per mode the free motion contracts rᵢ² by αᵢ² = exp(−γᵢTs) per
 sample: α → αᵢ in (E3), and rᵢ* = Gᵢ/(1 − αᵢ²). The sign rule (E4) does not
 depend on the damping.

@@ -7,7 +7,7 @@ exactly αᵢ = exp(−γᵢ Ts / 2) for every mode (γᵢ = γ for the paper's 
 damping; with one damping per mode, αᵢ differ). The paper's "Ts = 1/fs" makes
 eq. (14) consistent only if fs is the *angular* sampling frequency 2π/Ts.
 
-Beyond the paper (issue #12, docs/model.md §10): a finite rectangular pulse of
+Beyond the paper (docs/model.md §10): a finite rectangular pulse of
 width δ·Ts (``pulse_width``), one damping γᵢ per mode (``gamma`` a sequence) and a
 comparator offset y₀ (``offset``); their defaults (δ = 0, scalar γ, y₀ = 0) give
 the paper's map, bit for bit.

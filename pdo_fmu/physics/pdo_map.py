@@ -12,7 +12,7 @@ zᵢ ← αᵢ e^{2πi fᵢ} zᵢ + i ζᵢ b, which is how it is computed here 
 multiply per mode and step). The impulse applied at τₙ is Jₙ = −σF₀b₍ₙ₋L₋₁₎
 (eq. (8)), J₀ = 0.
 
-Beyond the paper (issue #12, docs/model.md §10). A finite pulse of width δ·Ts
+Beyond the paper (docs/model.md §10). A finite pulse of width δ·Ts
 (``PDOParams.pulse_width``) makes the map affine in the state convention
 wₙ = z(τₙ⁻) + iζ b₍ₙ₋L₋₁₎ (x: the true positions at τₙ; v − ζb₍ₙ₋L₋₁₎: the
 velocity coordinate just before the pulse starting at τₙ):

@@ -13,7 +13,7 @@ that F = f l³/EI. A point pulse of impulse P (N·s) at x_a, f = P δ(x − x_a)
 
 Mode i rings at Ωᵢ²/(2πT) Hz; its quality factor is Qᵢ = Ωᵢ²/γ (ρᵢ = γ/(2Ωᵢ²)),
 so a measured Q of mode 1 gives γ = Ω₁²/Q₁, and one measured Qᵢ per mode gives
-one damping γᵢ = Ωᵢ²/Qᵢ per mode (issue #12). A sampling frequency fs (Hz) gives
+one damping γᵢ = Ωᵢ²/Qᵢ per mode (docs/model.md §10.2). A sampling frequency fs (Hz) gives
 Ts = 1/(fs·T). A rectangular cross-section has A = b h and I = b h³/12. A pulse
 of duration d (s) is the finite pulse of width δ = d·fs (a fraction of 1/fs).
 
@@ -218,7 +218,7 @@ class PhysicalBeam:
             P = force·duration.
         pulse_duration : float, optional
             Duration d of each pulse in s, 0 ≤ d < 1/fs: the finite pulse of width
-            δ = d·fs (issue #12; the force P/d for the time d). Without it the pulse is
+            δ = d·fs (docs/model.md §10.1; the force P/d for the time d). Without it the pulse is
             the paper's kick (δ = 0).
         **loop
             Other PDOParams fields (n_modes, L, sigma, xi_s, xi_a, x0, xdot0, b_pre, offset).

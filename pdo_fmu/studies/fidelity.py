@@ -24,7 +24,7 @@ code path is independent of :mod:`pdo_fmu.physics.pdo_map`. Indices and the puls
 convention are those of docs/design.md §1: the state at τₙ is the one before the pulse at
 τₙ, bₙ = sgn(u(ξs, τₙ) − y₀) (sgn(0) = +1), the pulse at τₙ carries Jₙ = −σF₀b₍ₙ₋L₋₁₎
 (b_pre before the start, J₀ = 0); with δ = ``pulse_width`` > 0 it is the rectangular force
-Jₙ/(δTs) on [τₙ, τₙ + δTs) (issue #12), else a kick ẋ ← ẋ + φ(ξa)Jₙ.
+Jₙ/(δTs) on [τₙ, τₙ + δTs) (docs/model.md §10.1), else a kick ẋ ← ẋ + φ(ξa)Jₙ.
 
 :func:`fidelity` compares them with the M-mode map for M = 1, 2, 3, 5, 10, 30: open loop
 (every model driven by the same bitstream: tip error against the reference for every M)
@@ -58,7 +58,7 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-#: The truncations M of the map that :func:`fidelity` reports (issue #12).
+#: The truncations M of the map that :func:`fidelity` reports (docs/findings/fidelity.md).
 MAP_MODES = (1, 2, 3, 5, 10, 30)
 #: Modes of the reference Galerkin model and elements of the FE model by default.
 DEFAULT_GALERKIN_MODES = 400
@@ -431,7 +431,7 @@ def map_open_loop(params: PDOParams, bits: NDArray[np.int8]) -> Array:
     z = x + 1j * v
     rot = params.alpha * np.exp(2j * np.pi * params.f)
     kick = 1j * params.zeta
-    corr = params.pulse_correction if params.pulse_width > 0.0 else None  # P_δ − αR·iζ (issue #12)
+    corr = params.pulse_correction if params.pulse_width > 0.0 else None  # P_δ − αR·iζ, model §10.1
     psi_tip = mode_shapes(1.0, params.n_modes)
     n = len(bits) - 1
 

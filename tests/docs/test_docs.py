@@ -84,13 +84,6 @@ def test_nothing_in_the_repository_points_outside_it():
     assert not bad, f"references outside the repository: {bad}"
 
 
-#: cited paths left stale on purpose: these files are copied into the FMUs (a comment
-#: changes every FMU's bytes and the pythonfmu GUIDs); fix them with a change that
-#: rebuilds the FMUs anyway
-STALE_IN_FMU_SOURCES = {("pdo_fmu/core/__init__.py", "tests/test_architecture.py"),
-                        ("pdo_fmu/fmi/native/modal_beam.c", "tests/test_native.py")}
-
-
 def test_the_test_files_the_repository_cites_exist():
     # tests/ moves as it grows (tests/README.md): a cited path must follow the file
     import subprocess
@@ -106,8 +99,7 @@ def test_the_test_files_the_repository_cites_exist():
             continue
         for m in cited.finditer(path.read_text(errors="replace")):
             found += 1
-            if not (ROOT / m.group(0)).exists() and (name, m.group(0)) not in \
-                    STALE_IN_FMU_SOURCES:
+            if not (ROOT / m.group(0)).exists():
                 missing.append(f"{name}: {m.group(0)}")
     assert found > 50 and not missing, missing
 
@@ -125,15 +117,54 @@ def test_readme_is_one_page_and_maps_the_site():
     assert not missing, f"pages of mkdocs.yml's nav not linked from README.md: {missing}"
 
 
-_ISSUE = re.compile(r"\bissues? #\d+", re.I)
+#: an issue number: "issue #12", "issue 12", "issues #10 and #11", "before_issue12", "(#11)"
+_ISSUE = re.compile(r"(?<![a-z])issues?[\s_-]*(?:#|no\.?\s*)?\d+|(?<![\w/&#])#\d+\b(?![-\w])",
+                    re.I)
+#: vendored files, kept as shipped (their change logs cite the FMI standard's tickets)
+_VENDORED = ("third_party/", "pdo_fmu/fmi/native/include/")
+#: "#N" that names another project's pull request or is data, not a citation of ours
+_NOT_OURS = {("docs/platforms.md", "FMPy #884"), ("docs/platforms.md", "request #179"),
+             ("tests/fmi/test_robustness.py", "100% #1")}
 
 
-def test_no_issue_numbers_in_readme_and_docs():
-    # design §N / model §N are the references that outlive an issue tracker
-    bad = [f"{path.relative_to(ROOT)}:{n + 1}" for path in (README, *PAGES)
-           for n, line in enumerate(path.read_text().splitlines()) if _ISSUE.search(line)]
-    assert not bad, f"'issue #N' in the documentation: {bad}"
-    assert _ISSUE.search("the loop of before issue #12") and not _ISSUE.search("design §5")
+def issue_numbers(name: str, text: str) -> list[str]:
+    """The issue numbers one file cites, as "name:line: match"."""
+    bad = []
+    for m in _ISSUE.finditer(text):
+        around = text[max(0, m.start() - 20):m.end() + 20]
+        if not any(n == name and ctx in around for n, ctx in _NOT_OURS):
+            bad.append(f"{name}:{text.count(chr(10), 0, m.start()) + 1}: {m[0]}")
+    return bad
+
+
+def test_the_issue_number_pattern():
+    for cited in ("the loop of before issue #12", "issue 12", "Issues #10 and #11",
+                  "ratio_to_before_issue12", "the FMI 3 contract (#11)", "as in #3."):
+        assert issue_numbers("x.py", cited), cited
+    for fine in ("design §5", "[§8](#8-the-projects-reading)", "&#956;", "x[1]",
+                 "modelica/fmi-standard#2069", "#include <stdio.h>", "Issued by"):
+        assert not issue_numbers("x.py", fine), fine
+    assert issue_numbers("other.md", "(FMPy #884)")
+    assert not issue_numbers("docs/platforms.md", "(FMPy #884)")
+
+
+def test_no_issue_numbers_in_the_repository():
+    # design §N / model §N are the references that outlive an issue tracker: no tracked
+    # text file (code, tests, bench, models, scripts, Makefile, docs) cites an issue number
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                           check=True).stdout.split()
+    this = Path(__file__).resolve()
+    bad, read = [], 0
+    for name in files:
+        path = ROOT / name
+        if name.startswith(_VENDORED) or not path.is_file() or path.resolve() == this:
+            continue
+        data = path.read_bytes()
+        if b"\0" in data:  # binary: figures, FMUs
+            continue
+        read += 1
+        bad += issue_numbers(name, data.decode("utf-8", errors="replace"))
+    assert read > 200 and not bad, f"issue numbers (cite design §N / model §N): {bad}"
 
 
 # ------------------------------------------------------------------ runnable code blocks

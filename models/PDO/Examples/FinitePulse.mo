@@ -15,8 +15,8 @@ equation
   annotation (
     experiment(StopTime = 135.81346142988746, Interval = 0.33953365357471865),
     Documentation(info="<html>
-<p>The loop of <a href=\"modelica://PDO.Examples.PaperFig4\">PaperFig4</a> with the effects
-of issue #12: every pulse a rectangular force F<sub>0</sub>/(&delta;Ts) for &delta;Ts
+<p>The loop of <a href=\"modelica://PDO.Examples.PaperFig4\">PaperFig4</a> with the extensions
+beyond the paper (docs/model.md &sect;10): every pulse a rectangular force F<sub>0</sub>/(&delta;Ts) for &delta;Ts
 (&delta; = 0.3, the same impulse F<sub>0</sub>), mode 2 damped four times as much as mode 1
 (&gamma;<sub>2</sub> = 0.02), and a comparator offset y<sub>0</sub> = 10<sup>&minus;4</sup>
 (b<sub>n</sub> = sgn(y &minus; y<sub>0</sub>)). The map of pdo-fmu with

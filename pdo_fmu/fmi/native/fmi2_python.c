@@ -1,5 +1,5 @@
 /*
- * pdo-fmu: the FMI 2.0 co-simulation export binary of the pythonfmu FMUs (issue #10), on the
+ * pdo-fmu: the FMI 2.0 co-simulation export binary of the pythonfmu FMUs, on the
  * shared C runtime (fmi2_runtime.h). It replaces pythonfmu 0.7's libpythonfmu-export.so in
  * our FMUs; the Python side is pythonfmu's (the Fmi2Slave API, resources/slavemodule.txt, the
  * builder's layout) and unchanged. docs/design.md §2 (interface and error policy), §3

@@ -9,7 +9,7 @@
  * motion over h follows, as a 2x2 propagator per mode with the dissipated
  * energy as a quadratic form of the state at the start of the step
  * (pdo_fmu.core.oscillator.dissipation_form); both are cached for the last h.
- * Each mode has its own damping gamma_i. With pulse_duration d > 0 (issue #12) the
+ * Each mode has its own damping gamma_i. With pulse_duration d > 0 (docs/model.md §10.1) the
  * impulse starts a constant force J/d instead (modal force psi_i(xi_a) J/d) acting for
  * the time d: each step integrates its forced segment exactly (the free motion of
  * x - f/Omega_i^4 shifted back, pdo_fmu.core.oscillator.forced_response_coefficients;
@@ -17,7 +17,7 @@
  * over the rest; an impulse while a pulse still acts is refused.
  * Units: dimensionless time and deflection of eq. (3), docs/design.md §1.
  * The arithmetic is that of pdo_fmu.core.beam term by term, so results agree
- * with the pythonfmu build to rounding (tests/test_native.py); exp, expm1, sin and
+ * with the pythonfmu build to rounding (tests/fmi/test_native.py); exp, expm1, sin and
  * cos are pdo_math.c's, not the platform's libm, and nothing is fused (pdo_math.h),
  * so every platform computes the same bits (docs/platforms.md).
  */

@@ -5,7 +5,7 @@
  *
  * At sampling instant n (every Ts, counted from the step sizes with relative
  * tolerance STEP_TOLERANCE) the bit b_n = sgn(y - y0) (y0 the comparator offset
- * `offset`, issue #12; y0 = 0 compares y itself, no subtraction) is sampled into a ring of
+ * `offset`, docs/model.md §10.3; y0 = 0 compares y itself, no subtraction) is sampled into a ring of
  * L+1 bits and the impulse output is J_n = -sigma F0 b_(n-L-1) (eq. (8);
  * J_0 = 0, bits before the start = b_pre), 0 between instants; the bit output
  * b = sgn(y - y0) answers the current input at once (direct feedthrough).
