@@ -1,5 +1,5 @@
 """pdo-fmu: a MEMS cantilever in a Pulsed Digital Oscillator, as a physics core,
-the closed-form map of the paper (eqs. (13)–(16)) and FMI 2.0 co-simulation FMUs.
+the closed-form map of the paper (eqs. (13)–(16)) and FMI 2.0 and 3.0 co-simulation FMUs.
 
 Layers, each importing only those before it: ``core`` (numpy only, bundled
 into the FMUs) → ``physics`` → ``fmi`` → ``studies`` → ``cli``.

@@ -1,9 +1,9 @@
-"""Regenerate the README's gallery (``make gallery``): every PNG here, from the CLI.
+"""Regenerate the gallery of docs/index.md (``make gallery``): every PNG here, from the CLI.
 
 Each figure is made by the ``pdo-fmu`` command listed in :data:`FIGURES` (the
-same commands the README shows), run in a child process (commands that load
-pythonfmu FMUs end with ``os._exit``, docs/design.md §2), with the FMUs built
-once into a temporary folder. The figures are deterministic (Agg, no
+commands docs/tour.md and docs/commands.md show), run in a child process (commands
+that load pythonfmu FMUs end with ``os._exit``, docs/design.md §2), with the FMUs
+built once into a temporary folder. The figures are deterministic (Agg, no
 "Software" metadata, docs/design.md §4), so ``tests/docs/test_gallery.py`` can
 check that the committed images are what this script produces.
 

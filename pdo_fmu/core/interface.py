@@ -6,7 +6,7 @@ inputs; outputs start at the value of the default model), unit, description,
 limits (a key of :data:`pdo_fmu.core.limits.LIMITS`) and array shape (one per
 mode, or one per profile point). Everything else is generated from it: the
 pythonfmu registration of the slaves, the native FMUs' ``config.h``, the SSP
-connectors and parameter bindings, the README variable tables and the CLI
+connectors and parameter bindings, the variable tables of docs/fmus.md and the CLI
 defaults. The value reference of an expanded variable is its position in
 :func:`expand` (the order of the table, arrays element by element).
 

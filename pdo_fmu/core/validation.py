@@ -1,12 +1,16 @@
 """Parameter checks shared by the Python API, the CLI and the FMU slaves.
 
 Every check raises :class:`ValueError` whose message names the parameter, the
-rejected value and the allowed range, e.g.::
+rejected value and the allowed range (docs/design.md §1). Booleans are refused where
+numbers are expected (``True`` is an ``int`` in Python, but ``sigma=True`` is a
+mistake, not a loop sign).
 
-    gamma = nan is invalid: allowed 0 <= gamma < 7.0319 (a finite real number)
-
-Booleans are refused where numbers are expected (``True`` is an ``int`` in
-Python, but ``sigma=True`` is a mistake, not a loop sign).
+Examples
+--------
+>>> check_real("gamma", float("nan"), 0.0, 7.0319, hi_open=True)
+Traceback (most recent call last):
+    ...
+ValueError: gamma = nan is invalid: allowed 0 <= gamma < 7.0319 (a finite real number)
 """
 
 from __future__ import annotations

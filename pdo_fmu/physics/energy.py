@@ -1,7 +1,7 @@
 r"""Energy balance of the pulses and the loop-sign rule (which modes can grow).
 
-Derivation (docs/design.md §1, README "Loop sign")
----------------------------------------------
+Derivation (docs/design.md §1, docs/findings/loop-sign.md)
+----------------------------------------------------------
 Mode i has the energy Eᵢ = ½ẋᵢ² + ½Ωᵢ⁴xᵢ² (unit modal mass). A pulse at τₙ
 changes only the velocity, ẋᵢ⁺ = ẋᵢ⁻ + ψᵢ(ξa)Jₙ, so the energy it injects is
 exactly

@@ -91,7 +91,7 @@ class PDOParams:
     sigma : int
         Loop sign σ = ±1 of eq. (8); the impulse is Jₙ = −σ F₀ b₍ₙ₋L₋₁₎.
         The default +1 is the sign that sustains the oscillations of the
-        paper's Figs. 4–5 (see README, "Loop sign").
+        paper's Figs. 4–5 (docs/model.md §8.2, docs/findings/loop-sign.md).
     F0 : float
         Pulse strength F₀ > 0 of eq. (8) (impulse per pulse, dimensionless).
     xi_s, xi_a : float

@@ -1,7 +1,7 @@
 """The paper's two cases (Figs. 4 and 5), end to end through the FMU co-simulation.
 
 γ = 0.005, ξs = ξa = 1, M = 2, f₁ = 0.19 (Fig. 4) and f₁ = 0.024 (Fig. 5),
-σ = +1 (the sign that sustains these oscillations, README "Loop sign"), L = 0,
+σ = +1 (the sign that sustains these oscillations, docs/findings/loop-sign.md), L = 0,
 from rest (x₀ = 0: the quantiser's sgn(0) = +1 fires the first pulse). Each
 case runs through the two FMUs with the fmpy master, is verified against the
 closed-form map, and is drawn like the paper's figures. The f₁ = 0.024 case is

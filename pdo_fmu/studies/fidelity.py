@@ -588,7 +588,7 @@ def fidelity(
     dense_max = open_ref.tail_error_max / scale  # type: ignore[operator]
     dense_rms = np.sqrt(open_ref.tail_error_sq / count) / scale  # type: ignore[operator]
     # White-bit baseline: independent random bits give E xᵢ² = (φᵢ(ξa)F₀/ω_d,ᵢ)²/(2(1 − α²))
-    # per mode (α = e^{−γTs/2}); the tail Σ_{i>M} φᵢ(1)² E xᵢ² ∝ M⁻³ (README, "How many modes?")
+    # per mode (α = e^{−γTs/2}); the tail Σ_{i>M} φᵢ(1)² E xᵢ² ∝ M⁻³ (docs/findings/fidelity.md)
     alpha = math.exp(-0.5 * ref.gamma * float(params.Ts))
     wd = np.sqrt((ref.omega0 - 0.5 * ref.gamma) * (ref.omega0 + 0.5 * ref.gamma))
     white = (ref.phi_a * ref.phi_tip * params.F0 / wd) ** 2 / (2.0 * (1.0 - alpha**2))

@@ -12,8 +12,8 @@ with one γᵢ per mode) are returned for shading. The base parameters carry the
 pulse width δ, the γᵢ and the comparator offset y₀ into every point.
 
 :func:`offset_sweep` repeats the sweep with a comparator offset that is a given
-fraction of each point's own sensed amplitude at y₀ = 0 (docs/model.md §10,
-README "Comparator offset"): how a few % shift the mode-dominance map and where
+fraction of each point's own sensed amplitude at y₀ = 0 (docs/model.md §10.3,
+docs/findings/offset.md): how a few % shift the mode-dominance map and where
 the loop latches.
 """
 

@@ -178,7 +178,7 @@ def fmusim_env(pythonfmu: bool) -> dict[str, str]:
     """Environment for fmusim: a pythonfmu FMU needs the host to provide libpython.
 
     fmusim does not link libpython, and the binary of our pythonfmu FMUs does not
-    either (README, "Use in other tools"): LD_PRELOAD loads this interpreter's
+    either (docs/fmus.md, "Use in other tools"): LD_PRELOAD loads this interpreter's
     shared libpython (sysconfig LIBDIR/LDLIBRARY, the major.minor the FMUs were built
     with) and PYTHONPATH gives its site-packages (numpy; the FMUs bundle our core).
     Native FMUs need nothing.

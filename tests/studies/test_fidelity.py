@@ -115,8 +115,9 @@ def test_fe_low_modes_converge_at_h4_under_a_pulse_train():
 
 def test_fe_and_galerkin_tip_agree_within_the_dispersion_bound():
     # The tip sums every mode; mode i's FE phase error grows like t·Ωᵢ⁶h⁴, so over a fixed
-    # run the sampled tip converges like O(h) (measured 0.9–1.3 per doubling, docs in
-    # README "How many modes?"): 8.9e-4 (N = 100), 4.7e-4 (200), 2.5e-4 (400) relative.
+    # run the sampled tip converges like O(h) (measured 0.9–1.3 per doubling,
+    # docs/findings/fidelity.md, "How far the two PDE models agree"): 8.9e-4 (N = 100),
+    # 4.7e-4 (200), 2.5e-4 (400) relative.
     bits = iterate_map(FIG4, 200).bits
     ref = _open(F.galerkin_model(FIG4, 1600), FIG4, bits)
     amp = np.abs(ref.tip).max()
@@ -275,7 +276,7 @@ def _shares(p, n, k):
 
 def test_fig4_tail_modes_sit_on_the_bitstream_line_of_mode_1():
     # the bits follow mode 1: their spectrum has its line at ±f₁ (mod 1); the high modes
-    # whose alias falls there are driven hardest (README, "How many modes?")
+    # whose alias falls there are driven hardest (docs/findings/fidelity.md, "Why it is slow")
     p = FIG4
     share, _, alias, _ = _shares(p, 10000, 100)
     top = np.argsort(share[10:])[::-1][:5] + 10
