@@ -190,10 +190,16 @@ def fmu_variant(path: str | Path, *, model: str | None = None,
 
 
 class LoadedFMU:
-    """One instantiated co-simulation FMU (fmpy ``FMU2Slave``) with names → value references.
+    """One instantiated co-simulation FMU (FMI 2.0 or 3.0) with names → value references.
 
     Use as a context manager: the instance is terminated and freed and the
     extracted files are removed on exit, also after an error.
+
+    FMI 2.0 files get an fmpy ``FMU2Slave``, FMI 3.0 files an ``FMU3Slave``
+    instantiated with ``eventModeUsed`` for the clocked variant (:attr:`variant`);
+    :meth:`set` and :meth:`initialize` take the FMI 2.0 names of
+    :func:`~pdo_fmu.fmi.interface.parameter_values` for both (``x0[1]`` … are
+    collected into the FMI 3.0 array ``x0``).
 
     Parameters
     ----------
@@ -207,12 +213,6 @@ class LoadedFMU:
         e.g. ``"ModalBeam"``); checked before anything is extracted.
     argument : str
         The name of the file in error messages (e.g. ``"beam_fmu"``).
-
-    FMI 2.0 files get an fmpy ``FMU2Slave``, FMI 3.0 files an ``FMU3Slave``
-    instantiated with ``eventModeUsed`` for the clocked variant (:attr:`variant`);
-    :meth:`set` and :meth:`initialize` take the FMI 2.0 names of
-    :func:`~pdo_fmu.fmi.interface.parameter_values` for both (``x0[1]`` … are
-    collected into the FMI 3.0 array ``x0``).
 
     Raises
     ------

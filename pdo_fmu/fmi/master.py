@@ -53,8 +53,8 @@ def cosimulate(
 ) -> CoSimResult:
     """Run the closed loop over ``n_samples`` sampling periods with fmpy.
 
-    The FMI version (2.0, or 3.0 plain or clocked) is read from both files; FMI 3.0
-    FMUs run in the loop of :func:`pdo_fmu.fmi.master3.cosimulate3`.
+    The FMI version (2.0, or 3.0 plain or clocked) is read from both files and picks the
+    loop (module docstring).
 
     Parameters
     ----------
@@ -68,9 +68,6 @@ def cosimulate(
         k ≥ 1: communication step h = Ts/k, to record the motion between pulses.
     record_every : int
         Keep every r-th communication point (1 = all; for long runs).
-
-    The FMI version (2.0, or 3.0 plain or clocked) is read from both files and picks the
-    loop (module docstring).
 
     Raises
     ------
