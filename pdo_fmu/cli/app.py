@@ -3,7 +3,7 @@
 :data:`COMMANDS` is the one list of the commands: name, help line, the functions that
 add the options and run the command (:mod:`pdo_fmu.cli.commands`), and whether the
 command may load FMUs into this process. :func:`run` maps every outcome to an exit
-status in one place (:func:`_failure`; the table in :mod:`pdo_fmu.cli`).
+status in one place (:func:`_failure`; the statuses: docs/commands.md).
 """
 
 from __future__ import annotations

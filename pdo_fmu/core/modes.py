@@ -1,27 +1,9 @@
 """Linear modes of the clamped-free (cantilever) beam, eqs. (2), (5) of the paper.
 
-Dimensionless as in eq. (3): the axial coordinate is ξ ∈ [0, 1] (ξ = 0 clamped,
-ξ = 1 free tip), the spatial frequencies Ωᵢ are the roots of
-cos Ω cosh Ω = −1 and the temporal (angular) frequencies are Ωᵢ².
-
-Numerical form
---------------
-The textbook shape of eq. (5),
-
-    ψᵢ(ξ) = cosh Ωξ − cos Ωξ + νᵢ (sin Ωξ − sinh Ωξ),
-    νᵢ = (cos Ω + cosh Ω) / (sin Ω + sinh Ω),
-
-subtracts two numbers of size e^{Ωξ}/2 to obtain one of size 1: it loses about
-Ω/ln 10 decimal digits (all of them from mode ~8 on near the tip) and overflows
-for Ω > 710. With cosh − ν sinh = e^{−Ωξ} + (1 − ν) sinh Ωξ and
-1 − ν = (sin Ω − cos Ω − e^{−Ω}) / (sin Ω + sinh Ω), the same function is
-
-    ψᵢ(ξ) = e^{−Ωξ} − cos Ωξ + ν sin Ωξ + κ · (e^{Ω(ξ−1)} − e^{−Ω(ξ+1)}) / D,
-    κ = sin Ω − cos Ω − e^{−Ω},   D = 1 − e^{−2Ω} + 2 e^{−Ω} sin Ω,
-    ν = (1 + e^{−2Ω} + 2 e^{−Ω} cos Ω) / D,
-
-in which every exponential is ≤ 1: no cancellation and no overflow for any mode.
-With this (the paper's) scaling, ∫₀¹ ψᵢ ψⱼ dξ = δᵢⱼ and ψᵢ(1) = 2(−1)ⁱ⁺¹.
+Dimensionless as in eq. (3): ξ ∈ [0, 1] (0 clamped, 1 the free tip), the spatial
+frequencies Ωᵢ are the roots of cos Ω cosh Ω = −1, the temporal angular frequencies
+Ωᵢ². The shapes are computed in a form without cancellation or overflow for any mode
+(docs/model.md §2); ∫₀¹ ψᵢ ψⱼ dξ = δᵢⱼ and ψᵢ(1) = 2(−1)ⁱ⁺¹.
 """
 
 from __future__ import annotations

@@ -1,25 +1,11 @@
 """Exact motion of one damped modal oscillator between pulses, eq. (6).
 
-Each mode obeys ẍ + γẋ + ω₀²x = Fᵢ(τ) with ω₀ = Ωᵢ² (eq. (6)); between the
-sampling instants Fᵢ = 0 and the motion is the free solution, here in closed
-form for any step h. A pulse ``Fᵢ = ψᵢ(ξa) J δ(τ − τₙ)`` is a jump of the
-velocity by ψᵢ(ξa)·J (the kick).
-
-With a = γ/2 and the damping ratio ρ = γ/(2ω₀) the free solution is
-
-    x(h) = (c + a s) x₀ + s ẋ₀,     ẋ(h) = −ω₀² s x₀ + (c − a s) ẋ₀,
-
-where, with w = ω₀√|1 − ρ²|,
-
-    ρ < 1 (under-damped):  c = e^{−ah} cos wh,   s = e^{−ah} sin(wh)/w
-    ρ = 1 (critical):      c = e^{−ah},          s = e^{−ah} h
-    ρ > 1 (over-damped):   c = e^{−ah} cosh wh,  s = e^{−ah} sinh(wh)/w
-
-(the over-damped case is evaluated as ½e^{−(a−w)h}(1 ± e^{−2wh}), which neither
-overflows nor cancels). All three regimes are handled exactly here; the PDO map
-of eq. (13) needs ρ < 1, and :class:`pdo_fmu.physics.params.PDOParams` refuses ρ ≥ 1.
-
-All functions broadcast over numpy arrays (one element per mode).
+Each mode obeys ẍ + γẋ + ω₀²x = Fᵢ(τ), ω₀ = Ωᵢ². Between pulses the motion is the
+free solution, in closed form for any step h and every damping regime; a pulse
+ψᵢ(ξa)Jδ(τ − τₙ) jumps the velocity by ψᵢ(ξa)J; a constant force over a step has a
+closed form too (docs/model.md §3). The map of eq. (13) needs ρ < 1, which
+:class:`pdo_fmu.physics.params.PDOParams` enforces. All functions broadcast over numpy
+arrays (one element per mode).
 """
 
 from __future__ import annotations
@@ -122,15 +108,9 @@ def forced_response_coefficients(
 ) -> tuple[Array, Array]:
     """Response over h to a constant force f from rest: Δx = g₁·f, Δẋ = g₂·f (eq. (6)).
 
-    The motion under ẍ + γẋ + ω₀²x = f (f constant, the finite pulse of docs/model.md
-    §10.1 over one segment) is the free motion of x − f/ω₀² (:func:`propagate`) shifted
-    back, so that
-
-        x(h) = Φ₁₁x₀ + Φ₁₂ẋ₀ + g₁f,   ẋ(h) = Φ₂₁x₀ + Φ₂₂ẋ₀ + g₂f,
-
-    with g₂ = Φ₁₂ = s (the impulse response) and g₁ = ∫₀ʰ s dτ = (1 − Φ₁₁)/ω₀².
-    1 − Φ₁₁ is evaluated as −expm1(−ah)·cos(ω_d h) + 2 sin²(ω_d h/2) − a s, whose
-    first two terms carry no cancellation for small h. Under-damped modes only.
+    g₂ = s is the impulse response and g₁ = (1 − Φ₁₁)/ω₀², evaluated without
+    cancellation for small h (docs/model.md §3); a segment of the finite pulse
+    (docs/model.md §10.1). Under-damped modes only.
 
     Parameters
     ----------
@@ -240,11 +220,7 @@ def dissipation_form(
     """Coefficients of the energy lost to damping over a free step h, as a quadratic form.
 
     D = γ ∫₀ʰ ẋ(τ)² dτ = q_xx x₀² + q_xv x₀ẋ₀ + q_vv ẋ₀² for the state (x₀, ẋ₀) at
-    the start of the step. With ẋ(τ) = e^{−aτ}(A cos ω_dτ + B sin ω_dτ), A = ẋ₀,
-    B = −(ω₀²x₀ + aẋ₀)/ω_d (a = γ/2), the integrand is e^{−2aτ}[(A²+B²)/2 +
-    (A²−B²)/2 cos 2ω_dτ + AB sin 2ω_dτ], whose integrals I₀, I_c, I_s are
-    elementary. An independent route to the energy balance E(h) = E(0) − D of
-    eq. (6); under-damped modes only.
+    the start of the step, derived in docs/model.md §7; under-damped modes only.
     """
     h = np.asarray(h, dtype=float)
     w0 = np.asarray(omega0, dtype=float)

@@ -1,49 +1,23 @@
 """The FMI 3.0 loops of the master: plain (Step Mode only) and clocked (Event Mode at the ticks).
 
 Run by :func:`pdo_fmu.fmi.master.cosimulate` for FMI 3.0 FMUs (``pdo-fmu build
---fmi 3 [--clocks]``) on two initialised instances; instance handling
-(:class:`~pdo_fmu.fmi.instance.LoadedFMU`, which instantiates fmpy's ``FMU3Slave``),
-recording (:class:`~pdo_fmu.fmi.recording.Recording` →
-:class:`~pdo_fmu.fmi.recording.CoSimResult`, the same arrays as the FMI 2.0 loop),
-parameter values (:func:`~pdo_fmu.fmi.interface.parameter_values`) and log routing are
-those of the FMI 2.0 loop. ``x``, ``xdot`` and ``v`` are one FMI 3.0 array variable each:
-one ``fmi3GetFloat64`` call with the value references of the recorded variables
-(:data:`~pdo_fmu.fmi.recording.RECORDED`) reads the whole record, flattened in element
-order (docs/design.md §3).
+--fmi 3 [--clocks]``) on two initialised instances; instances
+(:class:`~pdo_fmu.fmi.instance.LoadedFMU`, fmpy's ``FMU3Slave``), recording
+(:class:`~pdo_fmu.fmi.recording.Recording`) and log routing are those of the FMI 2.0
+loop. ``x``, ``xdot`` and ``v`` are one FMI 3.0 array variable each: one
+``fmi3GetFloat64`` call with the value references of
+:data:`~pdo_fmu.fmi.recording.RECORDED` reads the whole record, in element order.
 
-Plain variant (``hasEventMode="false"``): the FMI 2.0 calling sequence of
-docs/design.md §3 with the fmi3 calls. At each communication point tⱼ = j·h
-(h = Ts/k): get beam ``y`` (with the record on a recorded point); set controller
-``y``; get controller ``b`` (Int32) and ``impulse``; set beam ``impulse``;
-``fmi3DoStep`` both by h. The last point is recorded without a step.
-
-Clocked variant (``hasEventMode="true"``; the calling sequence of the FMI 3 contract):
-both instances are instantiated with ``eventModeUsed`` and are in Event Mode after
-``fmi3ExitInitializationMode``; the controller's input clock ``sample`` is
-time-based periodic with ``intervalVariability="fixed"``, its period read with
-``fmi3GetIntervalDecimal`` and checked equal to the Ts given. At every tick
-τₙ = n·Ts (n = 0 … N, in Event Mode):
-
-1. get beam ``y`` (the record on a recorded point: outputs before the kick);
-2. controller: set ``y``, activate ``sample`` (``fmi3SetClock``),
-   ``fmi3UpdateDiscreteStates`` (the sample happens here), get the clocked outputs
-   ``b`` and ``impulse`` (Jₙ = −σF₀ b₍ₙ₋L₋₁₎, J₀ = 0);
-3. beam: set the clocked input ``impulse``, activate the triggered clock ``kick``,
-   ``fmi3UpdateDiscreteStates`` (the kick ẋᵢ += ψᵢ(ξa)·Jₙ, a discrete state change);
-4. unless n = N: both ``fmi3EnterStepMode``; k ``fmi3DoStep`` of h = Ts/k (the
-   points between ticks are recorded after their step; ``impulse`` there is 0 and
-   ``b`` the clocked output's value held since the tick); both
-   ``fmi3EnterEventMode`` at τₙ₊₁.
-
+The calling sequences: plain, the FMI 2.0 sequence of docs/design.md §3 with the fmi3
+calls; clocked, the ticks of docs/design.md §6 (the controller's interval is read with
+``fmi3GetIntervalDecimal`` and must equal Ts; the points between ticks are recorded
+after their step, ``impulse`` 0 and ``b`` held since the tick).
 ``fmi3UpdateDiscreteStates`` is repeated while an FMU reports
-``discreteStatesNeedUpdate`` (at most :data:`MAX_EVENT_ITERATIONS` times). An FMU
-that asks to terminate (``terminateSimulation``) or returns early from a step ends
-the run with an error naming the call and the communication point.
-
-fmpy API: the public ``FMU3Slave`` methods and, in the hot loop, its bound FMI 3.0
-functions (``fmi3GetFloat64(instance, vr, nvr, values, nValues)`` …) on
-preallocated ctypes arrays; fmpy checks every status and raises
-:class:`fmpy.fmi1.FMICallException` above fmi3Warning.
+``discreteStatesNeedUpdate`` (at most :data:`MAX_EVENT_ITERATIONS` times); an FMU that
+asks to terminate or returns early from a step ends the run with an error naming the
+call and the communication point. In the hot loop the bound FMI 3.0 functions of fmpy
+run on preallocated ctypes arrays; fmpy raises :class:`fmpy.fmi1.FMICallException`
+above fmi3Warning.
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ Conventions (docs/design.md §1): dimensionless time τ of eq. (3); the sample r
 of mode i is fᵢ = ω_d,ᵢ Ts / (2π) with ω_d,ᵢ = Ωᵢ²√(1 − ρᵢ²); given f₁ the
 sampling period is Ts = 2π f₁ / ω_d,₁. Then the contraction of eq. (14) is
 exactly αᵢ = exp(−γᵢ Ts / 2) for every mode (γᵢ = γ for the paper's single
-damping; with one damping per mode, αᵢ differ). The paper's "Ts = 1/fs" makes
-eq. (14) consistent only if fs is the *angular* sampling frequency 2π/Ts.
+damping; with one damping per mode, αᵢ differ): the reading of the paper's
+"Ts = 1/fs" of docs/model.md §8.1.
 
 Beyond the paper (docs/model.md §10): a finite rectangular pulse of
 width δ·Ts (``pulse_width``), one damping γᵢ per mode (``gamma`` a sequence) and a

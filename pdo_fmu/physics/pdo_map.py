@@ -1,45 +1,19 @@
 """The closed-form iterated map of the PDO, eq. (13), for M modes.
 
-State and indices (docs/design.md §1): (x, v)ₙ is the state just **after** the
-pulse at τₙ = n·Ts; one step rotates by 2πfᵢ and contracts by αᵢ (free motion
-over Ts), then adds the pulse at τₙ₊₁, which uses the bit b₍ₙ₋L₎:
+(x, v)ₙ is the state just **after** the pulse at τₙ (docs/design.md §1); one step is
+zᵢ ← αᵢ e^{2πifᵢ} zᵢ + iζᵢ b₍ₙ₋L₎ with zᵢ = xᵢ + ivᵢ (docs/model.md §6), bₙ = sgn(u(ξs, τₙ))
+with sgn(0) = +1 and b₋L … b₋₁ = ``b_pre``; the impulse applied at τₙ is
+Jₙ = −σF₀b₍ₙ₋L₋₁₎ (eq. (8)), J₀ = 0. The extensions of docs/model.md §10 (finite pulse:
+the affine map (P2) in the state wₙ; offset y₀; one γᵢ per mode) take a general loop; a
+batch whose sets all have δ = 0 and y₀ = 0 runs the paper's map operation for
+operation.
 
-    (x, v)ᵢ,ₙ₊₁ = αᵢ R(2πfᵢ) (x, v)ᵢ,ₙ + (0, ζᵢ b₍ₙ₋L₎),
-    bₙ = sgn(Σᵢ ψᵢ(ξs) xᵢ,ₙ),  sgn(0) = +1,
-
-with b₋L … b₋₁ = ``b_pre``. In complex form zᵢ = xᵢ + i vᵢ this is
-zᵢ ← αᵢ e^{2πi fᵢ} zᵢ + i ζᵢ b, which is how it is computed here (one complex
-multiply per mode and step). The impulse applied at τₙ is Jₙ = −σF₀b₍ₙ₋L₋₁₎
-(eq. (8)), J₀ = 0.
-
-Beyond the paper (docs/model.md §10). A finite pulse of width δ·Ts
-(``PDOParams.pulse_width``) makes the map affine in the state convention
-wₙ = z(τₙ⁻) + iζ b₍ₙ₋L₋₁₎ (x: the true positions at τₙ; v − ζb₍ₙ₋L₋₁₎: the
-velocity coordinate just before the pulse starting at τₙ):
-
-    w₍ₙ₊₁₎ = αR wₙ + (P_δ − αR·iζ) b₍ₙ₋L₋₁₎ + iζ b₍ₙ₋L₎,
-
-with the exact P_δ of :attr:`PDOParams.pulse_response` (the middle coefficient is
-:attr:`PDOParams.pulse_correction`, 0 for δ = 0). A comparator offset y₀ makes the
-quantiser bₙ = sgn(u(ξs, τₙ) − y₀); per-mode γᵢ only change αᵢ, fᵢ, ζᵢ. A batch whose
-sets all have δ = 0 and y₀ = 0 runs exactly today's operations (same bits, same
-states); otherwise the general loop runs, with the extra terms only where needed.
-
-Two paths: :func:`iterate_map` records one whole trajectory;
-:func:`iterate_map_batch` runs many parameter sets at once (vectorised over the
-batch) and keeps only what sweeps need.
-
-Two loops run them, with the same results bit for bit: the compiled kernel
-(pdo_fmu/physics/_kernel.c, a C extension built by ``pip install``) and the numpy
-loop below (the reference, and the fallback when the extension is missing).
-:data:`KERNEL` says which one runs ("compiled" or "numpy"), :data:`KERNEL_INFO`
-why; ``PDO_FMU_KERNEL=numpy`` in the environment forces the numpy loop,
-``PDO_FMU_KERNEL=compiled`` makes a missing extension an ImportError. Both paths
-(δ = 0 / y₀ = 0 and the affine finite-pulse / offset loop) are compiled. Before
-the kernel is used, a self-check at import runs it against the numpy loop on a
-few small chaotic batches: it must reproduce numpy's rounding (its complex
-multiply is fused, fma-based, on x86-64-v3 and up) bit for bit, else
-:data:`KERNEL` is "numpy".
+:func:`iterate_map` records one whole trajectory; :func:`iterate_map_batch` runs many
+parameter sets at once and keeps only what sweeps need. Two loops give the same bits:
+the compiled kernel (``_kernel.c``) and the numpy loop here (the reference and the
+fallback); :data:`KERNEL` says which one runs, :data:`KERNEL_INFO` why, and
+``PDO_FMU_KERNEL=numpy|compiled`` forces one. How the kernel reproduces numpy's
+rounding, checked at import: docs/performance.md.
 """
 
 from __future__ import annotations

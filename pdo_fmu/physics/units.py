@@ -1,37 +1,16 @@
 """A physical cantilever in SI units ↔ the dimensionless model of eq. (3).
 
-The beam equation EI w'''' + ρA ẅ + c ẇ = f(x, t) (w deflection in m, f force
-per length in N/m, c viscous damping per length in N·s/m²) becomes eq. (1) with
+The conversion is (N1)–(N3) of docs/model.md §1: u = w/l, τ = t/T with
+T = l²√(ρA/EI), F₀ = Pl²/(EI·T) for a pulse of impulse P (N·s), Ts = 1/(fs·T); a quality
+factor gives γ = Ω₁²/Q₁, one Qᵢ per mode γᵢ = Ωᵢ²/Qᵢ (docs/model.md §10.2); a pulse of
+duration d (s) is the finite pulse of width δ = d·fs. A rectangular section has A = bh
+and I = bh³/12.
 
-    ξ = x/l,   τ = t/T,   T = l²√(ρA/EI),   γ = c l²/√(ρA·EI)          (eq. (3))
-
-and, in this project, the deflection scaled by the beam length, u = w/l, so
-that F = f l³/EI. A point pulse of impulse P (N·s) at x_a, f = P δ(x − x_a)
-δ(t − tₙ), is then F₀ δ(ξ − ξa) δ(τ − τₙ) with
-
-    F₀ = P l² / (EI · T)                                                (eq. (8))
-
-Mode i rings at Ωᵢ²/(2πT) Hz; its quality factor is Qᵢ = Ωᵢ²/γ (ρᵢ = γ/(2Ωᵢ²)),
-so a measured Q of mode 1 gives γ = Ω₁²/Q₁, and one measured Qᵢ per mode gives
-one damping γᵢ = Ωᵢ²/Qᵢ per mode (docs/model.md §10.2). A sampling frequency fs (Hz) gives
-Ts = 1/(fs·T). A rectangular cross-section has A = b h and I = b h³/12. A pulse
-of duration d (s) is the finite pulse of width δ = d·fs (a fraction of 1/fs).
-
-Validity (:meth:`PhysicalBeam.check_validity`, :class:`ModelValidityWarning`): the
-model is linear Euler–Bernoulli with M modes driven by short pulses and is read in
-a steady state; a result outside those assumptions gets a warning (never a refusal):
-
-* tip amplitude above ``TIP_AMPLITUDE_LIMIT`` = 5 % of the length: the linear
-  curvature w'' neglects the factor (1 + w'²)^{−3/2} ≈ 1 − 1.5w'², and the tip slope
-  of mode 1 is ψ₁'(1)/ψ₁(1) ≈ 1.38 times the tip deflection over l; at 5 % that is a
-  slope of 0.069 rad and a 0.7 % curvature error, growing quadratically beyond;
-* a pulse lasting more than ``PULSE_PERIOD_LIMIT`` = 0.1 periods of the highest
-  modelled mode (δ·f_M > 0.1): the map stays exact, but the pulse no longer acts as
-  a kick on mode M (its drive falls as sinc(πδf_M), 0.984 at 0.1, and turns sign
-  beyond one period), so the paper's kick results do not carry over;
-* a run shorter than ``DECAY_TIMES_MIN`` = 5 decay times 2/γᵢ of the slowest-decaying
-  mode (N·Ts·min γᵢ/2 < 5; e^{−5} < 1 %): the start has not died out, amplitudes and
-  the loop state may not be the steady state (a small f₁ means a small Ts).
+Validity (:meth:`PhysicalBeam.check_validity`): a tip amplitude above
+``TIP_AMPLITUDE_LIMIT``, a pulse longer than ``PULSE_PERIOD_LIMIT`` and a run shorter
+than ``DECAY_TIMES_MIN`` leave the model's assumptions (linear beam, short pulse, steady
+state) and get a :class:`ModelValidityWarning`, never a refusal; why each limit is where
+it is: docs/commands.md, "Validity warnings".
 """
 
 from __future__ import annotations
@@ -52,7 +31,7 @@ from .params import PDOParams
 __all__ = ["PhysicalBeam", "ModelValidityWarning", "TIP_AMPLITUDE_LIMIT",
            "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN", "SI_INPUTS", "SI_DERIVED"]
 
-#: Largest tip amplitude, as a fraction of the length, of the linear beam (module docstring).
+#: Largest tip amplitude of the linear beam, as a fraction of the length (0.7 % curvature error).
 TIP_AMPLITUDE_LIMIT = 0.05
 #: Largest pulse duration in periods of the highest modelled mode, δ·f_M, of a "short" pulse.
 PULSE_PERIOD_LIMIT = 0.1

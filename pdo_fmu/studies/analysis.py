@@ -1,8 +1,6 @@
 """Reading trajectories: steady-state amplitudes, the dominant mode, the loop's state.
 
-Amplitude convention (docs/design.md §4): half the peak-to-peak of xᵢ over the last
-part of the run — not √(x² + v²), which would count a latched, constant state
-as an amplitude.
+The conventions (amplitude, loop state, dominant mode) are docs/design.md §4.
 """
 
 from __future__ import annotations
@@ -18,10 +16,8 @@ __all__ = ["steady_amplitude", "dominant_mode", "loop_state", "bit_string"]
 
 LoopState = Literal["oscillating", "latched", "chattering"]
 
-#: An oscillation counts as sustained when its amplitude exceeds this many
-#: pulse increments |ζ|: the energy rule (pdo_fmu.physics.energy, E3) gives limit
-#: cycles of r* ≈ (4/π)|ζ sin φ|/(γTs) ≫ |ζ|, and a mode the pulses do not
-#: sustain stays at the ζ level.
+#: An oscillation is sustained above this many pulse increments |ζ|: a limit cycle is
+#: ≫ |ζ| by (E3), a mode the pulses do not sustain stays at the ζ level (model §7).
 SUSTAINED_FACTOR = 10.0
 
 
@@ -53,11 +49,8 @@ def dominant_mode(amplitudes: ArrayLike, state: str | None = None) -> int | None
     amplitudes : array_like, shape (M,)
         Steady-state amplitudes (:func:`steady_amplitude`, docs/design.md §4).
     state : str, optional
-        The loop state (:func:`loop_state`). A "dominant mode" only means
-        something for a sustained oscillation: for any other state than
-        ``"oscillating"`` the result is ``None`` (a latched loop has no
-        amplitude, a chattering one only ζ-level wiggles). Without ``state``
-        the largest amplitude is returned as is.
+        The loop state (:func:`loop_state`): ``None`` for any state but
+        ``"oscillating"`` (docs/design.md §4); without it, the largest amplitude.
 
     Returns
     -------

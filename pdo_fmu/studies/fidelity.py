@@ -1,36 +1,21 @@
 """How many modes? The M-mode map of eq. (13) measured against the beam PDE of eqs. (1)–(2).
 
-Two independent models of the damped Euler–Bernoulli cantilever
+Two independent models of the damped cantilever in the normalisation of eq. (3), both
+driven by the PDO's pulses at ξa and sensed at ξs (the models and what they found:
+docs/findings/fidelity.md):
 
-    ∂⁴u/∂ξ⁴ + ∂²u/∂τ² + γ ∂u/∂τ = F(ξ, τ),   u = u' = 0 at ξ = 0,  u'' = u''' = 0 at ξ = 1,
+* :func:`finite_element_model` — N cubic Hermite beam elements, consistent mass, damping
+  γM, propagated exactly in the eigen-coordinates of K φ = λMφ (2N oscillators);
+* :func:`galerkin_model` — K analytic cantilever modes of eq. (5) (:mod:`pdo_fmu.core.modes`;
+  beyond its ``MAX_MODES`` = 100 the asymptotic form, exact to double precision there).
 
-in the normalisation of eq. (3) (ξ ∈ [0, 1], τ of eq. (3), unit EI and ρA, viscous damping
-γ·(mass), docs/model.md §1), both driven by the PDO's pulses of eq. (8) at ξa and sensed at ξs:
-
-* :func:`finite_element_model` — N cubic Hermite beam elements (nodal w and w' = ∂w/∂ξ),
-  consistent mass, damping C = γM, clamped at ξ = 0 (w = w' = 0 removed), free at ξ = 1.
-  The point load at ξa enters through the Hermite shape functions (consistent nodal
-  load), u(ξs) is interpolated with the same functions. The generalised eigenproblem
-  K φ = λ M φ (``scipy.linalg.eigh``, φᵀMφ = 1) diagonalises M q̈ + γMq̇ + Kq = f exactly
-  (C = γM is proportional), so the model is 2N uncoupled oscillators
-  η̈ⱼ + γη̇ⱼ + λⱼηⱼ = φⱼ(ξa)·F(τ) propagated exactly between pulses.
-* :func:`galerkin_model` — K analytic cantilever modes of eq. (5) (the roots and shapes of
-  :mod:`pdo_fmu.core.modes`; beyond its ``MAX_MODES`` = 100 the asymptotic form, exact to
-  double precision there), i.e. eq. (6) with hundreds of modes.
-
-Both are :class:`ModalModel` objects stepped by :func:`run_loop` in (x, ẋ) coordinates with
-their own exact 2 × 2 transition (not the map's complex form, not ``core.oscillator``): the
-code path is independent of :mod:`pdo_fmu.physics.pdo_map`. Indices and the pulse
-convention are those of docs/design.md §1: the state at τₙ is the one before the pulse at
-τₙ, bₙ = sgn(u(ξs, τₙ) − y₀) (sgn(0) = +1), the pulse at τₙ carries Jₙ = −σF₀b₍ₙ₋L₋₁₎
-(b_pre before the start, J₀ = 0); with δ = ``pulse_width`` > 0 it is the rectangular force
-Jₙ/(δTs) on [τₙ, τₙ + δTs) (docs/model.md §10.1), else a kick ẋ ← ẋ + φ(ξa)Jₙ.
-
-:func:`fidelity` compares them with the M-mode map for M = 1, 2, 3, 5, 10, 30: open loop
-(every model driven by the same bitstream: tip error against the reference for every M)
-and closed loop (each model's own loop: amplitudes, bit agreement), and reports the M a
-requested tip accuracy needs. Amplitudes are half peak-to-peak over the last quarter of
-the run (docs/design.md §4). scipy is used here only (never in core/).
+Both are :class:`ModalModel` objects stepped by :func:`run_loop` with their own exact
+2 × 2 transition in (x, ẋ), a code path independent of :mod:`pdo_fmu.physics.pdo_map`
+and of ``core.oscillator``. States, bits and pulses follow docs/design.md §1 (the state
+at τₙ before its pulse; the finite pulse of docs/model.md §10.1 when δ > 0).
+:func:`fidelity` compares them with the M-mode map for M = 1, 2, 3, 5, 10, 30, open and
+closed loop, and reports the M a requested tip accuracy needs. scipy is used here only
+(never in core/).
 """
 
 from __future__ import annotations
