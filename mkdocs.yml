@@ -1,5 +1,5 @@
 # The documentation site: `make docs` (mkdocs build --strict, into site/), part of `make test`;
-# tests/test_docs_site.py opens the built pages in headless Chromium.
+# tests/docs/test_docs_site.py opens the built pages in headless Chromium.
 site_name: pdo-fmu
 site_description: A MEMS cantilever in a Pulsed Digital Oscillator as a physics core, the closed-form map and FMI co-simulation FMUs
 docs_dir: docs

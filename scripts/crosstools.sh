@@ -8,7 +8,7 @@
 #       third_party/README.md); skipped when build/tools/fmusim exists and is newer than
 #       this script;
 #   (b) Debian's libtbb12, the oneTBB runtime ecospy's libecos links, and Debian's
-#       chromium, the headless browser tests/test_docs_site.py opens the documentation
+#       chromium, the headless browser tests/docs/test_docs_site.py opens the documentation
 #       site in, with apt-get when dpkg-query does not list them as installed (the
 #       machines here are root).
 #

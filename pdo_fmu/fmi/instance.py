@@ -190,7 +190,7 @@ def fmu_variant(path: str | Path, *, model: str | None = None,
 
 
 class LoadedFMU:
-    """One instantiated co-simulation FMU (fmpy ``FMU2Slave``) with names → value references.
+    """One instantiated co-simulation FMU (FMI 2.0 or 3.0) with names → value references.
 
     Use as a context manager: the instance is terminated and freed and the
     extracted files are removed on exit, also after an error.

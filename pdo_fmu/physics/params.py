@@ -4,10 +4,10 @@ Conventions (docs/design.md §1): dimensionless time τ of eq. (3); the sample r
 of mode i is fᵢ = ω_d,ᵢ Ts / (2π) with ω_d,ᵢ = Ωᵢ²√(1 − ρᵢ²); given f₁ the
 sampling period is Ts = 2π f₁ / ω_d,₁. Then the contraction of eq. (14) is
 exactly αᵢ = exp(−γᵢ Ts / 2) for every mode (γᵢ = γ for the paper's single
-damping; with one damping per mode, αᵢ differ). The paper's "Ts = 1/fs" makes
-eq. (14) consistent only if fs is the *angular* sampling frequency 2π/Ts.
+damping; with one damping per mode, αᵢ differ): the reading of the paper's
+"Ts = 1/fs" of docs/model.md §8.1.
 
-Beyond the paper (issue #12, docs/model.md §10): a finite rectangular pulse of
+Beyond the paper (docs/model.md §10): a finite rectangular pulse of
 width δ·Ts (``pulse_width``), one damping γᵢ per mode (``gamma`` a sequence) and a
 comparator offset y₀ (``offset``); their defaults (δ = 0, scalar γ, y₀ = 0) give
 the paper's map, bit for bit. Noise (docs/model.md §11): thermomechanical force noise
@@ -101,7 +101,7 @@ class PDOParams:
     sigma : int
         Loop sign σ = ±1 of eq. (8); the impulse is Jₙ = −σ F₀ b₍ₙ₋L₋₁₎.
         The default +1 is the sign that sustains the oscillations of the
-        paper's Figs. 4–5 (see README, "Loop sign").
+        paper's Figs. 4–5 (docs/model.md §8.2, docs/findings/loop-sign.md).
     F0 : float
         Pulse strength F₀ of eq. (8) (impulse per pulse, dimensionless),
         0 ≤ F₀ ≤ 10¹⁰⁰; F₀ = 0 opens the loop (the free beam, e.g. with noise).

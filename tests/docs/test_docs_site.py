@@ -31,7 +31,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 GALLERY = ROOT / "docs" / "gallery"
 API_PAGE = ROOT / "docs" / "api.md"
 # a browser per page and a strict build of the site: about a minute in all
