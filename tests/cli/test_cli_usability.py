@@ -209,25 +209,6 @@ def test_the_example_specs_ship_with_the_package_and_run_by_name(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_wheel_carries_the_cli_package_the_examples_and_the_description(tmp_path):
-    import email
-    import zipfile
-
-    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
-                        str(tmp_path), str(ROOT)], capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stderr
-    (whl,) = tmp_path.glob("pdo_fmu-*.whl")
-    with zipfile.ZipFile(whl) as z:
-        names = set(z.namelist())
-        (meta,) = [n for n in names if n.endswith(".dist-info/METADATA")]
-        summary = email.message_from_bytes(z.read(meta))["Summary"]
-    assert {"pdo_fmu/examples/tolerance.toml", "pdo_fmu/cli/__init__.py",
-            "pdo_fmu/cli/__main__.py", "pdo_fmu/cli/app.py",
-            "pdo_fmu/cli/commands/fmus.py"} <= names
-    # `pip show` used to say "... FMI 2.0 co-simulation FMUs" only
-    assert "FMI 2.0 and 3.0" in summary and "native C" in summary and "studies" in summary
-
-
 def test_a_failed_scheduler_run_leaves_a_folder_that_a_plain_rerun_accepts(tmp_path):
     # the failed run used to leave out/study.json: "allowed a folder without a study, or
     # --resume" for the plain rerun

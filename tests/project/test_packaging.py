@@ -44,7 +44,21 @@ def test_the_wheel_holds_the_sources_the_examples_and_the_kernel(wheel):
     wanted = {f"pdo_fmu/fmi/native/{p.relative_to(native).as_posix()}"
               for p in native.rglob("*") if p.is_file() and p.suffix in (".c", ".h", ".txt", ".md")}
     wanted |= {f"pdo_fmu/examples/{p.name}" for p in (ROOT / "examples").glob("*.toml")}
-    wanted |= {"pdo_fmu/fmu_sources/slave.py", "pdo_fmu/_version.py"}
+    wanted |= {"pdo_fmu/fmu_sources/slave.py", "pdo_fmu/_version.py", "pdo_fmu/cli/__init__.py",
+               "pdo_fmu/cli/__main__.py", "pdo_fmu/cli/app.py", "pdo_fmu/cli/commands/fmus.py",
+               "pdo_fmu/core/noise.h"}
     assert wanted - names == set()
     assert any(n.startswith("pdo_fmu/physics/_kernel") and n.endswith(".so") for n in names)
     assert not any(n.startswith("tests/") for n in names)
+
+
+@pytest.mark.slow
+def test_the_wheel_describes_what_the_package_is(wheel):
+    # `pip show` used to say "... FMI 2.0 co-simulation FMUs" only
+    import email
+
+    path, _ = wheel
+    with zipfile.ZipFile(path) as z:
+        (meta,) = [n for n in z.namelist() if n.endswith(".dist-info/METADATA")]
+        summary = email.message_from_bytes(z.read(meta))["Summary"]
+    assert "FMI 2.0 and 3.0" in summary and "native C" in summary and "studies" in summary
