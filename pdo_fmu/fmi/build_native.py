@@ -20,8 +20,8 @@ FMI 3.0 (``build_native_fmus(fmi=3, clocks=...)``, issue #11): the same model co
 table; ``config.h`` gets the FMI 3 section (``FMI_MAJOR 3``, ``CLOCKED``,
 ``VARIABLES3[]``: one entry per FMI 3 variable, arrays as one; with clocks ``VR3_CLOCK``,
 ``CLOCK_FIXED_INTERVAL``), the modelDescription and ``sources/buildDescription.xml`` come
-from :mod:`pdo_fmu.fmi.model_description3`, the binary goes to
-``binaries/x86_64-linux/``. Every ``config.h`` says ``FMI_MAJOR`` (2 or 3).
+from :mod:`pdo_fmu.fmi.model_description3`, the binaries go to ``binaries/<tuple>/``
+(the host's: ``binaries/x86_64-linux/``). Every ``config.h`` says ``FMI_MAJOR`` (2 or 3).
 
 The C sources are in ``pdo_fmu/fmi/native/`` (the files of each FMI version:
 :data:`~pdo_fmu.fmi.packaging.GLUE_SOURCES`, :data:`~pdo_fmu.fmi.packaging.GLUE_HEADERS`):
@@ -36,7 +36,11 @@ in ``include/``. Those of the FMU's version, with ``config.h``, go into its
 Build: :func:`~pdo_fmu.fmi.packaging.compile_shared_library` (``-std=c99 -O2 -fPIC
 -shared -fvisibility=hidden -ffp-contract=off``, no -ffast-math, ``-lm``); with
 ``-DPDO_PIN_GLIBC`` the libm symbols that glibc 2.29 re-versioned are bound to their
-old versions, so the binaries load on older Linux.
+old versions, so the binaries load on older Linux. That is the host platform's binary;
+``platforms=`` adds the others (:mod:`pdo_fmu.fmi.platforms`: zig cc from the same
+``sources/``, the FMI 2.0 ``darwin64`` one universal dylib), every one checked for what it
+needs and exports (docs/platforms.md); the sources, the descriptions and the GUID do not
+depend on the platforms.
 """
 
 from __future__ import annotations
@@ -44,6 +48,7 @@ from __future__ import annotations
 import re
 import tempfile
 import uuid
+from collections.abc import Sequence
 from pathlib import Path
 
 from .._version import __version__
@@ -64,9 +69,9 @@ from ..physics.params import PDOParams
 from .model_description2 import model_description_xml
 from .model_description3 import build_description_xml, model_description3_xml, variables3
 from .packaging import (
-    BINARIES,
     GLUE_HEADERS,
     NAMESPACE,
+    WARNING_FLAGS,
     BuiltFMUs,
     c_sources,
     check_fmi,
@@ -76,6 +81,14 @@ from .packaging import (
     fmi_header_files,
     native_text,
     write_zip,
+)
+from .platforms import (
+    binary_layout,
+    binary_problems,
+    compile_binary,
+    host_platform,
+    parse_platforms,
+    zig_command,
 )
 from .ssp import write_ssp
 
@@ -255,7 +268,38 @@ def _guid(model: str, n_modes: int, fmi: int = 2, clocks: bool = False) -> str:
     return guid if fmi == 2 else "{" + guid + "}"
 
 
-def _one(model: str, n_modes: int, out: Path, fmi: int = 2, clocks: bool = False) -> Path:
+def _binaries(model: str, fmi: int, src: Path, tmp: Path,
+              platforms: tuple[str, ...]) -> dict[str, bytes]:
+    """Archive name → bytes of every binary of the FMU (:func:`~pdo_fmu.fmi.platforms.
+    binary_layout`): the host platform's from the host's C compiler (as every build), the
+    others cross-built by zig cc from the same ``sources/``; each checked by
+    :func:`~pdo_fmu.fmi.platforms.binary_problems` (docs/platforms.md).
+
+    Raises
+    ------
+    RuntimeError
+        When a compiler fails or warns, or a binary breaks a rule of docs/platforms.md.
+    """
+    host = host_platform()
+    files = [src / name for name in c_sources(model, fmi)]
+    out: dict[str, bytes] = {}
+    for k, (name, tuples) in enumerate(binary_layout(model, platforms, fmi).items()):
+        if tuples == (host,):
+            lib = compile_shared_library(files, [src], tmp / Path(name).name,
+                                         flags=["-DPDO_PIN_GLIBC"], what=model)
+        else:
+            lib = compile_binary(tuples, files, [src], tmp / f"cross{k}" / Path(name).name,
+                                 flags=WARNING_FLAGS)
+        problems = binary_problems(tuples, lib, fmi)
+        if problems:
+            raise RuntimeError(f"{name} of {model} is invalid: {'; '.join(problems)} (allowed "
+                               "what docs/platforms.md lists for its platform)")
+        out[name] = lib.read_bytes()
+    return out
+
+
+def _one(model: str, n_modes: int, out: Path, fmi: int = 2, clocks: bool = False,
+         platforms: tuple[str, ...] | None = None) -> Path:
     guid = _guid(model, n_modes, fmi, clocks)
     sources = _runtime_sources(model, fmi)
     sources["config.h"] = config_header(model, n_modes, guid, fmi=fmi, clocks=clocks)
@@ -269,17 +313,15 @@ def _one(model: str, n_modes: int, out: Path, fmi: int = 2, clocks: bool = False
         src.mkdir()
         for name, text in sources.items():
             (src / name).write_text(text)
-        lib = compile_shared_library([src / name for name in c_sources(model, fmi)], [src],
-                                     Path(tmp) / f"{model}.so", flags=["-DPDO_PIN_GLIBC"],
-                                     what=model)
-        entries = {"modelDescription.xml": description,
-                   f"binaries/{BINARIES[fmi]}/{model}.so": lib.read_bytes(),
+        binaries = _binaries(model, fmi, src, Path(tmp), platforms or (host_platform(),))
+        entries = {"modelDescription.xml": description, **binaries,
                    **{f"sources/{name}": text.encode() for name, text in sources.items()}}
     return write_zip(out / f"{model}.fmu", entries)
 
 
 def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi: int = 2,
-                      clocks: bool = False) -> BuiltFMUs:
+                      clocks: bool = False,
+                      platforms: str | Sequence[str] | None = None) -> BuiltFMUs:
     """Build native ``ModalBeam.fmu`` and ``PulseController.fmu`` into ``out`` (FMI 2.0:
     also ``PDO.ssp``).
 
@@ -296,6 +338,11 @@ def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi
         FMI 3.0 only: the clocked variant (the controller's input clock ``sample``, the
         beam's ``kick``, ``hasEventMode="true"``); without, Step Mode with the FMI 2.0
         semantics.
+    platforms : str or sequence of str, optional
+        The FMI 3.0 platform tuples each FMU gets a binary for, or ``"all"``
+        (:func:`~pdo_fmu.fmi.platforms.parse_platforms`; a comma-separated string too);
+        default the host's only. The host's is compiled by the host's C compiler, the
+        others by zig cc (docs/platforms.md).
 
     Returns
     -------
@@ -306,18 +353,25 @@ def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi
     Raises
     ------
     ValueError
-        For ``fmi`` other than 2 or 3, or ``clocks`` without ``fmi=3``.
+        For ``fmi`` other than 2 or 3, ``clocks`` without ``fmi=3``, or an unknown platform.
     PrerequisiteError
-        Without a C compiler (:func:`~pdo_fmu.fmi.packaging.find_compiler`).
+        Without a C compiler (:func:`~pdo_fmu.fmi.packaging.find_compiler`) for the host's
+        binary, or without zig (:func:`~pdo_fmu.fmi.platforms.zig_command`) for the others.
     RuntimeError
-        When the compiler fails or warns.
+        When a compiler fails or warns, or a binary breaks a rule of docs/platforms.md.
     """
     check_fmi(fmi, clocks)
     m = int(check("n_modes", n_modes))
-    find_compiler()  # before anything is built
+    chosen = parse_platforms(platforms)
+    # the tools before anything is built
+    if host_platform() in chosen:
+        find_compiler()
+    cross = [name for name in chosen if name != host_platform()]
+    if cross:
+        zig_command(f"--platforms {','.join(cross)}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    beam = _one("ModalBeam", m, out, fmi, clocks)
-    ctrl = _one("PulseController", m, out, fmi, clocks)
+    beam = _one("ModalBeam", m, out, fmi, clocks, chosen)
+    ctrl = _one("PulseController", m, out, fmi, clocks, chosen)
     ssp = write_ssp(out / "PDO.ssp", beam, ctrl, PDOParams(n_modes=m)) if fmi == 2 else None
     return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=m)

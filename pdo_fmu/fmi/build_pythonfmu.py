@@ -42,7 +42,6 @@ from .._version import __version__
 from ..core.limits import check
 from ..physics.params import PDOParams
 from .packaging import (
-    BINARIES,
     NAMESPACE,
     PYTHON_GLUE,
     BuiltFMUs,
@@ -54,6 +53,7 @@ from .packaging import (
     native_text,
     write_zip,
 )
+from .platforms import binary_layout, host_platform
 from .ssp import write_ssp
 
 __all__ = ["build_fmus", "core_sources", "glue_sources"]
@@ -138,7 +138,8 @@ def _entries(path: Path, model: str, binary: bytes, sources: dict[str, str]) -> 
     with zipfile.ZipFile(path) as src:
         entries = {info.filename: src.read(info) for info in src.infolist()
                    if not info.is_dir() and not info.filename.startswith(("binaries/", "sources/"))}
-    entries[f"binaries/{BINARIES[2]}/{model}.so"] = binary
+    (name,) = binary_layout(model, (host_platform(),), 2)  # the host's only: binaries/linux64/
+    entries[name] = binary
     entries.update((f"sources/{name}", text.encode()) for name, text in sources.items())
     return entries
 

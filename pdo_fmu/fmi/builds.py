@@ -2,7 +2,8 @@
 
 The variants (docs/design.md §2, §6): ``backend="pythonfmu"`` (FMI 2.0, the Python core
 itself, :mod:`pdo_fmu.fmi.build_pythonfmu`) or ``"native"`` (C, FMI 2.0 or 3.0, plain or
-clocked, :mod:`pdo_fmu.fmi.build_native`).
+clocked, :mod:`pdo_fmu.fmi.build_native`); native FMUs for any of the platforms of
+:mod:`pdo_fmu.fmi.platforms` (``platforms=``, docs/platforms.md), pythonfmu for the host's.
 """
 
 from __future__ import annotations
@@ -10,7 +11,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from .packaging import HOST_PLATFORM, BuiltFMUs, check_fmi
+from .packaging import BuiltFMUs, check_fmi
+from .platforms import host_platform, parse_platforms
 
 __all__ = ["build", "BACKENDS"]
 
@@ -18,17 +20,8 @@ __all__ = ["build", "BACKENDS"]
 BACKENDS = ("pythonfmu", "native")
 
 
-def _check_platforms(platforms: Sequence[str] | None) -> None:
-    allowed = f"None or [{HOST_PLATFORM!r}] (the host platform; no cross builds yet)"
-    if platforms is None:
-        return
-    if isinstance(platforms, str) or not isinstance(platforms, Sequence) or (
-            set(platforms) != {HOST_PLATFORM}):
-        raise ValueError(f"platforms = {platforms!r} is invalid: allowed {allowed}")
-
-
 def build(out: str | Path, n_modes: int = 2, backend: str = "pythonfmu", fmi: int = 2,
-          clocks: bool = False, platforms: Sequence[str] | None = None) -> BuiltFMUs:
+          clocks: bool = False, platforms: str | Sequence[str] | None = None) -> BuiltFMUs:
     """Build ``ModalBeam.fmu`` and ``PulseController.fmu`` (FMI 2.0: and ``PDO.ssp``) of one
     variant into ``out``.
 
@@ -44,8 +37,11 @@ def build(out: str | Path, n_modes: int = 2, backend: str = "pythonfmu", fmi: in
         FMI major version, 2 or 3 (3: native only).
     clocks : bool
         The clocked FMI 3.0 variant (``fmi=3`` only).
-    platforms : sequence of str, optional
-        The platforms to build binaries for: None or the host's (``["x86_64-linux"]``).
+    platforms : str or sequence of str, optional
+        The FMI 3.0 platform tuples every FMU gets a binary for (docs/platforms.md), or
+        ``"all"``; a comma-separated string too (:func:`~pdo_fmu.fmi.platforms.
+        parse_platforms`). Default (None): the host's only. Other platforms: native only
+        (a pythonfmu FMU needs the host's Python).
 
     Returns
     -------
@@ -58,7 +54,8 @@ def build(out: str | Path, n_modes: int = 2, backend: str = "pythonfmu", fmi: in
         For a bad ``backend``, ``fmi``, ``clocks``, ``platforms`` or ``n_modes``, naming it,
         its value and what is allowed.
     PrerequisiteError
-        Without a C compiler (or, for pythonfmu, the Python headers).
+        Without a C compiler (or, for pythonfmu, the Python headers), or without zig for a
+        platform other than the host's.
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend = {backend!r} is invalid: allowed 'pythonfmu' or 'native'")
@@ -66,11 +63,16 @@ def build(out: str | Path, n_modes: int = 2, backend: str = "pythonfmu", fmi: in
     if fmi == 3 and backend == "pythonfmu":
         raise ValueError("backend = 'pythonfmu' with fmi = 3 is invalid: allowed 'native' with "
                          "fmi = 3 (FMI 3.0 FMUs are native only)")
-    _check_platforms(platforms)
+    chosen = parse_platforms(platforms)
+    host = host_platform()
+    if backend == "pythonfmu" and chosen != (host,):
+        raise ValueError(f"platforms = {platforms!r} is invalid with backend = 'pythonfmu': "
+                         f"allowed only the host platform {host!r} (a pythonfmu FMU runs the "
+                         "host's Python); other platforms need backend = 'native'")
     if backend == "native":
         from .build_native import build_native_fmus
 
-        return build_native_fmus(out, n_modes, fmi=fmi, clocks=clocks)
+        return build_native_fmus(out, n_modes, fmi=fmi, clocks=clocks, platforms=chosen)
     from .build_pythonfmu import build_fmus
 
     return build_fmus(out, n_modes)

@@ -30,9 +30,9 @@ from pathlib import Path
 
 __all__ = ["NAMESPACE", "digest", "ZIP_DATE", "write_zip", "BuiltFMUs", "PrerequisiteError",
            "CFLAGS", "RESULT_FLAGS", "WARNING_FLAGS", "INSTALL_HINT", "find_compiler",
-           "check_headers", "compile_shared_library", "check_fmi", "BINARIES", "HOST_PLATFORM",
-           "MODEL_SOURCES", "GLUE_SOURCES", "GLUE_HEADERS", "FMI_HEADERS", "PYTHON_GLUE",
-           "c_sources", "native_text", "fmi_header_files"]
+           "check_headers", "compile_shared_library", "check_fmi", "MODEL_SOURCES",
+           "GLUE_SOURCES", "GLUE_HEADERS", "FMI_HEADERS", "PYTHON_GLUE", "c_sources",
+           "native_text", "fmi_header_files"]
 
 #: The namespace of every GUID and instantiation token of pdo-fmu (uuid5).
 NAMESPACE = uuid.UUID("6f1c2b4e-3d2a-5b8c-9e0f-1a2b3c4d5e6f")
@@ -197,12 +197,6 @@ def compile_shared_library(sources: Sequence[str | Path], include_dirs: Sequence
 
 
 # ------------------------------------------------------------------ the C sources
-#: The binaries folder of an FMU, by FMI major version (FMI 3.0: the platform tuple,
-#: FMI 3.0 §2.5.1.1); the host platform, the only one built.
-BINARIES = {2: "linux64", 3: "x86_64-linux"}
-#: The platform the builds make binaries for (FMI 3.0's name of it).
-HOST_PLATFORM = BINARIES[3]
-
 #: The C file of each model of the native FMUs (compiled together with GLUE_SOURCES).
 MODEL_SOURCES = {"ModalBeam": "modal_beam.c", "PulseController": "pulse_controller.c"}
 #: The generic C files of a native FMU, by FMI major version: the version's API glue, the

@@ -228,12 +228,16 @@ def test_compile_shared_library_runs_the_compiler_with_the_flags_and_refuses_war
 
 # ------------------------------------------------------------------ builds.build: the one entry
 @pytest.mark.parametrize(("kwargs", "message"), [
-    ({"platforms": ["win64"]}, "platforms = ['win64'] is invalid: allowed None or "
-                               "['x86_64-linux'] (the host platform; no cross builds yet)"),
-    ({"platforms": "x86_64-linux"}, "platforms = 'x86_64-linux' is invalid: allowed None or"),
+    ({"platforms": ["win64"]}, "platforms = 'win64' is invalid: allowed a comma-separated "
+                               "list of x86_64-linux, aarch64-linux, x86_64-windows, "
+                               "x86_64-darwin, aarch64-darwin, or all"),
+    ({"backend": "native", "platforms": "all,x86_64-win"}, "platforms = 'x86_64-win' is "
+                                                           "invalid: allowed a comma-separated"),
     ({"platforms": []}, "platforms = [] is invalid"),
     ({"platforms": ["x86_64-linux", "aarch64-linux"]}, "platforms = ['x86_64-linux', "
-                                                       "'aarch64-linux'] is invalid"),
+                                                       "'aarch64-linux'] is invalid with "
+                                                       "backend = 'pythonfmu': allowed only "
+                                                       "the host platform 'x86_64-linux'"),
     ({"backend": "c"}, "backend = 'c' is invalid: allowed 'pythonfmu' or 'native'"),
     ({"fmi": 3}, "backend = 'pythonfmu' with fmi = 3 is invalid: allowed 'native' with fmi = 3"),
     ({"backend": "native", "fmi": 4}, "fmi = 4 is invalid: allowed 2 or 3"),
@@ -253,6 +257,28 @@ def test_build_for_the_host_platform_is_the_default_build(tmp_path):
 
     a = build(tmp_path / "a", 1, backend="native", fmi=3, platforms=["x86_64-linux"])
     b = build(tmp_path / "b", 1, backend="native", fmi=3)
+    c = build(tmp_path / "c", 1, backend="native", fmi=3, platforms="x86_64-linux")
     assert a.ssp is None and a.n_modes == 1
-    assert a.beam.read_bytes() == b.beam.read_bytes()
+    assert a.beam.read_bytes() == b.beam.read_bytes() == c.beam.read_bytes()
     assert a.controller.read_bytes() == b.controller.read_bytes()
+    with zipfile.ZipFile(b.beam) as z:
+        assert [n for n in z.namelist() if n.startswith("binaries/")] == [
+            "binaries/x86_64-linux/ModalBeam.so"]
+
+
+def test_a_cross_build_without_zig_says_how_to_install_it(monkeypatch, tmp_path):
+    import importlib.util
+    import shutil
+
+    from pdo_fmu.fmi.builds import build
+    from pdo_fmu.fmi.packaging import PrerequisiteError
+
+    which, find_spec = shutil.which, importlib.util.find_spec  # gcc stays, zig goes
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name: None if name == "ziglang" else find_spec(name))
+    monkeypatch.setattr(shutil, "which", lambda name: None if name == "zig" else which(name))
+    with pytest.raises(PrerequisiteError, match=r"^zig = None: allowed the zig C compiler for "
+                       r"--platforms x86_64-windows \(install the platforms extra, pip install "
+                       r"'pdo-fmu\[platforms\]'"):
+        build(tmp_path / "out", 2, backend="native", platforms="x86_64-linux,x86_64-windows")
+    assert not (tmp_path / "out").exists()
