@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 from ..core.interface import TABLE, Variable
 from ..core.limits import DEFAULTS, LIMITS
 from ..core.validation import check_int
+from ..fmi.platforms import PLATFORM_TUPLES
 from ..physics.params import PDOParams
 from ..physics.pdo_map import MAX_STEPS
 from ..physics.units import SI_DERIVED, SI_INPUTS
@@ -31,8 +32,8 @@ if TYPE_CHECKING:
 
 __all__ = ["Parser", "count", "floats", "per_mode", "csv_numbers", "flag", "add_loop_options",
            "add_json", "out_option", "check_steps", "loop_params", "physical_beam",
-           "suggest_options", "FMI_HELP", "CLOCKS_HELP", "MAP_STEPS", "SPECTRUM_STEPS",
-           "CROSSCHECK_STEPS"]
+           "suggest_options", "platform_list", "FMI_HELP", "CLOCKS_HELP", "PLATFORMS_HELP",
+           "MAP_STEPS", "SPECTRUM_STEPS", "CROSSCHECK_STEPS"]
 
 #: samples of map/simulate/verify (and fidelity), spectrum and crosscheck without --steps
 MAP_STEPS, SPECTRUM_STEPS, CROSSCHECK_STEPS = 10_000, 100_000, 2000
@@ -71,6 +72,17 @@ def csv_numbers(values: Sequence[float]) -> str:
     return ",".join(f"{v:g}" for v in values)
 
 
+def platform_list(text: str) -> tuple[str, ...]:
+    """``--platforms``: comma-separated FMI 3.0 platform tuples or ``all``, in table order
+    (:func:`pdo_fmu.fmi.platforms.parse_platforms`, docs/platforms.md)."""
+    from ..fmi.platforms import parse_platforms
+
+    try:
+        return parse_platforms(text)
+    except ValueError as err:  # argparse's own message: "argument --platforms: ..."
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def flag(name: str) -> str:
     """The option of a parameter name: ``xi_s`` -> ``--xi-s``."""
     return "--" + name.replace("_", "-")
@@ -85,6 +97,10 @@ CLOCKS_HELP = ("with --fmi 3 only: the clocked FMI 3.0 variant (the controller's
                "discrete state change in Event Mode), for importers with FMI 3 clocks; "
                "without it the FMI 3.0 FMUs run in plain Step Mode with the FMI 2.0 "
                "semantics, for importers without clock support")
+PLATFORMS_HELP = ("the platforms the FMUs get binaries for, as comma-separated FMI 3.0 "
+                  f"platform tuples: {', '.join(PLATFORM_TUPLES)}, or all (default: this "
+                  "machine's only); others than this machine's: native FMUs only (--native "
+                  "or --fmi 3), cross-built by zig cc (pip install 'pdo-fmu[platforms]')")
 
 
 class Parser(argparse.ArgumentParser):

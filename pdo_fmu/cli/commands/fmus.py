@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -20,10 +21,12 @@ from ..options import (
     CROSSCHECK_STEPS,
     FMI_HELP,
     MAP_STEPS,
+    PLATFORMS_HELP,
     add_json,
     add_loop_options,
     count,
     loop_params,
+    platform_list,
 )
 from .summary import loop_summary
 
@@ -35,17 +38,17 @@ __all__ = ["build_fmus", "build_options", "build", "simulate_options", "simulate
 
 
 def build_fmus(out: str | Path, n_modes: int, *, fmi: int = 2, clocks: bool = False,
-               native: bool = False) -> BuiltFMUs:
+               native: bool = False, platforms: Sequence[str] | None = None) -> BuiltFMUs:
     """The two FMUs (and for FMI 2.0 the SSP) of one variant, built into ``out``.
 
     FMI 3.0 (plain or clocked) is native only; FMI 2.0 is pythonfmu unless ``native``.
     The one place the CLI builds FMUs (``beam``, ``controller``, ``n_modes``, FMI 2.0
-    also ``ssp``).
+    also ``ssp``); ``platforms``: the FMI 3.0 tuples of the binaries (default the host's).
     """
     from ...fmi.builds import build
 
     backend = "native" if native or fmi == 3 else "pythonfmu"
-    return build(out, n_modes, backend=backend, fmi=fmi, clocks=clocks)
+    return build(out, n_modes, backend=backend, fmi=fmi, clocks=clocks, platforms=platforms)
 
 
 def _check_clocks(args: argparse.Namespace) -> None:
@@ -62,7 +65,7 @@ def _variant_flags(fmi: int, clocks: bool) -> str:
 
 # --- build ---------------------------------------------------------------------------------
 def build_options(b: argparse.ArgumentParser) -> None:
-    """``build``'s options: --modes, --out, --native, --fmi, --clocks."""
+    """``build``'s options: --modes, --out, --native, --fmi, --clocks, --platforms."""
     b.add_argument("--modes", type=count, default=DEFAULTS["n_modes"],
                    help="number of beam modes M (default %(default)s)")
     b.add_argument("--out", type=Path, default=Path("build"),
@@ -73,21 +76,34 @@ def build_options(b: argparse.ArgumentParser) -> None:
     b.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help=FMI_HELP + " (default %(default)s)")
     b.add_argument("--clocks", action="store_true", help=CLOCKS_HELP)
+    b.add_argument("--platforms", type=platform_list, metavar="LIST", help=PLATFORMS_HELP)
     add_json(b)
 
 
 def build(args: argparse.Namespace) -> dict[str, object]:
     """Build the FMUs of the variant asked for and name the files written."""
+    from ...fmi.platforms import host_platform
+
     _check_clocks(args)
     native = bool(args.native) or args.fmi == 3
-    built = build_fmus(args.out, args.modes, fmi=args.fmi, clocks=args.clocks, native=native)
+    platforms = args.platforms or (host_platform(),)
+    if not native and platforms != (host_platform(),):
+        raise ValueError(f"--platforms = {','.join(platforms)!r} is invalid without --native: "
+                         f"allowed only this machine's {host_platform()} for the pythonfmu "
+                         "FMUs (they run the host's Python); --native or --fmi 3 build the "
+                         "native FMUs for every platform")
+    built = build_fmus(args.out, args.modes, fmi=args.fmi, clocks=args.clocks, native=native,
+                       platforms=platforms)
     ssp = getattr(built, "ssp", None)
     for path in (built.beam, built.controller, ssp):
         if path is not None:
             print(f"wrote {path}")
+    if args.platforms is not None:
+        print(f"binaries for {', '.join(platforms)}")
     return {"command": "build", "native": native, "fmi": args.fmi,
             "clocks": bool(args.clocks), "n_modes": built.n_modes, "beam": str(built.beam),
-            "controller": str(built.controller), "ssp": None if ssp is None else str(ssp)}
+            "controller": str(built.controller), "ssp": None if ssp is None else str(ssp),
+            "platforms": list(platforms)}
 
 
 # --- simulate and verify -------------------------------------------------------------------
