@@ -20,9 +20,9 @@ from pdo_fmu.fmi.interface import parameter_values
 from pdo_fmu.fmi.model_description3 import variables3
 from pdo_fmu.fmi.platforms import PLATFORMS, compile_for, runner, zig_command
 
-HERE = Path(__file__).resolve().parent
-HOST_C = HERE / "c_host" / "platform_host.c"
-INCLUDE = HERE.parent / "pdo_fmu" / "fmi" / "native" / "include"
+TESTS = Path(__file__).resolve().parents[1]
+HOST_C = TESTS / "c_host" / "platform_host.c"
+INCLUDE = TESTS.parent / "pdo_fmu" / "fmi" / "native" / "include"
 MODELS = ("ModalBeam", "PulseController")
 #: The FMU variants: (FMI major version, clocked).
 VARIANTS = {"fmi2": (2, False), "fmi3": (3, False), "fmi3-clocked": (3, True)}
