@@ -67,6 +67,43 @@ def fmi3_fmus(tmp_path_factory):
     return get
 
 
+#: The native variants of ``pdo-fmu build`` (tests/cases/platform_cases.VARIANTS): their flags.
+PLATFORM_VARIANTS = {"fmi2": ("--native",), "fmi3": ("--fmi", "3"),
+                     "fmi3-clocked": ("--fmi", "3", "--clocks")}
+
+
+@pytest.fixture(scope="session")
+def platform_fmus(tmp_path_factory):
+    """variant -> (folder, JSON summary): the native FMUs (M = 2) with the binaries of every
+    platform, built as a user does, ``pdo-fmu build <variant> --platforms all`` (lazily, once
+    per variant and session). Without zig: skipped (a failure under CI=true)."""
+    import json
+    import subprocess
+    import sys
+
+    from pdo_fmu.fmi.packaging import PrerequisiteError
+    from pdo_fmu.fmi.platforms import zig_command
+
+    cache: dict[str, tuple] = {}
+
+    def get(variant: str):
+        if variant not in cache:
+            try:
+                zig_command()
+            except PrerequisiteError as err:
+                _unavailable(str(err))
+            out = tmp_path_factory.mktemp(f"platforms_{variant}")
+            r = subprocess.run([sys.executable, "-m", "pdo_fmu.cli", "build",
+                                *PLATFORM_VARIANTS[variant], "--platforms", "all", "--modes",
+                                "2", "--out", str(out), "--json"], capture_output=True,
+                               text=True, timeout=1800)
+            assert r.returncode == 0, r.stdout + r.stderr
+            cache[variant] = (out, json.loads(r.stdout.strip().splitlines()[-1]))
+        return cache[variant]
+
+    return get
+
+
 # ------------------------------------------------------ the other importers of the cross-tool tests
 def _unavailable(reason: str):
     """Under CI=true a missing tool is a failure (`make test` installs them), else a skip."""

@@ -6,9 +6,11 @@ wine) by one C host (tests/c_host/platform_host.c) — FMI 2.0, FMI 3.0 in Step 
 clocked pair through Event Mode — against the closed-form map, and the same bits and modal
 states, bit for bit, on every platform.
 
-The cross-built binaries are made once per session (zig also caches them). Under CI=true a
-missing zig, wine or qemu fails these tests (`make test` installs them: the platforms extra
-and scripts/platforms.sh); elsewhere they are skipped.
+The binaries of M = 2 are those of the FMUs that `pdo-fmu build --platforms all` writes
+(tests/conftest.py::platform_fmus, also the acceptance tests of that command here); those of
+M = 3 are cross-built from the FMUs' sources, once per session (zig also caches them). Under
+CI=true a missing zig, wine or qemu fails these tests (`make test` installs them: the
+platforms extra and scripts/platforms.sh); elsewhere they are skipped.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ import re
 import shutil
 import struct
 import subprocess
+import sys
+import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -49,6 +53,7 @@ from tests.cases.platform_cases import (
     unpack_sources,
 )
 from tests.conftest import _unavailable
+from tests.harness.isolated import run_isolated
 
 #: Where the closed loop runs here, and how (pdo_fmu.fmi.platforms.runner).
 RUN = ("x86_64-linux", "aarch64-linux", "x86_64-windows")
@@ -126,30 +131,53 @@ def toolchain():
 
 
 @pytest.fixture(scope="session")
-def fmu_sources(native_fmus, fmi3_fmus, tmp_path_factory):
-    """(variant, M, model) -> the unpacked FMU's Sources (its shipped x86_64-linux binary too)."""
+def fmu_sources(platform_fmus, native_fmus, fmi3_fmus, tmp_path_factory):
+    """(variant, M, model) -> the unpacked FMU's Sources, with its shipped binaries: M = 2 the
+    FMU of `pdo-fmu build --platforms all` (every platform), M = 3 the default build's
+    (x86_64-linux only)."""
     root = tmp_path_factory.mktemp("platform_fmus")
     out = {}
     for variant, (fmi, clocked) in VARIANTS.items():
         for m in (2, 3):
-            built = native_fmus(m) if fmi == 2 else fmi3_fmus(m, clocked)
-            for model, fmu in zip(MODELS, (built.beam, built.controller), strict=True):
+            if m == 2:
+                folder = platform_fmus(variant)[0]
+                fmus = [folder / f"{model}.fmu" for model in MODELS]
+            else:
+                built = native_fmus(m) if fmi == 2 else fmi3_fmus(m, clocked)
+                fmus = [built.beam, built.controller]
+            for model, fmu in zip(MODELS, fmus, strict=True):
                 out[variant, m, model] = unpack_sources(fmu, root / variant / f"m{m}" / model,
                                                         model, fmi, clocked, m)
     return out
 
 
+def shipped(src, platform: str) -> Path | None:
+    """The FMU's own binary of ``platform`` alone (not a slice of the universal darwin64
+    dylib), if it has one."""
+    for name, tuples in binary_layout(src.model, "all", src.fmi).items():
+        if tuples == (platform,) and (src.folder.parent / name).is_file():
+            return src.folder.parent / name
+    return None
+
+
 @pytest.fixture(scope="session")
 def libraries(toolchain, fmu_sources, tmp_path_factory):
-    """(platform, variant, M, model) -> binary: x86_64-linux the FMU's own (gcc, the default
-    build), the others cross-built from sources/ (two at a time); equal sources, one build."""
+    """(platform, variant, M, model) -> binary: the FMU's own where it has one (x86_64-linux
+    from gcc, the default build; M = 2 every platform of `--platforms all`), the others
+    cross-built from sources/ (two at a time; equal sources, one build); zig-x86_64-linux:
+    the host platform by zig, for its comparison with gcc."""
     root = tmp_path_factory.mktemp("platform_libs")
-    jobs = {}
+    jobs, built = {}, {}
     for key, src in fmu_sources.items():
-        for platform in ("aarch64-linux", "x86_64-windows"):
-            jobs[(platform, *key)] = (src, platform)
+        wanted = ["x86_64-linux", "aarch64-linux", "x86_64-windows"]
         if key[1] == 2 and key[0] in ("fmi2", "fmi3"):  # the exports checks of macOS
-            for platform in MACOS:
+            wanted += MACOS
+        for platform in wanted:
+            own = shipped(src, platform)
+            assert own is not None or platform != "x86_64-linux", key  # gcc's, every FMU
+            if own is not None:
+                built[(platform, *key)] = own
+            else:
                 jobs[(platform, *key)] = (src, platform)
         if key[:2] == ("fmi2", 2):  # zig for the host platform too
             jobs[("zig-x86_64-linux", *key)] = (src, "x86_64-linux")
@@ -157,11 +185,7 @@ def libraries(toolchain, fmu_sources, tmp_path_factory):
     with ThreadPoolExecutor(max_workers=2) as pool:
         made = dict(zip(unique, pool.map(lambda job: build_library(*job, root), unique.values()),
                         strict=True))
-    built = {key: made[platform, src.digest()] for key, (src, platform) in jobs.items()}
-    for (variant, m, model), src in fmu_sources.items():
-        tuple_ = "linux64" if src.fmi == 2 else "x86_64-linux"
-        built["x86_64-linux", variant, m, model] = (src.folder.parent / "binaries" / tuple_
-                                                    / f"{model}.so")
+    built.update({key: made[platform, src.digest()] for key, (src, platform) in jobs.items()})
     return built
 
 
@@ -200,6 +224,82 @@ def host_runs(libraries, fmu_sources, tmp_path_factory):
         return cache[key]
 
     return get
+
+
+# ------------------------------------------ pdo-fmu build --platforms all (acceptance)
+#: Every binary of an FMU for all platforms, by FMI major version (docs/platforms.md).
+ALL_BINARIES = {2: ("binaries/linux64/{m}.so", "binaries/aarch64-linux/{m}.so",
+                    "binaries/win64/{m}.dll", "binaries/darwin64/{m}.dylib"),
+                3: ("binaries/x86_64-linux/{m}.so", "binaries/aarch64-linux/{m}.so",
+                    "binaries/x86_64-windows/{m}.dll", "binaries/x86_64-darwin/{m}.dylib",
+                    "binaries/aarch64-darwin/{m}.dylib")}
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_build_for_all_platforms_holds_every_binary_and_the_sources(
+        platform_fmus, native_fmus, fmi3_fmus, variant, tmp_path):
+    from fmpy.validation import validate_fmu
+
+    folder, summary = platform_fmus(variant)  # `pdo-fmu build ... --platforms all`: exit 0
+    fmi, clocked = VARIANTS[variant]
+    assert (summary["fmi"], summary["clocks"], summary["native"]) == (fmi, clocked, True)
+    assert summary["platforms"] == list(platforms.PLATFORM_TUPLES)
+    assert (folder / "PDO.ssp").is_file() is (fmi == 2)
+    default = native_fmus(2) if fmi == 2 else fmi3_fmus(2, clocked)
+    for model, host_fmu in zip(MODELS, (default.beam, default.controller), strict=True):
+        fmu = folder / f"{model}.fmu"
+        with zipfile.ZipFile(fmu) as z, zipfile.ZipFile(host_fmu) as h:
+            entries = {name: z.read(name) for name in z.namelist()}
+            host = {name: h.read(name) for name in h.namelist()}
+        assert sorted(n for n in entries if n.startswith("binaries/")) == sorted(
+            name.format(m=model) for name in ALL_BINARIES[fmi])
+        # one FMU for all: the default build's description, sources and host binary (the
+        # GUID / instantiation token too), and the other platforms' binaries
+        assert {n: data for n, data in entries.items()
+                if not n.startswith("binaries/") or n in host} == host
+        for name, tuples in binary_layout(model, "all", fmi).items():
+            path = tmp_path / variant / name
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(entries[name])
+            assert binary_problems(tuples, path, fmi) == [], (variant, name)
+        xml = entries["modelDescription.xml"].decode()
+        if fmi == 2:
+            files = re.findall(r'<File name="([^"]+)"', xml)
+        else:
+            files = re.findall(r'<SourceFile name="([^"]+)"',
+                               entries["sources/buildDescription.xml"].decode())
+        assert len(files) >= 5 and all(f"sources/{f}" in entries for f in files)
+        assert "sources/config.h" in entries
+        assert validate_fmu(str(fmu)) == [], fmu
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", ["fmi3", "fmi3-clocked"])
+def test_fmpy_compile_rebuilds_a_working_fmu_from_the_sources_alone(platform_fmus, variant,
+                                                                  tmp_path):
+    # a source-code FMU: every binary removed, fmpy compile (CMake, the host's C compiler,
+    # buildDescription.xml alone) builds the host's again and the closed loop has the map's
+    # bits (FMI 2.0: tests/fmi/test_native.py::test_rebuild_from_sources_with_fmpy_compile)
+    if shutil.which("cmake") is None:
+        _unavailable("cmake is not installed: fmpy compile needs it")
+    folder, _ = platform_fmus(variant)
+    fmus = []
+    for model in MODELS:
+        copy = tmp_path / f"{model}.fmu"
+        with zipfile.ZipFile(folder / f"{model}.fmu") as src, zipfile.ZipFile(copy, "w") as dst:
+            for info in src.infolist():
+                if not info.filename.startswith("binaries/"):
+                    dst.writestr(info, src.read(info))
+        r = subprocess.run([sys.executable, "-m", "fmpy.cli", "compile", str(copy)],
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stdout + r.stderr
+        with zipfile.ZipFile(copy) as z:
+            assert [n for n in z.namelist() if n.startswith("binaries/")
+                    and not n.endswith("/")] == [f"binaries/x86_64-linux/{model}.so"]
+        fmus.append(str(copy))
+    p = PDOParams(**CASES["m2_s-_L2"])
+    result = run_isolated("pdo_fmu.fmi.verify:verify", p, 2000, *fmus)[0]
+    assert result.ok and result.bit_mismatches == 0, result.report()
 
 
 # ----------------------------------------------------------- what each binary needs
@@ -286,6 +386,8 @@ def test_the_darwin64_dylib_is_universal(toolchain, fmu_sources, libraries, tmp_
                          tmp_path / "darwin64" / "ModalBeam.dylib", flags=["-Wall", "-Wextra"])
     assert binary_problems(MACOS, fat, 2) == []
     data = fat.read_bytes()
+    # the darwin64 dylib of `pdo-fmu build --native --platforms all` is this very file
+    assert (src.folder.parent / "binaries" / "darwin64" / "ModalBeam.dylib").read_bytes() == data
     magic, count = struct.unpack_from(">II", data)
     assert (magic, count) == (0xCAFEBABE, 2)
     slices = read_macho(fat)
@@ -315,15 +417,18 @@ def test_the_darwin64_dylib_is_universal(toolchain, fmu_sources, libraries, tmp_
 
 
 def test_cross_builds_are_reproducible(toolchain, fmu_sources, libraries, tmp_path):
-    # the same sources in another folder give the same bytes (no path, time stamp or PDB)
+    # the same sources in another folder give the same bytes (no path, time stamp or PDB);
+    # for M = 2 the binaries compared with are those `pdo-fmu build --platforms all` shipped
     for platform, key in (("x86_64-windows", ("fmi3-clocked", 3, "ModalBeam")),
                           ("aarch64-linux", ("fmi3-clocked", 3, "ModalBeam")),
+                          ("x86_64-windows", ("fmi2", 2, "ModalBeam")),
                           ("aarch64-darwin", ("fmi3", 2, "PulseController"))):
         src = fmu_sources[key]
-        copy = tmp_path / platform / "elsewhere"
+        place = tmp_path / platform / src.digest()
+        copy = place / "elsewhere"
         shutil.copytree(src.folder, copy)
         again = compile_for(platform, [copy / f for f in src.files], [copy],
-                            tmp_path / platform / f"{src.model}{PLATFORMS[platform].suffix}",
+                            place / f"{src.model}{PLATFORMS[platform].suffix}",
                             flags=["-Wall", "-Wextra"])
         assert again.read_bytes() == libraries[(platform, *key)].read_bytes(), platform
 
