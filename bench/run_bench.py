@@ -3,10 +3,11 @@
 The closed-form map (bench/map_bench.py: single trajectory, batch, the paper's f₁
 sweep, a 10 000-sample design study on 1 and 2 workers) and the closed-loop
 co-simulation through fmpy (pythonfmu and native FMUs, the master and a lean
-loop, libcosim, the C host). Every ratio is to a reference measured in the same
-run: the map's to a plain scalar C loop of the same map (bench/ref_map.c), our
-pythonfmu pair to a do-nothing pythonfmu pair with the same variables
-(bench/trivial/), the native pair to the pythonfmu pair.
+loop, libcosim, the C host) and, as information, the native pair on each platform this
+machine runs (bench/platform_bench.py: natively, under wine, under qemu). Every ratio is
+to a reference measured in the same run: the map's to a plain scalar C loop of the same
+map (bench/ref_map.c), our pythonfmu pair to a do-nothing pythonfmu pair with the same
+variables (bench/trivial/), the native pair to the pythonfmu pair.
 
 Measured, never asserted: the test suite only checks that this script runs
 (``--quick``); ``targets`` in the results says which targets this run met.
@@ -31,6 +32,7 @@ from pathlib import Path
 
 import map_bench  # bench/map_bench.py: this script's folder is first on sys.path
 import numpy as np
+import platform_bench  # bench/platform_bench.py
 
 
 def targets(r: dict) -> list[dict[str, object]]:
@@ -160,8 +162,24 @@ def markdown(r: dict) -> str:
         f"Loading, initialising and freeing a pair: ours {c['ours_load_ms']:.0f} ms, "
         f"do-nothing {c['trivial_load_ms']:.0f} ms.",
         "",
+        *platform_lines(r["platforms"]),
     ]
     return "\n".join(lines)
+
+
+def platform_lines(pl: dict) -> list[str]:
+    """The table of bench/platform_bench.py (information: no target)."""
+    lines = [f"## The native pair on each platform, M = 2, {pl['steps']} steps (us/step)", "",
+             "The C host of the tests (tests/c_host/platform_host.c) built for each platform, "
+             "its own timing of the loop (best of "
+             f"{pl['repeat']}); information, not a target (docs/platforms.md).", "",
+             "| platform (how) | FMI 2.0 | FMI 3.0 | FMI 3.0 clocked |",
+             "| --- | --- | --- | --- |"]
+    for name, us in pl["us_per_step"].items():
+        lines.append(f"| {name} ({pl['how'][name]}) | {us['fmi2']:.2f} | "
+                     f"{us['fmi3']:.2f} | {us['fmi3-clocked']:.2f} |")
+    lines += [f"| {name} | not run: {why} | | |" for name, why in pl["unavailable"].items()]
+    return [*lines, ""]
 
 
 def main() -> None:
@@ -202,6 +220,10 @@ def main() -> None:
     nat["ratio_master_native_to_pythonfmu"] = nat["native_master_us"] / nat["pythonfmu_master_us"]
     nat["ratio_lean_native_to_pythonfmu"] = (nat["native_lean_fmpy_us"]
                                              / nat["pythonfmu_lean_fmpy_us"])
+    # quick: this machine's platform only (no cross build: the script runs, in seconds)
+    results["platforms"] = platform_bench.run(
+        2_000 if q else 200_000, 1 if q else 3,
+        platform_bench.RUN[:1] if q else platform_bench.RUN)
     results["targets"] = targets(results)
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -234,6 +256,9 @@ def main() -> None:
           f"{nb['native_c_host_us']:.3f} (target 0.1); FMI 3.0 master plain "
           f"{nb['native3_master_us']:.1f}, clocked {nb['native3_clocked_master_us']:.1f} "
           f"(clocked / plain {nb['ratio_clocked_to_plain_fmi3']:.2f}, target 2)")
+    for name, us in results["platforms"]["us_per_step"].items():
+        print(f"native pair on {name} ({results['platforms']['how'][name]}), us/step: "
+              + ", ".join(f"{variant} {value:.2f}" for variant, value in us.items()))
     for t in results["targets"]:
         print(f"  target {t['what']}: {t['measured']:.3g} {t['unit']} "
               f"({t['relation']} {t['target']:g}): {'met' if t['met'] else 'NOT met'}")

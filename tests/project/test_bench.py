@@ -47,6 +47,13 @@ def test_bench_quick_writes_results(tmp_path):
     assert native["measured"] == n["native_master_us"] and native["target"] == 10.0
     md = (tmp_path / "results.md").read_text()  # the human-readable copy
     assert md.startswith("# Benchmark results") and "Quick run" in md
+    # information rows, no target: a quick run times this machine's platform only
+    pl = res["platforms"]
+    assert list(pl["us_per_step"]) == ["x86_64-linux"] and pl["unavailable"] == {}
+    us = pl["us_per_step"]["x86_64-linux"]
+    assert list(us) == ["fmi2", "fmi3", "fmi3-clocked"] and min(us.values()) > 0
+    assert (f"| x86_64-linux (run natively) | {us['fmi2']:.2f} | {us['fmi3']:.2f} | "
+            f"{us['fmi3-clocked']:.2f} |") in md
     assert f"| ratio ours / do-nothing | {c['ratio']:.2f}" in md
     for t in res["targets"]:
         assert f"| {t['what']} | {t['measured']:.3g} {t['unit']} |" in md
