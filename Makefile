@@ -26,7 +26,7 @@ demo: $(STAMP)
 # The other FMI importers of tests/crosstool/test_crosstool.py: fmusim built from source into
 # build/tools/fmusim (FMUSIM_SRC: the folder of its sources and build.sh, default in the
 # script) and Debian's libtbb12 for ecospy; scripts/crosstools.sh skips what is there.
-# The emulators of tests/test_platforms.py (wine64, qemu-user + the aarch64 C library, a wine
+# The emulators of tests/fmi/test_platforms.py (wine64, qemu-user + the aarch64 C library, a wine
 # prefix) and zig's cache: scripts/platforms.sh, which skips what is there too.
 crosstools:
 	sh scripts/crosstools.sh

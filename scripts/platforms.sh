@@ -1,5 +1,5 @@
 #!/bin/sh
-# Set-up of the cross-platform tests (tests/test_platforms.py, docs/platforms.md), called by
+# Set-up of the cross-platform tests (tests/fmi/test_platforms.py, docs/platforms.md), called by
 # scripts/crosstools.sh (so by `make test` and `make bench`); skips what is there.
 #
 #   (a) Debian's wine64 (runs the x86_64-windows host and DLLs), qemu-user (qemu-aarch64) and

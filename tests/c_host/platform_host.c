@@ -1,6 +1,6 @@
 /*
  * A closed-loop host for the native PDO FMUs on every platform (test asset of
- * tests/test_platforms.py): FMI 2.0, FMI 3.0 in Step Mode, and the clocked FMI 3.0 pair
+ * tests/fmi/test_platforms.py): FMI 2.0, FMI 3.0 in Step Mode, and the clocked FMI 3.0 pair
  * through Event Mode, in the calling sequences of docs/design.md §3 and §6. It is plain C99
  * on the C library and the system's loader only (dlopen, or LoadLibrary on Windows), so the
  * same file is cross-built for each platform and run there (natively, under wine, under
