@@ -67,7 +67,8 @@ def fmi3_fmus(tmp_path_factory):
     return get
 
 
-#: The native variants of ``pdo-fmu build`` (tests/cases/platform_cases.VARIANTS): their flags.
+#: The native variants of ``pdo-fmu build`` (``VARIANTS`` of tests/cases/platform_cases.py):
+#: their flags.
 PLATFORM_VARIANTS = {"fmi2": ("--native",), "fmi3": ("--fmi", "3"),
                      "fmi3-clocked": ("--fmi", "3", "--clocks")}
 
