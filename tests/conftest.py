@@ -2,12 +2,37 @@
 
 from __future__ import annotations
 
+import gc
+import inspect
+import sys
+
 import pytest
 from hypothesis import settings
 
 # Deterministic property tests: the same examples on every run and machine (CI included).
 settings.register_profile("pdo_fmu", derandomize=True, deadline=None)
 settings.load_profile("pdo_fmu")
+
+_USES_RUMOCA: dict[str, bool] = {}
+
+
+@pytest.fixture(autouse=True)
+def _free_rumoca_models_on_this_thread(request):
+    """rumoca's models may be freed only on the thread that made them (PyO3 ``unsendable``).
+    One kept alive by a reference cycle (a ``pytest.raises`` traceback) would be freed by
+    whichever thread runs the cyclic GC next -- the docs-site test's HTTP server thread, which
+    then fails. So after a test of a module that uses rumoca, collect on the main thread."""
+    yield
+    module = getattr(request.node, "module", None)
+    if module is None or "rumoca" not in sys.modules:
+        return
+    if module.__name__ not in _USES_RUMOCA:
+        try:
+            _USES_RUMOCA[module.__name__] = "rumoca" in inspect.getsource(module)
+        except (OSError, TypeError):
+            _USES_RUMOCA[module.__name__] = True
+    if _USES_RUMOCA[module.__name__]:
+        gc.collect()
 
 
 def _builder(tmp_path_factory, native: bool):
