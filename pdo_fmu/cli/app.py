@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .._version import __version__
-from .commands import demo, fidelity, fmus, loop, study, sweeps
+from .commands import demo, fidelity, fmus, loop, sensor, study, sweeps
 from .options import Parser, check_steps, suggest_options
 from .outputs import check_outputs
 
@@ -65,6 +65,8 @@ COMMANDS: tuple[Command, ...] = (
             sweeps.sweep),
     Command("crosscheck", "FMI cross-check reference files for both FMUs",
             fmus.crosscheck_options, fmus.crosscheck, loads_fmus=True),
+    Command("sensor", "the bitstream's frequency, locking and Allan deviation (the PDO as a "
+            "sensor)", sensor.sensor_options, sensor.sensor),
     Command("spectrum", "bitstream spectrum and limit-cycle period", loop.spectrum_options,
             loop.spectrum, loads_fmus=True),
     Command("demo", "the paper's two cases (Figs. 4, 5), figures into --out",

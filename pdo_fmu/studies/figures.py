@@ -21,7 +21,8 @@ from numpy.typing import NDArray
 from ..core.modes import mode_shapes
 
 __all__ = ["plot_limit_cycles_and_profile", "plot_sweep", "plot_spectrum", "plot_tip_motion",
-           "plot_offset_sweep", "animate_profile", "case_label", "TAU_LABEL"]
+           "plot_offset_sweep", "animate_profile", "plot_staircase", "plot_allan", "case_label",
+           "TAU_LABEL"]
 
 _COLORS = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
 #: the time axis of every figure (eq. (3))
@@ -388,3 +389,70 @@ def animate_profile(t, x, path: str | Path, title: str, fps: int = 20,
     frames[0].save(out, save_all=True, append_images=frames[1:], duration=round(1000 / fps),
                    loop=0, optimize=False)
     return out
+
+
+def plot_staircase(result: dict, path: str | Path, title: str, label_widest: int = 8) -> Path:
+    """The pulling and locking staircase over f₁ (studies.readout.staircase).
+
+    (a) the pulling f_osc − fᵢ of the dominant mode's rotation number (folded rotation
+    minus folded fᵢ), locked points marked; (b) the responsivity d f_osc/d f₁: about
+    ν² ≈ 1 (mode 1) or 6.27 (mode 2) off the plateaus and 0 on them. The widest plateaus
+    of short period (q ≤ 100, more than one grid point) are labelled p/q.
+    """
+    f1 = np.asarray(result["f1"], dtype=float)
+    pull = np.asarray(result["pulling"], dtype=float)
+    dom = np.asarray(result["dominant_mode"])
+    locked = np.array([lk is not None and lk[0] != 0 for lk in result["locked"]])
+    fig = _figure(figsize=(11, 7), layout="constrained")
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    for i in sorted(set(dom.tolist())):
+        on = dom == i
+        ax1.plot(f1[on], pull[on], ".", ms=2.5, color=_COLORS[(i - 1) % 4],
+                 label=f"mode {i} dominant")
+        ax2.plot(f1[on], np.asarray(result["responsivity"])[on], ".", ms=2.5,
+                 color=_COLORS[(i - 1) % 4])
+    if np.any(locked):
+        ax1.plot(f1[locked], pull[locked], "o", mfc="none", ms=4, color="k", lw=0.5,
+                 label="locked (bits periodic): f_osc = p/q")
+    # label the plateaus wider than one grid step, of short periods (the others crowd)
+    wide = [q for q in result["plateaus"] if q["points"] > 1 and q["q"] <= 100]
+    for plateau in wide[:label_widest]:
+        mid = 0.5 * (plateau["f1_min"] + plateau["f1_max"])
+        k = int(np.argmin(np.abs(f1 - mid)))
+        ax1.annotate(f"{plateau['p']}/{plateau['q']}", (f1[k], pull[k]), fontsize=7,
+                     xytext=(0, 6), textcoords="offset points", ha="center")
+    ax1.axhline(0.0, color="0.3", lw=0.8)
+    ax1.set_ylabel("pulling: rotation number − fᵢ\n(cycles per sample)")
+    ax1.set_title("(a) the bitstream's frequency against the dominant mode's")
+    ax1.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax2.set_ylabel("responsivity d f_osc / d f₁")
+    ax2.set_xlabel("f₁ (mode-1 cycles per sample)")
+    ax2.set_title("(b) 0 on a plateau: the sensor does not respond there")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_allan(adev: dict, path: str | Path, title: str, ts: float | None = None) -> Path:
+    """σ_y(τ) of the read-outs (studies.readout.allan), the thermal white-FM line beside.
+
+    τ in samples, or in seconds when ``ts`` (the sampling period in s) is given.
+    """
+    tau = np.asarray(adev["tau"], dtype=float) * (1.0 if ts is None else ts)
+    fig = _figure(figsize=(8.5, 5.5), layout="constrained")
+    ax = fig.add_subplot()
+    for key, style, label in (("modal", "o-", "modal phase (ideal read-out, map state)"),
+                              ("bits", "s-", "demodulated bits"),
+                              ("count", "^-", "sign-change count")):
+        if key in adev:
+            ax.loglog(tau, adev[key], style, ms=4, lw=1.2, label=label)
+    if "thermal" in adev:
+        ax.loglog(tau, adev["thermal"], "k--", lw=1.0,
+                  label="thermal limit √(D/τ)/(2π f_osc) (model §12)")
+    ax.set_xlabel("τ (s)" if ts is not None else "τ (samples)")
+    ax.set_ylabel("overlapping Allan deviation σ_y(τ)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
+    return _save(fig, path)
