@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from ..physics.pdo_map import MapTrajectory
     from ..physics.units import PhysicalBeam
 
-__all__ = ["DEFAULT_MAX_PERIOD", "DEFAULT_GATE", "modal_phase", "rotation_numbers",
+__all__ = ["DEFAULT_MAX_PERIOD", "DEFAULT_GATE", "REPEATS", "modal_phase", "rotation_numbers",
            "dominant_mode", "locked_period", "locking", "read_out", "allan",
            "thermal_diffusion", "thermal_adev", "staircase", "plateaus", "mass_scaling",
            "mass_params", "min_detectable_mass", "run_sensor"]
@@ -88,14 +88,23 @@ def dominant_mode(traj: MapTrajectory, start: int = 0) -> int:
     return int(np.argmax(power)) + 1
 
 
-def locked_period(bits: ArrayLike, max_period: int = DEFAULT_MAX_PERIOD) -> int | None:
-    """Smallest q ≤ max_period (and ≤ half the bits) with b[n + q] = b[n] throughout, or None.
+#: A period counts only if the bits given hold this many repetitions of it: a quasi-periodic
+#: sequence near a rational p/q (|qf − p| small) repeats over a few periods without being
+#: locked, and W bits hold ~2W|qf − p| mismatches, so a window of 10q makes that rare.
+REPEATS = 10
 
-    Candidates from the bits' autocorrelation (FFT: lag q matches everywhere iff the
-    correlation is N − q), each then checked exactly.
+
+def locked_period(bits: ArrayLike, max_period: int = DEFAULT_MAX_PERIOD,
+                  repeats: int = REPEATS) -> int | None:
+    """Smallest q ≤ max_period with b[n + q] = b[n] throughout the bits, or None.
+
+    Only q ≤ len(bits)/``repeats`` are tried (:data:`REPEATS`). Candidates from the bits'
+    autocorrelation (FFT: lag q matches everywhere iff the correlation is N − q), each then
+    checked exactly.
     """
     b = np.asarray(bits, dtype=np.float64).ravel()
-    qmax = min(check_int("max_period", max_period, 1, 10**7), len(b) // 2)
+    qmax = min(check_int("max_period", max_period, 1, 10**7),
+               len(b) // check_int("repeats", repeats, 2, 10**6))
     if qmax < 1:
         return None
     size = 1 << int(2 * len(b) - 1).bit_length()
@@ -146,7 +155,8 @@ def read_out(params: PDOParams, n_steps: int, *, skip: int | None = None,
     gate : int
         Gate of the bits estimators (samples, ≥ 4, at most the analysed samples).
     max_period : int
-        Longest bit period counted as locked.
+        Longest bit period counted as locked (checked over all the analysed bits, which
+        must hold :data:`REPEATS` periods).
     traj : MapTrajectory, optional
         The run, when already computed.
 
@@ -170,8 +180,7 @@ def read_out(params: PDOParams, n_steps: int, *, skip: int | None = None,
     dom = dominant_mode(traj, start)
     changes, pairs, _ = est.count_gate(bits)
     f_demod, valid = est.demod_run(bits, gate)
-    tail = bits[-min(len(bits), 3 * max_period):]
-    lock = locking(tail, max_period)
+    lock = locking(bits, max_period)
     f_modal = float(alias(rho[dom - 1]))
     demod = float(np.mean(f_demod[valid])) if valid.any() else float("nan")
     return {
@@ -280,7 +289,7 @@ def thermal_adev(params: PDOParams, mode: int, r2: float, f_osc: float,
 
 
 def staircase(base: PDOParams, f1: ArrayLike, n_steps: int, *, tail: int = 8000,
-              max_period: int = 2000, workers: int = 1,
+              bits_tail: int = 20_000, max_period: int = 2000, workers: int = 1,
               progress: Callable[[int], None] | None = None) -> dict[str, object]:
     """f_osc, the pulling and the locking over f₁ (the batch map; noise-free or not).
 
@@ -293,10 +302,12 @@ def staircase(base: PDOParams, f1: ArrayLike, n_steps: int, *, tail: int = 8000,
     n_steps : int
         Samples of each run.
     tail : int
-        The last samples analysed (rotation numbers, locking), ≤ n_steps.
+        The last samples whose states give the rotation numbers, ≤ n_steps.
+    bits_tail : int
+        The last bits checked for locking, ≤ n_steps + 1.
     max_period : int
-        Longest period counted as locked (≤ tail/2; the plateaus of longer periods are
-        narrower than any grid here).
+        Longest period counted as locked (≤ bits_tail/:data:`REPEATS`; the plateaus of
+        longer periods are narrower than any grid here).
     workers : int
         Processes of the batch map.
     progress : callable, optional
@@ -313,10 +324,11 @@ def staircase(base: PDOParams, f1: ArrayLike, n_steps: int, *, tail: int = 8000,
 
     f1 = np.asarray(f1, dtype=np.float64)
     tail = check_int("tail", tail, 16, n_steps)
-    max_period = check_int("max_period", max_period, 1, tail // 2)
+    bits_tail = check_int("bits_tail", bits_tail, 16, n_steps + 1)
+    max_period = check_int("max_period", max_period, 1, bits_tail // REPEATS)
     params = [base.replace(f1=float(f)) for f in f1]
-    res = iterate_map_batch(params, n_steps, record_last=tail, bits_last=tail, workers=workers,
-                            progress=progress)
+    res = iterate_map_batch(params, n_steps, record_last=tail, bits_last=bits_tail,
+                            workers=workers, progress=progress)
     z = res.x_tail + 1j * res.v_tail  # (K, B, M)
     f_modes = np.array([p.f for p in params])  # (B, M)
     dev = np.angle(z[1:] * np.conj(z[:-1]) * np.exp(-2j * np.pi * f_modes)[None])

@@ -26,7 +26,8 @@ def sensor_options(s: argparse.ArgumentParser) -> None:
                    help="gate of the bits estimators in samples, >= 4 (default %(default)s)")
     r.add_argument("--max-period", type=count, default=DEFAULT_MAX_PERIOD,
                    help="longest bit period counted as locked to the sampling clock, "
-                   "1 ... 10^7 (default %(default)s)")
+                   "1 ... 10^7, checked over the analysed samples, which must hold 10 periods "
+                   "(default %(default)s)")
     r.add_argument("--skip", type=count, default=None,
                    help="samples left out at the start, the transient (by default a fifth "
                    "of --steps)")
@@ -55,7 +56,7 @@ def sensor(args: argparse.Namespace) -> dict[str, object]:
     """The read-out of one run (studies.readout.run_sensor), optionally the staircase."""
     from tqdm import tqdm
 
-    from ...studies.readout import run_sensor, staircase
+    from ...studies.readout import REPEATS, run_sensor, staircase
 
     p = loop_params(args)
     check_int("--max-period", args.max_period, 1, 10**7)
@@ -104,9 +105,10 @@ def sensor(args: argparse.Namespace) -> dict[str, object]:
 
         with tqdm(total=args.steps, unit="step", desc=f"staircase {len(grid)} points",
                   disable=None, file=sys.stderr) as bar:
+            bits_tail = min(args.steps + 1, 20_000)
             stair = staircase(p.replace(kT=0.0, comparator_noise=0.0, pulse_noise=0.0), grid,
-                              args.steps, tail=min(args.steps, 8000),
-                              max_period=min(args.max_period, min(args.steps, 8000) // 2),
+                              args.steps, tail=min(args.steps, 8000), bits_tail=bits_tail,
+                              max_period=max(1, min(args.max_period, bits_tail // REPEATS)),
                               progress=lambda n: bar.update(n - bar.n))
         figures.append(str(plot_staircase(stair, args.out / "staircase.png",
                                           case_label(p, with_f1=False))))
