@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..core.interface import TABLE, Variable
-from ..core.limits import DEFAULTS, LIMITS
+from ..core.limits import DEFAULTS, LIMITS, MAP_LIMITS, check_seed
 from ..core.validation import check_int
 from ..fmi.platforms import PLATFORM_TUPLES
 from ..physics.params import PDOParams
@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Parser", "count", "floats", "per_mode", "csv_numbers", "flag", "add_loop_options",
            "add_json", "out_option", "check_steps", "loop_params", "physical_beam",
+           "seed_value", "NOISE_OPTIONS", "noise_given",
            "suggest_options", "platform_list", "FMI_HELP", "CLOCKS_HELP", "PLATFORMS_HELP",
            "MAP_STEPS", "SPECTRUM_STEPS", "CROSSCHECK_STEPS"]
 
@@ -81,6 +82,15 @@ def platform_list(text: str) -> tuple[str, ...]:
         return parse_platforms(text)
     except ValueError as err:  # argparse's own message: "argument --platforms: ..."
         raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def seed_value(text: str) -> int:
+    """``--seed``: a whole number, read exactly (``count`` goes through a float: 53 bits)."""
+    try:
+        return int(text.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is invalid: allowed an integer 0 ... 2**64 - 1 (e.g. 2026)") from None
 
 
 def flag(name: str) -> str:
@@ -148,13 +158,16 @@ def _loop_rows() -> list[Variable]:
     as ``--pulse-width`` δ, a physical beam as the SI ``--pulse-duration`` (seconds).
     """
     return [row for model in TABLE for row in TABLE[model]
-            if row.causality == "parameter" and row.name != "pulse_duration"]
+            if row.causality == "parameter" and row.name != "pulse_duration"
+            and row.name not in NOISE_OPTIONS]
 
 
 def _loop_option(g: argparse._ActionsContainer, row: Variable, sweep: bool) -> None:
     """One option from a table row: type, help and announced default from the row."""
     text = row.description.replace("{i}", "i")
-    allowed = row.allowed.describe(row.name) if row.allowed else ""
+    # the map's range where it is wider than the FMUs' (F0 = 0: the open loop, model §11)
+    limit = MAP_LIMITS.get(row.name, row.allowed)
+    allowed = limit.describe(row.name) if limit else ""
     if row.shape == "modes" and row.name not in ("x0", "xdot0"):  # gamma: one or per mode
         g.add_argument(flag(row.name), type=per_mode, default=None,
                        help=f"{text}; one value for every mode or one per mode, comma-"
@@ -196,15 +209,51 @@ _SI_HELP = {
     "force": "pulse force (N), with --pulse-duration (impulse force*duration)",
     "pulse_duration": "pulse duration d (s), 0 <= d < 1/fs: a finite pulse of width delta = "
                       "d*fs, the force impulse/d for the time d (without it: the paper's kick)",
+    "temperature": "temperature (K) of the thermomechanical noise: kT = k_B*T*l/(EI) in the "
+                   "units of the energy (docs/model.md section 11.2); instead of --kT",
+}
+
+#: The noise options (docs/model.md §11), the map's parameters of core/limits.MAP_LIMITS;
+#: none by default (PDOParams' defaults: the noise-free loop, today's bits).
+NOISE_OPTIONS = ("kT", "comparator_noise", "pulse_noise", "seed")
+_NOISE_HELP = {
+    "kT": "thermal energy of the force noise on every mode, in the units of the energy "
+          "output (<xdot_i^2> = kT, Omega_i^4 <x_i^2> = kT; docs/model.md section 11.2)",
+    "comparator_noise": "standard deviation of the Gaussian noise added to the sensed "
+                        "deflection before the comparator (section 11.3)",
+    "pulse_noise": "relative standard deviation of each pulse's strength F0 (section 11.3)",
+    "seed": "seed of the noise: the draws of sample n depend only on (seed, source, n) "
+            "(section 11.1)",
 }
 
 
-def add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = False) -> None:
+def _noise_options(p: argparse.ArgumentParser) -> None:
+    """``--kT``, ``--comparator-noise``, ``--pulse-noise``, ``--seed`` (docs/model.md §11)."""
+    g = p.add_argument_group("noise (docs/model.md section 11; none by default)")
+    for name in NOISE_OPTIONS:
+        allowed = ("0 <= seed <= 2**64 - 1" if name == "seed"
+                   else MAP_LIMITS[name].describe(name))
+        g.add_argument(flag(name), type=seed_value if name == "seed" else float,
+                       default=None, help=f"{_NOISE_HELP[name]}; allowed {allowed} "
+                       f"(default {DEFAULTS[name]})")
+
+
+def noise_given(args: argparse.Namespace) -> list[str]:
+    """The noise options given a non-zero value (``--temperature`` counts as ``--kT``)."""
+    given = [flag(n) for n in NOISE_OPTIONS[:3] if getattr(args, n, None)]
+    if getattr(args, "temperature", None):
+        given.append("--temperature")
+    return given
+
+
+def add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = False,
+                     noise: bool = False) -> None:
     """The loop options, one per parameter row of the interface table (core/interface.py).
 
     Types, help texts and announced defaults come from the table, the values from
     ``PDOParams`` (core/limits.py ``DEFAULTS``); ``--f1`` is the alternative to ``--Ts``
-    (Ts = 2π f₁/ω_d,₁, eq. (14)) and ``--modes`` gives M (docs/design.md §1).
+    (Ts = 2π f₁/ω_d,₁, eq. (14)) and ``--modes`` gives M (docs/design.md §1). ``noise``:
+    also the noise options and ``--temperature`` (docs/model.md §11).
     """
     g = p.add_argument_group("loop parameters (dimensionless, eq. (3))")
     rate = g.add_mutually_exclusive_group()
@@ -230,8 +279,12 @@ def add_loop_options(p: argparse.ArgumentParser, steps: int, sweep: bool = False
     si = p.add_argument_group(
         "physical beam in SI units (instead of --gamma, --f1/--Ts, --F0; eq. (3))")
     for name in SI_INPUTS:
+        if name == "temperature" and not noise:
+            continue
         si.add_argument(flag(name), type=per_mode if name == "Q" else float,
                         help=_SI_HELP[name])
+    if noise:
+        _noise_options(p)
 
 
 def check_steps(args: argparse.Namespace) -> None:
@@ -247,7 +300,13 @@ def physical_beam(args: argparse.Namespace) -> PhysicalBeam | None:
     """The physical beam of the SI options, or None when none is given."""
     from ..physics.units import PhysicalBeam
 
-    if all(getattr(args, k, None) is None for k in SI_INPUTS):
+    beam_keys = [k for k in SI_INPUTS if k != "temperature"]
+    if all(getattr(args, k, None) is None for k in beam_keys):
+        if getattr(args, "temperature", None) is not None:
+            raise ValueError(f"--temperature = {args.temperature!r} is invalid without a "
+                             "physical beam: allowed only with the SI options (--length, "
+                             "--width, --thickness, --E, --density, --fs, --c or --Q, "
+                             "--impulse); the dimensionless loop takes --kT")
         return None
     missing = [k for k in ("length", "width", "thickness", "E", "density", "fs")
                if getattr(args, k) is None]
@@ -270,20 +329,42 @@ def physical_beam(args: argparse.Namespace) -> PhysicalBeam | None:
 def loop_params(args: argparse.Namespace) -> PDOParams:
     """The PDOParams of the loop options (a table row each) or of the physical beam.
 
-    Sets ``args.physical_beam`` (None without SI options) for the SI report.
+    Sets ``args.physical_beam`` (None without SI options) for the SI report. The noise
+    options are checked here, naming the option (docs/model.md §11).
     """
     given = {row.name: getattr(args, row.name) for row in _loop_rows()}
     loop = {k: v for k, v in given.items() if v is not None and k not in SI_DERIVED}
     loop["n_modes"] = args.modes
     if getattr(args, "pulse_width", None) is not None:
         loop["pulse_width"] = args.pulse_width
+    loop.update(_noise_values(args))
+    temperature = getattr(args, "temperature", None)
+    if temperature is not None:
+        SI_INPUTS["temperature"].check("--temperature", temperature)
+        if "kT" in loop:
+            raise ValueError(f"--kT = {loop['kT']!r} is invalid with --temperature = "
+                             f"{temperature!r}: allowed one of them (--temperature gives "
+                             "kT = k_B*T*l/(EI) of the physical beam)")
     beam = physical_beam(args)
     args.physical_beam = beam
     if beam is not None:
         return beam.pdo_params(args.fs, impulse=args.impulse, force=args.force,
-                               pulse_duration=args.pulse_duration, **loop)
+                               pulse_duration=args.pulse_duration, temperature=temperature,
+                               **loop)
     rate = {k: getattr(args, k) for k in SI_DERIVED if getattr(args, k) is not None}
     return PDOParams(**loop, **rate)
+
+
+def _noise_values(args: argparse.Namespace) -> dict[str, float | int]:
+    """The noise options given, each checked against core/limits.MAP_LIMITS by its flag."""
+    out: dict[str, float | int] = {}
+    for name in NOISE_OPTIONS:
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        out[name] = (check_seed(value, flag(name)) if name == "seed"
+                     else MAP_LIMITS[name].check(flag(name), value))
+    return out
 
 
 class _StoreOut(argparse.Action):

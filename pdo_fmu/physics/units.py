@@ -29,7 +29,7 @@ from ..core.validation import check_real
 from .params import PDOParams
 
 __all__ = ["PhysicalBeam", "ModelValidityWarning", "TIP_AMPLITUDE_LIMIT",
-           "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN", "SI_INPUTS", "SI_DERIVED"]
+           "PULSE_PERIOD_LIMIT", "DECAY_TIMES_MIN", "SI_INPUTS", "SI_DERIVED", "BOLTZMANN"]
 
 #: Largest tip amplitude of the linear beam, as a fraction of the length (0.7 % curvature error).
 TIP_AMPLITUDE_LIMIT = 0.05
@@ -47,9 +47,12 @@ SI_INPUTS: dict[str, Limit] = {
     "length": _POSITIVE, "width": _POSITIVE, "thickness": _POSITIVE, "E": _POSITIVE,
     "density": _POSITIVE, "c": _NONNEG, "Q": Limit(0.5, 1e30, lo_open=True), "fs": _POSITIVE,
     "impulse": _POSITIVE, "force": _POSITIVE, "pulse_duration": _NONNEG,
+    "temperature": _NONNEG,
 }
 #: The loop parameters a physical beam determines (refused together with one, eq. (3)).
 SI_DERIVED = ("gamma", "f1", "Ts", "F0")
+#: Boltzmann's constant k_B (J/K, exact in the SI since 2019).
+BOLTZMANN = 1.380649e-23
 
 
 class ModelValidityWarning(UserWarning):
@@ -183,9 +186,18 @@ class PhysicalBeam:
         p = check_real("impulse", impulse, 0.0, 1e30, lo_open=True)
         return p * self.length**2 / (self.bending_stiffness * self.time_scale)
 
+    def kT_from_temperature(self, temperature: float) -> float:
+        """The dimensionless thermal energy kT = k_B Θ l/(EI) of a temperature Θ in K.
+
+        The energy unit of eq. (3) is EI/l (docs/model.md §11.2, (T7)); the losses enter
+        through γᵢ = Ωᵢ²/Qᵢ, the modal mass is ρAl for every mode.
+        """
+        theta = check_real("temperature", temperature, 0.0, 1e30)
+        return BOLTZMANN * theta * self.length / self.bending_stiffness
+
     def pdo_params(self, sampling_frequency: float, *, impulse: float | None = None,
                    force: float | None = None, pulse_duration: float | None = None,
-                   **loop: object) -> PDOParams:
+                   temperature: float | None = None, **loop: object) -> PDOParams:
         """The dimensionless loop for this beam.
 
         Parameters
@@ -199,15 +211,26 @@ class PhysicalBeam:
             Duration d of each pulse in s, 0 ≤ d < 1/fs: the finite pulse of width
             δ = d·fs (docs/model.md §10.1; the force P/d for the time d). Without it the pulse is
             the paper's kick (δ = 0).
+        temperature : float, optional
+            Temperature Θ in K (≥ 0) of the thermomechanical noise: kT of
+            :meth:`kT_from_temperature` (docs/model.md §11.2). Not together with ``kT``.
         **loop
-            Other PDOParams fields (n_modes, L, sigma, xi_s, xi_a, x0, xdot0, b_pre, offset).
+            Other PDOParams fields (n_modes, L, sigma, xi_s, xi_a, x0, xdot0, b_pre, offset,
+            kT, comparator_noise, pulse_noise, seed).
 
         Raises
         ------
         ValueError
             A pulse_duration not shorter than the sampling period 1/fs (naming both);
-            both impulse and force given, or neither (nor force with pulse_duration).
+            both impulse and force given, or neither (nor force with pulse_duration);
+            both temperature and kT given.
         """
+        if temperature is not None:
+            if "kT" in loop:
+                raise ValueError(f"kT = {loop['kT']!r} is invalid with temperature = "
+                                 f"{temperature!r} K: allowed one of them (the temperature "
+                                 "gives kT = k_B*T*l/(EI))")
+            loop["kT"] = self.kT_from_temperature(temperature)
         fs = check_real("sampling_frequency", sampling_frequency, 0.0, 1e30, lo_open=True)
         width = 0.0
         if pulse_duration is not None:

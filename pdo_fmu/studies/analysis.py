@@ -78,7 +78,11 @@ def loop_state(amplitudes: ArrayLike, zeta: ArrayLike, bits: ArrayLike) -> LoopS
     b = np.asarray(bits)
     if b.size and np.all(b == b.flat[0]):
         return "latched"
-    ratio = np.asarray(amplitudes, dtype=float) / np.abs(np.asarray(zeta, dtype=float))
+    amp, scale = np.asarray(amplitudes, dtype=float), np.abs(np.asarray(zeta, dtype=float))
+    # ζ = 0 (the open loop, F₀ = 0): any motion exceeds the pulse level
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(scale > 0.0, amp / np.where(scale > 0.0, scale, 1.0),
+                         np.where(amp > 0.0, np.inf, 0.0))
     return "oscillating" if np.max(ratio) > SUSTAINED_FACTOR else "chattering"
 
 

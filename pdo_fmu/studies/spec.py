@@ -7,12 +7,13 @@ naming the key path, its value and what is allowed, before anything runs):
     The nominal loop, as the CLI takes it: dimensionless (the keys of
     :class:`~pdo_fmu.physics.params.PDOParams`: ``n_modes``, ``gamma``, ``f1`` or
     ``Ts``, ``L``, ``sigma``, ``F0``, ``xi_s``, ``xi_a``, ``x0``, ``xdot0``,
-    ``b_pre``, ``pulse_width``, ``offset``; eq. (3) units, docs/design.md §1) or a
+    ``b_pre``, ``pulse_width``, ``offset``, the noise ``kT``, ``comparator_noise``,
+    ``pulse_noise`` and its ``seed``, docs/model.md §11; eq. (3) units, docs/design.md §1) or a
     physical beam in SI (the CLI's SI options: ``length``, ``width``,
     ``thickness`` in m, ``E`` in Pa, ``density`` in kg/m³, ``c`` in N·s/m² or
     ``Q``, ``fs`` in Hz, ``impulse`` in N·s or ``force`` in N with
-    ``pulse_duration`` in s; :mod:`pdo_fmu.physics.units`), which then replaces
-    ``gamma``, ``f1``/``Ts`` and ``F0``.
+    ``pulse_duration`` in s, ``temperature`` in K instead of ``kT``;
+    :mod:`pdo_fmu.physics.units`), which then replaces ``gamma``, ``f1``/``Ts`` and ``F0``.
 ``[vary.NAME]``
     One table per varied parameter (a scalar of ``[base]``, or a PDOParams default):
     ``dist = "normal"`` with ``sd`` (absolute, or a fraction of the nominal with
@@ -59,7 +60,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..core.limits import DEFAULTS, LIMITS, MAX_MODES, Limit
+from ..core.limits import DEFAULTS, LIMITS, MAP_LIMITS, MAX_MODES, Limit
 from ..physics.params import PDOParams
 from ..physics.pdo_map import MAX_STEPS
 from ..physics.units import SI_DERIVED, SI_INPUTS, PhysicalBeam
@@ -84,17 +85,23 @@ _POSITIVE = Limit(0.0, 1e30, lo_open=True)
 #: the dimensionless loop keys (PDOParams) and their limits (None: checked by PDOParams)
 _LOOP: dict[str, Limit | None] = {
     "n_modes": LIMITS["n_modes"], "gamma": LIMITS["gamma"], "f1": _POSITIVE,
-    "Ts": LIMITS["Ts"], "L": LIMITS["L"], "sigma": LIMITS["sigma"], "F0": LIMITS["F0"],
+    "Ts": LIMITS["Ts"], "L": LIMITS["L"], "sigma": LIMITS["sigma"], "F0": MAP_LIMITS["F0"],
     "xi_s": LIMITS["xi_s"], "xi_a": LIMITS["xi_a"], "x0": None, "xdot0": None,
     "b_pre": LIMITS["b_pre"], "pulse_width": LIMITS["pulse_width"],
     "offset": LIMITS["offset"],
+    # the noise (docs/model.md §11); F0 = 0 (the open loop) is the map's too
+    "kT": MAP_LIMITS["kT"], "comparator_noise": MAP_LIMITS["comparator_noise"],
+    "pulse_noise": MAP_LIMITS["pulse_noise"], "seed": MAP_LIMITS["seed"],
 }
+#: the noise sources (docs/model.md §11) of [base] and [vary]; ``seed`` is their seed
+_NOISE = ("kT", "comparator_noise", "pulse_noise")
 #: the SI keys (the CLI's SI options) and their limits, and what a physical beam
 #: determines (refused together with one, as by the CLI): physics/units.py
 _SI, _SI_DERIVED = SI_INPUTS, SI_DERIVED
-_INTEGER = ("n_modes", "L", "sigma", "b_pre")
+_INTEGER = ("n_modes", "L", "sigma", "b_pre", "seed")
 _PER_MODE = ("gamma", "Q", "x0", "xdot0")
-_NOT_VARIED = ("n_modes", "x0", "xdot0")
+#: seed: a float64 input row would round seeds above 2⁵³
+_NOT_VARIED = ("n_modes", "x0", "xdot0", "seed")
 
 _TABLES = ("base", "vary", "run", "engine", "criterion")
 _RUN_KEYS = ("samples", "seed", "steps", "window", "chunk")
@@ -393,7 +400,8 @@ def loop_params(values: Mapping[str, Any], si: bool) -> PDOParams:
                         q_factor=tuple(q) if isinstance(q, list) else q)
     return beam.pdo_params(values["fs"], impulse=values.get("impulse"),
                            force=values.get("force"),
-                           pulse_duration=values.get("pulse_duration"), **loop)
+                           pulse_duration=values.get("pulse_duration"),
+                           temperature=values.get("temperature"), **loop)
 
 
 # --------------------------------------------------------------------------- parse
@@ -451,6 +459,7 @@ def parse_spec(text: str | Mapping[str, Any]) -> Study:
     base, si, n_modes = _parse_base(_table("base", raw["base"]))
     varied = _parse_vary(_table("vary", raw.get("vary", {})), base, si)
     engine = _parse_engine(_table("engine", raw.get("engine", {})))
+    _check_engine_noise(engine, base, varied)
     run = _parse_run(_table("run", raw["run"]), varied, engine)
     criterion = _parse_criterion(_table("criterion", raw.get("criterion", {})), n_modes, si)
     canonical = {
@@ -474,7 +483,14 @@ def parse_spec(text: str | Mapping[str, Any]) -> Study:
 def _parse_base(t: dict[str, Any]) -> tuple[dict[str, Any], bool, int]:
     allowed = tuple(_LOOP) + tuple(_SI)
     _keys("base", t, allowed)
-    si = any(k in t for k in _SI)
+    si = any(k in t for k in _SI if k != "temperature")
+    if "temperature" in t and not si:
+        raise SpecError("base.temperature", t["temperature"], "a physical beam (length, "
+                        "width, thickness, E, density, fs, c or Q, impulse) with it: the "
+                        "dimensionless loop takes base.kT")
+    if "temperature" in t and "kT" in t:
+        raise SpecError("base.kT", t["kT"], "one of base.kT and base.temperature (the "
+                        "temperature gives kT = k_B*T*l/(EI))")
     n_modes = _integer("base.n_modes", t.get("n_modes", int(DEFAULTS["n_modes"])), 1, MAX_MODES)
     base: dict[str, Any] = {"n_modes": n_modes}
     for name, v in t.items():
@@ -724,6 +740,23 @@ def _parse_engine(t: dict[str, Any]) -> Engine:
         raise SpecError("engine.clocks", clocks, "false with fmi = 2 (clocks are an FMI 3.0 "
                         "feature)")
     return Engine("fmu", backend, fmi, clocks)
+
+
+def _check_engine_noise(engine: Engine, base: dict[str, Any],
+                        varied: tuple[Varied, ...]) -> None:
+    """Noise and F₀ = 0 the FMUs do not model yet are refused with kind = 'fmu', never
+    dropped."""
+    if engine.kind != "fmu":
+        return
+    for name in (*_NOISE, "temperature"):
+        if base.get(name) or any(v.name == name for v in varied):
+            raise SpecError(f"base.{name}", base.get(name), "0 with engine.kind = 'fmu' "
+                            "(noise needs FMUs built with noise parameters; kind = 'map' "
+                            "has it)")
+    if base.get("F0", 1.0) == 0.0 or any(v.name == "F0" and v.support()[0] <= 0.0
+                                         for v in varied):
+        raise SpecError("base.F0", base.get("F0"), "F0 > 0 with engine.kind = 'fmu' (the "
+                        "open loop F0 = 0 is the map's)")
 
 
 def _parse_run(t: dict[str, Any], varied: tuple[Varied, ...], engine: Engine) -> dict[str, int]:

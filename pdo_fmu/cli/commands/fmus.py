@@ -108,7 +108,7 @@ def build(args: argparse.Namespace) -> dict[str, object]:
 
 # --- simulate and verify -------------------------------------------------------------------
 def _cosim_options(c: argparse.ArgumentParser) -> None:
-    add_loop_options(c, MAP_STEPS)
+    add_loop_options(c, MAP_STEPS, noise=True)
     c.add_argument("--substeps", type=count, default=1,
                    help="communication steps per sampling period k (step Ts/k; "
                    "default %(default)s)")
@@ -178,6 +178,20 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
     return built.beam, built.controller
 
 
+def _check_fmu_loop(p: PDOParams) -> None:
+    """What the FMUs do not model yet is refused, never dropped: noise and F0 = 0."""
+    noisy = [(name, getattr(p, name)) for name in ("kT", "comparator_noise", "pulse_noise")
+             if getattr(p, name)]
+    if noisy:
+        name, value = noisy[0]
+        raise ValueError(f"--{name.replace('_', '-')} = {value!r} is invalid with the FMUs: "
+                         "allowed only 0 (noise needs FMUs built with noise parameters; "
+                         "this version's FMUs have none — the map, pdo-fmu map, has it)")
+    if p.F0 == 0.0:
+        raise ValueError("--F0 = 0.0 is invalid with the FMUs: allowed 0 < F0 <= 1e+100 "
+                         "(the open loop F0 = 0 is the map's, pdo-fmu map)")
+
+
 def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,
                    extra: dict[str, object]) -> dict[str, object]:
     from ...fmi.master import check_pair
@@ -196,6 +210,7 @@ def simulate(args: argparse.Namespace) -> dict[str, object]:
     from ...fmi.master import cosimulate
 
     p = loop_params(args)
+    _check_fmu_loop(p)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
         beam, ctrl = _fmus(args, tmp)
         cosim = cosimulate(p, args.steps, beam, ctrl, substeps=args.substeps)
@@ -232,6 +247,7 @@ def verify(args: argparse.Namespace) -> dict[str, object]:
     from ...fmi.verify import verify as verify_pair
 
     p = loop_params(args)
+    _check_fmu_loop(p)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
         beam, ctrl = _fmus(args, tmp)
         tol = check_real("--tol", args.tol, 0.0, 1.0)

@@ -24,8 +24,8 @@ __all__ = ["map_options", "map_command", "spectrum_options", "spectrum"]
 
 
 def map_options(m: argparse.ArgumentParser) -> None:
-    """``map``'s options: the loop, --csv."""
-    add_loop_options(m, MAP_STEPS)
+    """``map``'s options: the loop with its noise, --csv."""
+    add_loop_options(m, MAP_STEPS, noise=True)
     m.add_argument("--csv", type=Path,
                    help="write the trajectory to this CSV file (folder must exist)")
     add_json(m)

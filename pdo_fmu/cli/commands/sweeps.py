@@ -35,7 +35,7 @@ __all__ = ["sweep_options", "sweep"]
 
 def sweep_options(w: argparse.ArgumentParser) -> None:
     """``sweep``'s options: the loop (without f1), the f1 grid, the starts, the offset study."""
-    add_loop_options(w, SWEEP_STEPS, sweep=True)
+    add_loop_options(w, SWEEP_STEPS, sweep=True, noise=True)
     w.add_argument("--f1-min", type=float, default=DEFAULT_F1_MIN,
                    help="smallest f1 (default %(default)s)")
     w.add_argument("--f1-max", type=float, default=DEFAULT_F1_MAX,
