@@ -40,23 +40,25 @@ def test_sensor_si_run_reports_hz():
     assert " Hz " in r.stdout
 
 
-def test_sensor_with_noise_gives_the_allan_deviation_and_its_figure(tmp_path, monkeypatch,
-                                                                     capsys):
-    # through the API's noise parameters (the loop options add their CLI form)
-    from pdo_fmu.cli import app
-    from pdo_fmu.cli.commands import sensor
-
-    real = sensor.loop_params
-    monkeypatch.setattr(sensor, "loop_params", lambda args: real(args).replace(kT=1e-4,
-                                                                                 seed=3))
-    status = app.run(["sensor", "--steps", "100000", "--gate", "500", "--taus", "500,1000,2000",
-                      "--out", str(tmp_path), "--json"])
-    assert status == 0
-    s = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+def test_sensor_with_noise_gives_the_allan_deviation_and_its_figure(tmp_path):
+    r = run("--kT", "1e-4", "--seed", "3", "--steps", "100000", "--gate", "500",
+            "--taus", "500,1000,2000", "--out", str(tmp_path), "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout.strip().splitlines()[-1])
     adev = s["adev"]
     assert adev["tau"] == [500, 1000, 2000]
     assert all(len(adev[k]) == 3 for k in ("bits", "modal", "count", "thermal"))
     assert (tmp_path / "allan.png").is_file()
+
+
+def test_sensor_si_run_with_temperature_reports_seconds_and_the_smallest_mass():
+    r = run("--length", "200e-6", "--width", "20e-6", "--thickness", "2e-6", "--E", "169e9",
+            "--density", "2330", "--Q", "1000", "--fs", "3.6e5", "--impulse", "1e-12",
+            "--temperature", "300", "--steps", "60000", "--gate", "1000", "--json")
+    assert r.returncode == 0, r.stderr
+    adev = json.loads(r.stdout.strip().splitlines()[-1])["adev"]
+    assert adev["tau_s"][0] == pytest.approx(1000 / 3.6e5, rel=1e-12)
+    assert len(adev["min_mass_kg"]) == len(adev["tau"]) and min(adev["min_mass_kg"]) > 0
 
 
 @pytest.mark.parametrize(("args", "needle"), [
@@ -66,6 +68,7 @@ def test_sensor_with_noise_gives_the_allan_deviation_and_its_figure(tmp_path, mo
     (["--staircase", "0.4,0.3,10"], "--staircase F1MAX = 0.3 is invalid"),
     (["--staircase", "0.3,0.4"], "--staircase = [0.3, 0.4] is invalid"),
     (["--skip", "-1"], "--skip = -1 is invalid"),
+    (["--kT", "-1"], "kT"),
 ])
 def test_bad_read_out_options_exit_2_naming_them(args, needle):
     r = run("--steps", "5000", *args)
@@ -76,5 +79,6 @@ def test_sensor_help_lists_every_option():
     r = run("--help")
     assert r.returncode == 0
     for option in ("--gate", "--max-period", "--skip", "--taus", "--staircase", "--out",
-                   "--json", "--f1", "--x0", "--steps", "--F0", "--length", "--Q"):
+                   "--json", "--f1", "--x0", "--steps", "--F0", "--length", "--Q", "--kT",
+                   "--temperature", "--comparator-noise", "--pulse-noise", "--seed"):
         assert option in r.stdout, option

@@ -20,7 +20,7 @@ def sensor_options(s: argparse.ArgumentParser) -> None:
     """``sensor``'s options: the loop (as ``map``), the gate, the locking, the staircase."""
     from ...studies.readout import DEFAULT_GATE, DEFAULT_MAX_PERIOD
 
-    add_loop_options(s, SENSOR_STEPS)
+    add_loop_options(s, SENSOR_STEPS, noise=True)
     r = s.add_argument_group("read-out (docs/sensor.md)")
     r.add_argument("--gate", type=count, default=DEFAULT_GATE,
                    help="gate of the bits estimators in samples, >= 4 (default %(default)s)")
