@@ -36,8 +36,8 @@ if TYPE_CHECKING:
 
 __all__ = ["DEFAULT_MAX_PERIOD", "DEFAULT_GATE", "REPEATS", "modal_phase", "rotation_numbers",
            "dominant_mode", "locked_period", "locking", "read_out", "allan",
-           "thermal_diffusion", "thermal_adev", "staircase", "plateaus", "mass_scaling",
-           "mass_params", "min_detectable_mass", "run_sensor"]
+           "thermal_diffusion", "thermal_adev", "staircase", "plateau_around", "plateaus",
+           "mass_scaling", "mass_params", "min_detectable_mass", "run_sensor"]
 
 Array = NDArray[np.float64]
 
@@ -355,6 +355,54 @@ def staircase(base: PDOParams, f1: ArrayLike, n_steps: int, *, tail: int = 8000,
     }
 
 
+def plateau_around(params: PDOParams, n_steps: int, *, skip: int | None = None,
+                   max_period: int = DEFAULT_MAX_PERIOD, rel_tol: float = 1e-3
+                   ) -> dict[str, float] | None:
+    """The edges of the locking plateau that holds ``params`` (noise-free), by bisection.
+
+    The lock p/q of the run at f₁ is followed outwards: steps of 10⁻⁷·f₁ doubling until a
+    run is no longer locked to p/q, then bisection to ``rel_tol`` of the width. None when
+    the loop is not locked (or latched). Each probe is one run of ``n_steps``.
+
+    Returns
+    -------
+    dict
+        ``p``, ``q``, ``f1_min``, ``f1_max``, ``width`` (in f₁; ×fs in Hz), ``probes``.
+    """
+    from ..physics.pdo_map import iterate_map
+
+    quiet = params.replace(kT=0.0, comparator_noise=0.0, pulse_noise=0.0)
+    start = _check_start(n_steps, skip)
+    probes = 0
+
+    def lock_at(f1: float) -> tuple[int, int] | None:
+        nonlocal probes
+        probes += 1
+        bits = iterate_map(quiet.replace(f1=f1), n_steps).bits[start:]
+        return locking(bits, max_period)
+
+    f1 = float(quiet.f1)
+    lock = lock_at(f1)
+    if lock is None or lock[0] == 0:
+        return None
+    edges = []
+    for sign in (-1.0, 1.0):
+        inside, step = f1, 1e-7 * f1
+        outside = f1 + sign * step
+        while lock_at(outside) == lock and step < 0.1 * f1:
+            inside, step = outside, 2.0 * step
+            outside = f1 + sign * step
+        while abs(outside - inside) > rel_tol * max(abs(outside - f1), 1e-7 * f1):
+            mid = 0.5 * (inside + outside)
+            if lock_at(mid) == lock:
+                inside = mid
+            else:
+                outside = mid
+        edges.append(0.5 * (inside + outside))
+    return {"p": lock[0], "q": lock[1], "f1_min": edges[0], "f1_max": edges[1],
+            "width": edges[1] - edges[0], "probes": probes}
+
+
 def plateaus(f1: ArrayLike, locked: Sequence[Sequence[int] | None]) -> list[dict[str, object]]:
     """Runs of consecutive grid points locked to the same p/q, widest first.
 
@@ -420,8 +468,12 @@ def run_sensor(params: PDOParams, out: str | Path | None, *, n_steps: int,
     deviations, and the σ_y figure into ``out`` (docs/sensor.md).
 
     Returns the JSON summary of docs/commands.md ("sensor"): the keys of :func:`read_out`,
-    ``responsivity``, with noise ``adev`` {tau, bits, count, modal, thermal} and, for a
-    physical beam, the SI values (``f_osc_hz``, ``tau_s`` …).
+    ``responsivity_mean`` (central difference over f₁(1 ± 10⁻⁴), noise-free: the mean slope
+    across the narrow plateaus there), ``responsivity`` (0 when locked: on a plateau,
+    else the mean), ``plateau`` (:func:`plateau_around` when locked,
+    else None), with noise ``adev`` {tau, bits, count, modal, thermal} and, for a
+    physical beam, the SI values (``f_osc_hz``, ``tau_s``, ``min_mass_kg``, the plateau's
+    ``dead_band_kg`` …).
     """
     from ..physics.pdo_map import iterate_map
 
@@ -437,7 +489,14 @@ def run_sensor(params: PDOParams, out: str | Path | None, *, n_steps: int,
     quiet = params.replace(kT=0.0, comparator_noise=0.0, pulse_noise=0.0)
     near = [read_out(quiet.replace(f1=params.f1 + d), n_steps, skip=skip, gate=gate,
                      max_period=max_period) for d in (-h, h)]
-    s["responsivity"] = (float(near[1]["f_osc_modal"]) - float(near[0]["f_osc_modal"])) / (2 * h)
+    s["responsivity_mean"] = (float(near[1]["f_osc_modal"])
+                              - float(near[0]["f_osc_modal"])) / (2 * h)
+    say("plateau")
+    s["plateau"] = None
+    s["responsivity"] = s["responsivity_mean"]
+    if s["locked"] is not None and s["locked"][0] != 0:  # type: ignore[index]
+        s["plateau"] = plateau_around(params, n_steps, skip=skip, max_period=max_period)
+        s["responsivity"] = 0.0  # on a plateau f_osc = p/q does not move with f₁
     figures = []
     if params.noisy:
         say("allan")
@@ -464,11 +523,18 @@ def run_sensor(params: PDOParams, out: str | Path | None, *, n_steps: int,
             s[f"{k}_hz"] = float(s[k]) * fs  # type: ignore[arg-type]
         s["f_mode_hz"] = (params.f * fs).tolist()
         s["pulling_hz"] = float(s["pulling"]) * fs  # type: ignore[arg-type]
+        mass = beam.mass_per_length * beam.length
+        s["mass_kg"] = mass
+        plateau = s["plateau"]
+        if plateau is not None:
+            # the added mass that moves f₁ across the plateau: f₁ ∝ (1 + Δm/m)^(−½)
+            plateau["width_hz"] = plateau["width"] * fs  # type: ignore[index]
+            plateau["dead_band_kg"] = (2.0 * mass * plateau["width"]  # type: ignore[index]
+                                       / params.f1)
         if "adev" in s:
             adev = s["adev"]  # type: ignore[assignment]
             adev["tau_s"] = [t * ts for t in adev["tau"]]
-            mass = beam.mass_per_length * beam.length
-            dm = min_detectable_mass(mass, adev["bits"], float(s["responsivity"]),
+            dm = min_detectable_mass(mass, adev["bits"], float(s["responsivity_mean"]),
                                      params.f1, float(adev["f_osc"]))
             adev["min_mass_kg"] = dm.tolist()
     s["figures"] = figures

@@ -21,6 +21,7 @@ def test_sensor_json_is_the_last_line_with_the_read_out_of_the_api(tmp_path):
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout.strip().splitlines()[-1])
     assert s["locked"] == [7, 17] and s["f_osc"] == 7 / 17 and s["dominant_mode"] == 1
+    assert s["responsivity"] == 0.0 and s["plateau"]["p"] == 7 and s["plateau"]["width"] > 0
     api = read_out(PDOParams(f1=0.4123), 100_000)
     assert s["f_osc_modal"] == api["f_osc_modal"] and s["f_osc_demod"] == api["f_osc_demod"]
     assert "adev" not in s  # no noise, no Allan deviation

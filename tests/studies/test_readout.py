@@ -154,3 +154,19 @@ def test_min_detectable_mass_inverts_the_first_order_shift():
     dm = float(ro.min_detectable_mass(m, sigma))
     # δf/f = −½ Δm/m to first order; the exact scaling's shift at that Δm is σ_y to O(σ_y²)
     assert abs(ro.mass_scaling(dm / m) - 1.0) == pytest.approx(sigma, rel=1e-6)
+
+
+def test_plateau_around_brackets_the_lock_between_the_grid_points():
+    p = PDOParams(f1=0.4123)
+    q = ro.plateau_around(p, 40_000, max_period=1000)
+    assert (q["p"], q["q"]) == (7, 17)
+    # the grid of the staircase test: 0.412175 unlocked, 0.4122 … 0.412325 at 7/17, 0.41235 not
+    assert 0.412175 < q["f1_min"] < 0.4122 and 0.412325 < q["f1_max"] < 0.41235
+    # just inside each edge still 7/17, just outside not (the bisection's own criterion,
+    # re-run independently of it)
+    w = q["width"]
+    for f1, inside in ((q["f1_min"] + 0.01 * w, True), (q["f1_min"] - 0.01 * w, False),
+                       (q["f1_max"] - 0.01 * w, True), (q["f1_max"] + 0.01 * w, False)):
+        lock = ro.read_out(p.replace(f1=f1), 40_000, max_period=1000)["locked"]
+        assert (lock == [7, 17]) is inside, f1
+    assert ro.plateau_around(PDOParams(f1=0.2 + 2**0.5 / 1000), 40_000, max_period=1000) is None

@@ -73,13 +73,12 @@ def sensor(args: argparse.Namespace) -> dict[str, object]:
             taus.append(int(t))
     grid = _staircase_grid(args.staircase) if args.staircase is not None else None
     beam = getattr(args, "physical_beam", None)
-    stages = ["map", "responsivity"] + (["allan"] if p.noisy else [])
+    stages = ["map", "responsivity", "plateau"] + (["allan"] if p.noisy else [])
     with tqdm(total=len(stages), unit="stage", desc="sensor", disable=None,
               file=sys.stderr) as bar:
         def progress(stage: str) -> None:
             bar.set_postfix_str(stage)
-            if stage != "map":
-                bar.update(1)
+            bar.update(stages.index(stage) - bar.n)
 
         s = run_sensor(p, args.out, n_steps=args.steps, skip=args.skip, gate=gate,
                        max_period=args.max_period, taus=taus, beam=beam, progress=progress)
@@ -91,7 +90,14 @@ def sensor(args: argparse.Namespace) -> dict[str, object]:
           f" within periods <= {args.max_period}); dominant mode {s['dominant_mode']}")
     print(f"modal rotation number {s['f_osc_modal']:.10f} (ideal read-out), counting "
           f"{s['f_osc_count']:.10f}, demodulating {s['f_osc_demod']:.10f}; pulling "
-          f"{s['pulling']:+.3e}; responsivity d f_osc/d f1 = {s['responsivity']:.4g}")
+          f"{s['pulling']:+.3e}; responsivity d f_osc/d f1 = {s['responsivity']:.4g} (mean over "
+          f"f1 +- 1e-4 f1: {s['responsivity_mean']:.4g})")
+    if s["plateau"] is not None:
+        q = s["plateau"]
+        dead = (f" = {q['width_hz']:.3g} Hz, an added mass of {q['dead_band_kg']:.3g} kg"
+                if "width_hz" in q else "")
+        print(f"plateau {q['p']}/{q['q']}: f1 in [{q['f1_min']:.9f}, {q['f1_max']:.9f}], width "
+              f"{q['width']:.3g}{dead}: the read-out does not respond inside it")
     if "adev" in s:
         adev = s["adev"]
         for k, tau in enumerate(adev["tau"]):
