@@ -78,6 +78,7 @@ nav:
   - Platforms: platforms.md
   - Robustness: robustness.md
   - Verification: verification.md
+  - The PDO as a sensor: sensor.md
   - Findings:
       - Loop sign: findings/loop-sign.md
       - How many modes: findings/fidelity.md

@@ -24,6 +24,12 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 
+#: the SI sensor example (README, docs/sensor.md): 200 x 20 x 2 um silicon, Q = 1000,
+#: fs = 360 kHz, 0.2 fN*s pulses, 300 K, 2e6 samples (5.6 s)
+SI_EXAMPLE = ["--length", "200e-6", "--width", "20e-6", "--thickness", "2e-6", "--E", "169e9",
+              "--density", "2330", "--Q", "1000", "--fs", "3.6e5", "--impulse", "2e-16",
+              "--temperature", "300", "--seed", "1", "--steps", "2000000"]
+
 #: gallery file -> (pdo-fmu arguments, the file the command writes); {tmp} is a scratch
 #: folder, {fmus} the folder with the FMUs built by the first step
 FIGURES: dict[str, tuple[list[str], str]] = {
@@ -43,6 +49,12 @@ FIGURES: dict[str, tuple[list[str], str]] = {
                           "--start", "0,0", "--f1-min", "0.01", "--f1-max", "0.49",
                           "--points", "66", "--steps", "150000", "--out", "{tmp}/offset"],
                          "offset/offset_sweep.png"),
+    "sensor_staircase.png": (["sensor", "--f1", "0.4123", "--steps", "40000", "--staircase",
+                              "0.30,0.48,721", "--out", "{tmp}/sensor"], "sensor/staircase.png"),
+    # the SI example of README: a 200 um silicon cantilever at 300 K (docs/sensor.md)
+    "sensor_allan.png": (["sensor", *SI_EXAMPLE, "--gate", "360", "--taus",
+                          "360,720,1800,3600,7200,18000,36000,72000",
+                          "--out", "{tmp}/sensor_si"], "sensor_si/allan.png"),
 }
 
 

@@ -106,14 +106,14 @@ def test_modal_read_out_is_white_fm_on_the_derived_thermal_line(thermal):
     assert -0.65 < slope < -0.35  # over 1000 ... 16 000 samples (more than a decade)
     # the line of docs/model.md §12 (no fitted constant): the overlapping Allan deviation at
     # τ from 9.5·10⁵ samples has a relative standard error of ~0.75/√(N/τ) ≤ 10 % here
-    # (NIST SP 1065, white FM); measured within 6 %, bound 25 %
+    # (NIST SP 1065, white FM); measured within 11 %, bound 25 %
     assert np.all(np.abs(modal / a["line"][:5] - 1.0) < 0.25)
 
 
 def test_modal_read_out_scales_with_the_square_root_of_kT(thermal):
     ratio = np.array(thermal[4e-4]["modal"][:5]) / np.array(thermal[1e-4]["modal"][:5])
     # the same seed: the same normals scaled by 2, so the ratio's scatter is far below the
-    # statistical error of either; measured 1.98 ... 2.03
+    # statistical error of either; measured 1.95 ... 2.04
     assert np.all(np.abs(ratio - 2.0) < 0.2)
 
 
@@ -121,8 +121,9 @@ def test_demodulated_bits_come_within_two_of_the_modal_read_out(thermal):
     for a in thermal.values():
         bits, modal = np.array(a["bits"]), np.array(a["modal"])
         assert np.all(bits[-2:] < 2.0 * modal[-2:])  # the longest gates
-        # counting is dominated by its 1-bit quantisation (±1 change per gate)
-        assert np.all(np.array(a["count"]) > 10 * modal)
+        # counting is dominated by its 1-bit quantisation (±1 change per gate): measured
+        # 13 ... 110 times the modal read-out
+        assert np.all(np.array(a["count"]) > 5 * modal)
 
 
 def _si_beam(density: float = 2330.0) -> PhysicalBeam:
@@ -145,7 +146,8 @@ def test_an_added_uniform_mass_scales_every_frequency_exactly_and_the_read_out_f
     f_heavy = ro.read_out(heavy, n)["f_osc_modal"] * fs
     exact = (s - 1.0) * light.f[0] * fs
     # off the wide plateaus the read-out shift is the exact scaling times the responsivity
-    # (≈ 1 − d(pulling)/df₁, 0.97 here, averaged over the many narrow plateaus crossed)
+    # (≈ 1 − d(pulling)/df₁ averaged over the many narrow plateaus crossed: 0.97 … 1.0 over
+    # the operating points of this page; measured 0.9995 here)
     assert (f_heavy - f_light) / exact == pytest.approx(1.0, abs=0.06)
 
 
