@@ -445,7 +445,7 @@ def plot_allan(adev: dict, path: str | Path, title: str, ts: float | None = None
     for key, style, label in (("modal", "o-", "modal phase (ideal read-out, map state)"),
                               ("bits", "s-", "demodulated bits"),
                               ("count", "^-", "sign-change count")):
-        if key in adev:
+        if adev.get(key) is not None:
             ax.loglog(tau, adev[key], style, ms=4, lw=1.2, label=label)
     if "thermal" in adev:
         ax.loglog(tau, adev["thermal"], "k--", lw=1.0,

@@ -163,8 +163,9 @@ def read_out(params: PDOParams, n_steps: int, *, skip: int | None = None,
     Returns
     -------
     dict
-        ``f_osc`` (p/q when locked, else the demodulating estimate), ``f_osc_modal``,
-        ``f_osc_count``, ``f_osc_demod``, ``demod_valid`` (every gate valid),
+        ``f_osc`` (p/q when locked, 0 for constant bits, else the demodulating estimate),
+        ``f_osc_modal``, ``f_osc_count``, ``f_osc_demod`` (None without a valid gate),
+        ``demod_valid`` (every gate valid),
         ``dominant_mode``, ``rotation_numbers`` (unfolded, per mode), ``pulling``
         (rotation number − fᵢ of the dominant mode), ``locked`` (None or [p, q]),
         ``period``, ``skip``, ``gate``, ``n_analysed``.
@@ -182,9 +183,11 @@ def read_out(params: PDOParams, n_steps: int, *, skip: int | None = None,
     f_demod, valid = est.demod_run(bits, gate)
     lock = locking(bits, max_period)
     f_modal = float(alias(rho[dom - 1]))
-    demod = float(np.mean(f_demod[valid])) if valid.any() else float("nan")
+    # no valid gate (a latched loop, constant bits): no demodulated frequency (null)
+    demod = float(np.mean(f_demod[valid])) if valid.any() else None
+    latched = changes == 0
     return {
-        "f_osc": lock[0] / lock[1] if lock else demod,
+        "f_osc": lock[0] / lock[1] if lock else (0.0 if latched else demod),
         "f_osc_modal": f_modal,
         "f_osc_count": est.count_frequency(changes, pairs),
         "f_osc_demod": demod,
@@ -233,8 +236,9 @@ def allan(traj: MapTrajectory, *, skip: int = 0, gate: int = DEFAULT_GATE,
     Returns
     -------
     dict
-        ``tau`` (samples), ``count``, ``bits`` (demodulating), ``modal`` (σ_y each),
-        ``f_osc``, ``mode``.
+        ``tau`` (samples), ``count``, ``bits`` (demodulating; None when a gate lost the
+        reference, ``bits_invalid_gates`` of them: try a shorter gate), ``modal`` (σ_y
+        each), ``f_osc``, ``mode``.
     """
     import allantools
 
@@ -252,15 +256,17 @@ def allan(traj: MapTrajectory, *, skip: int = 0, gate: int = DEFAULT_GATE,
     bits = traj.bits[skip:]
     f_count = est.count_run(bits, gate)
     f_demod, valid = est.demod_run(bits, gate)
-    if not valid.all():
-        raise ValueError(f"gate = {gate} is invalid for this run: the demodulating estimator "
-                         f"lost the reference in {int((~valid).sum())} gates (allowed a gate "
-                         "whose phase noise stays within a quarter turn)")
     tau_arr = np.array(taus, dtype=np.float64)
     t_m, modal, _, _ = allantools.oadev(theta / (2.0 * np.pi * f0), rate=1.0,
                                         data_type="phase", taus=tau_arr)
     out: dict[str, list] = {"tau": [int(round(t)) for t in t_m], "modal": modal.tolist()}
+    out["bits_invalid_gates"] = int((~valid).sum())  # type: ignore[assignment]
     for name, f in (("count", f_count), ("bits", f_demod)):
+        if name == "bits" and not valid.all():
+            # the estimator lost its reference (the phase moved by more than a quarter turn
+            # within a gate, e.g. the free beam's Brownian motion): no Allan deviation
+            out[name] = None  # type: ignore[assignment]
+            continue
         t_b, dev, _, _ = allantools.oadev((f - f.mean()) / f0, rate=1.0 / gate,
                                           data_type="freq", taus=tau_arr)
         if [int(round(t)) for t in t_b] != out["tau"]:
@@ -484,19 +490,22 @@ def run_sensor(params: PDOParams, out: str | Path | None, *, n_steps: int,
     say("map")
     traj = iterate_map(params, n_steps)
     s = read_out(params, n_steps, skip=skip, gate=gate, max_period=max_period, traj=traj)
-    say("responsivity")
-    h = 1e-4 * params.f1
-    quiet = params.replace(kT=0.0, comparator_noise=0.0, pulse_noise=0.0)
-    near = [read_out(quiet.replace(f1=params.f1 + d), n_steps, skip=skip, gate=gate,
-                     max_period=max_period) for d in (-h, h)]
-    s["responsivity_mean"] = (float(near[1]["f_osc_modal"])
-                              - float(near[0]["f_osc_modal"])) / (2 * h)
-    say("plateau")
     s["plateau"] = None
-    s["responsivity"] = s["responsivity_mean"]
-    if s["locked"] is not None and s["locked"][0] != 0:  # type: ignore[index]
-        s["plateau"] = plateau_around(params, n_steps, skip=skip, max_period=max_period)
-        s["responsivity"] = 0.0  # on a plateau f_osc = p/q does not move with f₁
+    s["responsivity"] = s["responsivity_mean"] = None
+    if s["locked"] is not None and s["locked"][0] == 0:  # type: ignore[index]
+        pass  # latched: no oscillation, nothing responds
+    else:
+        say("responsivity")
+        h = 1e-4 * params.f1
+        quiet = params.replace(kT=0.0, comparator_noise=0.0, pulse_noise=0.0)
+        near = [read_out(quiet.replace(f1=params.f1 + d), n_steps, skip=skip, gate=gate,
+                         max_period=max_period) for d in (-h, h)]
+        s["responsivity"] = s["responsivity_mean"] = (
+            float(near[1]["f_osc_modal"]) - float(near[0]["f_osc_modal"])) / (2 * h)
+        say("plateau")
+        if s["locked"] is not None:
+            s["plateau"] = plateau_around(params, n_steps, skip=skip, max_period=max_period)
+            s["responsivity"] = 0.0  # on a plateau f_osc = p/q does not move with f₁
     figures = []
     if params.noisy:
         say("allan")
@@ -520,7 +529,7 @@ def run_sensor(params: PDOParams, out: str | Path | None, *, n_steps: int,
         fs = 1.0 / ts
         s["fs_hz"] = fs
         for k in ("f_osc", "f_osc_modal", "f_osc_count", "f_osc_demod"):
-            s[f"{k}_hz"] = float(s[k]) * fs  # type: ignore[arg-type]
+            s[f"{k}_hz"] = None if s[k] is None else float(s[k]) * fs  # type: ignore[arg-type]
         s["f_mode_hz"] = (params.f * fs).tolist()
         s["pulling_hz"] = float(s["pulling"]) * fs  # type: ignore[arg-type]
         mass = beam.mass_per_length * beam.length
@@ -534,8 +543,9 @@ def run_sensor(params: PDOParams, out: str | Path | None, *, n_steps: int,
         if "adev" in s:
             adev = s["adev"]  # type: ignore[assignment]
             adev["tau_s"] = [t * ts for t in adev["tau"]]
-            dm = min_detectable_mass(mass, adev["bits"], float(s["responsivity_mean"]),
-                                     params.f1, float(adev["f_osc"]))
-            adev["min_mass_kg"] = dm.tolist()
+            if adev["bits"] is not None and s["responsivity_mean"]:
+                dm = min_detectable_mass(mass, adev["bits"], float(s["responsivity_mean"]),
+                                         params.f1, float(adev["f_osc"]))
+                adev["min_mass_kg"] = dm.tolist()
     s["figures"] = figures
     return s

@@ -55,7 +55,7 @@ def test_sensor_with_noise_gives_the_allan_deviation_and_its_figure(tmp_path):
 def test_sensor_si_run_with_temperature_reports_seconds_and_the_smallest_mass():
     r = run("--length", "200e-6", "--width", "20e-6", "--thickness", "2e-6", "--E", "169e9",
             "--density", "2330", "--Q", "1000", "--fs", "3.6e5", "--impulse", "1e-12",
-            "--temperature", "300", "--steps", "60000", "--gate", "1000", "--json")
+            "--temperature", "300", "--steps", "30000", "--gate", "1000", "--json")
     assert r.returncode == 0, r.stderr
     adev = json.loads(r.stdout.strip().splitlines()[-1])["adev"]
     assert adev["tau_s"][0] == pytest.approx(1000 / 3.6e5, rel=1e-12)
@@ -83,3 +83,32 @@ def test_sensor_help_lists_every_option():
                    "--json", "--f1", "--x0", "--steps", "--F0", "--length", "--Q", "--kT",
                    "--temperature", "--comparator-noise", "--pulse-noise", "--seed"):
         assert option in r.stdout, option
+
+
+def test_a_latched_loop_reports_null_and_no_responsivity():
+    r = run("--sigma", "-1", "--steps", "20000", "--json")  # σ = −1 damps both modes
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout.strip().splitlines()[-1])  # strict JSON: no NaN
+    assert (s["locked"], s["f_osc"], s["f_osc_demod"], s["responsivity"]) == ([0, 1], 0.0,
+                                                                             None, None)
+    assert "latched" in r.stdout
+
+
+def test_the_open_loop_gives_the_modal_and_counting_deviations_and_says_why_not_the_bits():
+    r = run("--F0", "0", "--kT", "1e-4", "--steps", "40000", "--json")
+    assert r.returncode == 0, r.stderr
+    adev = json.loads(r.stdout.strip().splitlines()[-1])["adev"]
+    # the free beam's Brownian phase wanders a quarter turn within some 1000-sample gates
+    assert adev["bits"] is None and adev["bits_invalid_gates"] > 0
+    assert len(adev["modal"]) == len(adev["count"]) == len(adev["tau"]) > 0
+    assert "try a shorter --gate" in r.stdout
+
+
+def test_an_interrupted_sensor_says_so_once(tmp_path):
+    from tests.cli.test_cli_usability import _interrupt
+
+    out_dir = tmp_path / "out"
+    status, out, err = _interrupt(["sensor", "--steps", "3e6", "--staircase", "0.1,0.4,3000",
+                                   "--out", str(out_dir)], lambda tmp: out_dir.exists(),
+                                  tmp_path)
+    assert (status, err) == (130, "pdo-fmu sensor: interrupted\n"), (status, out, err)

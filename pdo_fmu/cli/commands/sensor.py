@@ -73,7 +73,7 @@ def sensor(args: argparse.Namespace) -> dict[str, object]:
             taus.append(int(t))
     grid = _staircase_grid(args.staircase) if args.staircase is not None else None
     beam = getattr(args, "physical_beam", None)
-    stages = ["map", "responsivity", "plateau"] + (["allan"] if p.noisy else [])
+    stages = ["map", "responsivity", "plateau", "allan"]
     with tqdm(total=len(stages), unit="stage", desc="sensor", disable=None,
               file=sys.stderr) as bar:
         def progress(stage: str) -> None:
@@ -88,10 +88,14 @@ def sensor(args: argparse.Namespace) -> dict[str, object]:
     print(f"f_osc = {s['f_osc']:.10f} cycles/sample{hz} "
           f"({'locked at ' + str(lock[0]) + '/' + str(lock[1]) if lock else 'not locked'}"
           f" within periods <= {args.max_period}); dominant mode {s['dominant_mode']}")
+    demod = "none" if s["f_osc_demod"] is None else f"{s['f_osc_demod']:.10f}"
     print(f"modal rotation number {s['f_osc_modal']:.10f} (ideal read-out), counting "
-          f"{s['f_osc_count']:.10f}, demodulating {s['f_osc_demod']:.10f}; pulling "
-          f"{s['pulling']:+.3e}; responsivity d f_osc/d f1 = {s['responsivity']:.4g} (mean over "
-          f"f1 +- 1e-4 f1: {s['responsivity_mean']:.4g})")
+          f"{s['f_osc_count']:.10f}, demodulating {demod}; pulling {s['pulling']:+.3e}")
+    if s["responsivity"] is None:
+        print("latched (constant bits): no oscillation, no responsivity")
+    else:
+        print(f"responsivity d f_osc/d f1 = {s['responsivity']:.4g} (mean over f1 +- 1e-4 f1: "
+              f"{s['responsivity_mean']:.4g})")
     if s["plateau"] is not None:
         q = s["plateau"]
         dead = (f" = {q['width_hz']:.3g} Hz, an added mass of {q['dead_band_kg']:.3g} kg"
@@ -103,8 +107,13 @@ def sensor(args: argparse.Namespace) -> dict[str, object]:
         for k, tau in enumerate(adev["tau"]):
             secs = f" ({adev['tau_s'][k]:.3g} s)" if "tau_s" in adev else ""
             th = f", thermal {adev['thermal'][k]:.3g}" if "thermal" in adev else ""
+            bits = "-" if adev["bits"] is None else f"{adev['bits'][k]:.3g}"
             print(f"  tau = {tau}{secs}: sigma_y modal {adev['modal'][k]:.3g}, bits "
-                  f"{adev['bits'][k]:.3g}, count {adev['count'][k]:.3g}{th}")
+                  f"{bits}, count {adev['count'][k]:.3g}{th}")
+        if adev["bits"] is None:
+            print(f"note: the demodulating estimator lost its reference in "
+                  f"{adev['bits_invalid_gates']} gates (no Allan deviation of the bits): the "
+                  "phase moved by more than a quarter turn within a gate; try a shorter --gate")
     figures = list(s.pop("figures"))  # type: ignore[arg-type]
     if grid is not None:
         from ...studies.figures import case_label, plot_staircase
