@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
 from ...core.validation import check_int, check_real
-from ..options import add_json, add_loop_options, count, floats, loop_params, out_option
+from ..options import add_json, add_loop_options, count, floats, loop_params
 
 __all__ = ["sensor_options", "sensor", "SENSOR_STEPS"]
 
@@ -35,9 +36,11 @@ def sensor_options(s: argparse.ArgumentParser) -> None:
                    help="Allan deviation gates tau in samples, comma-separated multiples of "
                    "--gate (by default octaves from --gate while 8 fit)")
     r.add_argument("--staircase", type=floats, default=None, metavar="F1MIN,F1MAX,POINTS",
-                   help="also sweep f1 over POINTS values in [F1MIN, F1MAX] (the pulling and "
-                   "locking staircase, staircase.png in --out)")
-    out_option(s, "sensor", "folder of the figures")
+                   help="also sweep f1 over POINTS values in [F1MIN, F1MAX], noise-free (the "
+                   "pulling and locking staircase; staircase.png in --out)")
+    s.add_argument("--out", type=Path, default=None,
+                   help="folder of the figures, created when missing: allan.png with noise, "
+                   "staircase.png with --staircase (without --out: no figures)")
     add_json(s)
 
 
@@ -125,8 +128,9 @@ def sensor(args: argparse.Namespace) -> dict[str, object]:
                               args.steps, tail=min(args.steps, 8000), bits_tail=bits_tail,
                               max_period=max(1, min(args.max_period, bits_tail // REPEATS)),
                               progress=lambda n: bar.update(n - bar.n))
-        figures.append(str(plot_staircase(stair, args.out / "staircase.png",
-                                          case_label(p, with_f1=False))))
+        if args.out is not None:
+            figures.append(str(plot_staircase(stair, args.out / "staircase.png",
+                                              case_label(p, with_f1=False))))
         s["staircase"] = {"plateaus": stair["plateaus"][:20],
                           "locked_fraction": float(np.mean([lk is not None
                                                             for lk in stair["locked"]]))}
