@@ -1,4 +1,4 @@
-"""The shared pythonfmu slave base of both FMUs: variables registered from the interface table.
+"""The shared pythonfmu slave base of the FMUs: variables registered from the interface table.
 
 ``pdo-fmu build`` bundles this file into each FMU's copy of the physics core
 (``_pdo_core_<hash>/slave.py``), next to the modules it imports relatively;
@@ -98,6 +98,15 @@ class TableSlave(Fmi2Slave):
         # one closure per input, no hook call where the model takes none: the setter is
         # on the per-step path of every co-simulation
         check, inputs = self.params.check_input, self.inputs
+        if self._integer_input(name):  # an Integer input stays an int (the counter's b)
+            fail = self.params._fail
+
+            def check(name, value, limit):
+                if isinstance(value, bool) or not isinstance(value, int) or (
+                        limit is not None and not limit.lo <= value <= limit.hi):
+                    allowed = limit.describe(name) + " " if limit is not None else ""
+                    raise fail(f"{name} = {value!r} is invalid: allowed {allowed}(an integer)")
+                return value
         if type(self).apply_input is TableSlave.apply_input:
             def set_input(value):
                 inputs[name] = check(name, value, limit)
@@ -106,6 +115,10 @@ class TableSlave(Fmi2Slave):
                 inputs[name] = check(name, value, limit)
                 self.apply_input(name, inputs[name])
         return set_input
+
+    def _integer_input(self, name):
+        """Whether the input ``name`` is of type Integer in the table."""
+        return any(var.name == name and var.row.type == "Integer" for var in self._input_vars)
 
     def apply_input(self, name, value):
         """Hand an input to the model as soon as it is set (direct feedthrough); default: none."""
@@ -138,7 +151,7 @@ class TableSlave(Fmi2Slave):
 
     # ------------------------------------------------------------ lifecycle
     def build_model(self, values):
-        """The core model (``core.beam``/``core.controller``) for the parameter values."""
+        """The core model (``core.beam``/``.controller``/``.counter``) for the parameter values."""
         return models.build_model(self.MODEL, self.N_MODES, values)
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -226,7 +239,7 @@ class TableSlave(Fmi2Slave):
                                      "real number")
                 if var.row.allowed is not None:
                     var.row.allowed.check(var.name, value)
-                inputs[var.name] = float(value)
+                inputs[var.name] = int(value) if var.row.type == "Integer" else float(value)
         except (KeyError, TypeError, ValueError) as err:
             message = f"fmi2SetFMUstate refused: the state is not one of this {self.MODEL} ({err})"
             self.params.report(message)

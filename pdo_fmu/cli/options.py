@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..core.interface import TABLE, Variable
+from ..core.interface import LOOP_MODELS, TABLE, Variable
 from ..core.limits import DEFAULTS, LIMITS
 from ..core.validation import check_int
 from ..fmi.platforms import PLATFORM_TUPLES
@@ -142,12 +142,12 @@ def add_json(p: argparse.ArgumentParser) -> None:
 
 # --- the loop options ------------------------------------------------------------------------
 def _loop_rows() -> list[Variable]:
-    """The parameter rows of both FMUs' interface table: one CLI option each.
+    """The parameter rows of the loop's FMUs (LOOP_MODELS): one CLI option each.
 
     Except the beam's ``pulse_duration`` (δ·Ts as a time): the loop gives the pulse
     as ``--pulse-width`` δ, a physical beam as the SI ``--pulse-duration`` (seconds).
     """
-    return [row for model in TABLE for row in TABLE[model]
+    return [row for model in LOOP_MODELS for row in TABLE[model]
             if row.causality == "parameter" and row.name != "pulse_duration"]
 
 

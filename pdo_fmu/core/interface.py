@@ -1,6 +1,7 @@
-"""The interface table of the two FMUs: every variable, written once.
+"""The interface table of the FMUs: every variable, written once.
 
-For each FMU (``ModalBeam``, ``PulseController``) the table lists every
+For each FMU (``ModalBeam``, ``PulseController`` and the read-out ``FrequencyCounter``)
+the table lists every
 variable's name, type, causality, variability, start value (for parameters and
 inputs; outputs start at the value of the default model), unit, description,
 limits (a key of :data:`pdo_fmu.core.limits.LIMITS`) and array shape (one per
@@ -33,7 +34,7 @@ from .limits import (
 )
 
 __all__ = ["Variable", "ScalarVariable", "MODELS", "TABLE", "expand", "DEFAULT_EXPERIMENT",
-           "Clock", "CLOCKS", "parameter_starts", "feedthrough"]
+           "Clock", "CLOCKS", "parameter_starts", "feedthrough", "LOOP_MODELS"]
 
 #: Model name → one-sentence description (the modelDescription's ``description``).
 MODELS: dict[str, str] = {
@@ -51,6 +52,12 @@ MODELS: dict[str, str] = {
         "delay line of L+1 samples; at sampling instant n the impulse output is "
         "J_n = -sigma*F0*b_(n-L-1) (J_0 = 0, bits before the start = b_pre), 0 between "
         "instants. Communication steps Ts/k. Dimensionless units of eq. (3)."
+    ),
+    "FrequencyCounter": (
+        "Read-out of the PDO bitstream's frequency: the bit b is taken at every sampling "
+        "instant n Ts (sgn(b), sgn(0) = +1); per gate of N samples the estimator gives "
+        "f_osc in cycles per sample, held until the next gate is complete (valid = 1 from "
+        "the first complete gate). Communication steps Ts/k. Dimensionless units of eq. (3)."
     ),
 }
 
@@ -223,7 +230,29 @@ TABLE: dict[str, tuple[Variable, ...]] = {
                  "sample (+1 for y >= offset; +1 before the first tick): the PDO bitstream, "
                  "held between ticks"),
     ),
+    "FrequencyCounter": (
+        _real("Ts", _PARAM, "sampling period Ts of the bitstream (the controller's; time of "
+              "eq. (3))", start=default_Ts(), limit="Ts"),
+        Variable("gate", "Integer", _PARAM, "fixed", "gate N in samples: one estimate per N "
+                 "bits", start=DEFAULTS["gate"], limit="gate"),
+        Variable("estimator", "Integer", _PARAM, "fixed", "estimator of each gate: 0 = "
+                 "sign-change counting (pdo_fmu.core.counter)",
+                 start=DEFAULTS["estimator"], limit="estimator"),
+        Variable("b", "Integer", "input", "discrete", "bit of the PDO bitstream (the "
+                 "controller's b), taken at each sampling instant as sgn(b), sgn(0) = +1",
+                 start=1, limit="b"),
+        Variable("f_osc", "Real", _OUT, "discrete", "oscillation frequency of the last "
+                 "complete gate in cycles per sample (0 ... 1/2; 0 while valid = 0)"),
+        Variable("frequency", "Real", _OUT, "discrete", "f_osc/Ts: cycles per unit of time "
+                 "(Hz when the time is in seconds)"),
+        Variable("valid", "Integer", _OUT, "discrete", "1 when f_osc is the estimate of a "
+                 "complete gate, 0 before the first (or when the estimator has none)"),
+        Variable("gates", "Integer", _OUT, "discrete", "number of complete gates so far"),
+    ),
 }
+
+#: The models of the closed loop (the CLI's loop options, PDOParams); the counter reads it.
+LOOP_MODELS = ("ModalBeam", "PulseController")
 
 
 def _size(row: Variable, n_modes: int) -> int | None:

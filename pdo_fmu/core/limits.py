@@ -25,6 +25,7 @@ __all__ = [
     "default_Ts", "default_x0", "default_xdot0", "check", "check_gamma", "check_position",
     "check_Ts", "check_L", "check_sigma", "check_F0", "check_b_pre",
     "MAP_LIMITS", "KT_MAX", "PULSE_NOISE_MAX", "SEED_MAX", "check_map", "check_seed",
+    "GATE_MAX", "ESTIMATORS",
 ]
 
 #: Largest extra loop delay L accepted.
@@ -53,6 +54,12 @@ STEP_TOLERANCE = 1e-6
 KT_MAX = 1e100
 #: Largest relative standard deviation of the pulse amplitude (docs/model.md §11.3).
 PULSE_NOISE_MAX = 1.0
+#: Largest gate of the FrequencyCounter FMU, in samples (its counters stay exact integers
+#: in a double and in a C int; docs/fmus.md, FrequencyCounter).
+GATE_MAX = 10**9
+#: The estimators of the FrequencyCounter FMU by its parameter ``estimator``
+#: (:mod:`pdo_fmu.core.readout`).
+ESTIMATORS = {0: "sign-change counting"}
 
 #: Scalar defaults of the loop (dimensionless, eq. (3)); x0/xdot0 per mode below.
 #: ``pulse_width`` δ is the pulse's duration as a fraction of Ts (0: the paper's kick),
@@ -77,6 +84,9 @@ DEFAULTS: dict[str, float | int] = {
     "comparator_noise": 0.0,
     "pulse_noise": 0.0,
     "seed": 0,
+    # the FrequencyCounter FMU: one estimate per gate of this many samples, by counting
+    "gate": 1000,
+    "estimator": 0,
 }
 
 
@@ -150,6 +160,8 @@ LIMITS: dict[str, Limit] = {
     "pulse_width": Limit(0.0, 1.0, hi_open=True),
     "pulse_duration": Limit(0.0, STEP_MAX),
     "offset": Limit(-STATE_LIMIT, STATE_LIMIT),
+    "gate": Limit(2, GATE_MAX, integer=True),
+    "estimator": Limit(choices=tuple(ESTIMATORS)),
 }
 
 
@@ -171,6 +183,8 @@ MAP_LIMITS: dict[str, Limit] = {
 INPUT_LIMITS: dict[str, Limit] = {
     "impulse": Limit(-IMPULSE_LIMIT, IMPULSE_LIMIT),
     "h": Limit(0.0, STEP_MAX, lo_open=True),
+    # the FrequencyCounter's bit input (the controller's b is -1 or +1; 0 counts as +1)
+    "b": Limit(-1, 1, integer=True),
 }
 
 

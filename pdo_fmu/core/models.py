@@ -2,8 +2,8 @@
 output by the table's name.
 
 The one mapping between the table (:mod:`.interface`) and the models (:mod:`.beam`,
-:mod:`.controller`): every parameter row is a keyword of the model's constructor, every
-output row an attribute of the model of that name, except those computed by
+:mod:`.controller`, :mod:`.counter`): every parameter row is a keyword of the model's
+constructor, every output row an attribute of the model of that name, except those computed by
 :data:`COMPUTED_OUTPUTS`. The pythonfmu slaves (``fmu_src/slave.py``) and the native FMUs'
 output starts (:func:`pdo_fmu.fmi.interface.default_outputs`) both use it
 (docs/design.md §2).
@@ -17,12 +17,14 @@ from typing import Any
 
 from .beam import BeamModel
 from .controller import PulseControllerModel
+from .counter import FrequencyCounterModel
 from .interface import TABLE
 
 __all__ = ["MODEL_TYPES", "COMPUTED_OUTPUTS", "build_model", "output_reader"]
 
 #: The core model class of each FMU.
-MODEL_TYPES: dict[str, type] = {"ModalBeam": BeamModel, "PulseController": PulseControllerModel}
+MODEL_TYPES: dict[str, type] = {"ModalBeam": BeamModel, "PulseController": PulseControllerModel,
+                                "FrequencyCounter": FrequencyCounterModel}
 
 #: The outputs that are no attribute of the model of their name: (FMU, output row) →
 #: the value of element k (0-based) of the core model.
@@ -52,7 +54,7 @@ def build_model(model: str, n_modes: int, values: Mapping[str, Any]) -> Any:
     _check_model(model)
     if model == "ModalBeam":
         return BeamModel(n_modes, **values)
-    return PulseControllerModel(**values)
+    return MODEL_TYPES[model](**values)
 
 
 def output_reader(model: str, name: str, index: int | None = None, *,

@@ -1,4 +1,5 @@
-"""Native FMUs (``pdo-fmu build --native``): the same two FMUs compiled from C.
+"""Native FMUs (``pdo-fmu build --native``): the same FMUs compiled from C (the pair, and
+with ``counter=True`` the read-out ``FrequencyCounter``).
 
 Everything model-specific that the C runtime and the modelDescription need is
 generated here from the interface table (:func:`pdo_fmu.core.interface.expand`)
@@ -28,10 +29,10 @@ The C sources are in ``pdo_fmu/fmi/native/`` (the files of each FMI version:
 ``runtime.h``/``.c`` (version-independent runtime), ``fmi2_runtime.h``/``.c`` and
 ``fmi2_glue.c`` (FMI 2.0 API), ``fmi3_glue.c`` (FMI 3.0 API), ``native_glue.h``/``.c``
 (parameters, inputs, steps, FMU states of both),
-``model.h`` (the model contract), ``modal_beam.c`` and ``pulse_controller.c`` (model
-code only), ``quantise.h``, and the FMI 2.0 and 3.0 headers of Reference-FMUs v0.0.39
-in ``include/``. Those of the FMU's version, with ``config.h``, go into its
-``sources/``, so that an importer can rebuild it (``fmpy compile``).
+``model.h`` (the model contract), ``modal_beam.c``, ``pulse_controller.c`` and
+``frequency_counter.c`` (model code only), ``quantise.h``, and the FMI 2.0 and 3.0
+headers of Reference-FMUs v0.0.39 in ``include/``. Those of the FMU's version, with
+``config.h``, go into its ``sources/``, so that an importer can rebuild it (``fmpy compile``).
 
 Build: :func:`~pdo_fmu.fmi.packaging.compile_shared_library` (``-std=c99 -O2 -fPIC
 -shared -fvisibility=hidden -ffp-contract=off``, no -ffast-math, ``-lm``); with
@@ -74,6 +75,7 @@ from .packaging import (
     WARNING_FLAGS,
     BuiltFMUs,
     c_sources,
+    check_counter,
     check_fmi,
     compile_shared_library,
     digest,
@@ -90,7 +92,7 @@ from .platforms import (
     parse_platforms,
     zig_command,
 )
-from .ssp import write_ssp
+from .ssp import COUNTER_SSP, write_ssp
 
 __all__ = ["build_native_fmus", "config_header"]
 
@@ -321,9 +323,11 @@ def _one(model: str, n_modes: int, out: Path, fmi: int = 2, clocks: bool = False
 
 def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi: int = 2,
                       clocks: bool = False,
-                      platforms: str | Sequence[str] | None = None) -> BuiltFMUs:
+                      platforms: str | Sequence[str] | None = None,
+                      counter: bool = False) -> BuiltFMUs:
     """Build native ``ModalBeam.fmu`` and ``PulseController.fmu`` into ``out`` (FMI 2.0:
-    also ``PDO.ssp``).
+    also ``PDO.ssp``); with ``counter`` also ``FrequencyCounter.fmu`` (FMI 2.0: and
+    ``PDOCounter.ssp``).
 
     Parameters
     ----------
@@ -343,6 +347,8 @@ def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi
         (:func:`~pdo_fmu.fmi.platforms.parse_platforms`; a comma-separated string too);
         default the host's only. The host's is compiled by the host's C compiler, the
         others by zig cc (docs/platforms.md).
+    counter : bool
+        Also the read-out FMU ``FrequencyCounter`` (not with ``clocks``: it has no clock).
 
     Returns
     -------
@@ -353,7 +359,8 @@ def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi
     Raises
     ------
     ValueError
-        For ``fmi`` other than 2 or 3, ``clocks`` without ``fmi=3``, or an unknown platform.
+        For ``fmi`` other than 2 or 3, ``clocks`` without ``fmi=3``, ``counter`` with
+        ``clocks``, or an unknown platform.
     PrerequisiteError
         Without a C compiler (:func:`~pdo_fmu.fmi.packaging.find_compiler`) for the host's
         binary, or without zig (:func:`~pdo_fmu.fmi.platforms.zig_command`) for the others.
@@ -361,6 +368,7 @@ def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi
         When a compiler fails or warns, or a binary breaks a rule of docs/platforms.md.
     """
     check_fmi(fmi, clocks)
+    check_counter(counter, clocks)
     m = int(check("n_modes", n_modes))
     chosen = parse_platforms(platforms)
     # the tools before anything is built
@@ -374,4 +382,10 @@ def build_native_fmus(out: str | Path = "build-native", n_modes: int = 2, *, fmi
     beam = _one("ModalBeam", m, out, fmi, clocks, chosen)
     ctrl = _one("PulseController", m, out, fmi, clocks, chosen)
     ssp = write_ssp(out / "PDO.ssp", beam, ctrl, PDOParams(n_modes=m)) if fmi == 2 else None
-    return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=m)
+    if not counter:
+        return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=m)
+    cnt = _one("FrequencyCounter", m, out, fmi, clocks, chosen)
+    ssp3 = write_ssp(out / COUNTER_SSP, beam, ctrl, PDOParams(n_modes=m),
+                     counter=cnt) if fmi == 2 else None
+    return BuiltFMUs(beam=beam, controller=ctrl, ssp=ssp, n_modes=m, counter=cnt,
+                     ssp_counter=ssp3)

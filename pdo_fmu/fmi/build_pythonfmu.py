@@ -1,4 +1,5 @@
-"""The pythonfmu FMUs (``pdo-fmu build``): the two FMUs and the SSP of the closed loop.
+"""The pythonfmu FMUs (``pdo-fmu build``): the two FMUs and the SSP of the closed loop (with
+``counter=True`` also the read-out FrequencyCounter and the three-component SSP).
 
 Bundling (docs/design.md §2): each FMU carries its own copy of the whole
 ``pdo_fmu/core`` folder plus the shared slave base ``fmu_src/slave.py``, under
@@ -54,7 +55,7 @@ from .packaging import (
     write_zip,
 )
 from .platforms import binary_layout, host_platform
-from .ssp import write_ssp
+from .ssp import COUNTER_SSP, write_ssp
 
 __all__ = ["build_fmus", "core_sources", "glue_sources"]
 
@@ -187,9 +188,10 @@ def _build_one(slave: str, model: str, settings: dict[str, object], core: dict[s
     return write_zip(dest, _entries(dest, model, binary, sources))
 
 
-def build_fmus(out: str | Path = "build", n_modes: int = 2) -> BuiltFMUs:
+def build_fmus(out: str | Path = "build", n_modes: int = 2, counter: bool = False) -> BuiltFMUs:
     """Build the pythonfmu ``ModalBeam.fmu``, ``PulseController.fmu`` and ``PDO.ssp`` into
-    ``out`` (:func:`pdo_fmu.fmi.builds.build` with ``backend="pythonfmu"``).
+    ``out`` (:func:`pdo_fmu.fmi.builds.build` with ``backend="pythonfmu"``); with
+    ``counter`` also ``FrequencyCounter.fmu`` and ``PDOCounter.ssp``.
 
     Parameters
     ----------
@@ -197,6 +199,8 @@ def build_fmus(out: str | Path = "build", n_modes: int = 2) -> BuiltFMUs:
         Output folder (created if missing).
     n_modes : int
         Number of beam modes M fixed in the ModalBeam FMU (1 … 100).
+    counter : bool
+        Also the read-out FMU ``FrequencyCounter`` and the three-component SSP.
 
     Raises
     ------
@@ -214,4 +218,9 @@ def build_fmus(out: str | Path = "build", n_modes: int = 2) -> BuiltFMUs:
     beam = _build_one("modal_beam", "ModalBeam", {"N_MODES": m}, core, core_pkg, out)
     controller = _build_one("pulse_controller", "PulseController", {}, core, core_pkg, out)
     ssp = write_ssp(out / "PDO.ssp", beam, controller, PDOParams(n_modes=m))
-    return BuiltFMUs(beam=beam, controller=controller, ssp=ssp, n_modes=m)
+    if not counter:
+        return BuiltFMUs(beam=beam, controller=controller, ssp=ssp, n_modes=m)
+    cnt = _build_one("frequency_counter", "FrequencyCounter", {}, core, core_pkg, out)
+    ssp3 = write_ssp(out / COUNTER_SSP, beam, controller, PDOParams(n_modes=m), counter=cnt)
+    return BuiltFMUs(beam=beam, controller=controller, ssp=ssp, n_modes=m, counter=cnt,
+                     ssp_counter=ssp3)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from .packaging import BuiltFMUs, check_fmi
+from .packaging import BuiltFMUs, check_counter, check_fmi
 from .platforms import host_platform, parse_platforms
 
 __all__ = ["build", "BACKENDS"]
@@ -21,7 +21,8 @@ BACKENDS = ("pythonfmu", "native")
 
 
 def build(out: str | Path, n_modes: int = 2, backend: str = "pythonfmu", fmi: int = 2,
-          clocks: bool = False, platforms: str | Sequence[str] | None = None) -> BuiltFMUs:
+          clocks: bool = False, platforms: str | Sequence[str] | None = None,
+          counter: bool = False) -> BuiltFMUs:
     """Build ``ModalBeam.fmu`` and ``PulseController.fmu`` (FMI 2.0: and ``PDO.ssp``) of one
     variant into ``out``.
 
@@ -42,6 +43,9 @@ def build(out: str | Path, n_modes: int = 2, backend: str = "pythonfmu", fmi: in
         ``"all"``; a comma-separated string too (:func:`~pdo_fmu.fmi.platforms.
         parse_platforms`). Default (None): the host's only. Other platforms: native only
         (a pythonfmu FMU needs the host's Python).
+    counter : bool
+        Also ``FrequencyCounter.fmu``, the read-out of the bitstream's frequency (FMI 2.0:
+        and ``PDOCounter.ssp``, beam → controller → counter); not with ``clocks``.
 
     Returns
     -------
@@ -60,6 +64,7 @@ def build(out: str | Path, n_modes: int = 2, backend: str = "pythonfmu", fmi: in
     if backend not in BACKENDS:
         raise ValueError(f"backend = {backend!r} is invalid: allowed 'pythonfmu' or 'native'")
     check_fmi(fmi, clocks)
+    check_counter(counter, clocks)
     if fmi == 3 and backend == "pythonfmu":
         raise ValueError("backend = 'pythonfmu' with fmi = 3 is invalid: allowed 'native' with "
                          "fmi = 3 (FMI 3.0 FMUs are native only)")
@@ -72,7 +77,8 @@ def build(out: str | Path, n_modes: int = 2, backend: str = "pythonfmu", fmi: in
     if backend == "native":
         from .build_native import build_native_fmus
 
-        return build_native_fmus(out, n_modes, fmi=fmi, clocks=clocks, platforms=chosen)
+        return build_native_fmus(out, n_modes, fmi=fmi, clocks=clocks, platforms=chosen,
+                                 counter=counter)
     from .build_pythonfmu import build_fmus
 
-    return build_fmus(out, n_modes)
+    return build_fmus(out, n_modes, counter=counter)

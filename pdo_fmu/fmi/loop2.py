@@ -2,8 +2,10 @@
 
 Each communication point tⱼ (docs/design.md §3): read beam ``y`` (on a recorded
 point, with the other beam outputs in the same fmi2GetReal call); set controller
-``y``; read controller ``b`` and ``impulse``; set beam ``impulse``; doStep both by
-h = Ts/k. The last point is recorded without a step.
+``y``; read controller ``b`` and ``impulse``; set beam ``impulse``; with the optional
+third FMU, the FrequencyCounter: set its ``b`` (on a recorded point, read its outputs);
+doStep the beam, the controller (and the counter) by h = Ts/k. The last point is
+recorded without a step.
 
 fmpy API: only fmpy's public ``FMU2Slave`` interface is used — the high-level
 methods (``instantiate``, ``setupExperiment``, ``getInteger``, ``doStep``, …)
@@ -26,7 +28,7 @@ from .recording import Recording
 __all__ = ["run", "fmi_calls"]
 
 # The FMI 2.0 functions the loop calls.
-_LOOP_CALLS = ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2DoStep")
+_LOOP_CALLS = ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger", "fmi2DoStep")
 
 
 def fmi_calls(fmu: LoadedFMU) -> tuple[dict[str, Callable[..., int]], object]:
@@ -41,9 +43,10 @@ def fmi_calls(fmu: LoadedFMU) -> tuple[dict[str, Callable[..., int]], object]:
     return {name: getattr(fmu.fmu, name) for name in _LOOP_CALLS}, fmu.fmu.component
 
 
-def run(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
-    """The FMI 2.0 loop (module docstring) of two initialised instances, recorded into
-    ``rec``.
+def run(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU,
+        counter: LoadedFMU | None = None) -> None:
+    """The FMI 2.0 loop (module docstring) of two initialised instances, and the optional
+    counter fed by the controller's ``b``, recorded into ``rec``.
 
     Raises
     ------
@@ -68,6 +71,17 @@ def run(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
     vals = (c_double * n_names)()
     vals_np = np.ctypeslib.as_array(vals)
     y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int * 1)()
+    with_counter = counter is not None
+    if counter is not None:
+        (nf, nc) = fmi_calls(counter)
+        ngr, nsi, ngi, nds = (nf["fmi2GetReal"], nf["fmi2SetInteger"], nf["fmi2GetInteger"],
+                              nf["fmi2DoStep"])
+        nvr = counter.vr
+        vr_nb = vr_array(nvr["b"])
+        vr_nreal = vr_array(nvr["f_osc"], nvr["frequency"])
+        vr_nint = vr_array(nvr["valid"], nvr["gates"])
+        nreal, nint = (c_double * 2)(), (c_int * 2)()
+        rec_nreal, rec_nint = rec.counter_real, rec.counter_int
     row = 0
     j = 0
     try:
@@ -81,6 +95,12 @@ def run(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
                 rec_all[row] = vals_np
                 rec_b[row] = bit[0]
                 rec_imp[row] = imp[0]
+                if with_counter:
+                    nsi(nc, vr_nb, 1, bit)
+                    ngr(nc, vr_nreal, 2, nreal)
+                    ngi(nc, vr_nint, 2, nint)
+                    rec_nreal[row] = nreal  # type: ignore[index]
+                    rec_nint[row] = nint  # type: ignore[index]
                 row += 1
             else:
                 bgr(bc, vr_y, 1, y)
@@ -88,9 +108,13 @@ def run(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
                 cgi(cc, vr_b, 1, bit)
                 cgr(cc, vr_cimp, 1, imp)
                 bsr(bc, vr_imp, 1, imp)
+                if with_counter:
+                    nsi(nc, vr_nb, 1, bit)
             if j < total:
                 t = j * h
                 bds(bc, t, h, 1)
                 cds(cc, t, h, 1)
+                if with_counter:
+                    nds(nc, t, h, 1)
     except FMICallException as err:  # say where in the loop it failed
         raise loop_error(err, j, h) from err

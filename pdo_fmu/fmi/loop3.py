@@ -36,7 +36,7 @@ __all__ = ["run_plain", "run_clocked", "fmi3_calls", "MAX_EVENT_ITERATIONS"]
 #: Most fmi3UpdateDiscreteStates calls per instance and tick (ours need one).
 MAX_EVENT_ITERATIONS = 10
 
-_LOOP_CALLS = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3GetInt32", "fmi3DoStep",
+_LOOP_CALLS = ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3GetInt32", "fmi3SetInt32", "fmi3DoStep",
                "fmi3SetClock", "fmi3UpdateDiscreteStates", "fmi3EnterStepMode",
                "fmi3EnterEventMode")
 
@@ -108,8 +108,11 @@ def _stepper(bds: Callable[..., int], bc: object, cds: Callable[..., int], cc: o
     return step
 
 
-def run_plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
-    """The plain loop (module docstring) of two initialised instances, recorded into ``rec``.
+def run_plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU,
+              counter: LoadedFMU | None = None) -> None:
+    """The plain loop (module docstring) of two initialised instances, and the optional
+    counter fed by the controller's ``b`` (as :func:`pdo_fmu.fmi.loop2.run`), recorded into
+    ``rec``.
 
     Raises
     ------
@@ -136,6 +139,18 @@ def run_plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
     y, imp, bit = (c_double * 1)(), (c_double * 1)(), (c_int32 * 1)()
     fl = _Flags()
     step_pair = _stepper(bds, bc, cds, cc, h, fl)
+    with_counter = counter is not None
+    if counter is not None:
+        nf, nc = fmi3_calls(counter)
+        ngf, nsi, ngi, nds = (nf["fmi3GetFloat64"], nf["fmi3SetInt32"], nf["fmi3GetInt32"],
+                              nf["fmi3DoStep"])
+        nvr = counter.vr
+        vr_nb = vr_array(nvr["b"])
+        vr_nreal = vr_array(nvr["f_osc"], nvr["frequency"])
+        vr_nint = vr_array(nvr["valid"], nvr["gates"])
+        nreal, nint = (c_double * 2)(), (c_int32 * 2)()
+        rec_nreal, rec_nint = rec.counter_real, rec.counter_int
+        ev, term, early, last = fl.event, fl.terminate, fl.early, fl.last
     row = 0
     j = 0
     try:
@@ -149,6 +164,12 @@ def run_plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
                 rows[row] = vals_np
                 rec_b[row] = bit[0]
                 rec_imp[row] = imp[0]
+                if with_counter:
+                    nsi(nc, vr_nb, 1, bit, 1)
+                    ngf(nc, vr_nreal, 2, nreal, 2)
+                    ngi(nc, vr_nint, 2, nint, 2)
+                    rec_nreal[row] = nreal  # type: ignore[index]
+                    rec_nint[row] = nint  # type: ignore[index]
                 row += 1
             else:
                 bgf(bc, vr_y, 1, y, 1)
@@ -156,8 +177,14 @@ def run_plain(rec: Recording, beam: LoadedFMU, ctrl: LoadedFMU) -> None:
                 cgi(cc, vr_b, 1, bit, 1)
                 cgf(cc, vr_cimp, 1, imp, 1)
                 bsf(bc, vr_imp, 1, imp, 1)
+                if with_counter:
+                    nsi(nc, vr_nb, 1, bit, 1)
             if j < total:
                 step_pair(j * h)
+                if with_counter:
+                    nds(nc, j * h, h, True, ev, term, early, last)
+                    if term[0] or early[0]:
+                        _step_flags(fl, "fmi3DoStep", "FrequencyCounter")
     except FMICallException as err:  # say where in the loop it failed
         raise loop_error(err, j, h) from err
 

@@ -1,4 +1,5 @@
-"""The co-simulation master on fmpy: ModalBeam + PulseController in a closed loop.
+"""The co-simulation master on fmpy: ModalBeam + PulseController in a closed loop (and the
+optional read-out FrequencyCounter fed by the controller's bit).
 
 :func:`cosimulate` loads the pair, checks it and dispatches — nothing else: both files'
 FMI version and variant (:func:`check_pair`, from their modelDescription), the
@@ -12,12 +13,14 @@ instances (:class:`~pdo_fmu.fmi.instance.LoadedFMU`), M of the beam
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from contextlib import ExitStack
 from pathlib import Path
 
 from ..physics.params import PDOParams
 from . import loop2, loop3
 from .instance import FMUVariant, LoadedFMU, check_n_modes, fmu_variant
-from .interface import beam_parameters, controller_parameters
+from .interface import beam_parameters, controller_parameters, parameter_values
 from .recording import CoSimResult, Recording
 
 __all__ = ["cosimulate", "check_pair"]
@@ -50,6 +53,8 @@ def cosimulate(
     *,
     substeps: int = 1,
     record_every: int = 1,
+    counter_fmu: str | Path | None = None,
+    counter_values: Mapping[str, float | int] | None = None,
 ) -> CoSimResult:
     """Run the closed loop over ``n_samples`` sampling periods with fmpy.
 
@@ -69,26 +74,67 @@ def cosimulate(
         k ≥ 1: communication step h = Ts/k, to record the motion between pulses.
     record_every : int
         Keep every r-th communication point (1 = all; for long runs).
+    counter_fmu : path, optional
+        A FrequencyCounter FMU of the same build (``pdo-fmu build --counter``): the third
+        FMU of the calling sequence (docs/design.md §3), fed by the controller's ``b``; its
+        outputs are recorded in :attr:`CoSimResult.counter`. Not in the clocked variant.
+    counter_values : mapping, optional
+        Its parameters by name besides ``Ts`` (which is ``params.Ts``), e.g.
+        ``{"gate": 100, "estimator": 0}``; default the table's starts.
 
     Raises
     ------
     ValueError
-        For bad arguments, an FMU/parameter mismatch or FMUs of different FMI versions
-        or variants.
+        For bad arguments, an FMU/parameter mismatch, FMUs of different FMI versions
+        or variants, or a counter with the clocked variant or with ``Ts`` in
+        ``counter_values``.
     fmpy.fmi1.FMICallException
         When an FMU call returns an error status (the log says why).
     """
-    rec = Recording(params, n_samples, substeps, record_every)
+    rec = Recording(params, n_samples, substeps, record_every, counter=counter_fmu is not None)
     variant = check_pair(beam_fmu, controller_fmu)
+    counter_params = None
+    if counter_fmu is not None:
+        counter_params = _counter_parameters(params, counter_values)
+        vn = fmu_variant(counter_fmu, model="FrequencyCounter", argument="counter_fmu")
+        if vn != variant or variant.clocked:
+            raise ValueError(
+                f"counter_fmu = {str(counter_fmu)!r} ({vn}) is invalid with the pair "
+                f"({variant}): allowed a FrequencyCounter of the same FMI version, FMI 2.0 or "
+                "plain FMI 3.0 (the counter has no clock)")
     if variant.fmi_version == "2.0":
         loop = loop2.run
     else:
         loop = loop3.run_clocked if variant.clocked else loop3.run_plain
-    with LoadedFMU(beam_fmu, model="ModalBeam", argument="beam_fmu") as beam, \
-            LoadedFMU(controller_fmu, model="PulseController", argument="controller_fmu") as ctrl:
+    with ExitStack() as stack:
+        beam = stack.enter_context(LoadedFMU(beam_fmu, model="ModalBeam", argument="beam_fmu"))
+        ctrl = stack.enter_context(LoadedFMU(controller_fmu, model="PulseController",
+                                             argument="controller_fmu"))
+        cnt = None if counter_fmu is None else stack.enter_context(
+            LoadedFMU(counter_fmu, model="FrequencyCounter", argument="counter_fmu"))
         check_n_modes(beam, params.n_modes)
         beam.initialize(beam_parameters(params))
         ctrl.initialize(controller_parameters(params))
-        loop(rec, beam, ctrl)
-        messages = [(inst.instance_name, *msg) for inst in (beam, ctrl) for msg in inst.messages()]
+        if cnt is None:
+            loop(rec, beam, ctrl)
+            instances = (beam, ctrl)
+        else:
+            cnt.initialize(counter_params)  # type: ignore[arg-type]
+            loop(rec, beam, ctrl, cnt)  # type: ignore[call-arg]
+            instances = (beam, ctrl, cnt)
+        messages = [(inst.instance_name, *msg) for inst in instances for msg in inst.messages()]
     return rec.result(messages)
+
+
+def _counter_parameters(params: PDOParams,
+                        values: Mapping[str, float | int] | None) -> dict[str, float | int]:
+    """The FrequencyCounter's parameters: Ts of the loop, the rest from ``values`` or the
+    table's starts (:func:`~pdo_fmu.fmi.interface.parameter_values`)."""
+    out = parameter_values("FrequencyCounter", params)
+    for name, value in (values or {}).items():
+        if name not in out or name == "Ts":
+            allowed = ", ".join(n for n in out if n != "Ts")
+            raise ValueError(f"counter_values[{name!r}] = {value!r} is invalid: allowed the "
+                             f"counter's parameters {allowed} (Ts is the loop's)")
+        out[name] = value
+    return out

@@ -30,7 +30,8 @@ from pathlib import Path
 
 __all__ = ["NAMESPACE", "digest", "ZIP_DATE", "write_zip", "BuiltFMUs", "PrerequisiteError",
            "CFLAGS", "RESULT_FLAGS", "WARNING_FLAGS", "INSTALL_HINT", "find_compiler",
-           "check_headers", "compile_shared_library", "check_fmi", "MODEL_SOURCES",
+           "check_headers", "compile_shared_library", "check_fmi", "check_counter",
+           "MODEL_SOURCES",
            "GLUE_SOURCES", "GLUE_HEADERS", "FMI_HEADERS", "PYTHON_GLUE", "c_sources",
            "native_text", "fmi_header_files"]
 
@@ -75,6 +76,10 @@ class BuiltFMUs:
     #: PDO.ssp; None for FMI 3.0 (the SSP binds FMI 2.0 scalar names such as ``x0[1]``)
     ssp: Path | None
     n_modes: int
+    #: FrequencyCounter.fmu of a build with ``counter=True``, else None
+    counter: Path | None = None
+    #: PDOCounter.ssp (beam → controller → counter) of an FMI 2.0 build with the counter
+    ssp_counter: Path | None = None
 
 
 class PrerequisiteError(RuntimeError):
@@ -198,7 +203,8 @@ def compile_shared_library(sources: Sequence[str | Path], include_dirs: Sequence
 
 # ------------------------------------------------------------------ the C sources
 #: The C file of each model of the native FMUs (compiled together with GLUE_SOURCES).
-MODEL_SOURCES = {"ModalBeam": "modal_beam.c", "PulseController": "pulse_controller.c"}
+MODEL_SOURCES = {"ModalBeam": "modal_beam.c", "PulseController": "pulse_controller.c",
+                 "FrequencyCounter": "frequency_counter.c"}
 #: The generic C files of a native FMU, by FMI major version: the version's API glue, the
 #: glue common to both versions (native_glue.c), the version-independent runtime and the
 #: portable math (pdo_math.c: exp, expm1, sin, cos of musl, the same bits on every platform).
@@ -230,6 +236,19 @@ def check_fmi(fmi: int, clocks: bool = False) -> None:
     if clocks and fmi != 3:
         raise ValueError(f"clocks = {clocks!r} with fmi = {fmi!r} is invalid: allowed "
                          "clocks=True only with fmi=3 (FMI 2.0 has no clocks)")
+
+
+def check_counter(counter: bool, clocks: bool = False) -> None:
+    """Refuse the FrequencyCounter in the clocked FMI 3.0 variant (it has no input clock).
+
+    Raises
+    ------
+    ValueError
+        Naming ``counter`` and what is allowed.
+    """
+    if counter and clocks:
+        raise ValueError("counter = True with clocks = True is invalid: allowed the counter "
+                         "in the FMI 2.0 and the plain FMI 3.0 builds (it has no clock)")
 
 
 def c_sources(model: str, fmi: int = 2) -> tuple[str, ...]:

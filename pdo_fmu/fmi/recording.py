@@ -19,7 +19,7 @@ from ..core.interface import TABLE, expand
 from ..core.validation import check_int
 from ..physics.params import PDOParams
 
-__all__ = ["CoSimResult", "Recording", "RECORDED", "record_names"]
+__all__ = ["CoSimResult", "Recording", "RECORDED", "record_names", "COUNTER_OUTPUTS"]
 
 Array = NDArray[np.float64]
 
@@ -28,6 +28,9 @@ Array = NDArray[np.float64]
 #: in one call. Each is an array of :class:`CoSimResult` (per-mode: one column per mode).
 RECORDED = ("y", "x", "xdot", "v", "u_tip", "energy", "energy_injected", "energy_dissipated")
 _PER_MODE = {row.name for row in TABLE["ModalBeam"] if row.shape == "modes"}
+#: The recorded outputs of the FrequencyCounter (Real ones first, then Integer ones), the
+#: last CSV columns of a run with the counter.
+COUNTER_OUTPUTS = ("f_osc", "frequency", "valid", "gates")
 
 
 def record_names(n_modes: int) -> list[str]:
@@ -61,6 +64,9 @@ class CoSimResult:
     energy_dissipated: Array
     messages: list[tuple[str, int, str, str]] = field(default_factory=list)
     record_every: int = 1
+    #: the FrequencyCounter's outputs per row (:data:`COUNTER_OUTPUTS` → values, read at tⱼ
+    #: before its step), or None for a run without the counter
+    counter: dict[str, np.ndarray] | None = None
 
     def samples(self) -> slice:
         """Rows at the sampling instants τₙ (every k/r-th row for r = ``record_every``).
@@ -88,6 +94,8 @@ class CoSimResult:
                 out.append((name, values))
             if name == "y":
                 out += [("b", self.b), ("impulse", self.impulse)]
+        if self.counter is not None:
+            out += [(name, self.counter[name]) for name in COUNTER_OUTPUTS]
         return out
 
     def to_csv(self, path: str | Path) -> Path:
@@ -113,7 +121,7 @@ class Recording:
     """
 
     def __init__(self, params: PDOParams, n_samples: int, substeps: int,
-                 record_every: int) -> None:
+                 record_every: int, counter: bool = False) -> None:
         self.params = params
         self.n = check_int("n_samples", n_samples, 0, 10**9)
         self.k = check_int("substeps", substeps, 1, 10**6)
@@ -125,6 +133,9 @@ class Recording:
         self.rows = np.empty((n_rec, len(self.names)))
         self.b = np.empty(n_rec, dtype=np.int8)
         self.impulse = np.empty(n_rec)
+        #: with the counter: its Real outputs (f_osc, frequency) and Integer ones per row
+        self.counter_real = np.empty((n_rec, 2)) if counter else None
+        self.counter_int = np.empty((n_rec, 2), dtype=np.int64) if counter else None
 
     def result(self, messages: list[tuple[str, int, str, str]]) -> CoSimResult:
         m, rec = self.params.n_modes, self.rows
@@ -137,7 +148,13 @@ class Recording:
             else:
                 arrays[name] = rec[:, first].copy()
                 first += 1
-        return CoSimResult(params=self.params, substeps=self.k,
+        counter = None
+        if self.counter_real is not None and self.counter_int is not None:
+            counter = {"f_osc": self.counter_real[:, 0].copy(),
+                       "frequency": self.counter_real[:, 1].copy(),
+                       "valid": self.counter_int[:, 0].copy(),
+                       "gates": self.counter_int[:, 1].copy()}
+        return CoSimResult(params=self.params, substeps=self.k, counter=counter,
                            t=np.arange(len(rec)) * self.every * self.h,
                            b=self.b, impulse=self.impulse, messages=messages,
                            record_every=self.every, **arrays)

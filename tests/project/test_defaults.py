@@ -34,6 +34,9 @@ from pdo_fmu.physics.params import PDOParams
 MODELS = Path(__file__).resolve().parents[2] / "models"
 COMPONENTS = {"ModalBeam": MODELS / "PDO" / "ModalBeam.mo",
               "PulseController": MODELS / "PDO" / "PulseController.mo"}
+#: the read-out block (its own parameters: gate, estimator; Ts as the controller's)
+COUNTER = {"FrequencyCounter": MODELS / "PDO" / "FrequencyCounter.mo"}
+ALL_COMPONENTS = {**COMPONENTS, **COUNTER}
 M = int(DEFAULTS["n_modes"])
 #: Modelica name → name in DEFAULTS / LIMITS / PDOParams
 MO_NAME = {"M": "n_modes"}
@@ -179,7 +182,7 @@ _DECL = re.compile(
 def declarations(component: str, final: bool = False) -> dict[str, dict[str, str]]:
     """Every non-final parameter declaration of a component: type, attrs, value text
     (with ``final``: the final ones too, e.g. the derived pulse_width = pulse_duration/Ts)."""
-    text = COMPONENTS[component].read_text().split("\nequation", 1)[0]
+    text = ALL_COMPONENTS[component].read_text().split("\nequation", 1)[0]
     return {d["name"]: d.groupdict() for d in _DECL.finditer(text) if final or not d["final"]}
 
 
@@ -353,11 +356,11 @@ def bound(text: str) -> float:
 
 def asserted_limits(component: str) -> dict[str, dict[str, object]]:
     """The limit each assert of a component expresses, by DEFAULTS/LIMITS name."""
-    text = COMPONENTS[component].read_text()
+    text = ALL_COMPONENTS[component].read_text()
     out: dict[str, dict[str, object]] = {}
     for cond, message in re.findall(r"\bassert\(\s*([^\"]*?),\s*\"([^\"]*)\"", text, re.S):
         cond = " ".join(cond.split())
-        if " or " in cond:
+        if " or " in cond or re.fullmatch(r"\w+ == [+-]?\d+", cond):  # choices (one or more)
             terms = [re.fullmatch(r"(\w+) == ([+-]?\d+)", t.strip()) for t in cond.split(" or ")]
             assert all(terms) and len({t[1] for t in terms}) == 1, cond
             name = terms[0][1]
@@ -374,12 +377,12 @@ def asserted_limits(component: str) -> dict[str, dict[str, object]]:
 
 
 def test_modelica_asserts_cover_every_limit():
-    covered = set(asserted_limits("ModalBeam")) | set(asserted_limits("PulseController"))
+    covered = {key for component in ALL_COMPONENTS for key in asserted_limits(component)}
     assert covered == set(LIMITS), (f"missing: {sorted(set(LIMITS) - covered)}, "
                                     f"not in LIMITS: {sorted(covered - set(LIMITS))}")
 
 
-@pytest.mark.parametrize("component", COMPONENTS)
+@pytest.mark.parametrize("component", ALL_COMPONENTS)
 def test_modelica_assert_bounds_equal_limits(component):
     decls = declarations(component, final=True)
     bad = []
@@ -412,3 +415,14 @@ def test_modelica_assert_bounds_equal_limits(component):
         if decls[name]["type"] == "Real" and attribute(decls[name]["attrs"], "unit") != '"1"':
             bad.append(f"{name}: Real without unit = \"1\"")
     assert not bad, f"{component}:\n" + "\n".join(bad)
+
+
+def test_the_counter_block_has_the_counters_defaults():
+    """models/PDO/FrequencyCounter.mo: Ts, gate and estimator default as the FMU's table."""
+    from pdo_fmu.core.interface import parameter_starts
+
+    values = {name: evaluate(decl["value"], M)
+              for name, decl in declarations("FrequencyCounter").items()}
+    assert values == parameter_starts("FrequencyCounter")
+    assert values == {"Ts": default_Ts(), "gate": DEFAULTS["gate"],
+                      "estimator": DEFAULTS["estimator"]}

@@ -198,7 +198,13 @@ int ng_check_real(const Instance *c, const VariableDesc *var, double v, char *wh
 }
 
 int ng_check_integer(const Instance *c, const VariableDesc *var, int v, char *why, size_t n) {
-    if (var->causality == CAUSALITY_INPUT || !ng_initialised(c)) return 0;
+    if (var->causality == CAUSALITY_INPUT) {
+        if (!(var->bound > 0.0) || fabs((double)v) <= var->bound) return 0;
+        snprintf(why, n, "%s = %d is invalid: allowed %g <= %s <= %g (an integer; set at %s)",
+                 var->name, v, -var->bound, var->name, var->bound, WHEN_TEXT(c));
+        return 1;
+    }
+    if (!ng_initialised(c)) return 0;
     snprintf(why, n, "%s = %d is refused: %s is a fixed parameter, allowed to change only "
              "before initialisation (it stays %d)", var->name, v, var->name,
              (int)c->core.par[var->parameter]);

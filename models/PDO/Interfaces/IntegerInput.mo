@@ -1,0 +1,3 @@
+within PDO.Interfaces;
+connector IntegerInput = input Integer "Connector with one input signal of type Integer"
+  annotation (Documentation(info="<html><p>A causal Integer input.</p></html>"));
