@@ -2,13 +2,13 @@ within PDO;
 model FrequencyCounter "Read-out of the PDO bitstream's frequency, gate by gate (eq. (10) bits)"
   parameter Real Ts(min = 0, max = 1e6, unit = "1") = 0.33953365357471865
     "Sampling period of the bitstream, 0 < Ts <= 1e6 (the controller's; dimensionless time)";
-  parameter Integer gate(min = 2, max = 1000000000) = 1000
-    "Gate N in samples, 2 <= N <= 1e9: one estimate per N bits";
+  parameter Integer gate(min = 4, max = 1000000) = 1000
+    "Gate N in samples, 4 <= N <= 1e6: one estimate per N bits";
   parameter Integer estimator(min = 0, max = 0) = 0
-    "Estimator of each gate: 0 = sign-change counting";
+    "Estimator of each gate: 0 = sign-change counting (the FMUs also have 1, demodulating)";
   Interfaces.IntegerInput b "Bit of the bitstream (the controller's b), taken at every sampling instant";
   Interfaces.RealOutput f_osc(start = 0, fixed = true, unit = "1")
-    "Oscillation frequency of the last complete gate, cycles per sample (0 while valid = 0)";
+    "Oscillation frequency of the last complete gate, cycles per sample (0 before the first)";
   Interfaces.RealOutput frequency(unit = "1") "f_osc/Ts: cycles per unit of time";
   Interfaces.IntegerOutput valid(start = 0, fixed = true)
     "1 when f_osc is the estimate of a complete gate, 0 before the first";
@@ -24,9 +24,10 @@ protected
   discrete Boolean last(start = false, fixed = true) "This instant's bit ends a gate";
 equation
   assert(Ts > 0 and Ts <= 1e6, "Ts = " + String(Ts) + " is invalid: allowed 0 < Ts <= 1e6");
-  assert(gate >= 2 and gate <= 1000000000, "gate = " + String(gate)
-    + " is invalid: allowed 2 <= gate <= 1000000000");
-  assert(estimator == 0, "estimator = " + String(estimator) + " is invalid: allowed one of 0");
+  assert(gate >= 4 and gate <= 1000000, "gate = " + String(gate)
+    + " is invalid: allowed 4 <= gate <= 1000000");
+  assert(estimator == 0, "estimator = " + String(estimator)
+    + " is invalid: allowed one of 0 (the demodulating estimator 1 is the FMUs' only)");
   frequency = f_osc / Ts;
   when sample(0, Ts) then
     bit = if b >= 0 then 1 else -1;
@@ -51,7 +52,8 @@ sign-change counting, f<sub>osc</sub> = (changes b<sub>n</sub> &ne; b<sub>n&minu
 (2 &middot; pairs), the pairs being the n of the gate with a bit before them (N, N &minus; 1 in
 the first gate); <code>frequency</code> = f<sub>osc</sub>/Ts, <code>valid</code> = 1 from the
 first complete gate, <code>gates</code> counts them. The same behaviour as the FrequencyCounter
-FMU of pdo-fmu (pdo_fmu.core.counter) and the same limits (pdo_fmu.core.limits; an
+FMU of pdo-fmu with <code>estimator = 0</code> (pdo_fmu.core.readout.count_gate; the FMUs'
+demodulating estimator 1 is not in this block) and the same limits (pdo_fmu.core.limits; an
 <code>assert</code> names the parameter, its value and the allowed range). Units:
 dimensionless (eq. (3)).</p>
 <p>Difference to the FMU: here the outputs change at the instant of the gate's last bit (a

@@ -5,11 +5,12 @@ controller's bit output); the counter takes it at every sampling instant τₙ =
 the step from τₙ begins (as the controller samples its ``y``), quantised as
 sgn(b) with sgn(0) = +1 (docs/design.md §1). The bits are grouped in gates of N = ``gate``
 samples, gate g holding b_(gN) … b_(gN+N−1); when the step that takes the last bit of a
-gate begins, the estimator of ``estimator`` (:data:`~pdo_fmu.core.limits.ESTIMATORS`)
-gives that gate's frequency f_osc in cycles per sample, and the outputs hold it until the
-next gate is complete: ``f_osc``, ``frequency`` = f_osc/Ts (cycles per unit of the FMUs'
-time: Hz when it is in seconds), ``valid`` (1 once a gate is complete and its estimate
-defined) and ``gates`` (complete gates so far).
+gate begins, the estimator of ``estimator`` (:data:`~pdo_fmu.core.limits.ESTIMATORS`, the
+functions of :mod:`pdo_fmu.core.readout` on the gate's bits and their carried state)
+gives that gate's frequency f_osc in cycles per sample and whether it is valid, and the
+outputs hold them until the next gate is complete: ``f_osc``, ``frequency`` = f_osc/Ts
+(cycles per unit of the FMUs' time: Hz when it is in seconds), ``valid`` and ``gates``
+(complete gates so far).
 
 Communication steps may be Ts/k (k ≥ 1 integer); sampling instants are counted from the
 step sizes with the controller's tolerance (:data:`~pdo_fmu.core.limits.STEP_TOLERANCE`),
@@ -18,49 +19,18 @@ and a step that would jump across an instant is refused.
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
+from . import readout
 from .limits import STEP_TOLERANCE, check, check_Ts
 from .validation import check_int, check_real
 
-__all__ = ["FrequencyCounterModel", "GateEstimator", "estimator_for"]
+__all__ = ["FrequencyCounterModel", "GATES_MAX"]
 
-
-class GateEstimator:
-    """Streaming sign-change counting over one gate (docs/fmus.md, FrequencyCounter).
-
-    f_osc = (sign changes b_n ≠ b_(n−1) with both bits in the stream, n in the gate) /
-    (2 · pairs), pairs the number of such n (N, or N − 1 in the first gate).
-    """
-
-    def __init__(self) -> None:
-        self.changes = 0
-        self.pairs = 0
-
-    def add(self, prev: int, bit: int) -> None:
-        """One bit ``bit`` after ``prev`` (0: none before it)."""
-        if prev != 0:
-            self.pairs += 1
-            self.changes += prev != bit
-
-    def estimate(self) -> float | None:
-        """f_osc of the gate (None if it has no pair of bits)."""
-        return self.changes / (2 * self.pairs) if self.pairs else None
-
-    def reset(self) -> None:
-        self.changes = self.pairs = 0
-
-    def get_state(self) -> list[int]:
-        return [self.changes, self.pairs]
-
-    def set_state(self, values: list[int], gate: int) -> None:
-        pairs = check_int("pairs", values[1], 0, gate)
-        changes = check_int("changes", values[0], 0, pairs)
-        self.changes, self.pairs = changes, pairs
-
-
-def estimator_for(estimator: int) -> GateEstimator:
-    """The streaming estimator of ``estimator`` (a key of ESTIMATORS)."""
-    check("estimator", estimator)
-    return GateEstimator()
+#: The ``gates`` output saturates here (an FMI 2.0 Integer is 32-bit).
+GATES_MAX = 2**31 - 1
 
 
 class FrequencyCounterModel:
@@ -71,9 +41,10 @@ class FrequencyCounterModel:
     Ts : float
         Sampling period of the bitstream (0 < Ts ≤ 10⁶), as the controller's.
     gate : int
-        Samples per gate N (2 … 10⁹).
+        Samples per gate N (:data:`~pdo_fmu.core.limits.LIMITS` ``["gate"]``).
     estimator : int
-        0: sign-change counting; 1: demodulating (:data:`~pdo_fmu.core.limits.ESTIMATORS`).
+        0: sign-change counting (:func:`~pdo_fmu.core.readout.count_gate`); 1:
+        demodulating (:func:`~pdo_fmu.core.readout.demod_gate`).
 
     Raises
     ------
@@ -85,18 +56,19 @@ class FrequencyCounterModel:
         self.Ts = check_Ts(Ts)
         self.gate = int(check("gate", gate))
         self.estimator = int(check("estimator", estimator))
-        self.est = estimator_for(self.estimator)
         self.b = 1  # input
         self.n = 0  # sampling instants passed (bits taken)
         self.phase = 0.0  # time since the last instant
-        self.prev = 0  # the last bit taken (0: none yet)
+        self.bits = np.zeros(self.gate, dtype=np.int8)  # the current gate's bits so far
+        self.last_bit = 0  # counting: the previous gate's last bit (0: none)
+        self.demod = readout.DemodState()
         self.f_osc = 0.0
         self.valid = 0
         self.gates = 0
 
     @property
     def frequency(self) -> float:
-        """f_osc/Ts: cycles per unit of the time (0 while no gate is valid)."""
+        """f_osc/Ts: cycles per unit of the time."""
         return self.f_osc / self.Ts
 
     def check_step(self, h: float) -> str | None:
@@ -113,15 +85,17 @@ class FrequencyCounterModel:
 
     def _take(self) -> None:
         """The bit of sampling instant n into the gate; the gate's estimate if it is its last."""
-        bit = 1 if self.b >= 0 else -1
-        self.est.add(self.prev, bit)
-        self.prev = bit
-        if (self.n + 1) % self.gate == 0:  # the gate's last bit
-            f = self.est.estimate()
-            self.valid = int(f is not None)
-            self.f_osc = 0.0 if f is None else f
-            self.gates += 1
-            self.est.reset()
+        k = self.n % self.gate
+        self.bits[k] = 1 if self.b >= 0 else -1
+        if k + 1 < self.gate:
+            return
+        if self.estimator == 0:
+            changes, pairs, self.last_bit = readout.count_gate(self.bits, self.last_bit)
+            f, valid = readout.count_frequency(changes, pairs), True
+        else:
+            f, valid, self.demod = readout.demod_gate(self.bits, self.demod)
+        self.f_osc, self.valid = float(f), int(valid)
+        self.gates = min(self.gates + 1, GATES_MAX)
 
     def step(self, h: float) -> None:
         """Advance by h (checked with :meth:`check_step` first)."""
@@ -135,10 +109,11 @@ class FrequencyCounterModel:
             self.phase = phase
 
     def get_state(self) -> dict[str, object]:
-        """The full dynamic state as plain JSON values."""
-        return {"b": self.b, "n": self.n, "phase": self.phase, "prev": self.prev,
-                "f_osc": self.f_osc, "valid": self.valid, "gates": self.gates,
-                "estimator": self.est.get_state()}
+        """The full dynamic state as plain JSON values (the bits of the gate so far)."""
+        return {"b": self.b, "n": self.n, "phase": self.phase,
+                "bits": self.bits[: self.n % self.gate].tolist(), "last_bit": self.last_bit,
+                "demod": [self.demod.f_ref, self.demod.phase, self.demod.gates],
+                "f_osc": self.f_osc, "valid": self.valid, "gates": self.gates}
 
     def set_state(self, state: dict[str, object]) -> None:
         """Restore a state from :meth:`get_state`; every field is checked before any is set.
@@ -151,11 +126,23 @@ class FrequencyCounterModel:
         b = check_int("b", state["b"], -1, 1)
         n = check_int("n", state["n"], 0, 2**53)
         phase = check_real("phase", state["phase"], 0.0, self.Ts, hi_open=True)
-        prev = check_int("prev", state["prev"], -1, 1)
-        f_osc = check_real("f_osc", state["f_osc"], 0.0, 1.0)
+        bits = list(state["bits"])  # type: ignore[call-overload]
+        if len(bits) != n % self.gate or any(
+                isinstance(x, bool) or x not in (-1, 1) for x in bits):
+            raise ValueError(f"bits of length {len(bits)} are invalid: allowed the "
+                             f"{n % self.gate} bits (-1 or +1) of the gate so far")
+        last_bit = check_int("last_bit", state["last_bit"], -1, 1)
+        f_ref, dphase, dgates = list(state["demod"])  # type: ignore[call-overload]
+        f_ref = check_real("demod f_ref", f_ref, -1.0, 1.0)
+        dphase = check_real("demod phase", dphase, -0.5, 0.5)
+        dgates = check_int("demod gates", dgates, 0, n // self.gate)
+        f_osc = check_real("f_osc", state["f_osc"], -1.0, 1.0)
         valid = check_int("valid", state["valid"], 0, 1)
-        gates = check_int("gates", state["gates"], 0, n // self.gate + 1)
-        est = estimator_for(self.estimator)
-        est.set_state(list(state["estimator"]), self.gate)  # type: ignore[call-overload]
-        self.b, self.n, self.phase, self.prev = b, n, phase, prev
-        self.f_osc, self.valid, self.gates, self.est = f_osc, valid, gates, est
+        gates = check_int("gates", state["gates"], 0, min(n // self.gate, GATES_MAX))
+        if not math.isfinite(f_osc):
+            raise ValueError(f"f_osc = {f_osc!r} is invalid: allowed a finite number")
+        self.b, self.n, self.phase, self.last_bit = b, n, phase, last_bit
+        self.bits = np.zeros(self.gate, dtype=np.int8)
+        self.bits[: len(bits)] = bits
+        self.demod = readout.DemodState(f_ref, dphase, dgates)
+        self.f_osc, self.valid, self.gates = f_osc, valid, gates

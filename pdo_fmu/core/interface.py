@@ -236,17 +236,18 @@ TABLE: dict[str, tuple[Variable, ...]] = {
         Variable("gate", "Integer", _PARAM, "fixed", "gate N in samples: one estimate per N "
                  "bits", start=DEFAULTS["gate"], limit="gate"),
         Variable("estimator", "Integer", _PARAM, "fixed", "estimator of each gate: 0 = "
-                 "sign-change counting (pdo_fmu.core.counter)",
+                 "sign-change counting, 1 = demodulating (pdo_fmu.core.readout)",
                  start=DEFAULTS["estimator"], limit="estimator"),
         Variable("b", "Integer", "input", "discrete", "bit of the PDO bitstream (the "
                  "controller's b), taken at each sampling instant as sgn(b), sgn(0) = +1",
                  start=1, limit="b"),
         Variable("f_osc", "Real", _OUT, "discrete", "oscillation frequency of the last "
-                 "complete gate in cycles per sample (0 ... 1/2; 0 while valid = 0)"),
+                 "complete gate in cycles per sample (0 before the first gate)"),
         Variable("frequency", "Real", _OUT, "discrete", "f_osc/Ts: cycles per unit of time "
                  "(Hz when the time is in seconds)"),
-        Variable("valid", "Integer", _OUT, "discrete", "1 when f_osc is the estimate of a "
-                 "complete gate, 0 before the first (or when the estimator has none)"),
+        Variable("valid", "Integer", _OUT, "discrete", "1 when f_osc is a valid estimate of "
+                 "the last complete gate: 0 before the first, and where the demodulating "
+                 "estimator lost the oscillation (it acquires again)"),
         Variable("gates", "Integer", _OUT, "discrete", "number of complete gates so far"),
     ),
 }

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from .modes import MAX_MODES, cantilever_roots
 from .noise import SEED_MAX
+from .readout import MIN_GATE
 from .validation import check_choice, check_int, check_real, range_text
 
 __all__ = [
@@ -54,12 +55,12 @@ STEP_TOLERANCE = 1e-6
 KT_MAX = 1e100
 #: Largest relative standard deviation of the pulse amplitude (docs/model.md §11.3).
 PULSE_NOISE_MAX = 1.0
-#: Largest gate of the FrequencyCounter FMU, in samples (its counters stay exact integers
-#: in a double and in a C int; docs/fmus.md, FrequencyCounter).
-GATE_MAX = 10**9
+#: Largest gate of the FrequencyCounter FMU, in samples: the native FMU holds the bits of a
+#: gate in its state (docs/fmus.md, FrequencyCounter).
+GATE_MAX = 10**6
 #: The estimators of the FrequencyCounter FMU by its parameter ``estimator``
-#: (:mod:`pdo_fmu.core.readout`).
-ESTIMATORS = {0: "sign-change counting"}
+#: (:mod:`pdo_fmu.core.readout`: count_gate, demod_gate).
+ESTIMATORS = {0: "sign-change counting", 1: "demodulating"}
 
 #: Scalar defaults of the loop (dimensionless, eq. (3)); x0/xdot0 per mode below.
 #: ``pulse_width`` δ is the pulse's duration as a fraction of Ts (0: the paper's kick),
@@ -160,7 +161,7 @@ LIMITS: dict[str, Limit] = {
     "pulse_width": Limit(0.0, 1.0, hi_open=True),
     "pulse_duration": Limit(0.0, STEP_MAX),
     "offset": Limit(-STATE_LIMIT, STATE_LIMIT),
-    "gate": Limit(2, GATE_MAX, integer=True),
+    "gate": Limit(MIN_GATE, GATE_MAX, integer=True),
     "estimator": Limit(choices=tuple(ESTIMATORS)),
 }
 

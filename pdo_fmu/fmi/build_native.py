@@ -53,11 +53,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .._version import __version__
+from ..core import readout
 from ..core.interface import CLOCKS, ScalarVariable, expand
 from ..core.limits import (
     DEFAULTS,
     IMPULSE_LIMIT,
     INPUT_LIMITS,
+    LIMITS,
     MAX_DELAY,
     PROFILE_POINTS,
     STEP_MAX,
@@ -194,6 +196,8 @@ def config_header(model: str, n_modes: int, guid: str | None = None, *, fmi: int
     if model == "ModalBeam":
         out.append(f"#define IMPULSE_MAX {_hex(IMPULSE_LIMIT)} /* {IMPULSE_LIMIT!r}: largest "
                    "|impulse| (also of a restored state) */")
+    if model == "FrequencyCounter":
+        out += _readout_constants()
     if any(row.shape == "modes" for row in rows.values()):
         omega = ", ".join(_hex(w) for w in cantilever_roots(n_modes))
         out += [f"#define N_MODES {n_modes}",
@@ -233,6 +237,21 @@ def config_header(model: str, n_modes: int, guid: str | None = None, *, fmi: int
         out += _config3(model, n_modes, clocks)
     out += ["", "#endif"]
     return "\n".join(out) + "\n"
+
+
+def _readout_constants() -> list[str]:
+    """The FrequencyCounter's constants: GATE_MAX and the literals of pdo_fmu.core.readout
+    (its polynomials, 2/pi, the capture margin) as bit-exact hex floats, so that the C mirror
+    computes with readout's own numbers."""
+    out = [f"#define GATE_MAX {int(LIMITS['gate'].hi)} /* largest gate (samples) */"]
+    for name, coeffs in (("SIN", readout._SIN), ("COS", readout._COS),
+                         ("ATAN", readout._ATAN)):
+        values = ", ".join(_hex(c) for c in coeffs)
+        out += [f"#define READOUT_N_{name} {len(coeffs)}",
+                f"static const double READOUT_{name}[READOUT_N_{name}] = {{{values}}};"]
+    out += [f"#define READOUT_TWO_OVER_PI {_hex(readout._TWO_OVER_PI)}",
+            f"#define READOUT_MARGIN {_hex(readout._MARGIN)}"]
+    return out
 
 
 _KIND3 = {"time": "KIND3_TIME", "elements": "KIND3_ELEMENTS", "structural": "KIND3_STRUCTURAL",
