@@ -356,3 +356,64 @@ def ecos_fmu_bits(fmu_path: str, n_samples: int, ts: float):
     finally:
         sim.free()
     return {"y": y}
+
+
+# ------------------------------------------------------ the three-component system
+#: the FrequencyCounter outputs the three-component runs record
+COUNTER_OUTPUTS = ("f_osc", "valid", "gates")
+
+
+def libcosim_counter(ssp_path: str, n_samples: int, ts: float):
+    """libcosim runs PDOCounter.ssp (beam → controller → counter): after every step the
+    controller's b and the counter's f_osc, valid and gates, and the counter's Ts and gate
+    as bound by the SSP's ParameterBindings."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+
+    ex = CosimExecution.from_ssp_file(ssp_path, step_size=round(ts * 1e9))
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    idx = {s.name.decode(): s.index for s in ex.slave_infos()}
+    cvr = {v.name.decode(): v.reference for v in ex.slave_variables(idx["controller"])}
+    nvr = {v.name.decode(): v.reference for v in ex.slave_variables(idx["counter"])}
+    out: dict[str, list] = {"b": [], "counter_b": [], "f_osc": [], "valid": [], "gates": []}
+    for n in range(n_samples + 1):
+        if n:
+            ex.step(1)
+        out["b"].append(obs.last_integer_values(idx["controller"], [cvr["b"]])[0])
+        out["counter_b"].append(obs.last_integer_values(idx["counter"], [nvr["b"]])[0])
+        out["f_osc"].append(obs.last_real_values(idx["counter"], [nvr["f_osc"]])[0])
+        valid, gates = obs.last_integer_values(idx["counter"], [nvr["valid"], nvr["gates"]])
+        out["valid"].append(valid)
+        out["gates"].append(gates)
+    out["bound"] = {"Ts": obs.last_real_values(idx["counter"], [nvr["Ts"]])[0],
+                    "gate": obs.last_integer_values(idx["counter"], [nvr["gate"]])[0]}
+    return out
+
+
+def ecos_counter(ssp_path: str, n_samples: int, ts: float, parameter_set: str):
+    """ecos runs PDOCounter.ssp with the named parameter set: after every step the
+    controller's b, the counter's input b and its outputs, and its bound Ts and gate."""
+    from ecospy import EcosLib, EcosSimulation
+
+    EcosLib.set_log_level("warn")
+    sim = EcosSimulation(ssp_path=ssp_path, step_size=ts)
+    try:
+        if not sim.init(parameter_set=parameter_set):
+            raise RuntimeError(f"ecos init failed: {EcosLib.get_last_error()}")
+        out: dict[str, list] = {"b": [], "counter_b": [], "f_osc": [], "valid": [],
+                                "gates": []}
+        for n in range(n_samples + 1):
+            if n:
+                sim.step()
+            out["b"].append(sim.get_integer("controller::b"))
+            out["counter_b"].append(sim.get_integer("counter::b"))
+            out["f_osc"].append(sim.get_real("counter::f_osc"))
+            out["valid"].append(sim.get_integer("counter::valid"))
+            out["gates"].append(sim.get_integer("counter::gates"))
+        out["bound"] = {"Ts": sim.get_real("counter::Ts"),
+                        "gate": sim.get_integer("counter::gate")}
+        sim.terminate()
+    finally:
+        sim.free()
+    return out

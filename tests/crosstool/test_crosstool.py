@@ -262,3 +262,57 @@ def test_ecos_runs_an_fmi3_container_of_the_loop(ecospy, native_fmus, tmp_path):
     r = run_isolated("tests.cases.crosstool_cases:ecos_fmu_bits", str(fmu), 500, p.Ts)
     ref = iterate_map(p, 500).bits
     assert np.count_nonzero(np.where(np.array(r["y"]) >= 0.0, 1, -1) != ref) == 0
+
+
+# ------------------------------------------ the three-component SSP (PDOCounter.ssp)
+N_COUNTER, GATE = 600, 50
+
+
+@pytest.fixture(scope="module")
+def counter_ssp(backend, tmp_path_factory):
+    """PDOCounter.ssp of the backend's FMUs (fig4, gate 50) and the reference bits."""
+    from pdo_fmu.fmi.builds import build
+
+    built = build(tmp_path_factory.mktemp(f"counter_{backend}"), 2, backend=backend,
+                  counter=True)
+    p = paper_params(CASES["fig4"]["f1"], tuple(CASES["fig4"]["x0"]))
+    ssp = write_ssp(built.ssp_counter.parent / "fig4_counter.ssp", built.beam, built.controller,
+                    p, counter=built.counter, counter_values={"gate": GATE})
+    kw = CASES["fig4"] | dict(n_modes=2, gamma=0.005, sigma=1, L=0)
+    ref = np.array(run_isolated("tests.cases.crosstool_cases:master_bits", kw, N_COUNTER,
+                                str(built.beam), str(built.controller)))
+    return ssp, p, ref
+
+
+def check_counter_run(r, p, ref, shift):
+    """Both tools pass values on after each step (Jacobi), so the counter takes the
+    reference bitstream one sample late (bits 1, ref_0, ref_1, ...); its outputs after the
+    step that takes a gate's last bit are pdo_fmu.core.readout's estimates of those bits,
+    observed ``shift`` steps later (libcosim's last-value observer: 1; ecos: 0), and so is
+    its input b (``shift`` + 1 samples behind the reference)."""
+    from pdo_fmu.core import readout
+
+    assert r["bound"] == {"Ts": p.Ts, "gate": GATE}  # the counter's own bindings applied
+    late = 1 + shift
+    assert np.array_equal(np.array(r["counter_b"])[late:], ref[:N_COUNTER + 1 - late])
+    taken = np.concatenate([[1], ref[:N_COUNTER - 1]])
+    ends = np.arange(1, N_COUNTER // GATE) * GATE + shift
+    want = readout.count_run(taken, GATE)[:len(ends)]
+    assert np.array_equal(np.array(r["f_osc"])[ends], want)
+    assert np.array_equal(np.array(r["gates"])[ends], np.arange(1, len(ends) + 1))
+    assert all(np.array(r["valid"])[ends] == 1) and not any(r["gates"][:GATE])
+
+
+def test_libcosim_runs_the_counter_ssp(counter_ssp):
+    ssp, p, ref = counter_ssp
+    r = run_isolated("tests.cases.crosstool_cases:libcosim_counter", str(ssp), N_COUNTER, p.Ts)
+    assert np.array_equal(np.array(r["b"])[1:], ref[:-1])  # the pair as in PDO.ssp
+    check_counter_run(r, p, ref, shift=1)
+
+
+def test_ecos_runs_the_counter_ssp(ecospy, counter_ssp):
+    ssp, p, ref = counter_ssp
+    r = run_isolated("tests.cases.crosstool_cases:ecos_counter", str(ssp), N_COUNTER, p.Ts,
+                     PARAMETER_SET)
+    assert np.array_equal(np.array(r["b"]), ref)  # the pair as in PDO.ssp: no lag
+    check_counter_run(r, p, ref, shift=0)
