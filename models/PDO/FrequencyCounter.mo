@@ -54,10 +54,10 @@ the first gate); <code>frequency</code> = f<sub>osc</sub>/Ts, <code>valid</code>
 first complete gate, <code>gates</code> counts them. The same behaviour as the FrequencyCounter
 FMU of pdo-fmu with <code>estimator = 0</code> (pdo_fmu.core.readout.count_gate; the FMUs'
 demodulating estimator 1 is not in this block) and the same limits (pdo_fmu.core.limits; an
-<code>assert</code> names the parameter, its value and the allowed range). Units:
+<code>assert</code> stops the simulation naming the value and the allowed range). Units:
 dimensionless (eq. (3)).</p>
 <p>Difference to the FMU: here the outputs change at the instant of the gate's last bit (a
-discrete event); the FMU shows them from the next communication point, after the step that
+discrete event), while the FMU shows them from the next communication point, after the step that
 took that bit.</p>
 </html>"));
 end FrequencyCounter;

@@ -245,3 +245,34 @@ def test_open_loop_example_matches_the_beam_core_and_the_fmu(fmu_dirs):
     assert np.max(np.abs(x - ref)) <= 1e-6 * np.max(np.abs(ref))
     fmu = run_isolated(f"{__name__}:open_loop_fmu", str(fmu_dirs(2).beam), impulses, ts)
     assert np.max(np.abs(x - fmu)) <= 1e-6 * np.max(np.abs(fmu))
+
+
+# ------------------------------------------------------------------- the read-out block
+def test_counter_block_gives_readout_on_the_loops_bits():
+    """PDO.Examples.PaperFig4Counter: FrequencyCounter on the controller's bits; at the
+    instant of a gate's last bit its f_osc is pdo_fmu.core.readout's count of that gate
+    (the FMU shows it from the next communication point, docs/fmus.md)."""
+    from pdo_fmu.core import readout
+
+    gate, ts = 50, PDOParams(**EXAMPLES["PaperFig4"]).Ts
+    mo = simulate("PaperFig4Counter", ts)
+    bits = mo["controller.b"].astype(int)
+    assert np.array_equal(bits, iterate_map(PDOParams(**EXAMPLES["PaperFig4"]), N).bits)
+    ends = np.arange(1, N // gate + 1) * gate - 1  # the instant of each gate's last bit
+    assert np.array_equal(mo["counter.f_osc"][ends], readout.count_run(bits[:N], gate))
+    assert np.array_equal(mo["counter.gates"][ends], np.arange(1, N // gate + 1))
+    assert np.all(mo["counter.valid"][ends] == 1) and not mo["counter.valid"][: gate - 1].any()
+    assert np.allclose(mo["counter.frequency"], mo["counter.f_osc"] / ts, rtol=1e-14, atol=0)
+    # held until the next gate's last bit
+    assert np.all(mo["counter.f_osc"][gate - 1:2 * gate - 1] == mo["counter.f_osc"][gate - 1])
+
+
+@pytest.mark.parametrize(("modification", "message"), [
+    ("counter(gate = 3)", "gate = 3 is invalid: allowed 4 <= gate <= 1000000"),
+    ("counter(estimator = 1)", "estimator = 1 is invalid: allowed one of 0"),
+    ("counter(Ts = 2e6)", "Ts = 2e6 is invalid: allowed 0 < Ts <= 1e6"),
+])
+def test_an_invalid_counter_parameter_stops_the_example(modification, message):
+    with pytest.raises(rumoca.SimulationError) as err:
+        run_example(modification, "PaperFig4Counter")
+    assert message in str(err.value), err.value

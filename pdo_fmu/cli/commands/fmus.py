@@ -38,17 +38,20 @@ __all__ = ["build_fmus", "build_options", "build", "simulate_options", "simulate
 
 
 def build_fmus(out: str | Path, n_modes: int, *, fmi: int = 2, clocks: bool = False,
-               native: bool = False, platforms: Sequence[str] | None = None) -> BuiltFMUs:
+               native: bool = False, platforms: Sequence[str] | None = None,
+               counter: bool = False) -> BuiltFMUs:
     """The two FMUs (and for FMI 2.0 the SSP) of one variant, built into ``out``.
 
     FMI 3.0 (plain or clocked) is native only; FMI 2.0 is pythonfmu unless ``native``.
     The one place the CLI builds FMUs (``beam``, ``controller``, ``n_modes``, FMI 2.0
-    also ``ssp``); ``platforms``: the FMI 3.0 tuples of the binaries (default the host's).
+    also ``ssp``); ``platforms``: the FMI 3.0 tuples of the binaries (default the host's);
+    ``counter``: also the read-out FrequencyCounter (FMI 2.0: and PDOCounter.ssp).
     """
     from ...fmi.builds import build
 
     backend = "native" if native or fmi == 3 else "pythonfmu"
-    return build(out, n_modes, backend=backend, fmi=fmi, clocks=clocks, platforms=platforms)
+    return build(out, n_modes, backend=backend, fmi=fmi, clocks=clocks, platforms=platforms,
+                 counter=counter)
 
 
 def _check_clocks(args: argparse.Namespace) -> None:
@@ -65,7 +68,8 @@ def _variant_flags(fmi: int, clocks: bool) -> str:
 
 # --- build ---------------------------------------------------------------------------------
 def build_options(b: argparse.ArgumentParser) -> None:
-    """``build``'s options: --modes, --out, --native, --fmi, --clocks, --platforms."""
+    """``build``'s options: --modes, --out, --native, --fmi, --clocks, --platforms,
+    --counter."""
     b.add_argument("--modes", type=count, default=DEFAULTS["n_modes"],
                    help="number of beam modes M (default %(default)s)")
     b.add_argument("--out", type=Path, default=Path("build"),
@@ -77,6 +81,10 @@ def build_options(b: argparse.ArgumentParser) -> None:
                    help=FMI_HELP + " (default %(default)s)")
     b.add_argument("--clocks", action="store_true", help=CLOCKS_HELP)
     b.add_argument("--platforms", type=platform_list, metavar="LIST", help=PLATFORMS_HELP)
+    b.add_argument("--counter", action="store_true",
+                   help="also the read-out FMU FrequencyCounter (the bitstream's frequency per "
+                   "gate) and, for FMI 2.0, PDOCounter.ssp (beam -> controller -> counter); "
+                   "not with --clocks")
     add_json(b)
 
 
@@ -92,10 +100,13 @@ def build(args: argparse.Namespace) -> dict[str, object]:
                          f"allowed only this machine's {host_platform()} for the pythonfmu "
                          "FMUs (they run the host's Python); --native or --fmi 3 build the "
                          "native FMUs for every platform")
+    if args.counter and args.clocks:
+        raise ValueError("--counter is invalid with --clocks: allowed with FMI 2.0 and the "
+                         "plain FMI 3.0 build (the counter has no clock)")
     built = build_fmus(args.out, args.modes, fmi=args.fmi, clocks=args.clocks, native=native,
-                       platforms=platforms)
+                       platforms=platforms, counter=args.counter)
     ssp = getattr(built, "ssp", None)
-    for path in (built.beam, built.controller, ssp):
+    for path in (built.beam, built.controller, ssp, built.counter, built.ssp_counter):
         if path is not None:
             print(f"wrote {path}")
     if args.platforms is not None:
@@ -103,7 +114,9 @@ def build(args: argparse.Namespace) -> dict[str, object]:
     return {"command": "build", "native": native, "fmi": args.fmi,
             "clocks": bool(args.clocks), "n_modes": built.n_modes, "beam": str(built.beam),
             "controller": str(built.controller), "ssp": None if ssp is None else str(ssp),
-            "platforms": list(platforms)}
+            "platforms": list(platforms),
+            **({"counter": str(built.counter), "ssp_counter": None if built.ssp_counter is None
+                else str(built.ssp_counter)} if args.counter else {})}
 
 
 # --- simulate and verify -------------------------------------------------------------------
