@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from pdo_fmu import PDOParams
-from pdo_fmu.core.interface import MODELS, TABLE, expand
+from pdo_fmu.core.interface import LOOP_MODELS, MODELS, TABLE, expand
 from pdo_fmu.core.limits import DEFAULTS, LIMITS, default_Ts
 from pdo_fmu.fmi.interface import markdown_table, parameter_values, update_readme
 
@@ -43,7 +43,7 @@ def test_expanded_beam_variables_are_contiguous_per_array(m):
 
 def test_parameter_rows_are_pdoparams_fields_with_its_defaults():
     p = PDOParams()
-    for model in TABLE:
+    for model in LOOP_MODELS:
         for row in TABLE[model]:
             if row.causality != "parameter":
                 continue
@@ -60,6 +60,10 @@ def test_parameter_rows_are_pdoparams_fields_with_its_defaults():
             if row.name in DEFAULTS:
                 assert start == DEFAULTS[row.name]
     assert dict(parameter_values("PulseController", p))["Ts"] == default_Ts() == p.Ts
+    # the read-out's rows: its own defaults, Ts that of the loop
+    assert set(TABLE) - set(LOOP_MODELS) == {"FrequencyCounter"}
+    counter = parameter_values("FrequencyCounter", p)
+    assert counter == {"Ts": p.Ts, "gate": DEFAULTS["gate"], "estimator": DEFAULTS["estimator"]}
 
 
 def test_parameter_values_by_fmi_name():
@@ -103,7 +107,8 @@ def test_every_parameter_row_is_a_cli_option():
 
     sub = next(a for a in build_parser()._actions if a.dest == "command").choices["map"]
     dests = {a.dest: a for a in sub._actions}
-    for model in TABLE:
+    assert "gate" not in dests and "estimator" not in dests  # the read-out's are no loop options
+    for model in LOOP_MODELS:
         for row in TABLE[model]:
             if row.causality == "parameter":
                 assert row.name in dests, row.name

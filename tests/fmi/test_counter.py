@@ -296,3 +296,25 @@ def test_builds_without_the_counter_are_unchanged_and_clocks_refuse_it(tmp_path)
     assert plain.counter is None and plain.ssp_counter is None
     assert sorted(p.name for p in (tmp_path / "plain").iterdir()) == [
         "ModalBeam.fmu", "PDO.ssp", "PulseController.fmu"]
+
+
+def descriptions(fmu):
+    """The counter's modelDescription variables (name, type, causality, variability)."""
+    from fmpy import read_model_description
+
+    md = read_model_description(fmu)
+    return md.fmiVersion, md.modelName, [(v.name, v.type, v.causality, v.variability)
+                                         for v in md.modelVariables]
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_model_description_is_the_table(counter_builds, variant):
+    version, name, got = descriptions(str(counter_builds(variant).counter))
+    assert name == "FrequencyCounter"
+    types = {"Real": "Real", "Integer": "Integer"} if version == "2.0" else {
+        "Real": "Float64", "Integer": "Int32"}
+    want = [(v.name, types[v.row.type], v.row.causality, v.row.variability)
+            for v in expand("FrequencyCounter")]
+    if version == "3.0":
+        want = [("time", "Float64", "independent", "continuous"), *want]
+    assert got == want
