@@ -318,3 +318,36 @@ def test_model_description_is_the_table(counter_builds, variant):
     if version == "3.0":
         want = [("time", "Float64", "independent", "continuous"), *want]
     assert got == want
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("flags", [["--native"], ["--fmi", "3"]], ids=["fmi2", "fmi3"])
+def test_counter_is_cross_built_for_every_platform(tmp_path, flags):
+    """`pdo-fmu build --counter --platforms all`: the counter's binary for every platform,
+    each checked for what it needs and exports (docs/platforms.md), its C model in sources/.
+    Without zig: skipped (a failure under CI=true)."""
+    import subprocess
+    import sys
+
+    from pdo_fmu.fmi.packaging import PrerequisiteError
+    from pdo_fmu.fmi.platforms import PLATFORMS, binary_layout, binary_problems, zig_command
+    from tests.conftest import _unavailable
+
+    try:
+        zig_command()
+    except PrerequisiteError as err:
+        _unavailable(str(err))
+    r = subprocess.run([sys.executable, "-m", "pdo_fmu.cli", "build", *flags, "--counter",
+                        "--platforms", "all", "--out", str(tmp_path)], capture_output=True,
+                       text=True, timeout=1800)
+    assert r.returncode == 0, r.stdout + r.stderr
+    fmi = 3 if "3" in flags else 2
+    layout = binary_layout("FrequencyCounter", tuple(PLATFORMS), fmi)
+    with zipfile.ZipFile(tmp_path / "FrequencyCounter.fmu") as z:
+        names = set(z.namelist())
+        assert {n for n in names if n.startswith("binaries/")} == set(layout)
+        assert "sources/frequency_counter.c" in names and "sources/config.h" in names
+        for name, tuples in layout.items():
+            lib = tmp_path / Path(name).name
+            lib.write_bytes(z.read(name))
+            assert binary_problems(tuples, lib, fmi) == [], name
