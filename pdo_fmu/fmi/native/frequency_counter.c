@@ -49,7 +49,7 @@ void model_build(ModelData *m, const double *par) {
     m->n = 0.0; m->phase = 0.0; m->last_bit = 0;
     m->f_ref = 0.0; m->dphase = 0.0; m->dgates = 0.0;
     m->f_osc = 0.0; m->valid = 0; m->gates = 0.0;
-    for (long k = 0; k < GATE_MAX; k++) m->bits[k] = 0;
+    for (long k = 0; k < m->gate && k < GATE_MAX; k++) m->bits[k] = 0; /* beyond: never read */
 }
 
 int model_get_real(const ModelData *m, unsigned vr, double *v) {
@@ -294,7 +294,7 @@ int model_load(ModelData *m, const double *v, char *why, size_t n) {
     m->b = (int)v[0]; m->n = v[1]; m->phase = v[2]; m->last_bit = (int)v[3];
     m->f_ref = v[4]; m->dphase = v[5]; m->dgates = v[6]; m->f_osc = v[7];
     m->valid = (int)v[8]; m->gates = v[9];
-    for (long j = 0; j < GATE_MAX; j++) {
+    for (long j = 0; j < m->gate && j < GATE_MAX; j++) {
         unsigned long word = (unsigned long)v[N_SCALARS + j / 32];
         m->bits[j] = j < k ? ((word >> (j % 32)) & 1ul ? 1 : -1) : 0;
     }
