@@ -36,7 +36,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["LoadedFMU", "FMUVariant", "fmu_variant", "fmu_messages", "clear_messages",
-           "live_instances", "RECENT_MESSAGES", "check_n_modes", "vr_array", "loop_error"]
+           "live_instances", "RECENT_MESSAGES", "check_n_modes", "vr_array", "loop_error",
+           "read_description", "variant_of", "new_instance_name", "file_closed"]
 
 Message = tuple[int, str, str]
 
@@ -113,6 +114,18 @@ def clear_messages() -> None:
     _RECENT.clear()
 
 
+def new_instance_name(model: str) -> str:
+    """The default name of a new instance of ``model``: the model identifier and the
+    process-wide counter (the compiled master names its instances as :class:`LoadedFMU`)."""
+    return f"{model}_{next(_INSTANCE_COUNTER)}"
+
+
+def file_closed(name: str, messages: list[Message]) -> None:
+    """File the log of a freed instance that was not a :class:`LoadedFMU` (the compiled
+    master's) in the bounded recent list, as :meth:`LoadedFMU.close` does."""
+    _RECENT.extend((name, *m) for m in messages)
+
+
 def live_instances() -> list[str]:
     """Names of the instances whose messages are filed now (those not yet freed)."""
     return list(_LIVE)
@@ -177,6 +190,10 @@ def _variant_of(md: object) -> FMUVariant:
     return FMUVariant(md.fmiVersion, clock or event_mode)  # type: ignore[attr-defined]
 
 
+read_description = _read_description  # the compiled master reads the files as LoadedFMU
+variant_of = _variant_of
+
+
 def fmu_variant(path: str | Path, *, model: str | None = None,
                 argument: str = "fmu") -> FMUVariant:
     """The FMI version and variant of an FMU file (from its modelDescription only).
@@ -234,8 +251,8 @@ class LoadedFMU:
         self.md = _read_description(self.path, model, argument)
         self.variant = _variant_of(self.md)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.instance_name = instance_name or (
-            f"{self.md.coSimulation.modelIdentifier}_{next(_INSTANCE_COUNTER)}")
+        self.instance_name = instance_name or new_instance_name(
+            self.md.coSimulation.modelIdentifier)
         if self.instance_name in _LIVE:
             raise ValueError(f"instance_name = {self.instance_name!r} is invalid: allowed a "
                              "name no live instance has")

@@ -31,7 +31,8 @@ from ..core.interface import CLOCKS
 from .instance import LoadedFMU, loop_error, vr_array
 from .recording import RECORDED, Recording
 
-__all__ = ["run_plain", "run_clocked", "fmi3_calls", "MAX_EVENT_ITERATIONS"]
+__all__ = ["run_plain", "run_clocked", "fmi3_calls", "check_interval", "clock_vr",
+           "MAX_EVENT_ITERATIONS"]
 
 #: Most fmi3UpdateDiscreteStates calls per instance and tick (ours need one).
 MAX_EVENT_ITERATIONS = 10
@@ -60,6 +61,7 @@ class _Flags:
 
 
 def _clock_vr(fmu: LoadedFMU) -> int:
+    """The value reference of the input clock of ``fmu`` (its ``md`` and ``path``)."""
     model = fmu.md.coSimulation.modelIdentifier
     name = CLOCKS[model].name
     clocks = {v.name: v.valueReference for v in fmu.md.modelVariables if v.type == "Clock"}
@@ -70,15 +72,30 @@ def _clock_vr(fmu: LoadedFMU) -> int:
     return clocks[name]
 
 
+clock_vr = _clock_vr  # the compiled master's too
+
+
 def _check_interval(ctrl: LoadedFMU, vr_sample: object, ts: float) -> None:
     """The controller's clock period (fmi3GetIntervalDecimal) must be the Ts given."""
-    from fmpy.fmi3 import fmi3IntervalNotYetKnown
-
     interval, qualifier = (c_double * 1)(), (c_int32 * 1)()
     ctrl.fmu.getIntervalDecimal(vr_sample, interval, qualifier)
-    if qualifier[0] == fmi3IntervalNotYetKnown or interval[0] != ts:
-        known = "not yet known" if qualifier[0] == fmi3IntervalNotYetKnown else repr(interval[0])
-        raise ValueError(f"Ts = {ts!r} is invalid for {ctrl.path.name}: allowed its clock "
+    check_interval(ctrl.path.name, ts, interval[0], qualifier[0])
+
+
+def check_interval(fmu_name: str, ts: float, interval: float, qualifier: int) -> None:
+    """Refuse a clock period (fmi3GetIntervalDecimal's ``interval`` and ``qualifier`` of the
+    controller's clock, file ``fmu_name``) other than ``ts`` (both masters).
+
+    Raises
+    ------
+    ValueError
+        Naming Ts, the file and the interval it reports.
+    """
+    from fmpy.fmi3 import fmi3IntervalNotYetKnown
+
+    if qualifier == fmi3IntervalNotYetKnown or interval != ts:
+        known = "not yet known" if qualifier == fmi3IntervalNotYetKnown else repr(interval)
+        raise ValueError(f"Ts = {ts!r} is invalid for {fmu_name}: allowed its clock "
                          f"period (fmi3GetIntervalDecimal of 'sample': {known})")
 
 

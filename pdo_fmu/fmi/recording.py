@@ -109,11 +109,13 @@ class Recording:
 
     ``rows`` is one array of ``n_rec`` × len(:func:`record_names`), written row by
     row by the loops of both FMI versions; :meth:`result` makes the
-    :class:`CoSimResult`.
+    :class:`CoSimResult`. ``by_output``: instead of ``rows``, ``outputs`` holds the
+    result's arrays of :data:`RECORDED` (n_rec, or n_rec × M), written by the compiled
+    master (no copy at the end).
     """
 
     def __init__(self, params: PDOParams, n_samples: int, substeps: int,
-                 record_every: int) -> None:
+                 record_every: int, *, by_output: bool = False) -> None:
         self.params = params
         self.n = check_int("n_samples", n_samples, 0, 10**9)
         self.k = check_int("substeps", substeps, 1, 10**6)
@@ -122,22 +124,33 @@ class Recording:
         self.total = self.n * self.k
         n_rec = self.total // self.every + 1
         self.names = record_names(params.n_modes)
-        self.rows = np.empty((n_rec, len(self.names)))
+        self.n_rec = n_rec
         self.b = np.empty(n_rec, dtype=np.int8)
         self.impulse = np.empty(n_rec)
+        m = params.n_modes
+        if by_output:  # the compiled master writes the arrays of the result directly
+            self.outputs: dict[str, Array] | None = {
+                name: np.empty((n_rec, m) if name in _PER_MODE else n_rec)
+                for name in RECORDED}
+        else:
+            self.outputs = None
+            self.rows = np.empty((n_rec, len(self.names)))
 
     def result(self, messages: list[tuple[str, int, str, str]]) -> CoSimResult:
-        m, rec = self.params.n_modes, self.rows
+        m = self.params.n_modes
         arrays: dict[str, Array] = {}
-        first = 0
-        for name in RECORDED:  # the columns of each recorded output, in record order
-            if name in _PER_MODE:
-                arrays[name] = rec[:, first:first + m].copy()
-                first += m
-            else:
-                arrays[name] = rec[:, first].copy()
-                first += 1
+        if self.outputs is not None:
+            arrays = self.outputs
+        else:
+            rec, first = self.rows, 0
+            for name in RECORDED:  # the columns of each recorded output, in record order
+                if name in _PER_MODE:
+                    arrays[name] = rec[:, first:first + m].copy()
+                    first += m
+                else:
+                    arrays[name] = rec[:, first].copy()
+                    first += 1
         return CoSimResult(params=self.params, substeps=self.k,
-                           t=np.arange(len(rec)) * self.every * self.h,
+                           t=np.arange(self.n_rec) * self.every * self.h,
                            b=self.b, impulse=self.impulse, messages=messages,
                            record_every=self.every, **arrays)

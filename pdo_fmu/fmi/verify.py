@@ -89,15 +89,16 @@ def compare(cosim: CoSimResult, traj: MapTrajectory, tol: float = TOLERANCE) -> 
 
 
 def verify(params: PDOParams, n_samples: int, beam_fmu: str | Path, controller_fmu: str | Path,
-           *, substeps: int = 1, record_every: int = 1,
-           tol: float = TOLERANCE) -> tuple[Verification, CoSimResult]:
+           *, substeps: int = 1, record_every: int = 1, tol: float = TOLERANCE,
+           master: str | None = None) -> tuple[Verification, CoSimResult]:
     """Co-simulate with the FMUs and compare with :func:`~pdo_fmu.physics.pdo_map.iterate_map`.
 
-    ``substeps`` and ``record_every`` as for :func:`~pdo_fmu.fmi.master.cosimulate`
+    ``substeps``, ``record_every`` and ``master`` as for
+    :func:`~pdo_fmu.fmi.master.cosimulate`
     (``record_every`` must divide ``substeps``: the sampling rows are compared); the
     FMUs may be of any variant that ``pdo-fmu build`` makes (FMI 2.0, or FMI 3.0 with or
     without clocks), both the same.
     """
     cosim = cosimulate(params, n_samples, beam_fmu, controller_fmu, substeps=substeps,
-                       record_every=record_every)
+                       record_every=record_every, master=master)
     return compare(cosim, iterate_map(params, n_samples), tol), cosim
