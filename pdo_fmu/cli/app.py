@@ -57,7 +57,7 @@ COMMANDS: tuple[Command, ...] = (
             loop.map_command),
     Command("build", "build ModalBeam.fmu, PulseController.fmu and PDO.ssp",
             fmus.build_options, fmus.build),
-    Command("simulate", "co-simulate the FMUs with fmpy", fmus.simulate_options,
+    Command("simulate", "co-simulate the FMUs (compiled master or fmpy)", fmus.simulate_options,
             fmus.simulate, loads_fmus=True),
     Command("verify", "co-simulation vs closed-form map (exit 1 on disagreement)",
             fmus.verify_options, fmus.verify, loads_fmus=True),
@@ -97,13 +97,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _is_fmu_error(err: BaseException) -> bool:
-    """fmpy's FMICallException, or an exception raised inside fmpy (loading an FMU)."""
+    """fmpy's FMICallException, an exception raised inside fmpy (loading an FMU), or the
+    compiled master's FMULoadError (the same texts)."""
     try:
         import fmpy
         from fmpy.fmi1 import FMICallException
     except ImportError:  # pragma: no cover - fmpy is a dependency
         return False
-    if isinstance(err, FMICallException):
+    from ..fmi.compiled import FMULoadError
+
+    if isinstance(err, FMICallException | FMULoadError):
         return True
     root = os.path.dirname(os.path.abspath(fmpy.__file__)) + os.sep
     return any(os.path.abspath(f.filename).startswith(root)

@@ -144,18 +144,22 @@ def _map_chunk(study: Study, rows: Array, params: list[Any]
 
 def _fmu_chunk(study: Study, rows: Array, params: list[Any], fmus: tuple[str, str]
                ) -> tuple[Array, list[NDArray[Any]]]:
-    """Amplitudes and window bits from one FMU co-simulation per sample (docs/design.md §3)."""
+    """Amplitudes and window bits from one FMU co-simulation per sample (docs/design.md §3),
+    by the compiled master where it is built (the fmpy master's results, bit for bit), the
+    two files read and extracted once per chunk."""
+    from ..fmi.compiled import reuse_extractions
     from ..fmi.master import cosimulate
 
     n, m, w = len(params), study.n_modes, study.window
     amp = np.empty((n, m))
     bits: list[NDArray[Any]] = []
-    for j, p in enumerate(params):
-        res = cosimulate(p, study.steps, fmus[0], fmus[1])
-        x = np.asarray(res.x)[res.samples()]  # rows at τ₀ … τ_N (before the impulse)
-        b = np.asarray(res.b)[res.samples()]
-        amp[j] = 0.5 * (x[-w:].max(axis=0) - x[-w:].min(axis=0))
-        bits.append(b[-w:].astype(np.int8))
+    with reuse_extractions():
+        for j, p in enumerate(params):
+            res = cosimulate(p, study.steps, fmus[0], fmus[1])
+            x = np.asarray(res.x)[res.samples()]  # rows at τ₀ … τ_N (before the impulse)
+            b = np.asarray(res.b)[res.samples()]
+            amp[j] = 0.5 * (x[-w:].max(axis=0) - x[-w:].min(axis=0))
+            bits.append(b[-w:].astype(np.int8))
     assert amp.shape == (n, m)
     return amp, bits
 

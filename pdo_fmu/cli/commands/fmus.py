@@ -119,6 +119,9 @@ def _cosim_options(c: argparse.ArgumentParser) -> None:
                    "else 2 (pythonfmu FMUs built afresh); --fmi 3 without --fmu-dir "
                    "builds native FMI 3.0 FMUs afresh, with --fmu-dir it requires them")
     c.add_argument("--clocks", action="store_true", help=CLOCKS_HELP)
+    c.add_argument("--master", choices=("compiled", "fmpy"),
+                   help="who runs the loop: the compiled master (the default where it is "
+                   "built) or fmpy; the same results, bit for bit")
     c.add_argument("--csv", type=Path,
                    help="write the recorded trajectory to this CSV (folder must exist)")
     add_json(c)
@@ -198,7 +201,8 @@ def simulate(args: argparse.Namespace) -> dict[str, object]:
     p = loop_params(args)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
         beam, ctrl = _fmus(args, tmp)
-        cosim = cosimulate(p, args.steps, beam, ctrl, substeps=args.substeps)
+        cosim = cosimulate(p, args.steps, beam, ctrl, substeps=args.substeps,
+                           master=args.master)
     summary = _cosim_summary(args, p, cosim, {"command": "simulate"})
     if args.csv:
         cosim.to_csv(args.csv)
@@ -236,6 +240,7 @@ def verify(args: argparse.Namespace) -> dict[str, object]:
         beam, ctrl = _fmus(args, tmp)
         tol = check_real("--tol", args.tol, 0.0, 1.0)
         result, cosim = verify_pair(p, args.steps, beam, ctrl, substeps=args.substeps,
+                                    master=args.master,
                                     tol=tol)
     summary = _cosim_summary(args, p, cosim,
                              {"command": "verify", "verification": result.to_dict()})
