@@ -3,7 +3,8 @@
 The closed-form map (bench/map_bench.py: single trajectory, batch, the paper's f₁
 sweep, a 10 000-sample design study on 1 and 2 workers) and the closed-loop
 co-simulation through fmpy (pythonfmu and native FMUs, the master and a lean
-loop, libcosim, the C host) and, as information, the native pair on each platform this
+loop, libcosim, the C host), the compiled master (bench/compiled_bench.py: the same FMUs,
+and a study with the FMU engine) and, as information, the native pair on each platform this
 machine runs (bench/platform_bench.py: natively, under wine, under qemu). Every ratio is
 to a reference measured in the same run: the map's to a plain scalar C loop of the same
 map (bench/ref_map.c), our pythonfmu pair to a do-nothing pythonfmu pair with the same
@@ -16,7 +17,9 @@ Targets on the 2-core machine: single trajectory (M = 2) ≥ 3e7 steps/s and ≥
 500-point × 200,000-step f₁ sweep ≤ 1 s; the 10 000 × 200 000-step study in
 minutes (≤ 600 s on 2 workers); pythonfmu pair ≤ 1.5 × the do-nothing pair,
 native pair ≤ 10 µs/step in fmpy (our master and the lean loop), ≤ 0.1 µs/step
-in the C host.
+in the C host; the compiled master ≤ 2 × the C host (its calls), ≥ 30 × faster than the
+fmpy master (native FMI 2.0 and FMI 3.0 plain), ≥ 20 samples/s per worker in a study of
+200 000-step native FMU samples.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ import platform_bench  # bench/platform_bench.py
 def targets(r: dict) -> list[dict[str, object]]:
     """The targets with this run's figures; ``met`` says whether each holds."""
     c, n, b, w = r["cosim"], r["native"], r["batch"], r["f1_sweep"]
-    s, st = r["single_trajectory"], r["study"]
+    s, st, cm = r["single_trajectory"], r["study"], r["compiled"]
     rows = [
         (f"single trajectory, M = 2, {s['steps']} steps", s["steps_per_s"], ">=", 3e7,
          "steps/s"),
@@ -59,6 +62,14 @@ def targets(r: dict) -> list[dict[str, object]]:
         ("native pair, C host", n["native_c_host_us"], "<=", 0.1, "us/step"),
         ("native FMI 3.0 pair, clocked / plain, our fmpy master",
          n["ratio_clocked_to_plain_fmi3"], "<=", 2.0, "x"),
+        ("native pair, compiled master (the C host's calls) / C host",
+         cm["native_compiled_lean_us"] / n["native_c_host_us"], "<=", 2.0, "x"),
+        ("native pair, our fmpy master / compiled master (both record every output)",
+         n["native_master_us"] / cm["native_compiled_us"], ">=", 30.0, "x"),
+        ("native FMI 3.0 plain pair, our fmpy master / compiled master",
+         n["native3_master_us"] / cm["native3_compiled_us"], ">=", 30.0, "x"),
+        (f"study, FMU engine (compiled master), native, {cm['study']['steps']}-step samples, "
+         "one worker", cm["study"]["samples_per_s"], ">=", 20.0, "samples/s"),
     ]
     return [{"what": what, "measured": value, "relation": rel, "target": target,
              "unit": unit, "met": bool(value >= target if rel == ">=" else value <= target)}
@@ -162,9 +173,48 @@ def markdown(r: dict) -> str:
         f"Loading, initialising and freeing a pair: ours {c['ours_load_ms']:.0f} ms, "
         f"do-nothing {c['trivial_load_ms']:.0f} ms.",
         "",
+        *compiled_lines(r["compiled"], n),
+        "",
         *platform_lines(r["platforms"]),
     ]
     return "\n".join(lines)
+
+
+def compiled_lines(cm: dict, n: dict) -> list[str]:
+    """The table of bench/compiled_bench.py, beside the fmpy master and the C host."""
+    st = cm["study"]
+    return [
+        f"## The compiled master, M = 2, {cm['steps']} steps (pythonfmu: "
+        f"{cm['pythonfmu_steps']}) (us/step)",
+        "",
+        "The same calls in the same order as the fmpy master, from C (docs/design.md §5); "
+        "a run of N steps less a run of 0 steps, the best of "
+        f"{cm['repeat']}. \"the C host's calls\": record_every = N, the loop makes the C "
+        "host's calls and records nothing in between.",
+        "",
+        "| FMUs | compiled master | our fmpy master | fmpy / compiled | C host |",
+        "| --- | --- | --- | --- | --- |",
+        f"| native FMI 2.0, recording every output | {cm['native_compiled_us']:.3f} | "
+        f"{n['native_master_us']:.1f} | {n['native_master_us'] / cm['native_compiled_us']:.0f} "
+        f"| {n['native_c_host_us']:.3f} |",
+        f"| native FMI 2.0, the C host's calls | {cm['native_compiled_lean_us']:.3f} | | | "
+        f"{n['native_c_host_us']:.3f} (compiled / C host "
+        f"{cm['native_compiled_lean_us'] / n['native_c_host_us']:.2f}) |",
+        f"| native FMI 3.0 plain | {cm['native3_compiled_us']:.3f} | "
+        f"{n['native3_master_us']:.1f} | "
+        f"{n['native3_master_us'] / cm['native3_compiled_us']:.0f} | — |",
+        f"| native FMI 3.0 clocked | {cm['native3_clocked_compiled_us']:.3f} | "
+        f"{n['native3_clocked_master_us']:.1f} | "
+        f"{n['native3_clocked_master_us'] / cm['native3_clocked_compiled_us']:.0f} | — |",
+        f"| pythonfmu FMI 2.0 (its Python dominates) | {cm['pythonfmu_compiled_us']:.1f} | "
+        f"{n['pythonfmu_master_us']:.1f} | "
+        f"{n['pythonfmu_master_us'] / cm['pythonfmu_compiled_us']:.1f} | — |",
+        "",
+        f"Study with the FMU engine ({st['spec']}): {st['samples']} native samples x "
+        f"{st['steps']} steps, M = {st['n_modes']}, one worker (run_chunk serially): "
+        f"{st['seconds']:.2f} s, {st['samples_per_s']:.1f} samples/s "
+        f"({st['samples'] / st['cpu_seconds']:.1f} per CPU second).",
+    ]
 
 
 def platform_lines(pl: dict) -> list[str]:
@@ -220,6 +270,12 @@ def main() -> None:
     nat["ratio_master_native_to_pythonfmu"] = nat["native_master_us"] / nat["pythonfmu_master_us"]
     nat["ratio_lean_native_to_pythonfmu"] = (nat["native_lean_fmpy_us"]
                                              / nat["pythonfmu_lean_fmpy_us"])
+    # the compiled master (its own process: it loads FMUs), beside the figures above
+    proc = subprocess.run([sys.executable, str(Path(__file__).with_name("compiled_bench.py")),
+                           *(str(v) for v in ((200_000, 500, 2, 4, 2_000) if q else
+                                              (1_000_000, 5_000, 3, 40, 200_000)))],
+                          capture_output=True, text=True, check=True)
+    results["compiled"] = json.loads(proc.stdout.strip().splitlines()[-1])
     # quick: this machine's platform only (no cross build: the script runs, in seconds)
     results["platforms"] = platform_bench.run(
         2_000 if q else 200_000, 1 if q else 3,
@@ -256,6 +312,12 @@ def main() -> None:
           f"{nb['native_c_host_us']:.3f} (target 0.1); FMI 3.0 master plain "
           f"{nb['native3_master_us']:.1f}, clocked {nb['native3_clocked_master_us']:.1f} "
           f"(clocked / plain {nb['ratio_clocked_to_plain_fmi3']:.2f}, target 2)")
+    cm = results["compiled"]
+    print(f"compiled master, us/step: native {cm['native_compiled_us']:.3f} (the C host's calls "
+          f"{cm['native_compiled_lean_us']:.3f}, C host {nb['native_c_host_us']:.3f}), FMI 3.0 "
+          f"plain {cm['native3_compiled_us']:.3f}, clocked {cm['native3_clocked_compiled_us']:.3f}"
+          f", pythonfmu {cm['pythonfmu_compiled_us']:.1f}; study with the FMU engine "
+          f"{cm['study']['samples_per_s']:.1f} samples/s on one worker")
     for name, us in results["platforms"]["us_per_step"].items():
         print(f"native pair on {name} ({results['platforms']['how'][name]}), us/step: "
               + ", ".join(f"{variant} {value:.2f}" for variant, value in us.items()))

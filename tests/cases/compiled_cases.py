@@ -68,8 +68,8 @@ def refusals(beam: str, ctrl: str, cases: list) -> list[dict]:
         got = {}
         for m in MASTERS:
             instance.clear_messages()
-            with mock.patch.object(master, "beam_parameters", lambda _p: bvals), \
-                    mock.patch.object(master, "controller_parameters", lambda _p: cvals):
+            with mock.patch.object(master, "beam_parameters", lambda _p, v=bvals: v), \
+                    mock.patch.object(master, "controller_parameters", lambda _p, v=cvals: v):
                 try:
                     master.cosimulate(p, n, beam, ctrl, substeps=k, master=m)
                     raised = None

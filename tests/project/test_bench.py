@@ -23,7 +23,17 @@ def test_bench_quick_writes_results(tmp_path):
     assert n["ratio_master_native_to_pythonfmu"] == (n["native_master_us"]
                                                      / n["pythonfmu_master_us"])
     targets = {t["what"]: t for t in res["targets"]}
-    assert len(targets) == 12
+    assert len(targets) == 16
+    # the compiled master's rows, each beside the fmpy master / C host of the same run
+    cm = res["compiled"]
+    assert cm["native_compiled_us"] > 0 and cm["pythonfmu_compiled_us"] > 0
+    assert cm["study"]["samples_per_s"] > 0
+    host = targets["native pair, compiled master (the C host's calls) / C host"]
+    assert host["measured"] == cm["native_compiled_lean_us"] / n["native_c_host_us"]
+    assert host["target"] == 2.0
+    fmpy3 = targets["native FMI 3.0 plain pair, our fmpy master / compiled master"]
+    assert fmpy3["measured"] == n["native3_master_us"] / cm["native3_compiled_us"]
+    assert fmpy3["target"] == 30.0
     # the map's figures, each beside the plain scalar C loop measured in the same run
     ref, s, b = res["map"]["reference"], res["single_trajectory"], res["batch"]
     assert res["map"]["kernel"] in ("compiled", "numpy")
