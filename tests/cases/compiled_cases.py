@@ -187,3 +187,23 @@ def interrupted(beam: str, ctrl: str) -> dict:
     except KeyboardInterrupt:
         raised = "KeyboardInterrupt"
     return {"raised": raised, "seconds": time.perf_counter() - t0, "live": live_instances()}
+
+
+def without_extension(beam: str, ctrl: str) -> dict:
+    """The package with the extension made unimportable: the default master, why, a run
+    (the fmpy master's), and what master="compiled" raises."""
+    import sys
+
+    sys.modules["pdo_fmu.fmi._master"] = None  # type: ignore[assignment]  # import fails
+    from pdo_fmu import PDOParams
+    from pdo_fmu.fmi import compiled
+    from pdo_fmu.fmi.master import check_master, cosimulate
+
+    r = cosimulate(PDOParams(), 50, beam, ctrl)
+    try:
+        check_master("compiled")
+        raised = None
+    except ValueError as err:
+        raised = str(err)
+    return {"default": compiled.DEFAULT_MASTER, "info": compiled.MASTER_INFO,
+            "rows": len(r.t), "raised": raised}

@@ -141,6 +141,39 @@ def test_the_cli_prints_the_same_for_both_masters(pair, backend):
             assert "FMU error" in out["compiled"][2] and "FMU log" in out["compiled"][2]
 
 
+@pytest.mark.parametrize("backend", ["native2", "native3"])
+def test_an_instantiation_refused_is_reported_as_by_fmpy(pair, backend, tmp_path):
+    # a beam whose modelDescription carries another GUID / instantiation token: the binary
+    # refuses to instantiate (fmpy: "Failed to instantiate ...") and logs why
+    import re
+    import shutil
+    import zipfile
+
+    beam, ctrl = pair(backend)
+    shutil.copy(ctrl, tmp_path / "PulseController.fmu")
+    with zipfile.ZipFile(beam) as src, zipfile.ZipFile(tmp_path / "ModalBeam.fmu", "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data, n = re.subn(rb'(guid|instantiationToken)="[^"]*"', rb'\1="{0-bad}"', data)
+                assert n == 1
+            dst.writestr(item, data)
+    fmi = ["--fmi", "2" if backend in FMI2 else "3"]
+    out = {m: run_isolated("tests.cases.compiled_cases:cli",
+                           ["simulate", "--steps", "5", "--fmu-dir", str(tmp_path), *fmi,
+                            "--master", m], {}, {}) for m in ("fmpy", "compiled")}
+    assert out["compiled"] == out["fmpy"]
+    status, _out, err = out["compiled"]
+    assert status == 1 and "FMU error: Failed to instantiate" in err and "FMU log" in err, err
+
+
+def test_without_the_extension_the_fmpy_master_runs(pair):
+    r = run_isolated("tests.cases.compiled_cases:without_extension", *pair("native2"))
+    assert r["default"] == "fmpy" and "is not built" in r["info"] and r["rows"] == 51
+    assert r["raised"].startswith("master = 'compiled' is invalid here: allowed 'fmpy' (the "
+                                  "compiled master pdo_fmu.fmi._master is not built")
+
+
 def test_pythonfmu_fmus_run_in_threads_next_to_the_interpreter(pair):
     # the FMU's Python takes the GIL from C (PyGILState_Ensure) while the master has
     # released it: two runs at once in threads, each equal to the fmpy master's
