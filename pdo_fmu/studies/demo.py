@@ -3,8 +3,9 @@
 γ = 0.005, ξs = ξa = 1, M = 2, f₁ = 0.19 (Fig. 4) and f₁ = 0.024 (Fig. 5),
 σ = +1 (the sign that sustains these oscillations, docs/findings/loop-sign.md), L = 0,
 from rest (x₀ = 0: the quantiser's sgn(0) = +1 fires the first pulse). Each
-case runs through the two FMUs with the fmpy master, is verified against the
-closed-form map, and is drawn like the paper's figures. The f₁ = 0.024 case is
+case runs through the two FMUs with the master (compiled where it is built, else fmpy:
+the same results), is verified against the closed-form map, and is drawn like the
+paper's figures. The f₁ = 0.024 case is
 bistable; the summary also reports, from the map, where the default start
 x₀ = (1e−3, 0) ends up.
 """
