@@ -1,8 +1,8 @@
 # pdo-fmu: the two set-up commands are `make demo` and `make test`.
 # Each creates .venv (python3 -m venv) if missing and installs the package with
 # its extras from pyproject.toml before running (again when pyproject.toml, the
-# compiled map kernel pdo_fmu/physics/_kernel.c or the noise.h it includes changed:
-# pip rebuilds the extension).
+# compiled map kernel pdo_fmu/physics/_kernel.c, the noise.h it includes or the compiled
+# master pdo_fmu/fmi/_master.c changed: pip rebuilds the extensions).
 
 PYTHON ?= python3
 VENV   := .venv
@@ -15,7 +15,7 @@ venv: $(STAMP)
 
 # setuptools announces every editable install with an information-only warning (it has no
 # other channel through pip, pypa/packaging-problems#558): not shown
-$(STAMP): pyproject.toml setup.py pdo_fmu/physics/_kernel.c pdo_fmu/core/noise.h
+$(STAMP): pyproject.toml setup.py pdo_fmu/physics/_kernel.c pdo_fmu/core/noise.h pdo_fmu/fmi/_master.c
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	PYTHONWARNINGS='ignore:Editable installation' \

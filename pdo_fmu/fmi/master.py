@@ -1,8 +1,10 @@
-"""The co-simulation master on fmpy: ModalBeam + PulseController in a closed loop (and the
-optional read-out FrequencyCounter fed by the controller's bit).
+"""The co-simulation master: ModalBeam + PulseController in a closed loop, on fmpy or
+compiled (and the optional read-out FrequencyCounter fed by the controller's bit, on fmpy).
 
 :func:`cosimulate` loads the pair, checks it and dispatches — nothing else: both files'
-FMI version and variant (:func:`check_pair`, from their modelDescription), the
+FMI version and variant (:func:`check_pair`, from their modelDescription), then, for
+``master="compiled"`` (the default where it is built), :func:`pdo_fmu.fmi.compiled.run`
+(the same calls in the same order from C, docs/design.md §5), else with fmpy the
 instances (:class:`~pdo_fmu.fmi.instance.LoadedFMU`), M of the beam
 (:func:`~pdo_fmu.fmi.instance.check_n_modes`), the parameters
 (:func:`~pdo_fmu.fmi.interface.parameter_values`), then the loop of the variant —
@@ -18,12 +20,12 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from ..physics.params import PDOParams
-from . import loop2, loop3
+from . import compiled, loop2, loop3
 from .instance import FMUVariant, LoadedFMU, check_n_modes, fmu_variant
 from .interface import beam_parameters, controller_parameters, parameter_values
 from .recording import CoSimResult, Recording
 
-__all__ = ["cosimulate", "check_pair"]
+__all__ = ["cosimulate", "check_pair", "check_master"]
 
 
 def check_pair(beam_fmu: str | Path, controller_fmu: str | Path) -> FMUVariant:
@@ -35,14 +37,35 @@ def check_pair(beam_fmu: str | Path, controller_fmu: str | Path) -> FMUVariant:
         If a file is wrong (as :class:`LoadedFMU`) or the two differ in FMI version or
         variant (naming both files and what each is).
     """
-    vb = fmu_variant(beam_fmu, model="ModalBeam", argument="beam_fmu")
-    vc = fmu_variant(controller_fmu, model="PulseController", argument="controller_fmu")
+    # from the files read once in a reuse block of the compiled master (the same check)
+    variant = compiled.described_variant if compiled.reusing() else fmu_variant
+    vb = variant(beam_fmu, model="ModalBeam", argument="beam_fmu")
+    vc = variant(controller_fmu, model="PulseController", argument="controller_fmu")
     if vb != vc:
         raise ValueError(
             f"beam_fmu = {str(beam_fmu)!r} ({vb}) and controller_fmu = "
             f"{str(controller_fmu)!r} ({vc}) are invalid together: allowed two FMUs of the "
             "same FMI version and variant (one pdo-fmu build)")
     return vb
+
+
+def check_master(master: str | None) -> str:
+    """The master to run: ``master``, or for None :data:`~pdo_fmu.fmi.compiled.DEFAULT_MASTER`
+    ("compiled" where the extension is built and passes its check, else "fmpy").
+
+    Raises
+    ------
+    ValueError
+        For a name other than "compiled" or "fmpy", or "compiled" where it is not built.
+    """
+    if master is None:
+        return compiled.DEFAULT_MASTER
+    if master not in compiled.MASTERS:
+        raise ValueError(f"master = {master!r} is invalid: allowed None, 'compiled', 'fmpy'")
+    if master == "compiled" and not compiled.available():
+        raise ValueError(f"master = 'compiled' is invalid here: allowed 'fmpy' "
+                         f"({compiled.MASTER_INFO})")
+    return master
 
 
 def cosimulate(
@@ -55,12 +78,14 @@ def cosimulate(
     record_every: int = 1,
     counter_fmu: str | Path | None = None,
     counter_values: Mapping[str, float | int] | None = None,
+    master: str | None = None,
 ) -> CoSimResult:
-    """Run the closed loop over ``n_samples`` sampling periods with fmpy.
+    """Run the closed loop over ``n_samples`` sampling periods.
 
     The FMI version (2.0, or 3.0 plain or clocked) is read from both files and picks the
     loop: :func:`pdo_fmu.fmi.loop2.run`, :func:`pdo_fmu.fmi.loop3.run_plain` or
-    :func:`pdo_fmu.fmi.loop3.run_clocked` (module docstring).
+    :func:`pdo_fmu.fmi.loop3.run_clocked` (module docstring), run by fmpy or, the same
+    calls in the same order, by the compiled master (the same result, bit for bit).
 
     Parameters
     ----------
@@ -81,6 +106,9 @@ def cosimulate(
     counter_values : mapping, optional
         Its parameters by name besides ``Ts`` (which is ``params.Ts``), e.g.
         ``{"gate": 100, "estimator": 0}``; default the table's starts.
+    master : {None, "compiled", "fmpy"}
+        Who runs the loop (:func:`check_master`; None: compiled where it is built, fmpy
+        with a counter — the compiled master runs the pair only).
 
     Raises
     ------
@@ -90,8 +118,17 @@ def cosimulate(
         ``counter_values``.
     fmpy.fmi1.FMICallException
         When an FMU call returns an error status (the log says why).
+    pdo_fmu.fmi.compiled.FMULoadError
+        When the compiled master cannot load or instantiate a binary (fmpy's texts).
     """
-    rec = Recording(params, n_samples, substeps, record_every, counter=counter_fmu is not None)
+    runner = check_master(master)
+    if counter_fmu is not None:
+        if master == "compiled":
+            raise ValueError("master = 'compiled' is invalid with counter_fmu: allowed None or "
+                             "'fmpy' (the compiled master runs the pair only, design §5)")
+        runner = "fmpy"
+    rec = Recording(params, n_samples, substeps, record_every, counter=counter_fmu is not None,
+                    by_output=runner == "compiled")
     variant = check_pair(beam_fmu, controller_fmu)
     counter_params = None
     if counter_fmu is not None:
@@ -102,6 +139,9 @@ def cosimulate(
                 f"counter_fmu = {str(counter_fmu)!r} ({vn}) is invalid with the pair "
                 f"({variant}): allowed a FrequencyCounter of the same FMI version, FMI 2.0 or "
                 "plain FMI 3.0 (the counter has no clock)")
+    if runner == "compiled":
+        return compiled.run(rec, variant, beam_fmu, controller_fmu, beam_parameters(params),
+                            controller_parameters(params))
     if variant.fmi_version == "2.0":
         loop = loop2.run
     else:

@@ -211,6 +211,9 @@ class _FakeInstance:
     def fmi3GetInt32(self, inst, vrs, nvr, values, nvalues):
         raise AssertionError(f"{self.path.name} has no Int32 variable")
 
+    def fmi3SetInt32(self, inst, vrs, nvr, values, nvalues):  # the counter's input only
+        raise AssertionError(f"{self.path.name} has no Int32 input")
+
     def fmi3SetClock(self, inst, vrs, n, values):
         self._log("setClock")
         self._in("event")
