@@ -74,6 +74,31 @@ def reference(exe: Path, work: Path, params: list[PDOParams], n_steps: int, wind
     return json.loads(out.stdout)
 
 
+def noise_floor(free_mode_steps_per_s: float) -> dict[str, float]:
+    """What a normal pair costs at least here (bench/noise_floor.c), and the ceiling it puts
+    on the noisy / noise-free batch ratio with thermal noise (one pair per mode-step).
+
+    The least work of an exact pair: its two words and one division and one square root
+    (the polar method has two divisions and an ln besides, Box–Muller an ln and a sin/cos);
+    a ziggurat's fast path instead: a word, a table lookup (a gather), a multiply and a
+    compare per normal. ``ceiling`` = t_free / (t_free + t_pair) per mode-step.
+    """
+    cc = shutil.which("cc") or shutil.which("gcc") or "cc"
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = Path(tmp) / "noise_floor"
+        subprocess.run([cc, "-O3", "-march=native", "-ffp-contract=off", "-fno-math-errno",
+                        "-o", str(exe), str(HERE / "noise_floor.c"), "-lm"], check=True,
+                       capture_output=True, text=True)
+        ns = json.loads(subprocess.run([str(exe)], check=True, capture_output=True,
+                                       text=True).stdout)
+    free_ns = 1e9 / free_mode_steps_per_s
+    least = ns["words_ns"] + ns["div_sqrt_ns"]
+    return {**ns, "free_mode_step_ns": free_ns, "least_pair_ns": least,
+            "ceiling_least_pair": free_ns / (free_ns + least),
+            "ceiling_polar_try0": free_ns / (free_ns + ns["pair_ns"]),
+            "ceiling_table": free_ns / (free_ns + 2 * ns["table_ns"])}
+
+
 def _study_spec(samples: int, steps: int, window: int, chunk: int) -> dict:
     spec = tomllib.loads((ROOT / "examples" / "tolerance.toml").read_text())
     spec["run"].update(samples=samples, steps=steps, window=window, chunk=chunk)
@@ -186,6 +211,7 @@ def run(quick: bool, repeat: int) -> dict[str, object]:
         "noise_all_mode_steps_per_s": mode_steps / al,
         "noise_all_ratio_to_noise_free": free / al,
         "noise_target_ratio": 0.5,
+        "noise_floor": noise_floor(mode_steps / free),
     })
 
     f1 = np.linspace(0.001, 0.499, sweep_points)

@@ -59,10 +59,41 @@ def targets(r: dict) -> list[dict[str, object]]:
         ("native pair, C host", n["native_c_host_us"], "<=", 0.1, "us/step"),
         ("native FMI 3.0 pair, clocked / plain, our fmpy master",
          n["ratio_clocked_to_plain_fmi3"], "<=", 2.0, "x"),
+        ("batch map with thermal noise on every mode / noise-free (same run)",
+         b["noise_thermal_ratio_to_noise_free"], ">=", 0.5, "x"),
+        ("batch map with every noise source / noise-free (same run)",
+         b["noise_all_ratio_to_noise_free"], ">=", 0.5, "x"),
     ]
     return [{"what": what, "measured": value, "relation": rel, "target": target,
              "unit": unit, "met": bool(value >= target if rel == ">=" else value <= target)}
             for what, value, rel, target, unit in rows]
+
+
+def noise_lines(b: dict) -> list[str]:
+    """The batch with noise, and what a normal pair costs at least (bench/noise_floor.c)."""
+    f = b["noise_floor"]
+    return [
+        f"With noise ({b['noise_what']}): thermal {b['noise_thermal_mode_steps_per_s']:.3g} "
+        f"mode-steps/s ({b['noise_thermal_ratio_to_noise_free']:.2f} x noise-free), every "
+        f"source {b['noise_all_mode_steps_per_s']:.3g} "
+        f"({b['noise_all_ratio_to_noise_free']:.2f} x). The exact thermal increment needs a "
+        "fresh pair of normals per mode-step; what a pair costs at least on this machine "
+        "(bench/noise_floor.c, vectorised loops, ns per lane), and the ceiling that puts on "
+        f"the ratio beside the noise-free mode-step of this run ({f['free_mode_step_ns']:.2f} "
+        "ns):",
+        "",
+        "| work of one pair | ns | ceiling of noisy / noise-free |",
+        "| --- | --- | --- |",
+        f"| its two words (SplitMix64) | {f['words_ns']:.2f} | |",
+        f"| one division and one square root | {f['div_sqrt_ns']:.2f} | |",
+        f"| the least of an exact pair: both of the above | {f['least_pair_ns']:.2f} | "
+        f"{f['ceiling_least_pair']:.2f} |",
+        f"| the arithmetic-only ln (noise.h) | {f['log_ns']:.2f} | |",
+        f"| the polar method's accepted try and radius (noise.h) | {f['pair_ns']:.2f} | "
+        f"{f['ceiling_polar_try0']:.2f} |",
+        f"| a ziggurat's fast path, two normals (a table lookup each) | "
+        f"{2 * f['table_ns']:.2f} | {f['ceiling_table']:.2f} |",
+    ]
 
 
 def markdown(r: dict) -> str:
@@ -111,6 +142,8 @@ def markdown(r: dict) -> str:
         f"{b['ratio_numpy_today_to_legacy']:.2f}) |",
         f"| f1 sweep (pdo_fmu.studies.sweep), {w['points']} points x {w['starts']} starts x "
         f"{w['steps']} steps | {w['seconds']:.2f} s | | |",
+        "",
+        *noise_lines(b),
         "",
         f"Design study ({st['spec']}): {st['samples']} map samples x {st['steps']} steps, "
         f"M = {st['n_modes']}, chunks of {st['chunk']}, through run_study on a LocalCluster "

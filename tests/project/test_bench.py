@@ -23,7 +23,12 @@ def test_bench_quick_writes_results(tmp_path):
     assert n["ratio_master_native_to_pythonfmu"] == (n["native_master_us"]
                                                      / n["pythonfmu_master_us"])
     targets = {t["what"]: t for t in res["targets"]}
-    assert len(targets) == 12
+    assert len(targets) == 14
+    # the noisy batch beside the noise-free one of the same run, and the pair's least cost
+    f = res["batch"]["noise_floor"]
+    assert f["free_mode_step_ns"] > 0 and f["words_ns"] > 0 and f["div_sqrt_ns"] > 0
+    assert f["least_pair_ns"] == f["words_ns"] + f["div_sqrt_ns"]
+    assert 0 < f["ceiling_least_pair"] < 1
     # the map's figures, each beside the plain scalar C loop measured in the same run
     ref, s, b = res["map"]["reference"], res["single_trajectory"], res["batch"]
     assert res["map"]["kernel"] in ("compiled", "numpy")
