@@ -23,7 +23,7 @@ def test_bench_quick_writes_results(tmp_path):
     assert n["ratio_master_native_to_pythonfmu"] == (n["native_master_us"]
                                                      / n["pythonfmu_master_us"])
     targets = {t["what"]: t for t in res["targets"]}
-    assert len(targets) == 16
+    assert len(targets) == 18
     # the compiled master's rows, each beside the fmpy master / C host of the same run
     cm = res["compiled"]
     assert cm["native_compiled_us"] > 0 and cm["pythonfmu_compiled_us"] > 0
@@ -34,6 +34,11 @@ def test_bench_quick_writes_results(tmp_path):
     fmpy3 = targets["native FMI 3.0 plain pair, our fmpy master / compiled master"]
     assert fmpy3["measured"] == n["native3_master_us"] / cm["native3_compiled_us"]
     assert fmpy3["target"] == 30.0
+    # the noisy batch beside the noise-free one of the same run, and the pair's least cost
+    f = res["batch"]["noise_floor"]
+    assert f["free_mode_step_ns"] > 0 and f["words_ns"] > 0 and f["div_sqrt_ns"] > 0
+    assert f["least_pair_ns"] == f["words_ns"] + f["div_sqrt_ns"]
+    assert 0 < f["ceiling_least_pair"] < 1
     # the map's figures, each beside the plain scalar C loop measured in the same run
     ref, s, b = res["map"]["reference"], res["single_trajectory"], res["batch"]
     assert res["map"]["kernel"] in ("compiled", "numpy")
