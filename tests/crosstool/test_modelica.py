@@ -185,9 +185,14 @@ end FunctionCheck;
     assert np.allclose(w[16:], mode_shapes(0.95, 30), rtol=0, atol=1e-10)
 
 
-def simulate(name: str, ts: float):
-    path = MODELS / "PDO" / "Examples" / f"{name}.mo"
-    model = rumoca.Session(roots=[str(MODELS)]).load(str(path), model=f"PDO.Examples.{name}")
+def simulate(name: str, ts: float, source: str | None = None):
+    """N samples of PDO.Examples.<name>, or of the model ``name`` in ``source``."""
+    session = rumoca.Session(roots=[str(MODELS)])
+    if source is None:
+        path = MODELS / "PDO" / "Examples" / f"{name}.mo"
+        model = session.load(str(path), model=f"PDO.Examples.{name}")
+    else:
+        model = session.loads(source, model=name)
     res = model.simulate(t=(0.0, N * ts), dt=ts, config=rumoca.SimConfig(**SIM)).to_dict()
     t = np.asarray(res["time"])
     data = {k: np.asarray(v) for k, v in res["data"].items()}
@@ -248,28 +253,155 @@ def test_open_loop_example_matches_the_beam_core_and_the_fmu(fmu_dirs):
 
 
 # ------------------------------------------------------------------- the read-out block
-def test_counter_block_gives_readout_on_the_loops_bits():
+#: |Modelica − readout| allowed on a demodulating estimate: rumoca evaluates the same IEEE
+#: double operations, but a tool may order or fuse them differently (a multiply-add, a
+#: reassociated sum); a few ulp on the ~2N/π-sized phasors of a gate move φ by ~1e−16 turns
+#: and f by less than that, so 1e−15 (~35 ulp of f ≈ 0.2) is round-off, while a wrong term
+#: or coefficient moves f by ≥ 1e−9. (rumoca 0.10.2 gives readout's numbers bit for bit.)
+DEMOD_ATOL = 1e-15
+
+
+def counter_source(estimator: int, gate: int) -> str:
+    return (f'model Counter "PaperFig4Counter with estimator = {estimator}, gate = {gate}"\n'
+            f"  extends PDO.Examples.PaperFig4Counter(counter(estimator = {estimator}, "
+            f"gate = {gate}));\nend Counter;\n")
+
+
+@pytest.mark.parametrize(("estimator", "gate"), [(0, 50), (1, 50), (1, 45)])
+def test_counter_block_gives_readout_on_the_loops_bits(estimator, gate):
     """PDO.Examples.PaperFig4Counter: FrequencyCounter on the controller's bits; at the
-    instant of a gate's last bit its f_osc is pdo_fmu.core.readout's count of that gate
-    (the FMU shows it from the next communication point, docs/fmus.md)."""
+    instant of a gate's last bit its f_osc is pdo_fmu.core.readout's estimate of that gate
+    (the FMU shows it from the next communication point, docs/fmus.md). Gate 45: the
+    acquisition's halves leave the gate's last bit out."""
     from pdo_fmu.core import readout
 
-    gate, ts = 50, PDOParams(**EXAMPLES["PaperFig4"]).Ts
-    mo = simulate("PaperFig4Counter", ts)
+    ts = PDOParams(**EXAMPLES["PaperFig4"]).Ts
+    mo = simulate("Counter", ts, counter_source(estimator, gate))
     bits = mo["controller.b"].astype(int)
     assert np.array_equal(bits, iterate_map(PDOParams(**EXAMPLES["PaperFig4"]), N).bits)
     ends = np.arange(1, N // gate + 1) * gate - 1  # the instant of each gate's last bit
-    assert np.array_equal(mo["counter.f_osc"][ends], readout.count_run(bits[:N], gate))
+    if estimator == 0:
+        assert np.array_equal(mo["counter.f_osc"][ends], readout.count_run(bits[:N], gate))
+        assert np.all(mo["counter.valid"][ends] == 1)
+    else:
+        f, valid = readout.demod_run(bits[:N], gate)
+        assert valid.all()  # the loop's bits: acquired in the first gate, never lost
+        assert np.allclose(mo["counter.f_osc"][ends], f, rtol=0, atol=DEMOD_ATOL)
+        assert np.array_equal(mo["counter.valid"][ends], valid.astype(int))
     assert np.array_equal(mo["counter.gates"][ends], np.arange(1, N // gate + 1))
-    assert np.all(mo["counter.valid"][ends] == 1) and not mo["counter.valid"][: gate - 1].any()
+    assert not mo["counter.valid"][: gate - 1].any()
     assert np.allclose(mo["counter.frequency"], mo["counter.f_osc"] / ts, rtol=1e-14, atol=0)
     # held until the next gate's last bit
     assert np.all(mo["counter.f_osc"][gate - 1:2 * gate - 1] == mo["counter.f_osc"][gate - 1])
 
 
+SYNTHETIC = """
+model Synthetic "the demodulating FrequencyCounter on a bitstream that loses its fundamental"
+  parameter Real pi = 3.141592653589793 "pi";
+  Real y(unit = "1") "constant, a sinusoid, a sinusoid of another frequency, constant";
+  PDO.PulseController quantiser(Ts = 1) "its bits sgn(y)";
+  PDO.FrequencyCounter counter(Ts = 1, gate = 16, estimator = 1) "the block";
+equation
+  y = if time < 15.5 then 1 elseif time < 79.5 then sin(2*pi*0.2113*time + 0.1)
+    elseif time < 127.5 then sin(2*pi*0.2937*time + 0.2) else -1;
+  quantiser.y = y;
+  connect(quantiser.b, counter.b);
+end Synthetic;
+"""
+
+
+def test_demodulating_block_acquires_loses_and_reacquires_as_readout():
+    """Every branch of readout.demod_gate but X = 0 (test_readout_functions_...): no sign
+    change at the acquisition, acquisition, tracking, a jump out of the capture range
+    (the advance, aliased into ±½ turn, beyond ¼: invalid; the next gate acquires
+    again)."""
+    from pdo_fmu.core import readout
+
+    gate = 16
+    mo = simulate("Synthetic", 1.0, SYNTHETIC)
+    bits = mo["counter.b"].astype(int)[:N]
+    f, valid = readout.demod_run(bits, gate)
+    # the reference takes each branch: no sign change (f = 0), out of range (f ≠ 0)
+    assert not valid[0] and f[0] == 0.0 and valid[1:5].all()
+    assert not valid[5] and abs(f[5] - f[1]) * gate > 0.25 and valid[6]  # f[1] = f_ref
+    ends = np.arange(1, N // gate + 1) * gate - 1
+    assert np.allclose(mo["counter.f_osc"][ends], f, rtol=0, atol=DEMOD_ATOL)
+    assert np.array_equal(mo["counter.valid"][ends], valid.astype(int))
+    assert np.array_equal(mo["counter.gates"][ends], np.arange(1, N // gate + 1))
+
+
+def modelica_constant(function: str, name: str) -> tuple[float, ...]:
+    """The literals of ``constant Real NAME... = ...`` in PDO.Functions.<function>."""
+    text = (MODELS / "PDO" / "Functions" / f"{function}.mo").read_text()
+    pattern = rf"constant Real {name}\b(?:\[\d+\])?(?:\([^)]*\))?\s*=\s*([^\"]*?)\s*\""
+    found = re.search(pattern, text, flags=re.S)
+    assert found, (function, name)
+    return tuple(float(x) for x in found.group(1).strip("{} \n").split(","))
+
+
+def test_readout_literals_are_readouts():
+    """The polynomials' coefficients, 2/π and the capture margin in PDO.Functions are
+    pdo_fmu.core.readout's numbers exactly (decimal literals that round-trip)."""
+    from pdo_fmu.core import readout
+
+    assert modelica_constant("sincosTurns", "SIN") == readout._SIN
+    assert modelica_constant("sincosTurns", "COS") == readout._COS
+    assert modelica_constant("phaseTurns", "ATAN") == readout._ATAN
+    assert modelica_constant("phaseTurns", "TWO_OVER_PI") == (readout._TWO_OVER_PI,)
+    assert modelica_constant("demodGate", "MARGIN") == (readout._MARGIN,)
+
+
+def test_readout_functions_agree_with_readout():
+    """sincosTurns, phaseTurns and demodGate evaluated by rumoca against readout's (the
+    reduction's edges, large turns, every octant and axis; demodGate's X = 0 branch)."""
+    from pdo_fmu.core import readout
+
+    rng = np.random.default_rng(7)
+    t = np.concatenate([np.arange(17) / 16, [1e-300, 0.125 - 2**-55, 1 - 2**-53, 5e5 + 0.3],
+                        rng.uniform(0, 1, 40), rng.uniform(0, 5e5, 40)])
+    yx = np.concatenate([[[0, 0], [0, 1], [0, -1], [1, 0], [-1, 0], [1, 1], [-1, -1], [3, -3],
+                          [1e-300, 1], [1, 1e-300]], rng.normal(size=(40, 2))])
+    lit = "{" + ", ".join(repr(float(v)) for v in t) + "}"
+    ys = "{" + ", ".join(repr(float(v)) for v in yx[:, 0]) + "}"
+    xs = "{" + ", ".join(repr(float(v)) for v in yx[:, 1]) + "}"
+    source = f"""
+model ReadoutCheck "evaluates the read-out functions"
+  parameter Real t[{len(t)}] = {lit} "turns";
+  parameter Real y[{len(yx)}] = {ys} "y";
+  parameter Real x[{len(yx)}] = {xs} "x";
+  Real z(start = 0, fixed = true) "clock";
+  Real c[{len(t)}] "cos";
+  Real s[{len(t)}] "sin";
+  Real a[{len(yx)}] "phase";
+  Real g[5] "demodGate on constant bits at f_ref = 1/4: X = 0 exactly";
+equation
+  der(z) = 1;
+  c = {{PDO.Functions.sincosTurns(t[k])*{{1, 0}} for k in 1:{len(t)}}};
+  s = {{PDO.Functions.sincosTurns(t[k])*{{0, 1}} for k in 1:{len(t)}}};
+  a = {{PDO.Functions.phaseTurns(y[k], x[k]) for k in 1:{len(yx)}}};
+  g = PDO.Functions.demodGate({{1, 1, 1, 1, 1, 1, 1, 1}}, 0.25, 0.1, 3);
+end ReadoutCheck;
+"""
+    model = rumoca.Session(roots=[str(MODELS)]).loads(source, model="ReadoutCheck")
+    data = {k: np.asarray(v)[-1] for k, v in
+            model.simulate(t=(0.0, 1.0), dt=0.5).to_dict()["data"].items()}
+    cos, sin = readout.sincos_turns(t)
+    assert np.allclose([data[f"c[{k}]"] for k in range(1, len(t) + 1)], cos, rtol=0,
+                       atol=DEMOD_ATOL)
+    assert np.allclose([data[f"s[{k}]"] for k in range(1, len(t) + 1)], sin, rtol=0,
+                       atol=DEMOD_ATOL)
+    phase = [readout.phase_turns(y, x) for y, x in yx]
+    assert np.allclose([data[f"a[{k}]"] for k in range(1, len(yx) + 1)], phase, rtol=0,
+                       atol=DEMOD_ATOL)
+    f, valid, state = readout.demod_gate(np.ones(8), readout.DemodState(0.25, 0.1, 3))
+    assert not valid and f == 0.25 and state == readout.DemodState()
+    assert [data[f"g[{k}]"] for k in range(1, 6)] == [0.25, 0.0, 0.0, 0.0, 0.0]
+
+
 @pytest.mark.parametrize(("modification", "message"), [
     ("counter(gate = 3)", "gate = 3 is invalid: allowed 4 <= gate <= 1000000"),
-    ("counter(estimator = 1)", "estimator = 1 is invalid: allowed one of 0"),
+    ("counter(estimator = 2)", "estimator = 2 is invalid: allowed one of 0, 1"),
+    ("counter(estimator = -1)", "estimator = -1 is invalid: allowed one of 0, 1"),
     ("counter(Ts = 2e6)", "Ts = 2e6 is invalid: allowed 0 < Ts <= 1e6"),
 ])
 def test_an_invalid_counter_parameter_stops_the_example(modification, message):

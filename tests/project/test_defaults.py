@@ -37,9 +37,6 @@ COMPONENTS = {"ModalBeam": MODELS / "PDO" / "ModalBeam.mo",
 #: the read-out block (its own parameters: gate, estimator; Ts as the controller's)
 COUNTER = {"FrequencyCounter": MODELS / "PDO" / "FrequencyCounter.mo"}
 ALL_COMPONENTS = {**COMPONENTS, **COUNTER}
-#: choices the Modelica package implements of fewer than LIMITS allows: the read-out block
-#: has sign-change counting only (the demodulating estimator is the FMUs', docs/fmus.md)
-MODELICA_CHOICES = {"estimator": (0,)}
 M = int(DEFAULTS["n_modes"])
 #: Modelica name → name in DEFAULTS / LIMITS / PDOParams
 MO_NAME = {"M": "n_modes"}
@@ -393,10 +390,9 @@ def test_modelica_assert_bounds_equal_limits(component):
         lim = LIMITS[key]
         name = got["modelica"]
         if lim.choices is not None:
-            if got.get("choices") != MODELICA_CHOICES.get(key, tuple(sorted(lim.choices))):
+            if got.get("choices") != tuple(sorted(lim.choices)):
                 bad.append(f"{name}: Modelica allows {got.get('choices')}, LIMITS {lim.choices}")
-            choices = MODELICA_CHOICES.get(key, lim.choices)
-            lo, hi = min(choices), max(choices)
+            lo, hi = min(lim.choices), max(lim.choices)
         else:
             for field in ("lo", "hi", "lo_open", "hi_open"):
                 want, have = getattr(lim, field), got.get(field)
