@@ -17,7 +17,6 @@ return False (fmi2Discard) with a logged message.
 """
 
 import hashlib
-import json
 import math
 from functools import partial
 
@@ -30,8 +29,24 @@ from .limits import STEP_MAX
 
 _TYPES = {"Real": Real, "Integer": Integer}
 #: Serialised FMU states: format name and version (bump the version when the layout changes).
-#: Version 2: the beam's state carries the active pulse (docs/model.md §10.1).
-STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 2
+#: Version 2: the beam's state carries the active pulse (docs/model.md §10.1); version 3: a
+#: checksum in the header, the lifecycle state in the values (docs/design.md §2).
+STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 3
+#: the fields of a state's values (slave_support.encode_state), and of its "params"
+_STATE_KEYS = frozenset({"params", "model", "inputs", "time", "lifecycle"})
+_PARAMS_KEYS = frozenset({"values", "initialized", "failure"})
+
+
+def _same_fields(what, got, want):
+    """Refuse ``got`` unless it is a dict with exactly the keys of ``want``."""
+    if not isinstance(got, dict):
+        raise ValueError(f"{what} = {got!r:.80}: its fields are not those of this FMU "
+                         "(allowed a JSON object)")
+    missing, extra = sorted(set(want) - set(got)), sorted(set(got) - set(want))
+    if missing or extra:
+        raise ValueError(f"its fields are not those of this FMU: {what} has "
+                         + ", ".join([f"no {k!r}" for k in missing]
+                                     + [f"an unknown {k!r}" for k in extra]))
 
 
 def _guid_hash(guid):
@@ -68,6 +83,9 @@ class TableSlave(Fmi2Slave):
         self.model = self.build_model(self.params.values)
         for var in table:
             self.register_variable(self._variable(var))
+        #: the parameters read as set (a model value read follows them: _follow)
+        self._parameter_vrs = frozenset(vr for vr, v in self.vars.items()
+                                        if v.causality == Fmi2Causality.parameter)
 
     # ------------------------------------------------------------ interface
     def _variable(self, var):
@@ -137,9 +155,10 @@ class TableSlave(Fmi2Slave):
         return slave_support.add_units(root, units)
 
     # ------------------------------------------------------------ lifecycle
-    def build_model(self, values):
+    @classmethod
+    def build_model(cls, values):
         """The core model (``core.beam``/``core.controller``) for the parameter values."""
-        return models.build_model(self.MODEL, self.N_MODES, values)
+        return models.build_model(cls.MODEL, cls.N_MODES, values)
 
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         """fmi2SetupExperiment: the start time τ₀ (eq. (3) units)."""
@@ -162,76 +181,115 @@ class TableSlave(Fmi2Slave):
             self.log(problem, Fmi2Status.error)
         return problem
 
+    def get_real(self, vrs):
+        """fmi2GetReal: before initialisation the model follows the parameters set (§6)."""
+        if self.params.stale and not self._parameter_vrs.issuperset(vrs):
+            self._follow("fmi2GetReal")
+        return Fmi2Slave.get_real(self, vrs)
+
+    def get_integer(self, vrs):
+        """fmi2GetInteger: before initialisation the model follows the parameters set (§6)."""
+        if self.params.stale and not self._parameter_vrs.issuperset(vrs):
+            self._follow("fmi2GetInteger")
+        return Fmi2Slave.get_integer(self, vrs)
+
+    def _follow(self, function):
+        """The model built again from the parameters set before initialisation, the inputs
+        applied (docs/design.md §6); a parameter outside its limit refuses the read."""
+        self.model = self.params.follow(function)
+        for name, value in self.inputs.items():
+            self.apply_input(name, value)
+
     # ---------------------------------------------------------------- state
+    @classmethod
+    def _state_header(cls):
+        """The header fields of this FMU's states (size and checksum are added)."""
+        return {"format": STATE_FORMAT, "version": STATE_VERSION, "model": cls.MODEL,
+                "n_modes": cls.N_MODES, "guid": _guid_hash(cls.GUID)}
+
     @classmethod
     def _fmu_state_to_bytes(cls, state):
         """Serialised state: a one-line JSON header, then the state's values as JSON.
 
-        The header names the format and its version, the model, M, a hash of the GUID
-        and the size of the values, so that foreign, truncated or other builds' bytes
-        are refused; the values carry no message text (docs/design.md §2).
+        The header names the format and its version, the model, M, a hash of the GUID,
+        the size of the values and their checksum, so that foreign, truncated, corrupted
+        or other builds' bytes are refused; the values carry no message text
+        (docs/design.md §2, ``slave_support.encode_state``).
         """
         values = {**state, "params": {**state["params"], "failure": None}}
-        body = json.dumps(values).encode()
-        header = {"format": STATE_FORMAT, "version": STATE_VERSION, "model": cls.MODEL,
-                  "n_modes": cls.N_MODES, "guid": _guid_hash(cls.GUID), "size": len(body)}
-        return json.dumps(header).encode() + b"\n" + body
+        return slave_support.encode_state(cls._state_header(), values)
 
     @classmethod
     def _fmu_state_from_bytes(cls, data):
-        """The state of :meth:`_fmu_state_to_bytes` bytes, refused unless made by this FMU."""
-        head, _, body = bytes(data).partition(b"\n")
-        try:
-            header = json.loads(head)
-        except ValueError:
-            header = None
-        want = {"format": STATE_FORMAT, "version": STATE_VERSION, "model": cls.MODEL,
-                "n_modes": cls.N_MODES, "guid": _guid_hash(cls.GUID), "size": len(body)}
-        if not isinstance(header, dict) or header != want:
-            shown = head[:120].decode("utf-8", "replace")
-            raise ValueError(f"fmi2DeSerializeFMUstate refused: {len(bytes(data))} bytes with "
-                             f"header {shown!r} are not a state of this {cls.MODEL} "
-                             f"(allowed the header {json.dumps(want)})")
-        return json.loads(body)
+        """The state of :meth:`_fmu_state_to_bytes` bytes, refused unless made by this FMU
+        as they are (header, checksum) and every field is one of this FMU's."""
+        state = slave_support.decode_state(data, cls._state_header(), cls.MODEL)
+        cls._check_state(state, "fmi2DeSerializeFMUstate")
+        return state
 
     def _get_fmu_state(self):
-        """The whole instance as JSON-serialisable values (parameters, model, inputs, time)."""
+        """The whole instance as JSON-serialisable values (parameters, model, inputs, time);
+        the binary adds the lifecycle state (``lifecycle``, fmi2_python.c)."""
         return {"params": self.params.get_state(), "model": self.model.get_state(),
                 "inputs": dict(self.inputs), "time": self.time}
 
-    def _set_fmu_state(self, state):
-        """Restore a state of :meth:`_get_fmu_state`.
-
-        Every field is checked (parameters against core.limits, the model's state,
-        inputs finite and in range, time finite) before anything is set: a refused
-        state is logged and changes nothing.
+    @classmethod
+    def _check_state(cls, state, function):
+        """Every field of a state of :meth:`_get_fmu_state` checked: the fields are those of
+        this FMU, the lifecycle one of FMI 2.0's and consistent with the initialisation, the
+        parameters against core.limits (by building the model), the model's state, inputs
+        finite and in range, time finite. Returns (parameter values, initialised, failure,
+        model, inputs, time); a refusal is a logged-ready ``ValueError`` naming ``function``.
         """
         try:
+            _same_fields("the state", state, _STATE_KEYS)
             params, time = state["params"], float(state["time"])
-            if set(params["values"]) != set(self.params.values) or set(
-                    state["inputs"]) != set(self.inputs) or not math.isfinite(time):
-                raise ValueError("its fields are not those of this FMU")
+            _same_fields("params", params, _PARAMS_KEYS)
+            _same_fields("params.values", params["values"],
+                         interface.parameter_starts(cls.MODEL, cls.N_MODES))
+            _same_fields("inputs", state["inputs"], {var.name for var in cls._inputs()})
+            if not math.isfinite(time):
+                raise ValueError(f"time = {time!r}: its fields are not those of this FMU "
+                                 "(allowed a finite time)")
             initialized, failure = params["initialized"], params["failure"]
             if not isinstance(initialized, bool) or not (failure is None or isinstance(
                     failure, str)):
                 raise ValueError(f"initialized = {initialized!r}, failure = {failure!r}: "
                                  "allowed a bool and None or a message")
-            model = self.build_model(params["values"])
+            slave_support.check_lifecycle(state["lifecycle"], initialized)
+            model = cls.build_model(params["values"])
             model.set_state(state["model"])
             inputs = {}
-            for var in self._input_vars:
+            for var in cls._inputs():
                 value = state["inputs"][var.name]
-                if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                        and math.isfinite(value)):
                     raise ValueError(f"{var.name} = {value!r} is invalid: allowed a finite "
                                      "real number")
                 if var.row.allowed is not None:
                     var.row.allowed.check(var.name, value)
                 inputs[var.name] = float(value)
-        except (KeyError, TypeError, ValueError) as err:
-            message = f"fmi2SetFMUstate refused: the state is not one of this {self.MODEL} ({err})"
-            self.params.report(message)
-            raise ValueError(message) from None
-        self.params.set_state({"values": params["values"], "initialized": initialized,
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
+            raise ValueError(f"{function} refused: the state is not one of this {cls.MODEL} "
+                             f"({err})") from None
+        return params["values"], initialized, failure, model, inputs, time
+
+    @classmethod
+    def _inputs(cls):
+        return [var for var in interface.expand(cls.MODEL, cls.N_MODES)
+                if var.row.causality == "input"]
+
+    def _set_fmu_state(self, state):
+        """Restore a state of :meth:`_get_fmu_state` (:meth:`_check_state` first: a refused
+        state is logged and changes nothing). The binary restores its lifecycle state, also
+        into a fresh instance: it carries on from the state (docs/robustness.md)."""
+        try:
+            values, initialized, failure, model, inputs, time = self._check_state(
+                state, "fmi2SetFMUstate")
+        except ValueError as err:
+            self.params.report(str(err))
+            raise
+        self.params.set_state({"values": values, "initialized": initialized,
                                "failure": failure})
         self.model = model
         self.inputs.update(inputs)

@@ -11,6 +11,8 @@ binary turns into fmi2Error; doStep → fmi2Discard) is described once, in
 from __future__ import annotations
 
 import copy
+import hashlib
+import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -19,7 +21,8 @@ from xml.etree.ElementTree import Element, SubElement
 from .limits import INPUT_LIMITS, STEP_MAX, Limit
 
 __all__ = ["ParameterStore", "finish_model_description", "add_model_structure", "add_units",
-           "CAPABILITIES"]
+           "CAPABILITIES", "FMI2_LIFECYCLES", "state_checksum", "encode_state", "decode_state",
+           "check_lifecycle"]
 
 
 class ParameterStore:
@@ -44,6 +47,9 @@ class ParameterStore:
         self.report = report
         self.initialized = False
         self.failure: str | None = None
+        #: a parameter was set before initialisation since the model was last built: the
+        #: values read then follow the parameters (docs/design.md §6)
+        self.stale = False
         self._typed: dict[type, frozenset[int]] = {}
 
     def _fail(self, message: str) -> ValueError:
@@ -93,6 +99,7 @@ class ParameterStore:
                 self.values[name] = value
             else:
                 self.values[name][index] = value
+            self.stale = True
 
         return set_value
 
@@ -113,6 +120,22 @@ class ParameterStore:
         except ValueError as err:
             raise self._fail(f"initialisation refused: {err}") from None
         self.initialized = True
+        self.stale = False
+        return model
+
+    def follow(self, function: str) -> Any:
+        """The model built from the parameters as set, before initialisation (a read).
+
+        Raises ``ValueError`` (logged, naming the parameter) for a value outside its
+        limit: the values read before initialisation follow the parameters set
+        (docs/design.md §6).
+        """
+        try:
+            model = self.build(self.values)
+        except ValueError as err:
+            raise self._fail(f"{function} is refused: the values read before initialisation "
+                             f"follow the parameters set, and {err}") from None
+        self.stale = False
         return model
 
     def step_problem(self, h: float) -> str | None:
@@ -135,6 +158,82 @@ class ParameterStore:
         self.values = copy.deepcopy(state["values"])
         self.initialized = bool(state["initialized"])
         self.failure = state["failure"]
+        self.stale = not self.initialized  # (the model of a state before initialisation)
+
+
+# ------------------------------------------------------------------- FMU states
+#: The FMI 2.0 lifecycle states an FMU state records: those fmi2GetFMUstate is allowed in
+#: (FMI 2.0 §4.2.4), by the names of the binary's state machine (fmi2_runtime.c); the first
+#: two are before initialisation.
+FMI2_LIFECYCLES = ("Instantiated", "InitializationMode", "StepComplete", "StepFailed",
+                   "StepCanceled", "Terminated", "Error")
+
+
+def state_checksum(body: bytes) -> str:
+    """The checksum of a serialised state's values: SHA-256, the first 16 hex digits."""
+    return hashlib.sha256(body).hexdigest()[:16]
+
+
+def encode_state(header: dict[str, Any], values: Any) -> bytes:
+    """A serialised FMU state of the pythonfmu slaves (docs/design.md §2, "FMU states").
+
+    One line of JSON, the header: ``header`` (format, version, model, …) followed by
+    ``size`` (bytes of the values) and ``checksum`` (:func:`state_checksum` of them);
+    then ``values`` as JSON. No message text, no names of the instance.
+    """
+    body = json.dumps(values).encode()
+    head = {**header, "size": len(body), "checksum": state_checksum(body)}
+    return json.dumps(head).encode() + b"\n" + body
+
+
+def decode_state(data: bytes, header: dict[str, Any], model: str) -> Any:
+    """The values of :func:`encode_state` bytes, refused unless this FMU wrote them as they are.
+
+    The header must be byte for byte the one this FMU writes for these values (``header``,
+    the size and the checksum), the checksum that of the values: a changed bit anywhere
+    is refused. Raises ``ValueError`` naming what does not match.
+    """
+    data = bytes(data)
+    head, _, body = data.partition(b"\n")
+    try:
+        got = json.loads(head)
+    except (ValueError, RecursionError):
+        got = None
+    want = {**header, "size": len(body)}
+    if not isinstance(got, dict) or {k: v for k, v in got.items() if k != "checksum"} != want:
+        shown = head[:160].decode("utf-8", "replace")
+        raise ValueError(f"fmi2DeSerializeFMUstate refused: {len(data)} bytes with header "
+                         f"{shown!r} are not a state of this {model} (allowed the header "
+                         f"{json.dumps({**want, 'checksum': '<16 hex digits>'})})")
+    checksum = state_checksum(body)
+    if got.get("checksum") != checksum:
+        raise ValueError(f"fmi2DeSerializeFMUstate refused: checksum {checksum} of the "
+                         f"{len(body)} bytes after the header is invalid: allowed "
+                         f"{got.get('checksum')!r} from the header (the state is corrupted)")
+    if head != json.dumps({**want, "checksum": checksum}).encode():
+        raise ValueError(f"fmi2DeSerializeFMUstate refused: the header {head[:160]!r} is not "
+                         f"written as this {model} writes it (the state is corrupted)")
+    try:
+        return json.loads(body)
+    except (ValueError, RecursionError) as err:  # (a checksum made for bad bytes)
+        raise ValueError(f"fmi2DeSerializeFMUstate refused: the values are not JSON "
+                         f"({type(err).__name__}: {err})") from None
+
+
+def check_lifecycle(lifecycle: Any, initialized: Any) -> None:
+    """A state's lifecycle: one of :data:`FMI2_LIFECYCLES`, initialised exactly after them.
+
+    Raises ``ValueError`` naming the value and what is allowed.
+    """
+    if not isinstance(initialized, bool):
+        raise ValueError(f"initialized = {initialized!r} is invalid: allowed a bool")
+    if not isinstance(lifecycle, str) or lifecycle not in FMI2_LIFECYCLES:
+        raise ValueError(f"lifecycle = {lifecycle!r} is invalid: allowed one of the FMI 2.0 "
+                         f"states an FMU state records: {', '.join(FMI2_LIFECYCLES)}")
+    before = lifecycle in FMI2_LIFECYCLES[:2]
+    if lifecycle != "Error" and initialized == before:
+        raise ValueError(f"initialized = {initialized!r} is invalid in state {lifecycle}: "
+                         f"allowed {not before!r}")
 
 
 #: The CoSimulation capability flags of both FMU backends (each honoured, docs/design.md §2).

@@ -270,48 +270,51 @@ def case_unknown_instance(a, model, kind, other_path=None, other_backend=None):
     return {"statuses": statuses, "lines": lines, "after": after, "other after": other_ok}
 
 
+K_PER_TICK = 4
+
+
+def _run_steps(a, model, c, start, n):
+    """Steps start … start + n - 1 of Ts/4 (clocked: a tick at each Ts), an input change at
+    each Ts; every output after each step, as hex (bit for bit)."""
+    from pdo_fmu.core.limits import default_Ts
+
+    h = default_Ts() / 4
+    names = outputs(a, model)
+    rows = []
+    for j in range(start, start + n):
+        if a.clocked and j % K_PER_TICK == 0:
+            st = a.f["fmi3EnterEventMode"](c) if j else OK
+            if model == "ModalBeam":
+                st |= a.set(c, "impulse", 1e-3 * ((-1) ** (j // K_PER_TICK)))
+            else:
+                st |= a.set(c, "y", 0.01 * ((-1) ** (j // 7)))
+            st |= a.tick(c) | a.f["fmi3EnterStepMode"](c)
+            assert st == OK, (j, st, a.lines[-3:])
+        elif not a.clocked and j % K_PER_TICK == 0:
+            if model == "ModalBeam":
+                a.set(c, "impulse", 1e-3 * ((-1) ** (j // K_PER_TICK)))
+            else:
+                a.set(c, "y", 0.01 * ((-1) ** (j // 7)))
+        st = a.step(c, j * h, h)
+        assert st == OK, (j, st, a.lines[-3:])
+        status, values = a.get(c, names)
+        rows.append([float(v).hex() for v in values])
+    return rows
+
+
 def case_state_round_trip(a, model, n_before, n_after):
     """Rollback and serialisation: n_before steps (clocked: a tick at each Ts), get the state,
     n_after steps recorded, set the state, the same steps again; the bytes deserialised into
     a second instance (default parameters, initialised), the same steps again. Every scalar
     as hex, so the comparison is bit for bit."""
-    from pdo_fmu.core.limits import default_Ts
-
-    ts = default_Ts()
-    h = ts / 4
-    k_per_tick = 4
-    names = outputs(a, model)
 
     def run(c, start, n):
-        rows = []
-        for j in range(start, start + n):
-            if a.clocked and j % k_per_tick == 0:
-                st = a.f["fmi3EnterEventMode"](c) if j else OK
-                if model == "ModalBeam":
-                    st |= a.set(c, "impulse", 1e-3 * ((-1) ** (j // k_per_tick)))
-                else:
-                    st |= a.set(c, "y", 0.01 * ((-1) ** (j // 7)))
-                st |= a.tick(c) | a.f["fmi3EnterStepMode"](c)
-                assert st == OK, (j, st, a.lines[-3:])
-            elif not a.clocked and j % k_per_tick == 0:
-                if model == "ModalBeam":
-                    a.set(c, "impulse", 1e-3 * ((-1) ** (j // k_per_tick)))
-                else:
-                    a.set(c, "y", 0.01 * ((-1) ** (j // 7)))
-            st = a.step(c, j * h, h)
-            assert st == OK, (j, st, a.lines[-3:])
-            status, values = a.get(c, names)
-            rows.append([float(v).hex() for v in values])
-        return rows
+        return _run_steps(a, model, c, start, n)
 
     c = a.new(b"first")
-    st = a.enter_init(c) | a.exit_init(c)
-    if a.clocked:  # the tick at t = 0 (run does it for j = 0 from Event Mode)
-        pass
-    else:
-        st |= a.step_mode(c)
+    st = a.enter_init(c) | a.exit_init(c)  # (clocked: run ticks at t = 0 from Event Mode)
     rows_before = run(c, 0, n_before)
-    if a.clocked and n_before % k_per_tick == 0:
+    if a.clocked and n_before % K_PER_TICK == 0:
         raise AssertionError("n_before must stop between ticks")
     st_get, handle = a.get_state(c)
     st_ser, blob = a.serialize(c, handle)
@@ -329,6 +332,143 @@ def case_state_round_trip(a, model, n_before, n_after):
     return {"statuses": [st, st_get, st_ser, st_set, st_de, st_set2], "first": first,
             "again": again, "restored": restored, "same bytes": blob == blob2,
             "before": len(rows_before), "lines": list(a.lines)}
+
+
+def _stepped_state(a, model, name, n_steps):
+    """An instance initialised with default parameters, n_steps of :func:`_run_steps`:
+    (instance, handle of its state, the serialised bytes)."""
+    c = a.new(name)
+    st = a.enter_init(c) | a.exit_init(c)
+    _run_steps(a, model, c, 0, n_steps)
+    st_get, handle = a.get_state(c)
+    st_ser, blob = a.serialize(c, handle)
+    assert st | st_get | st_ser == OK, a.lines[-3:]
+    return c, handle, blob
+
+
+def case_bit_flips(a, model, n_steps):
+    """Every bit of a serialised state (after n_steps) flipped, one at a time, and
+    deserialised into the stepped instance; a flip that is accepted is also set and the
+    outputs compared. The positions accepted, those refused without a log line or with
+    another status than Error, those that changed an output; the outputs after all flips,
+    and a good state still restores the instance."""
+    c, handle, blob = _stepped_state(a, model, b"flips", n_steps)
+    before = _snapshot(a, c, model)
+    accepted, unlogged, other, changed = [], [], [], []
+    for bit in range(8 * len(blob)):
+        flipped = bytearray(blob)
+        flipped[bit // 8] ^= 1 << (bit % 8)
+        n = len(a.lines)
+        st, h2 = a.deserialize(c, bytes(flipped))
+        if st == OK:
+            accepted.append(bit)
+            a.set_state(c, h2)
+            if not _same(before, _snapshot(a, c, model)):
+                changed.append(bit)
+            a.set_state(c, handle)
+            a.free_state(c, h2)
+        elif st != ERROR:
+            other.append((bit, st))
+        elif len(a.lines) == n:
+            unlogged.append(bit)
+        del a.lines[n:]
+    after = _snapshot(a, c, model)
+    rec = a.set_state(c, handle) | a.step(c, 0.0, _default_step(model))
+    a.free(c)
+    return {"bits": 8 * len(blob), "accepted": accepted, "unlogged": unlogged, "other": other,
+            "changed": changed, "unchanged": _same(before, after), "recovered": rec}
+
+
+def case_fresh_restore(a, model, n_before, n_after):
+    """A state of a stepped instance (n_before steps) restored into a fresh instance that
+    was only instantiated: the statuses, the outputs read right after (hex) and those of
+    the same n_after steps, against the stepped instance's; then, in another fresh
+    instance, initialisation after the restore: its status, lines and the outputs after."""
+    names = outputs(a, model)
+    c, handle, blob = _stepped_state(a, model, b"stepped", n_before)
+    at_state = [float(v).hex() for v in a.get(c, names)[1]]
+    first = _run_steps(a, model, c, n_before, n_after)
+    fresh = a.new(b"fresh")
+    st_de, h2 = a.deserialize(fresh, blob)
+    st_set = a.set_state(fresh, h2)
+    st_get, values = a.get(fresh, names)
+    read = [float(v).hex() for v in values]
+    restored = _run_steps(a, model, fresh, n_before, n_after) if st_set == OK else []
+    third = a.new(b"third")
+    _, h3 = a.deserialize(third, blob)
+    a.set_state(third, h3)
+    n = len(a.lines)
+    st_init = a.enter_init(third)
+    init_lines = a.lines[n:]
+    kept = [float(v).hex() for v in a.get(third, names)[1]]
+    for x in (c, fresh, third):
+        a.free(x)
+    return {"statuses": [st_de, st_set, st_get], "read": read, "at state": at_state,
+            "restored": restored, "first": first, "init": st_init, "init lines": init_lines,
+            "kept": kept}
+
+
+def case_free_in_every_state(a, model, odd_blob):
+    """FreeInstance in each lifecycle state an instance can be in (and, FMI 3.0,
+    Configuration Mode), and after ``odd_blob`` was deserialised (and, if accepted, set)
+    into a stepped instance: by state, (status of the state's way there, whether the
+    binary still knows the instance after FreeInstance, the lines of FreeInstance)."""
+    states = ["Instantiated", "InitializationMode", "StepMode", "StepDiscarded", "Terminated",
+              "Error"] + (["EventMode"] if a.clocked else [])
+    out = {}
+    for state in states + (["ConfigurationMode"] if a.fmi == 3 else []) + ["odd state"]:
+        c = a.new()
+        if state == "ConfigurationMode":
+            st = a.f["fmi3EnterConfigurationMode"](c)
+        elif state == "odd state":
+            st = ready(a, c)
+            st_de, h2 = a.deserialize(c, odd_blob)
+            st = (st, st_de, a.set_state(c, h2) if st_de == OK else None)
+        else:
+            st = reach(a, c, state, model)
+        n = len(a.lines)
+        a.free(c)
+        lines = a.lines[n:]
+        known = a.known(c)
+        out[state] = (st, known, lines)
+    return out
+
+
+def case_init_follow(a, model, params, inputs, names):
+    """Initialization Mode: the values ``names`` read before and after ``params`` and
+    ``inputs`` are set there (the clocked controller: its clock's interval too), and after
+    initialisation; statuses and lines."""
+    c = a.new()
+    a.lines.clear()
+    st = a.enter_init(c)
+    st_before, before = a.get(c, names)
+    for name, value in {**params, **inputs}.items():
+        st |= a.set(c, name, value)
+    st_after, after = a.get(c, names)
+    interval = a.interval(c) if a.clocked and model == "PulseController" else None
+    st_exit = a.exit_init(c)
+    st_init, initialised = a.get(c, names)
+    a.free(c)
+    return {"statuses": [st, st_before, st_after, st_exit, st_init], "before": before,
+            "after": after, "interval": interval, "initialised": initialised,
+            "lines": list(a.lines)}
+
+
+def case_init_follow_refused(a, model, name, value, output):
+    """Initialization Mode: ``name`` = ``value`` (outside its limit) set, then the parameter
+    and ``output`` read (clocked controller: the clock's interval instead): statuses, the
+    parameter as read, the lines of the refused read."""
+    c = a.new()
+    st = a.enter_init(c) | a.set(c, name, value)
+    st_p, (v,) = a.get(c, [name])
+    n = len(a.lines)
+    if output is None:
+        st_o = a.interval(c)[0]
+    else:
+        st_o = a.get(c, [output])[0]
+    lines = a.lines[n:]
+    a.free(c)
+    return {"set": st, "parameter": (st_p, v), "output": st_o, "lines": lines}
 
 
 #: the instance name of the states of state_blob (a state must not carry it)
@@ -1086,12 +1226,13 @@ def case_foreign_handles(a, model):
 
 def case_json_state(a, model, edits):
     """Our pythonfmu FMUs' state: a one-line JSON header (format, version, model, M, GUID
-    hash, size), then the JSON of the slave's ``_get_fmu_state`` (fmu_src/slave.py). The
+    hash, size, checksum), then the JSON of the slave's ``_get_fmu_state`` (fmu_src/slave.py). The
     state after one step with ``edits`` [(path of keys, value or "<delete>")] applied (a
-    path starting with "header" edits the header; otherwise the header's size follows the
-    body, so that only the field itself is wrong), deserialised and set: the statuses, the
-    lines, whether the outputs are unchanged and equal those of an instance that was never
-    handed the state."""
+    path starting with "header" edits the header; otherwise the header's size and checksum
+    follow the body, so that only the field itself is wrong), deserialised and set: the
+    statuses, the lines, whether the outputs are unchanged and equal those of an instance
+    that was never handed the state."""
+    import hashlib
     import json
 
     h = _default_step(model) * (4 if model == "PulseController" else 1)  # ctrl: one Ts
@@ -1114,6 +1255,8 @@ def case_json_state(a, model, edits):
     new_body = json.dumps(state).encode()
     if not any("size" in where for where, _ in edits):
         header["size"] = len(new_body)
+    if not any("checksum" in where for where, _ in edits):  # SHA-256, 16 hex digits
+        header["checksum"] = hashlib.sha256(new_body).hexdigest()[:16]
     a.lines.clear()
     st, h2 = a.deserialize(c, json.dumps(header).encode() + b"\n" + new_body)
     st_set = a.set_state(c, h2) if st == OK else None

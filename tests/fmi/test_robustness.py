@@ -973,7 +973,10 @@ def _header(blob, offset, fmt, value):
     return bytes(out)
 
 
-STEP_MODE, EVENT_MODE = 8.0, 1024.0  # the lifecycle bits of runtime.h (StepMode, EventMode)
+# the lifecycle bits of runtime.h (StepMode, StepCanceled, EventMode)
+STEP_MODE, STEP_CANCELED, EVENT_MODE = 8.0, 64.0, 1024.0
+#: FIELDS that only an FMI 3.0 state refuses (FMI 2.0 has no clock; StepCanceled is its state)
+FMI3_ONLY = {"lifecycle StepCanceled", "lifecycle StepCanceled, beam"}
 FIELDS = {  # field changes with a valid checksum -> the refusal names the field
     "lifecycle 12345": ("beam", {"lifecycle": 12345.0}, "lifecycle state 12345.0 is invalid"),
     "lifecycle 12345, controller": ("ctrl", {"lifecycle": 12345.0},
@@ -983,6 +986,14 @@ FIELDS = {  # field changes with a valid checksum -> the refusal names the field
                                    "lifecycle state 24.0 is invalid"),
     "lifecycle ConfigurationMode": ("beam", {"lifecycle": 2048.0},
                                     "lifecycle state 2048.0 is invalid"),
+    # StepCanceled is a state of FMI 2.0, not of FMI 3.0 (FMI3_ONLY: native2 restores it)
+    "lifecycle StepCanceled": ("ctrl", {"lifecycle": STEP_CANCELED},
+                               "lifecycle state 64.0 is invalid: allowed one of the FMI 3.0 "
+                               "states an FMU state records: Instantiated (2), "
+                               "InitializationMode (4), StepMode (8), StepDiscarded (32), "
+                               "Terminated (128), Error (256), EventMode (1024)"),
+    "lifecycle StepCanceled, beam": ("beam", {"lifecycle": STEP_CANCELED},
+                                     "lifecycle state 64.0 is invalid"),
     "clock 1 in Step Mode": ("ctrl", {"clock": 1.0},
                              "clock = 1.0 is invalid in state StepMode: allowed 0"),
     "clock 0.5": ("beam", {"clock": 0.5}, "clock = 0.5 is invalid in state StepMode"),
@@ -1077,6 +1088,19 @@ JSON = {
     "header version": ("beam", [(["header", "version"], 1)], "not a state of this"),
     "header size": ("ctrl", [(["header", "size"], 3)], "not a state of this"),
     "header modes": ("beam", [(["header", "n_modes"], 3)], "not a state of this"),
+    "header checksum": ("ctrl", [(["header", "checksum"], "0" * 16)],
+                        "the state is corrupted"),
+    # the lifecycle state (the binary's, in the values): one of FMI 2.0's, and initialised
+    # exactly after initialisation (as the native state's "built")
+    "lifecycle EventMode": ("beam", [(["lifecycle"], "EventMode")],
+                            "lifecycle = 'EventMode' is invalid: allowed one of the FMI 2.0 "
+                            "states an FMU state records"),
+    "lifecycle 8": ("ctrl", [(["lifecycle"], 8)], "lifecycle = 8 is invalid"),
+    "lifecycle before initialisation": ("beam", [(["lifecycle"], "InitializationMode")],
+                                        "initialized = True is invalid in state "
+                                        "InitializationMode: allowed False"),
+    "lifecycle missing": ("ctrl", [(["lifecycle"], "<delete>")], "not those of this FMU"),
+    "an extra field": ("beam", [(["noise"], 0)], "not those of this FMU"),
 }
 
 
@@ -1109,8 +1133,8 @@ def state_results(fmu_paths, blobs):
         cases = [("as is " + m, m, "case_deserialise", (own[m],)) for m in MODELS.values()]
         if backend in NATIVE:
             for label, (which, changes, _) in FIELDS.items():
-                if "clock" in changes and backend not in FMI3:
-                    continue  # (an FMI 2.0 state has no clock)
+                if ("clock" in changes or label in FMI3_ONLY) and backend not in FMI3:
+                    continue  # (an FMI 2.0 state has no clock; StepCanceled is FMI 2.0's)
                 m = MODELS[which]
                 cases.append((label, m, "case_deserialise",
                               (_set_fields(own[m], m, backend, changes),)))
@@ -1206,8 +1230,8 @@ def _refused_state(r, backend, text):
 @pytest.mark.parametrize("backend", NATIVE)
 @pytest.mark.parametrize("label", sorted(FIELDS) + sorted(HEADERS))
 def test_a_tampered_state_is_refused_and_changes_nothing(state_results, backend, label):
-    if label.startswith("clock") and backend not in FMI3:
-        return  # (an FMI 2.0 state has no clock: not a case of native2)
+    if (label.startswith("clock") or label in FMI3_ONLY) and backend not in FMI3:
+        return  # (an FMI 2.0 state has no clock, StepCanceled is its: not cases of native2)
     res = state_results(backend)
     for m in MODELS.values():
         assert res[f"as is {m}"]["status"] == OK and res[f"as is {m}"]["set"] == OK
@@ -1347,3 +1371,179 @@ def test_fmi3_step_mode_is_refused_while_a_tick_is_not_committed(fmu_paths):
     assert any("fmi3EnterStepMode is refused: the clock kick is active" in line
                for line in r["lines"]), r
     assert r["after_update"] == OK, r
+
+
+# ------------------------------------------ FMU states and modes: what a state promises
+def _json_state(blob: bytes, changes: dict) -> bytes:
+    """A pythonfmu state with top-level ``changes`` and the header's size and checksum
+    recomputed (SHA-256 of the values, 16 hex digits: slave_support.encode_state)."""
+    import hashlib
+    import json
+
+    head, _, body = blob.partition(b"\n")
+    header, state = json.loads(head), {**json.loads(body), **changes}
+    new = json.dumps(state).encode()
+    header.update(size=len(new), checksum=hashlib.sha256(new).hexdigest()[:16])
+    return json.dumps(header).encode() + b"\n" + new
+
+
+@pytest.fixture(scope="session")
+def mode_results(fmu_paths, blobs):
+    """The state and mode cases of a backend, in one child process (once per session)."""
+    cache = {}
+
+    def get(backend):
+        if backend in cache:
+            return cache[backend]
+        own = blobs(backend)
+        cases = []
+        for which, model in MODELS.items():
+            cases.append((f"flips {which}", model, "case_bit_flips", (5,)))
+            cases.append((f"fresh {which}", model, "case_fresh_restore", (5, 11)))
+            odd = (_json_state(own[model], {"lifecycle": "StepCanceled"})
+                   if backend == "pythonfmu2"
+                   else _set_fields(own[model], model, backend, {"lifecycle": STEP_CANCELED}))
+            cases.append((f"free {which}", model, "case_free_in_every_state", (odd,)))
+        for label, (which, params, inputs, names, _) in FOLLOW.items():
+            cases.append((label, MODELS[which], "case_init_follow", (params, inputs, names)))
+        for label, (which, name, value, output) in FOLLOW_REFUSED.items():
+            if output is None and backend != "native3-clocked":
+                continue  # (the interval of a clock: the clocked build only)
+            cases.append((label, MODELS[which], "case_init_follow_refused",
+                          (name, value, output)))
+        cache[backend] = run_isolated(f"{CASES}:run_cases", backend, fmu_paths(backend),
+                                      cases, timeout=600)
+        return cache[backend]
+
+    return get
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_every_bit_flip_of_a_serialised_state_is_refused_with_a_log_line(mode_results,
+                                                                         backend, which):
+    # every bit of the state's bytes (after 5 steps) flipped in turn: the header, the
+    # checksum and the field checks refuse each flip with Error and a log line; none is
+    # accepted, so none can change an output (pythonfmu2: the header is JSON, the values
+    # have a SHA-256 checksum; the native states an FNV-1a one)
+    r = mode_results(backend)[f"flips {which}"]
+    assert r["bits"] >= 8 * 200, r["bits"]
+    assert (r["accepted"], r["unlogged"], r["other"], r["changed"]) == ([], [], [], []), r
+    assert r["unchanged"] and r["recovered"] == OK, r
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_a_state_restored_into_a_fresh_instance_carries_on_from_it(mode_results, backend,
+                                                                   which):
+    # a state of a stepped instance set into one that was only instantiated: the lifecycle
+    # state comes with it (Step Mode), the outputs read are the state's, the same steps
+    # give the same outputs bit for bit -- and initialising after it is refused with a log
+    # line (FMI: Enter Initialization Mode only from Instantiated), the state kept
+    r = mode_results(backend)[f"fresh {which}"]
+    assert r["statuses"] == [OK, OK, OK], r
+    assert r["read"] == r["at state"], r
+    assert len(r["first"]) == 11 and r["restored"] == r["first"], which
+    assert r["init"] == ERROR, r
+    assert r["init lines"] and all("is not allowed in state StepMode" in normal(line)
+                                   for line in r["init lines"][:1]), r
+    assert r["kept"] == r["at state"], r
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("which", ["beam", "ctrl"])
+def test_free_instance_frees_in_every_state_even_after_an_odd_state(mode_results, backend,
+                                                                    which):
+    # FreeInstance is never refused: after it, in whatever state the instance was, the
+    # binary no longer knows the instance (a call on it: Error, no log line) -- nothing
+    # leaks. The odd state: lifecycle StepCanceled with a valid checksum, a state of FMI
+    # 2.0 (restored there) but not of FMI 3.0 (refused there)
+    out = mode_results(backend)[f"free {which}"]
+    expected = {"Instantiated", "InitializationMode", "StepMode", "StepDiscarded",
+                "Terminated", "Error", "odd state"}
+    expected |= {"EventMode"} if backend == "native3-clocked" else set()
+    expected |= {"ConfigurationMode"} if backend in FMI3 else set()
+    assert set(out) == expected
+    for state, (status, known, lines) in out.items():
+        assert lines == [], (state, lines)
+        assert tuple(known) == (ERROR, []), (state, known)
+        if state != "odd state":
+            assert status == OK, (state, status)
+    ready, st_de, st_set = out["odd state"][0]
+    assert ready == OK
+    if backend in FMI3:
+        assert (st_de, st_set) == (ERROR, None), out["odd state"]
+    else:
+        assert (st_de, st_set) == (OK, OK), out["odd state"]
+
+
+def _follow_beam():
+    """Initialization Mode, beam: x0, xdot0 and xi_s set; x, xdot, the sensor y = Σ ψᵢ(ξ_s)
+    xᵢ (model §2) and E = Σ (ẋᵢ² + (βᵢ² xᵢ)²)/2 (βᵢ the cantilever roots) expected."""
+    from pdo_fmu.core.modes import mode_shapes
+
+    x, xdot, xi = [2e-3, 5e-4], [0.25, 0.0], 0.5
+    psi, beta = mode_shapes(xi, 2), cantilever_roots(2)
+    y = float(sum(p * u for p, u in zip(psi, x, strict=True)))
+    energy = float(sum(0.5 * (v * v + (b * b * u) ** 2) for u, v, b in zip(x, xdot, beta,
+                                                                           strict=True)))
+    params = {"xi_s": xi, "x0[1]": x[0], "x0[2]": x[1], "xdot0[1]": xdot[0]}
+    return ("beam", params, {}, ["x[1]", "x[2]", "xdot[1]", "y", "energy"],
+            [x[0], x[1], xdot[0], y, energy])
+
+
+FOLLOW = {  # (model, parameters, inputs, names read, values expected after the sets)
+    "follow beam": _follow_beam(),
+    # b = sgn(y - y0) (direct feedthrough; sgn(0.3 - 0.5) = -1); clocked: b is the bit of
+    # the last tick (+1 before the first), the interval of the clock is Ts
+    "follow ctrl": ("ctrl", {"Ts": 0.5, "offset": 0.5}, {"y": 0.3}, ["b"], [-1]),
+}
+FOLLOW_REFUSED = {  # (model, parameter, value outside its limit, output read; None: interval)
+    "follow refused beam": ("beam", "gamma[1]", math.nan, "y"),
+    "follow refused ctrl": ("ctrl", "Ts", 0.0, "b"),
+    "follow refused interval": ("ctrl", "Ts", -1.0, None),
+}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("label", sorted(FOLLOW))
+def test_values_read_in_initialization_mode_follow_the_parameters_set_there(mode_results,
+                                                                            backend, label):
+    # docs/design.md §6: before initialisation the model is the one built from the
+    # parameters as set (and the inputs); what is read there is what initialisation gives
+    which, params, inputs, names, want = FOLLOW[label]
+    r = mode_results(backend)[label]
+    assert r["statuses"] == [OK] * 5 and r["lines"] == [], r
+    if which == "ctrl" and backend == "native3-clocked":
+        want = [1]  # (clocked: the bit of the last tick; none yet)
+        assert r["interval"] == (OK, 0.5), r
+    assert r["after"] == pytest.approx(want, rel=1e-12, abs=0.0), r
+    assert r["initialised"] == r["after"], r
+    if which == "beam":
+        assert r["before"][0] == 1e-3  # (the start x0[1]) -- so the sets did change it
+    elif backend != "native3-clocked":
+        assert r["before"] == [1]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("label", sorted(FOLLOW_REFUSED))
+def test_a_value_read_after_a_parameter_outside_its_limit_is_refused_naming_it(
+        mode_results, backend, label):
+    # the model cannot be built from such a parameter: a read of a model value is refused
+    # (Error) naming the parameter, its value and range -- the text of pdo_fmu.core.limits,
+    # as initialisation would refuse it; the parameter itself reads as set
+    which, name, value, output = FOLLOW_REFUSED[label]
+    if output is None and backend != "native3-clocked":
+        return  # (the interval of a clock: the clocked build only)
+    limit = next(v.row.limit for v in expand(MODELS[which], 2) if v.name == name)
+    with pytest.raises(ValueError) as err:
+        LIMITS[limit].check(name, value)
+    r = mode_results(backend)[label]
+    status, got = r["parameter"]
+    assert r["set"] == OK and status == OK and (got == value or got != got), r
+    assert r["output"] == ERROR, r
+    function = ("fmi3GetIntervalDecimal" if output is None else "fmi3GetInt32" if output == "b"
+                else "fmi3GetFloat64")
+    text = (f"{function} is refused: the values read before initialisation follow the "
+            f"parameters set, and {err.value}")
+    assert one_refusal([normal(line) for line in r["lines"]], text), r

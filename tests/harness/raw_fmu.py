@@ -287,6 +287,20 @@ class RawFMU:
     def free(self, c):
         self.f[f"fmi{self.fmi}FreeInstance"](c)
 
+    def known(self, c):
+        """(status, log lines) of fmi2/fmi3SetDebugLogging(c, off): a binary answers an
+        instance it does not know (freed, or never its own) with Error and no log line."""
+        n = len(self.lines)
+        st = self.f[f"fmi{self.fmi}SetDebugLogging"](c, False, 0, None)
+        return st, self.lines[n:]
+
+    def interval(self, c):
+        """Clocked FMI 3.0: (status, interval) of the input clock, fmi3GetIntervalDecimal."""
+        out, qualifier = (c_double * 1)(), (c_int * 1)()
+        st = self.f["fmi3GetIntervalDecimal"](c, (c_uint32 * 1)(self.clock_vr), 1, out,
+                                              qualifier)
+        return st, out[0]
+
     def step(self, c, t, h):
         if self.fmi == 2:
             return self.f["fmi2DoStep"](c, t, h, 1)

@@ -29,6 +29,9 @@
 #include "fmi2_runtime.h"
 #include "native_glue.h"
 
+/* the states an FMU state records are those fmi2GetFMUstate is allowed in */
+typedef char ng_snapshot_states[NG_SNAPSHOT_STATES == MASK_fmi2GetFMUstate ? 1 : -1];
+
 /* the shared entry points of fmi2_runtime.c read an Instance as its RtInstance */
 typedef char rt_comes_first[offsetof(Instance, rt) == 0 ? 1 : -1];
 
@@ -93,10 +96,14 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     if (n == 0) return fmi2OK;
     NOT_NULL(vr, "fmi2GetReal", "vr[]");
     NOT_NULL(v, "fmi2GetReal", "value[]");
-    for (size_t k = 0; k < n; k++)
+    for (size_t k = 0; k < n; k++) {
+        const VariableDesc *var = ng_variable(vr[k]); /* a model value: after the parameters */
+        if (var && var->parameter < 0 && ng_follow_parameters(c, "fmi2GetReal") != RT_OK)
+            return fmi2Error;
         if (ng_read_real(c, c->model, vr[k], &v[k]) != 0)
             return fail(c, "value reference %u is invalid for fmi2GetReal: allowed a Real variable",
                         vr[k]);
+    }
     return fmi2OK;
 }
 
@@ -105,10 +112,14 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     if (n == 0) return fmi2OK;
     NOT_NULL(vr, "fmi2GetInteger", "vr[]");
     NOT_NULL(v, "fmi2GetInteger", "value[]");
-    for (size_t k = 0; k < n; k++)
+    for (size_t k = 0; k < n; k++) {
+        const VariableDesc *var = ng_variable(vr[k]); /* a model value: after the parameters */
+        if (var && var->parameter < 0 && ng_follow_parameters(c, "fmi2GetInteger") != RT_OK)
+            return fmi2Error;
         if (ng_read_integer(c, c->model, vr[k], &v[k]) != 0)
             return fail(c, "value reference %u is invalid for fmi2GetInteger: allowed an Integer "
                         "variable", vr[k]);
+    }
     return fmi2OK;
 }
 

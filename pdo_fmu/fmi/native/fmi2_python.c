@@ -33,8 +33,8 @@
  * format) and emptied.
  *
  * FMU states: a handle is a runtime box holding one reference to the object of the slave's
- * _get_fmu_state (or _fmu_state_from_bytes), with the lifecycle state and time it was taken
- * in; a handle passed back to fmi2GetFMUstate or fmi2DeSerializeFMUstate is reused, foreign or
+ * _get_fmu_state (or _fmu_state_from_bytes), with the lifecycle state it was taken in (in
+ * the object, LIFECYCLE_KEY: serialised with it) and the time; a handle passed back to fmi2GetFMUstate or fmi2DeSerializeFMUstate is reused, foreign or
  * freed handles are refused without reading through them, and the remaining ones are freed
  * with the instance. Serialised bytes are the slave's _fmu_state_to_bytes.
  */
@@ -63,12 +63,29 @@ typedef char rt_comes_first[offsetof(Instance, rt) == 0 ? 1 : -1];
 
 /* the payload of an FMU-state box */
 typedef struct {
-    PyObject *obj;               /* owned: the slave's state object */
+    PyObject *obj;               /* owned: the slave's state object (with its "lifecycle") */
     PyObject *blob;              /* owned: its serialised bytes, made on demand (or NULL) */
-    int recorded;                /* state/time below are those it was taken in */
-    int state;
+    int recorded;                /* time below is the one it was taken at */
     double time;
 } PyState;
+
+/* The lifecycle state is the binary's, not the slave's: fmi2GetFMUstate writes its FMI 2.0
+ * name into the slave's state (a dict) as "lifecycle", so that it is serialised with the
+ * rest; the slave checks it (one of the states fmi2GetFMUstate is allowed in, consistent
+ * with the slave's initialisation) and fmi2SetFMUstate restores it -- also into a fresh
+ * instance (docs/robustness.md). */
+#define LIFECYCLE_KEY "lifecycle"
+
+/* the state bit of a checked state object's lifecycle name; 0 if it has none */
+static int lifecycle_of(Instance *c, PyObject *obj) {
+    PyObject *name = PyDict_Check(obj) ? PyDict_GetItemString(obj, LIFECYCLE_KEY) : NULL;
+    const char *text = name && PyUnicode_Check(name) ? PyUnicode_AsUTF8(name) : NULL;
+    PyErr_Clear();
+    if (!text) return 0;
+    for (int k = 0; k < RT_N_STATES; k++)
+        if (strcmp(text, rt_state_name(&c->rt, 1 << k)) == 0) return 1 << k;
+    return 0;
+}
 
 #define PYSTATE(box) ((PyState *)(void *)(box)->bytes)
 #define CHECK(comp, function) RT_CHECK(Instance, comp, function)
@@ -708,6 +725,11 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
         return rt_fail(&c->rt, "fmi2GetFMUstate: *FMUstate = %p " RT_NOT_OURS " (or NULL)", *state);
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject *obj = call_method(c, "_get_fmu_state", PyTuple_New(0));
+    if (obj && PyDict_Check(obj)) {
+        PyObject *name = PyUnicode_FromString(rt_state_name(&c->rt, c->rt.state));
+        if (!name || PyDict_SetItemString(obj, LIFECYCLE_KEY, name) < 0) Py_CLEAR(obj);
+        Py_XDECREF(name);
+    }
     fmi2Status st = fmi2OK;
     if (!obj) st = py_fail(c, "fmi2GetFMUstate");
     else if (!b && !(b = new_box(c))) {
@@ -718,7 +740,6 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
         Py_XSETREF(p->obj, obj); /* a handle passed back is reused */
         Py_CLEAR(p->blob);
         p->recorded = 1;
-        p->state = c->rt.state;
         p->time = c->rt.time;
         *state = b;
         drain_log(c);
@@ -742,17 +763,18 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
     else {
         Py_DECREF(r);
         drain_log(c);
-        if (p->recorded) {
-            c->rt.state = p->state;
-            c->rt.time = p->time;
-        } else { /* deserialised bytes: the slave's own time; stepping goes on (or starts) */
+        int lifecycle = lifecycle_of(c, p->obj); /* checked by the slave's _set_fmu_state */
+        if (p->recorded) c->rt.time = p->time;
+        else { /* deserialised bytes: the slave's own time */
             PyObject *t = PyObject_GetAttrString(c->slave, "time");
             double x = t ? PyFloat_AsDouble(t) : NAN;
             Py_XDECREF(t);
             PyErr_Clear();
             if (isfinite(x)) c->rt.time = x;
-            if (!(c->rt.state & (Instantiated | InitializationMode))) c->rt.state = StepComplete;
         }
+        if (lifecycle) c->rt.state = lifecycle;
+        else if (!(c->rt.state & (Instantiated | InitializationMode))) /* (a foreign slave) */
+            c->rt.state = StepComplete;
         c->rt.failure[0] = 0;
         if (c->rt.state == Error)
             snprintf(c->rt.failure, sizeof c->rt.failure,

@@ -63,9 +63,9 @@ extern const RtApi RT_API2;
     if (!rt_live(c)) return fmi2Error; \
     if (!rt_allowed(&c->rt, #function, MASK_##function)) return fmi2Error
 
-/* fmi2FreeInstance of both backends (runtime.h: RT_FREE_INSTANCE_AS) */
+/* fmi2FreeInstance of both backends (runtime.h: RT_FREE_INSTANCE_AS, never refused by state) */
 #define RT_FREE_INSTANCE(Type, comp, free_fn) \
-    RT_FREE_INSTANCE_AS(Type, comp, free_fn, "fmi2FreeInstance", MASK_fmi2FreeInstance)
+    RT_FREE_INSTANCE_AS(Type, comp, free_fn, "fmi2FreeInstance")
 
 /* The checks of fmi2Instantiate, each refusal logged through cb->logger naming the argument:
  * callbacks and logger, a non-empty name, fmuType fmi2CoSimulation, guid == expected_guid,

@@ -65,7 +65,6 @@ static const RtApi API3 = {
 #define LIVE (Instantiated | InitializationMode | EventMode | StepMode | StepDiscarded \
               | Terminated | Error | ConfigurationMode)
 #define MASK_fmi3SetDebugLogging LIVE
-#define MASK_fmi3FreeInstance LIVE
 #define MASK_fmi3Reset LIVE
 #define MASK_fmi3EnterInitializationMode Instantiated
 #define MASK_fmi3ExitInitializationMode InitializationMode
@@ -85,6 +84,8 @@ static const RtApi API3 = {
 #define MASK_INTERVAL (InitializationMode | EventMode | StepMode)
 #define MASK_STATE (Instantiated | InitializationMode | EventMode | StepMode | StepDiscarded \
                     | Terminated | Error)
+/* the states an FMU state records are those fmi3GetFMUState is allowed in */
+typedef char ng_snapshot_states[NG_SNAPSHOT_STATES == MASK_STATE ? 1 : -1];
 /* what an unknown instance's call is answered with: nothing is read (runtime.h) */
 #define CHECK_MASK(function, mask) \
     Instance *c = (Instance *)(instance); \
@@ -204,7 +205,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(
 
 /* a second fmi3FreeInstance, or any call after it, is refused by the registry (rt_live) */
 void fmi3FreeInstance(fmi3Instance instance) {
-    RT_FREE_INSTANCE_AS(Instance, instance, ng_free, "fmi3FreeInstance", MASK_fmi3FreeInstance);
+    RT_FREE_INSTANCE_AS(Instance, instance, ng_free, "fmi3FreeInstance");
 }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean on, size_t n,
@@ -418,6 +419,8 @@ fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReferenc
                                   size_t n, fmi3Float64 intervals[],
                                   fmi3IntervalQualifier qualifiers[]) {
     CHECK_MASK("fmi3GetIntervalDecimal", MASK_INTERVAL);
+    /* the interval is a derived value (Ts): it follows a Ts set in Initialization Mode */
+    if (n > 0 && ng_follow_parameters(c, "fmi3GetIntervalDecimal") != RT_OK) return fmi3Error;
     return interval(c, "fmi3GetIntervalDecimal", vr, n, intervals, qualifiers, 0);
 }
 
@@ -486,10 +489,23 @@ static size_t values_of(Instance *c, const char *function, const fmi3ValueRefere
     NOT_NULL(values, function, "values[]"); \
     if (values_of(c, function, vr, nvr, type, nValues) == (size_t)-1) return fmi3Error
 
+/* before a getter reads the model (view): values of the model follow the parameters set
+ * before initialisation (ng_follow_parameters); a parameter itself is read as set */
+static int model_values_read(Instance *c, const char *function, const fmi3ValueReference vr[],
+                             size_t nvr) {
+    for (size_t k = 0; k < nvr; k++) {
+        const Variable3Desc *v = &VARIABLES3[vr[k]];
+        if (v->kind == KIND3_ELEMENTS && VARIABLES[v->first].parameter < 0)
+            return ng_follow_parameters(c, function);
+    }
+    return RT_OK;
+}
+
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           fmi3Float64 values[], size_t nValues) {
     CHECK_MASK("fmi3GetFloat64", MASK_GET);
     GET_PROLOGUE("fmi3GetFloat64", "Float64");
+    if (model_values_read(c, "fmi3GetFloat64", vr, nvr) != RT_OK) return fmi3Error;
     int st;
     const ModelData *m = view(c, "fmi3GetFloat64", &st);
     if (st != RT_OK) return (fmi3Status)st;
@@ -508,6 +524,7 @@ fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
                         fmi3Int32 values[], size_t nValues) {
     CHECK_MASK("fmi3GetInt32", MASK_GET);
     GET_PROLOGUE("fmi3GetInt32", "Int32");
+    if (model_values_read(c, "fmi3GetInt32", vr, nvr) != RT_OK) return fmi3Error;
     int st;
     const ModelData *m = view(c, "fmi3GetInt32", &st);
     if (st != RT_OK) return (fmi3Status)st;

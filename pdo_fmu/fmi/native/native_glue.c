@@ -13,9 +13,8 @@
 #define CLOCKED 0
 #endif
 
-/* the states an FMU state may carry (what SetFMUState restores) */
-#define SNAPSHOT_STATES (Instantiated | InitializationMode | StepComplete | StepFailed \
-                         | StepCanceled | Terminated | Error | (FMI_MAJOR == 3 ? EventMode : 0))
+/* the lifecycle states an FMU state may carry: NG_SNAPSHOT_STATES (native_glue.h) */
+#define SNAPSHOT_STATES NG_SNAPSHOT_STATES
 
 /* a decoded FMU state: the lifecycle state and time of the runtime, and the Core */
 typedef struct {
@@ -92,6 +91,7 @@ static const char *parameter_problem(const ParameterDesc *p, double v, char *buf
 void ng_defaults(Instance *c) {
     memset(&c->core, 0, sizeof c->core);
     c->evaluated = 0;
+    c->stale = 0;
     c->rt.failure[0] = 0;
     c->rt.time = 0.0;
     memset(MODEL(c), 0, MODEL_DATA_SIZE);
@@ -149,7 +149,29 @@ int ng_exit_initialization(Instance *c, const char *function) {
     c->scratch = c->model;
     c->model = built;
     c->core.built = 1;
+    c->stale = 0;
     c->rt.state = StepComplete;
+    return RT_OK;
+}
+
+int ng_follow_parameters(Instance *c, const char *function) {
+    if (!c->stale) return RT_OK;
+    char why[256];
+    for (int k = 0; k < N_PARAMETERS; k++)
+        if (parameter_problem(&PARAMETERS[k], c->core.par[k], why, sizeof why))
+            return fail(c, "%s is refused: the values read before initialisation follow the "
+                        "parameters set, and %s", function, why);
+    /* built aside (with the inputs as set) and checked, as at the end of initialisation */
+    memcpy(c->scratch, MODEL(c), MODEL_DATA_SIZE);
+    model_build(c->scratch, c->core.par);
+    if (model_check(c->scratch, why, sizeof why))
+        return fail(c, "%s is refused: the values read before initialisation follow the "
+                    "parameters set, and %s", function, why);
+    ModelData *built = c->scratch;
+    c->scratch = c->model;
+    c->model = built;
+    c->stale = 0;
+    c->evaluated = 0;
     return RT_OK;
 }
 
@@ -205,16 +227,23 @@ int ng_check_integer(const Instance *c, const VariableDesc *var, int v, char *wh
     return 1;
 }
 
+/* a parameter set (before initialisation, ng_check_*): the model follows at the next read */
 void ng_write_real(Instance *c, unsigned vr, double v) {
     const VariableDesc *var = ng_variable(vr);
     if (var->causality == CAUSALITY_INPUT) model_set_real(MODEL(c), vr, v);
-    else c->core.par[var->parameter] = v;
+    else {
+        c->core.par[var->parameter] = v;
+        c->stale = 1;
+    }
 }
 
 void ng_write_integer(Instance *c, unsigned vr, int v) {
     const VariableDesc *var = ng_variable(vr);
     if (var->causality == CAUSALITY_INPUT) model_set_integer(MODEL(c), vr, v);
-    else c->core.par[var->parameter] = v;
+    else {
+        c->core.par[var->parameter] = v;
+        c->stale = 1;
+    }
 }
 
 /* ------------------------------------------------------------ step */
@@ -327,11 +356,19 @@ values:;
     char why[256];
     Core *core = &d->core;
     memset(d, 0, sizeof *d);
-    /* up to EventMode, the highest bit of SNAPSHOT_STATES (Fatal cut off FMI 3.0's EventMode) */
+    /* one bit of SNAPSHOT_STATES: a state of this FMI version that GetFMUState is allowed in
+     * (up to EventMode, the highest bit of any version's SNAPSHOT_STATES) */
     int state = integral(v[0], 1, EventMode) ? (int)v[0] : 0;
     if (!(state & SNAPSHOT_STATES) || (state & (state - 1))) {
-        snprintf(buf, n, "lifecycle state %s is invalid: allowed one of the states an FMU state "
-                 "records", NUM(v[0]));
+        char names[200] = "";
+        for (int k = 0; k < RT_N_STATES; k++)
+            if (SNAPSHOT_STATES & (1 << k)) {
+                size_t used = strlen(names);
+                snprintf(names + used, sizeof names - used, "%s%s (%d)", used ? ", " : "",
+                         rt_state_name(&c->rt, 1 << k), 1 << k);
+            }
+        snprintf(buf, n, "lifecycle state %s is invalid: allowed one of the FMI %d.0 states an "
+                 "FMU state records: %s", NUM(v[0]), FMI_MAJOR, names);
         return 1;
     }
     int built = v[1] == 1.0 ? 1 : v[1] == 0.0 ? 0 : -1;
@@ -420,6 +457,9 @@ int ng_set_state(Instance *c, const char *fn, void *state) {
     c->model = m;
     c->core = d.core;
     c->evaluated = 0; /* a tick of the restored inputs is evaluated again when needed */
+    /* before initialisation the model was checked as built from the start values: the
+     * values read follow the restored parameters (ng_follow_parameters) */
+    c->stale = !d.core.built;
     c->rt.state = d.state;
     c->rt.time = d.time;
     c->rt.failure[0] = 0;

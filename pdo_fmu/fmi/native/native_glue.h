@@ -41,7 +41,20 @@ typedef struct {
     ModelData *ticked;           /* FMI 3.0 clocked: the model after the active clock's tick */
     int evaluated;               /* ticked holds the tick of the present inputs */
     int event_mode_used;         /* FMI 3.0: instantiated with eventModeUsed */
+    int stale;                   /* before initialisation: a parameter was set since the model
+                                  * was last built (ng_follow_parameters) */
 } Instance;
+
+/* The lifecycle states an FMU state may record: exactly those of this FMI version that
+ * GetFMUState is allowed in (FMI 2.0 §4.2.4: StepCanceled, no Event Mode; FMI 3.0 §4.2:
+ * Event Mode, no StepCanceled); the glues check that their mask is this one. */
+#if FMI_MAJOR == 3
+#define NG_SNAPSHOT_STATES (Instantiated | InitializationMode | EventMode | StepComplete \
+                            | StepFailed | Terminated | Error)
+#else
+#define NG_SNAPSHOT_STATES (Instantiated | InitializationMode | StepComplete | StepFailed \
+                            | StepCanceled | Terminated | Error)
+#endif
 
 /* a new instance around *rt (taken over), with the start values; registered as live.
  * NULL when out of memory (rt released). */
@@ -54,6 +67,12 @@ int ng_initialised(const Instance *c);
 /* the end of initialisation: every parameter checked, the model built aside and checked;
  * RT_OK (state StepComplete) or a refusal that changes nothing */
 int ng_exit_initialization(Instance *c, const char *function);
+
+/* Before a read: values read before initialisation follow the parameters set there (docs/
+ * design.md §6). After a parameter was set the model is built again from the parameters
+ * (and the inputs as set) -- once every parameter passes its limit and the built model is
+ * finite; else the read is refused naming the parameter (`function` in the message). */
+int ng_follow_parameters(Instance *c, const char *function);
 
 /* the descriptor of a scalar (FMI 2.0 style) value reference, NULL if none */
 const VariableDesc *ng_variable(unsigned vr);

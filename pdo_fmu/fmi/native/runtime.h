@@ -115,11 +115,13 @@ int rt_fail(RtInstance *rt, const char *fmt, ...) __attribute__((format(printf, 
  * function, the state and the allowed states (with a hint), the instance moves to Error */
 int rt_allowed(RtInstance *rt, const char *function, int mask);
 
-/* FreeInstance of every backend and standard (`function` its name, `mask` its states): the
- * instance leaves the registry (once) and the backend frees it. A call from inside the
- * instance's own logger callback (rt->in_logger) is refused with a log line: the call that
- * is logging would go on with a freed instance. */
-#define RT_FREE_INSTANCE_AS(Type, comp, free_fn, function, mask) \
+/* FreeInstance of every backend and standard (`function` its name): the instance leaves the
+ * registry (once) and the backend frees it -- in every lifecycle state (FMI 2.0 §4.2.4, FMI
+ * 3.0 §4.2: FreeInstance is the way out of each; a state the state machine does not know,
+ * however reached, must not leak the instance). The one refusal: a call from inside the
+ * instance's own logger callback (rt->in_logger), with a log line: the call that is logging
+ * would go on with a freed instance. */
+#define RT_FREE_INSTANCE_AS(Type, comp, free_fn, function) \
     do { \
         Type *c_ = (Type *)(comp); \
         if (!rt_live(c_)) return; \
@@ -129,7 +131,6 @@ int rt_allowed(RtInstance *rt, const char *function, int mask);
                    "has returned)", function); \
             return; \
         } \
-        if (!rt_allowed(&c_->rt, function, mask)) return; \
         if (rt_unregister(c_)) free_fn(c_); \
     } while (0)
 
