@@ -23,13 +23,21 @@
  *   set beam|ctrl r|i VR COUNT V1 ... VCOUNT   a parameter (r: doubles, i: integers);
  *                             FMI 2.0: COUNT 1; set after setupExperiment / in
  *                             Initialization Mode, as the master does
+ *   flips 0|1                 1: after the loop, every bit of each FMU's serialised state
+ *                             flipped in turn and deserialised, then the state restored
+ *                             into a fresh instance (docs/robustness.md)
  *   run                       run the case
  *
  * Doubles (HEX) are the 16 hex digits of their IEEE 754 bits, in the SPEC and the output, so
  * that no C runtime's decimal or %a conversion is involved and platforms compare bit for bit.
  * Output per case: "case NAME", "bits" and the N+1 bits (1 for b = +1, 0 for -1), a line
  * "row n x[1..M] xdot[1..M] v[1..M]" (HEX) per printed sample, "interval HEX Q" (clocked: the
- * controller's fmi3GetIntervalDecimal), "us_per_step T" (the loop only) and "end".
+ * controller's fmi3GetIntervalDecimal), "us_per_step T" (the loop only), with flips "flips
+ * beam|ctrl BITS ACCEPTED UNLOGGED RESTORED" (the flips deserialised with OK, those refused
+ * without a log line, the status of restoring the good bytes after them) and "fresh
+ * beam|ctrl STATUS SAME" (the state in a fresh instance: the status of restoring it and
+ * stepping once more in both, 1 if beam y / controller impulse read the same bits in both
+ * before and after that step), and "end".
  * Exit status 0, or 2 for a bad SPEC, 3 for a library or function that cannot be loaded,
  * 4 for an FMI call answered above Warning (named on stderr).
  */
@@ -130,9 +138,14 @@ typedef struct {
     char lib[2][4096], token[2][512], resources[2][4096];
     unsigned beam_y, beam_impulse, beam_x, beam_xdot, beam_v, ctrl_y, ctrl_impulse, ctrl_b;
     unsigned beam_clock, ctrl_clock;
+    int flips;
     int n_sets;
     Setting sets[MAX_SETS];
 } Case;
+
+/* the log lines so far; while `quiet` (the flips) they are counted, not printed */
+static long n_logged;
+static int quiet;
 
 static void fail(const char *what, long j, int status) {
     fprintf(stderr, "%s returned status %d at communication point %ld\n", what, status, j);
@@ -174,7 +187,8 @@ static void print_results(const Case *cs, const char *bits, const double *rows) 
 static void logger2(fmi2ComponentEnvironment env, fmi2String name, fmi2Status s,
                     fmi2String cat, fmi2String msg, ...) {
     (void)env; (void)cat;
-    fprintf(stderr, "[%s %d] %s\n", name, (int)s, msg);
+    n_logged++;
+    if (!quiet) fprintf(stderr, "[%s %d] %s\n", name, (int)s, msg);
 }
 
 typedef struct {
@@ -186,6 +200,13 @@ typedef struct {
     fmi2DoStepTYPE *doStep;
     fmi2TerminateTYPE *terminate;
     fmi2FreeInstanceTYPE *freeInstance;
+    fmi2GetFMUstateTYPE *getState;
+    fmi2SetFMUstateTYPE *setState;
+    fmi2FreeFMUstateTYPE *freeState;
+    fmi2SerializedFMUstateSizeTYPE *stateSize;
+    fmi2SerializeFMUstateTYPE *serialize;
+    fmi2DeSerializeFMUstateTYPE *deserialize;
+    fmi2InstantiateTYPE *instantiate;
 } Fmu2;
 
 static fmi2CallbackFunctions callbacks2 = {logger2, calloc, free, NULL, NULL};
@@ -196,6 +217,7 @@ static Fmu2 load2(const Case *cs, int which) {
     void *lib = open_library(cs->lib[which]);
     if (!lib) { fprintf(stderr, "cannot load %s\n", cs->lib[which]); exit(3); }
     fmi2InstantiateTYPE *instantiate = (fmi2InstantiateTYPE *)symbol(lib, "fmi2Instantiate");
+    f.instantiate = instantiate;
     fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)symbol(lib, "fmi2SetupExperiment");
     fmi2EnterInitializationModeTYPE *enter =
         (fmi2EnterInitializationModeTYPE *)symbol(lib, "fmi2EnterInitializationMode");
@@ -208,6 +230,12 @@ static Fmu2 load2(const Case *cs, int which) {
     f.doStep = (fmi2DoStepTYPE *)symbol(lib, "fmi2DoStep");
     f.terminate = (fmi2TerminateTYPE *)symbol(lib, "fmi2Terminate");
     f.freeInstance = (fmi2FreeInstanceTYPE *)symbol(lib, "fmi2FreeInstance");
+    f.getState = (fmi2GetFMUstateTYPE *)symbol(lib, "fmi2GetFMUstate");
+    f.setState = (fmi2SetFMUstateTYPE *)symbol(lib, "fmi2SetFMUstate");
+    f.freeState = (fmi2FreeFMUstateTYPE *)symbol(lib, "fmi2FreeFMUstate");
+    f.stateSize = (fmi2SerializedFMUstateSizeTYPE *)symbol(lib, "fmi2SerializedFMUstateSize");
+    f.serialize = (fmi2SerializeFMUstateTYPE *)symbol(lib, "fmi2SerializeFMUstate");
+    f.deserialize = (fmi2DeSerializeFMUstateTYPE *)symbol(lib, "fmi2DeSerializeFMUstate");
     const char *res = cs->resources[which][0] ? cs->resources[which] : NULL;
     f.c = instantiate(ids[which], fmi2CoSimulation, cs->token[which], res, &callbacks2,
                       fmi2False, fmi2False);
@@ -223,6 +251,69 @@ static Fmu2 load2(const Case *cs, int which) {
     CHECK(enter(f.c), "fmi2EnterInitializationMode", 0);
     CHECK(exit_(f.c), "fmi2ExitInitializationMode", 0);
     return f;
+}
+
+static unsigned char *bytes_buffer(size_t n) {
+    unsigned char *p = malloc(n ? n : 1);
+    if (!p) { fprintf(stderr, "out of memory\n"); exit(2); }
+    return p;
+}
+
+/* every bit of the instance's serialised state flipped in turn and deserialised */
+/* the good bytes in a fresh instance (instantiated only): the status of deserialise + set,
+ * and whether `out` (value reference) reads the same there as in f, before and after one
+ * more step of h in both */
+static void fresh2(const Case *cs, int which, Fmu2 *f, const char *role, const unsigned char *good,
+                   size_t size, fmi2ValueReference out, double t, double h) {
+    static const char *ids[2] = {"ModalBeam", "PulseController"};
+    const char *res = cs->resources[which][0] ? cs->resources[which] : NULL;
+    fmi2Component g = f->instantiate(ids[which], fmi2CoSimulation, cs->token[which], res,
+                                     &callbacks2, fmi2False, fmi2False);
+    if (!g) fail("fmi2Instantiate (fresh)", 0, 3);
+    fmi2FMUstate t_ = NULL;
+    int st = f->deserialize(g, (const fmi2Byte *)good, size, &t_);
+    if (st == fmi2OK) st = f->setState(g, t_);
+    double a[2] = {0.0, 0.0}, b[2] = {1.0, 1.0};
+    int same = 0;
+    if (st == fmi2OK) {
+        st |= f->getReal(f->c, &out, 1, &a[0]) | f->getReal(g, &out, 1, &b[0]);
+        st |= f->doStep(f->c, t, h, fmi2True) | f->doStep(g, t, h, fmi2True);
+        st |= f->getReal(f->c, &out, 1, &a[1]) | f->getReal(g, &out, 1, &b[1]);
+        same = memcmp(a, b, sizeof a) == 0;
+    }
+    printf("fresh %s %d %d\n", role, st, same);
+    f->freeState(g, &t_);
+    f->freeInstance(g);
+}
+
+static void flips2(Fmu2 *f, const char *role) {
+    fmi2FMUstate s = NULL, t = NULL;
+    size_t size = 0;
+    CHECK(f->getState(f->c, &s), "fmi2GetFMUstate", 0);
+    CHECK(f->stateSize(f->c, s, &size), "fmi2SerializedFMUstateSize", 0);
+    unsigned char *good = bytes_buffer(size), *bad = bytes_buffer(size);
+    CHECK(f->serialize(f->c, s, (fmi2Byte *)good, size), "fmi2SerializeFMUstate", 0);
+    long accepted = 0, unlogged = 0;
+    quiet = 1;
+    for (size_t bit = 0; bit < 8 * size; bit++) {
+        memcpy(bad, good, size);
+        bad[bit / 8] ^= (unsigned char)(1u << (bit % 8));
+        long before = n_logged;
+        t = NULL;
+        if (f->deserialize(f->c, (const fmi2Byte *)bad, size, &t) == fmi2OK) {
+            accepted++;
+            f->freeState(f->c, &t);
+        } else if (n_logged == before) unlogged++;
+    }
+    quiet = 0;
+    t = NULL;
+    int restored = f->deserialize(f->c, (const fmi2Byte *)good, size, &t);
+    if (restored == fmi2OK) restored = f->setState(f->c, t);
+    printf("flips %s %ld %ld %ld %d\n", role, (long)(8 * size), accepted, unlogged, restored);
+    f->freeState(f->c, &t);
+    f->freeState(f->c, &s);
+    free(good);
+    free(bad);
 }
 
 static void run2(const Case *cs) {
@@ -266,6 +357,22 @@ static void run2(const Case *cs) {
     double secs = seconds() - t0;
     print_results(cs, bits, rows);
     printf("us_per_step %.6f\n", total ? secs / (double)total * 1e6 : 0.0);
+    if (cs->flips) {
+        flips2(&beam, "beam");
+        flips2(&ctrl, "ctrl");
+        for (int w = 0; w < 2; w++) { /* the restored state, in a fresh instance */
+            Fmu2 *f = w ? &ctrl : &beam;
+            fmi2FMUstate s = NULL;
+            size_t size = 0;
+            CHECK(f->getState(f->c, &s), "fmi2GetFMUstate", 0);
+            CHECK(f->stateSize(f->c, s, &size), "fmi2SerializedFMUstateSize", 0);
+            unsigned char *good = bytes_buffer(size);
+            CHECK(f->serialize(f->c, s, (fmi2Byte *)good, size), "fmi2SerializeFMUstate", 0);
+            fresh2(cs, w, f, w ? "ctrl" : "beam", good, size, w ? ci : by, total * h, h);
+            f->freeState(f->c, &s);
+            free(good);
+        }
+    }
     beam.terminate(beam.c);
     ctrl.terminate(ctrl.c);
     beam.freeInstance(beam.c);
@@ -276,7 +383,8 @@ static void run2(const Case *cs) {
 
 /* ------------------------------------------------------------------ FMI 3.0 */
 static void logger3(fmi3InstanceEnvironment env, fmi3Status s, fmi3String cat, fmi3String msg) {
-    fprintf(stderr, "[%s %d %s] %s\n", (const char *)env, (int)s, cat, msg);
+    n_logged++;
+    if (!quiet) fprintf(stderr, "[%s %d %s] %s\n", (const char *)env, (int)s, cat, msg);
 }
 
 typedef struct {
@@ -293,6 +401,13 @@ typedef struct {
     fmi3GetIntervalDecimalTYPE *interval;
     fmi3TerminateTYPE *terminate;
     fmi3FreeInstanceTYPE *freeInstance;
+    fmi3GetFMUStateTYPE *getState;
+    fmi3SetFMUStateTYPE *setState;
+    fmi3FreeFMUStateTYPE *freeState;
+    fmi3SerializedFMUStateSizeTYPE *stateSize;
+    fmi3SerializeFMUStateTYPE *serialize;
+    fmi3DeserializeFMUStateTYPE *deserialize;
+    fmi3InstantiateCoSimulationTYPE *instantiate;
 } Fmu3;
 
 static Fmu3 load3(const Case *cs, int which) {
@@ -302,6 +417,7 @@ static Fmu3 load3(const Case *cs, int which) {
     if (!lib) { fprintf(stderr, "cannot load %s\n", cs->lib[which]); exit(3); }
     fmi3InstantiateCoSimulationTYPE *instantiate =
         (fmi3InstantiateCoSimulationTYPE *)symbol(lib, "fmi3InstantiateCoSimulation");
+    f.instantiate = instantiate;
     fmi3EnterInitializationModeTYPE *enter =
         (fmi3EnterInitializationModeTYPE *)symbol(lib, "fmi3EnterInitializationMode");
     fmi3ExitInitializationModeTYPE *exit_ =
@@ -318,6 +434,12 @@ static Fmu3 load3(const Case *cs, int which) {
     f.interval = (fmi3GetIntervalDecimalTYPE *)symbol(lib, "fmi3GetIntervalDecimal");
     f.terminate = (fmi3TerminateTYPE *)symbol(lib, "fmi3Terminate");
     f.freeInstance = (fmi3FreeInstanceTYPE *)symbol(lib, "fmi3FreeInstance");
+    f.getState = (fmi3GetFMUStateTYPE *)symbol(lib, "fmi3GetFMUState");
+    f.setState = (fmi3SetFMUStateTYPE *)symbol(lib, "fmi3SetFMUState");
+    f.freeState = (fmi3FreeFMUStateTYPE *)symbol(lib, "fmi3FreeFMUState");
+    f.stateSize = (fmi3SerializedFMUStateSizeTYPE *)symbol(lib, "fmi3SerializedFMUStateSize");
+    f.serialize = (fmi3SerializeFMUStateTYPE *)symbol(lib, "fmi3SerializeFMUState");
+    f.deserialize = (fmi3DeserializeFMUStateTYPE *)symbol(lib, "fmi3DeserializeFMUState");
     const char *res = cs->resources[which][0] ? cs->resources[which] : NULL;
     f.c = instantiate(ids[which], cs->token[which], res, fmi3False, fmi3False,
                       cs->clocked ? fmi3True : fmi3False, fmi3False, NULL, 0,
@@ -351,6 +473,65 @@ static void step3(Fmu3 *f, double t, double h, const char *what, long j) {
     fmi3Float64 last;
     CHECK(f->doStep(f->c, t, h, fmi3True, &event, &term, &early, &last), what, j);
     if (term || early) fail(what, j, 97);
+}
+
+/* as fresh2; clocked: the state is taken in Event Mode, both enter Step Mode first */
+static void fresh3(const Case *cs, int which, Fmu3 *f, const char *role, const unsigned char *good,
+                   size_t size, fmi3ValueReference out, double t, double h) {
+    static const char *ids[2] = {"ModalBeam", "PulseController"};
+    const char *res = cs->resources[which][0] ? cs->resources[which] : NULL;
+    fmi3Instance g = f->instantiate(ids[which], cs->token[which], res, fmi3False, fmi3False,
+                                    cs->clocked ? fmi3True : fmi3False, fmi3False, NULL, 0,
+                                    (fmi3InstanceEnvironment)ids[which], logger3, NULL);
+    if (!g) fail("fmi3InstantiateCoSimulation (fresh)", 0, 3);
+    fmi3FMUState t_ = NULL;
+    int st = f->deserialize(g, (const fmi3Byte *)good, size, &t_);
+    if (st == fmi3OK) st = f->setState(g, t_);
+    double a[2] = {0.0, 0.0}, b[2] = {1.0, 1.0};
+    int same = 0;
+    if (st == fmi3OK) {
+        fmi3Boolean event, term, early;
+        fmi3Float64 last;
+        st |= f->getF64(f->c, &out, 1, &a[0], 1) | f->getF64(g, &out, 1, &b[0], 1);
+        if (cs->clocked) st |= f->enterStep(f->c) | f->enterStep(g);
+        st |= f->doStep(f->c, t, h, fmi3True, &event, &term, &early, &last);
+        st |= f->doStep(g, t, h, fmi3True, &event, &term, &early, &last);
+        st |= f->getF64(f->c, &out, 1, &a[1], 1) | f->getF64(g, &out, 1, &b[1], 1);
+        same = memcmp(a, b, sizeof a) == 0;
+    }
+    printf("fresh %s %d %d\n", role, st, same);
+    f->freeState(g, &t_);
+    f->freeInstance(g);
+}
+
+static void flips3(Fmu3 *f, const char *role) {
+    fmi3FMUState s = NULL, t = NULL;
+    size_t size = 0;
+    CHECK(f->getState(f->c, &s), "fmi3GetFMUState", 0);
+    CHECK(f->stateSize(f->c, s, &size), "fmi3SerializedFMUStateSize", 0);
+    unsigned char *good = bytes_buffer(size), *bad = bytes_buffer(size);
+    CHECK(f->serialize(f->c, s, (fmi3Byte *)good, size), "fmi3SerializeFMUState", 0);
+    long accepted = 0, unlogged = 0;
+    quiet = 1;
+    for (size_t bit = 0; bit < 8 * size; bit++) {
+        memcpy(bad, good, size);
+        bad[bit / 8] ^= (unsigned char)(1u << (bit % 8));
+        long before = n_logged;
+        t = NULL;
+        if (f->deserialize(f->c, (const fmi3Byte *)bad, size, &t) == fmi3OK) {
+            accepted++;
+            f->freeState(f->c, &t);
+        } else if (n_logged == before) unlogged++;
+    }
+    quiet = 0;
+    t = NULL;
+    int restored = f->deserialize(f->c, (const fmi3Byte *)good, size, &t);
+    if (restored == fmi3OK) restored = f->setState(f->c, t);
+    printf("flips %s %ld %ld %ld %d\n", role, (long)(8 * size), accepted, unlogged, restored);
+    f->freeState(f->c, &t);
+    f->freeState(f->c, &s);
+    free(good);
+    free(bad);
 }
 
 static void run3(const Case *cs) {
@@ -418,6 +599,22 @@ static void run3(const Case *cs) {
     double secs = seconds() - t0;
     print_results(cs, bits, rows);
     printf("us_per_step %.6f\n", total ? secs / (double)total * 1e6 : 0.0);
+    if (cs->flips) {
+        flips3(&beam, "beam");
+        flips3(&ctrl, "ctrl");
+        for (int w = 0; w < 2; w++) { /* the restored state, in a fresh instance */
+            Fmu3 *f = w ? &ctrl : &beam;
+            fmi3FMUState s = NULL;
+            size_t size = 0;
+            CHECK(f->getState(f->c, &s), "fmi3GetFMUState", 0);
+            CHECK(f->stateSize(f->c, s, &size), "fmi3SerializedFMUStateSize", 0);
+            unsigned char *good = bytes_buffer(size);
+            CHECK(f->serialize(f->c, s, (fmi3Byte *)good, size), "fmi3SerializeFMUState", 0);
+            fresh3(cs, w, f, w ? "ctrl" : "beam", good, size, w ? ci : by, total * h, h);
+            f->freeState(f->c, &s);
+            free(good);
+        }
+    }
     beam.terminate(beam.c);
     ctrl.terminate(ctrl.c);
     beam.freeInstance(beam.c);
@@ -475,6 +672,7 @@ int main(int argc, char **argv) {
         else if (strcmp(word, "n") == 0 && a) cs.n = atol(a);
         else if (strcmp(word, "k") == 0 && a) cs.k = atoi(a);
         else if (strcmp(word, "record") == 0 && a) cs.record = atol(a);
+        else if (strcmp(word, "flips") == 0 && a) cs.flips = atoi(a);
         else if (strcmp(word, "ts") == 0 && a) cs.ts = get_hex(a);
         else if (strcmp(word, "lib") == 0 && b) snprintf(cs.lib[which_fmu(a, copy)], 4096, "%s", b);
         else if (strcmp(word, "token") == 0 && b)

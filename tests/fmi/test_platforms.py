@@ -478,6 +478,46 @@ def test_the_same_bits_and_states_on_every_platform(host_runs):
         assert len(set(texts.values())) == 1, name
 
 
+@pytest.mark.parametrize("platform", RUN)
+def test_state_corruption_is_refused_and_states_restore_fresh_instances_on_each_platform(
+        libraries, fmu_sources, tmp_path, platform):
+    # the state cases of tests/fmi/test_robustness.py, by each platform's binaries under
+    # the platform host (flips 1): after a short loop, every bit of each FMU's serialised
+    # state flipped in turn is refused with a log line, the good bytes still restore the
+    # instance, and restore a fresh one (docs/robustness.md)
+    try:
+        platforms.runner(platform)
+    except PrerequisiteError as err:
+        _unavailable(str(err))
+    exe = build_host(platform, tmp_path)
+    name, kwargs = "m2_s+_L0", CASES["m2_s+_L0"]
+    lines = []
+    for variant in VARIANTS:
+        libs = {model: libraries[platform, variant, 2, model] for model in MODELS}
+        srcs = {model: fmu_sources[variant, 2, model] for model in MODELS}
+        case = spec_lines(f"{variant}:{name}", kwargs, variant, libs,
+                          {model: s.token for model, s in srcs.items()}, platform,
+                          {model: s.folder.parent for model, s in srcs.items()}, 20, 0)
+        lines += [*case[:-1], "flips 1", case[-1]]
+    spec = tmp_path / "flips.spec"
+    spec.write_text("\n".join(lines) + "\n")
+    results = run_host(platform, exe, spec)
+    assert len(results) == len(VARIANTS)
+    for variant in VARIANTS:
+        flips = [line.split()[1:] for line in results[f"{variant}:{name}"].text.splitlines()
+                 if line.startswith("flips ")]
+        assert [role for role, *_ in flips] == ["beam", "ctrl"], (platform, variant, flips)
+        for role, bits, accepted, unlogged, restored in flips:
+            assert int(bits) >= 8 * 200, (platform, variant, role, bits)
+            assert (accepted, unlogged, restored) == ("0", "0", "0"), (platform, variant, role)
+        # the state in an instance that was only instantiated: restored (status 0) and
+        # carrying on, the beam's y and the controller's impulse the same bits as the
+        # instance it came from, before and after one more step
+        fresh = [line.split()[1:] for line in results[f"{variant}:{name}"].text.splitlines()
+                 if line.startswith("fresh ")]
+        assert fresh == [["beam", "0", "1"], ["ctrl", "0", "1"]], (platform, variant, fresh)
+
+
 def test_zig_and_gcc_builds_of_the_host_platform_agree(host_runs):
     # the x86_64-linux binaries cross-built by zig (clang) run the same bits as gcc's
     zig = host_runs("x86_64-linux", libs_of="zig-x86_64-linux")
