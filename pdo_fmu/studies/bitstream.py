@@ -102,8 +102,9 @@ def run_spectrum(params: PDOParams, bits: ArrayLike, out: str | Path, *, n_steps
     Returns
     -------
     dict
-        ``params``, ``source``, ``n_bits``, ``period`` (None: none found), the five
-        strongest distinct ``peak_frequencies`` (cycles per sample), ``mode_aliases``,
+        ``params``, ``source``, ``n_bits``, ``period`` (None: none found), ``latched``
+        (constant bits: no line, no peaks), the five strongest distinct
+        ``peak_frequencies`` (cycles per sample), ``mode_aliases``,
         ``power_at_mode_aliases`` and the ``figure`` path.
     """
     from .figures import case_label, plot_spectrum
@@ -112,7 +113,10 @@ def run_spectrum(params: PDOParams, bits: ArrayLike, out: str | Path, *, n_steps
     freq, power = spectrum(b)
     aliases = alias(params.f)
     period = bit_period(b, min(10_000, len(b) // 2))
-    order = np.argsort(power)[::-1]
+    # a latched loop's bits are constant: no power at all, so no line (the old code listed
+    # the five "strongest" of equal zero bins)
+    latched = bool(b.size) and bool(np.all(b == b.ravel()[0]))
+    order = [] if latched else np.argsort(power)[::-1]
     peaks: list[float] = []
     for k in order:  # the strongest distinct peaks (at least 3 bins apart)
         if all(abs(freq[k] - q) > 3 * freq[1] for q in peaks):
@@ -125,7 +129,9 @@ def run_spectrum(params: PDOParams, bits: ArrayLike, out: str | Path, *, n_steps
                         f"{case_label(params)}, x0 = ({x0}):\n"
                         f"last {len(b)} of {n_steps} bits "
                         f"({'closed-form map' if source == 'map' else 'FMU co-simulation'})"
-                        f"; period {period if period else 'none found'}")
+                        f"; period {period if period else 'none found'}"
+                        + ("; latched: no spectrum line" if latched else ""))
     return {"params": params.summary(), "source": source, "n_bits": int(len(b)),
-            "period": period, "peak_frequencies": peaks, "mode_aliases": aliases.tolist(),
+            "period": period, "latched": latched, "peak_frequencies": peaks,
+            "mode_aliases": aliases.tolist(),
             "power_at_mode_aliases": at_modes, "figure": str(png)}

@@ -23,6 +23,7 @@ from ..physics.params import PAPER_F1, paper_params
 from ..physics.pdo_map import iterate_map, iterate_map_batch
 from .analysis import dominant_mode, loop_state, steady_amplitude
 from .figures import plot_limit_cycles_and_profile
+from .files import atomic_write
 
 __all__ = ["PAPER_CASES", "paper_params", "run_demo"]
 
@@ -103,5 +104,6 @@ def run_demo(out: str | Path = "out", scale: float = 1.0,
         summary[name]["from_x0_1e-3_map"] = {  # type: ignore[index]
             "loop_state": state, "amplitudes": amp.tolist(),
             "dominant_mode": dominant_mode(amp, state)}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    text = json.dumps(summary, indent=2)
+    atomic_write(out / "summary.json", lambda fh: fh.write(text), mode="w")
     return summary

@@ -34,6 +34,7 @@ from ..core.modes import MAX_MODES, cantilever_roots, mode_shapes
 from ..core.validation import check_int, check_real
 from ..physics.params import PDOParams
 from ..physics.pdo_map import iterate_map
+from .files import atomic_write
 
 __all__ = [
     "ModalModel", "LoopRun", "MAP_MODES", "galerkin_model", "finite_element_model",
@@ -703,7 +704,8 @@ def run_fidelity(params: PDOParams, out: str | Path, *, n_samples: int,
     result["seconds"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     json_path = out / "fidelity.json"
-    json_path.write_text(json.dumps(result, indent=1) + "\n")
+    text = json.dumps(result, indent=1) + "\n"
+    atomic_write(json_path, lambda fh: fh.write(text), mode="w")
     png = plot_fidelity(result, out / "fidelity.png",
                         f"{case_label(params)}\n{n_samples} samples, open loop, the bits of "
                         f"the {bits_from}; window: the last quarter")

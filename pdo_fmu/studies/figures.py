@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from ..core.modes import mode_shapes
+from .files import atomic_write
 
 __all__ = ["plot_limit_cycles_and_profile", "plot_sweep", "plot_spectrum", "plot_tip_motion",
            "plot_offset_sweep", "animate_profile", "case_label", "TAU_LABEL"]
@@ -53,10 +54,15 @@ def _figure(**kwargs: object) -> Figure:
 
 
 def _save(fig: Figure, path: str | Path, dpi: int = 100) -> Path:
-    """Write ``fig`` as a PNG (the folder must exist or is created) with fixed metadata."""
+    """Write ``fig`` as a PNG (the folder must exist or is created) with fixed metadata.
+
+    Atomic (:func:`pdo_fmu.studies.files.atomic_write`): a failed write (a full disk,
+    Ctrl-C) leaves neither a partial PNG nor a temporary file.
+    """
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi, metadata={"Software": None})
+    atomic_write(out, lambda fh: fig.savefig(fh, format="png", dpi=dpi,
+                                             metadata={"Software": None}))
     return out
 
 
@@ -215,6 +221,15 @@ def plot_offset_sweep(result, path: str | Path, title: str) -> Path:
     f1 = np.asarray(result.f1)
     keep = result.fractions > 0
     fr = result.fractions[keep]
+    if fr.size == 0:  # the panels' log axis has nothing to show (offset_sweep.json has it)
+        fig = _figure(figsize=(8.0, 3.0), layout="constrained")
+        ax = fig.add_subplot(1, 1, 1)
+        ax.set_axis_off()
+        ax.text(0.5, 0.5, "no offset fraction > 0: nothing on the log axis of this figure\n"
+                f"(fractions {', '.join(f'{v:g}' for v in result.fractions)}: their loop "
+                "states are in offset_sweep.json)", ha="center", va="center")
+        fig.suptitle(title)
+        return _save(fig, path)
     # outcome codes: 0 mode 1, 1 mode 2, 2 higher mode, 3 latched, 4 chattering
     dom, state = result.dominant[keep], result.state[keep]
     code = np.where(state == STATES.index("latched"), 3,
@@ -292,9 +307,15 @@ def plot_spectrum(freq, power, mode_aliases, sample_ratios, path: str | Path,
     freq, power = np.asarray(freq, dtype=float), np.asarray(power, dtype=float)
     fig = _figure(figsize=(10, 4.8), layout="constrained")
     ax = fig.add_subplot()
-    ax.semilogy(freq, power, color="k", lw=0.8)
-    floor = power[power > 0].min() if np.any(power > 0) else 1.0
-    top = power.max() if power.size else 1.0
+    lines = bool(np.any(power > 0))
+    if lines:
+        ax.semilogy(freq, power, color="k", lw=0.8)
+    else:  # constant bits (a latched loop): nothing to draw on a log axis
+        ax.set_yscale("log")
+        ax.text(0.25, 1.0, "latched (constant bits): no spectrum line", ha="center",
+                va="center")
+    floor = power[power > 0].min() if lines else 0.1
+    top = power.max() if lines else 1.0
     for i, (a, f) in enumerate(zip(mode_aliases, sample_ratios, strict=True)):
         ax.plot([a], [top * 8.0], "v", color=_COLORS[i % 4], ms=9,
                 label=f"mode {i + 1}: f{i + 1} = {f:.4f} -> {a:.4f}")

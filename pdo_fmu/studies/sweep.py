@@ -25,6 +25,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,6 +36,7 @@ from ..physics.energy import growth_indicator
 from ..physics.params import PDOParams
 from ..physics.pdo_map import MAX_STEPS, iterate_map_batch
 from .analysis import STATES, loop_state
+from .files import atomic_write
 
 __all__ = ["SweepResult", "sweep", "run_sweep", "OffsetSweepResult", "offset_sweep",
            "run_offset_sweep", "STATES", "DEFAULT_STEPS", "DEFAULT_F1_MIN", "DEFAULT_F1_MAX",
@@ -106,7 +108,8 @@ class SweepResult:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         m = self.amplitude.shape[2]
-        with path.open("w", newline="") as fh:
+
+        def write(fh: Any) -> None:
             w = csv.writer(fh)
             w.writerow(["start", "x0", "f1"] + [f"A{i + 1}" for i in range(m)]
                        + ["A2_over_A1", "dominant_mode", "loop_state", "starts_agree"]
@@ -119,15 +122,16 @@ class SweepResult:
                                 *(repr(float(v)) for v in a), repr(float(ratio)),
                                 int(self.dominant[s, j]) or "-", STATES[self.state[s, j]],
                                 int(self.agree[j]), *(repr(float(g)) for g in self.growth[j])])
-        return path
+
+        return atomic_write(path, write, mode="w", newline="")
 
     def to_npz(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(path, f1=self.f1, starts=np.array(self.starts), amplitude=self.amplitude,
-                 dominant=self.dominant, state=self.state, growth=self.growth,
-                 agree=self.agree, states=np.array(STATES))
-        return path
+        return atomic_write(path, lambda fh: np.savez(
+            fh, f1=self.f1, starts=np.array(self.starts), amplitude=self.amplitude,
+            dominant=self.dominant, state=self.state, growth=self.growth, agree=self.agree,
+            states=np.array(STATES)))
 
     @property
     def decay_times(self) -> NDArray[np.float64]:
@@ -416,6 +420,7 @@ def run_offset_sweep(params: PDOParams, out: str | Path, *,
         "sensed_amplitude": result.sensed_amplitude.tolist(),
         "rest_latch_offset": result.rest_latch.tolist(), "figure": str(png)}
     path = out / OFFSET_SWEEP_FILES[1]
-    path.write_text(json.dumps(summary, indent=1))
+    text = json.dumps(summary, indent=1)
+    atomic_write(path, lambda fh: fh.write(text), mode="w")
     summary["json"] = str(path)
     return summary
