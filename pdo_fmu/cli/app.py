@@ -11,6 +11,7 @@ from __future__ import annotations
 import _thread
 import argparse
 import contextlib
+import errno
 import json
 import os
 import shutil
@@ -117,6 +118,13 @@ def _failure(name: str, err: Exception) -> int:
     if isinstance(err, ValueError | PrerequisiteError):  # bad input, or a missing tool
         print(f"pdo-fmu {name}: error: {err}", file=sys.stderr)
         return 2
+    if isinstance(err, OSError) and err.filename is not None and not _is_fmu_error(err):
+        # the environment failed (a full disk, a file size limit, a folder gone): the file
+        # and the reason, not a bug; a study keeps what it finished (--resume continues)
+        code = errno.errorcode.get(err.errno or 0, "")
+        print(f"pdo-fmu {name}: error: {err.filename}: {err.strerror or err}"
+              f"{f' ({code})' if code else ''}", file=sys.stderr)
+        return 1
     if _is_fmu_error(err):  # an FMU call or load failed: report it with the FMU's log
         from ..fmi.instance import fmu_messages
 
@@ -224,8 +232,10 @@ def _scratch() -> Iterator[Path]:
 
 def _run(argv: Sequence[str] | None, interrupt: _Interrupt) -> int | None:
     """Parse and run one command; None when it was interrupted."""
-    parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv:  # a Ctrl-C while the parser is built is this command's too
+        interrupt.command = _BY_NAME.get(argv[0])
+    parser = build_parser()
     if not argv:  # no command: list the commands (what the user asked for)
         parser.print_help()
         return 0

@@ -430,6 +430,10 @@ def _toml(text: str, source: str) -> dict[str, Any]:
         where = f" at {where.rstrip(')')}" if reason else ""
         raise SpecError("SPEC", source, f"a TOML file; this is not valid TOML{where}: "
                         f"{reason or err}") from None
+    except RecursionError:  # valid TOML, but nested deeper than the parser's recursion
+        raise SpecError("SPEC", source, "a TOML file of arrays and tables nested a few levels "
+                        "deep (a spec needs at most 3); this one is nested too deeply to "
+                        "parse") from None
 
 
 def parse_spec(text: str | Mapping[str, Any]) -> Study:

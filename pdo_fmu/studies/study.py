@@ -8,10 +8,16 @@
   existing Dask cluster (its workers must import pdo_fmu and, for the FMU engine,
   see ``DIR/fmus``); ``workers=0``: serially, in this process.
 * Each chunk's results are written atomically as it arrives
-  (``DIR/chunks/chunk_000123.npz``: a temporary file, then :func:`os.replace`), so an
+  (``DIR/chunks/chunk_000123.npz``: a temporary file, then :func:`os.replace`), with a
+  header (format, spec hash, sample range) and a sha256 over its content, so an
   interrupted study continues with ``resume=True`` where it stopped: the spec must
-  equal the stored one (``DIR/study.json``), finished chunks are not recomputed, and
-  the results are assembled only when every sample is there, each exactly once.
+  equal the stored one (``DIR/study.json``), finished chunks that verify are not
+  recomputed (any other is), and the results are assembled only when every sample is
+  there, each exactly once.
+* The study owns ``DIR`` while it runs (``DIR/.study.lock``, :data:`LOCK_NAME`): a
+  second study or resume there is refused naming the holder, a killed study's lock is
+  taken over, and a new study refuses a folder holding files it did not write
+  (docs/robustness.md, "What a study promises").
 * A sample's result depends on (spec, sample index) only: its random draws on
   (seed, index, parameter name) (:class:`~pdo_fmu.studies.spec.Varied`), and the
   batch map treats every run of a batch on its own (elementwise operations; a chunk
@@ -40,11 +46,14 @@ from __future__ import annotations
 import contextlib
 import csv
 import hashlib
+import io
 import json
 import logging
 import math
 import os
 import signal
+import socket
+import sys
 import time
 import zipfile
 from collections.abc import Callable, Iterable, Iterator
@@ -54,14 +63,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .files import atomic_write as _atomic_write
 from .spec import STATES, SpecError, Study, load_spec, parse_spec
 
 __all__ = ["run_study", "run_chunk", "wilson_interval", "spearman", "summarise",
-           "default_workers"]
+           "default_workers", "StudyBusy", "OWNED", "LOCK_NAME"]
 
 Array = NDArray[np.float64]
-#: the format of DIR/study.json and of the chunk files
-FORMAT = 1
+#: the format of DIR/study.json and of the chunk files (2: chunks carry their own check)
+FORMAT = 2
+#: the lock file of a running study (docs/robustness.md, "What a study promises")
+LOCK_NAME = ".study.lock"
+#: the names a study writes into its folder (anything else there is not the study's)
+OWNED = ("study.json", "chunks", "fmus", "samples.csv", "samples.npz", "summary.json",
+         "yield.png", "histograms.png", "failures.png", LOCK_NAME)
 _Z95 = 1.959963984540054  # the 97.5 % quantile of the standard normal
 
 
@@ -257,38 +272,74 @@ def summarise(study: Study, data: dict[str, NDArray[Any]]) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- files
-def _atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
-    """Write through a temporary file in the same folder, then os.replace (atomic)."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, mode) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:  # an error or Ctrl-C half-way: no temporary file stays behind
-        tmp.unlink(missing_ok=True)
-        raise
+class StudyBusy(ValueError):
+    """The study folder is held by another running study (its lock file names it)."""
 
 
 def _chunk_path(out: Path, k: int) -> Path:
     return out / "chunks" / f"chunk_{k:06d}.npz"
 
 
-def _write_chunk(out: Path, res: dict[str, Any]) -> None:
-    _atomic_write(_chunk_path(out, int(res["chunk"])), lambda f: np.savez(f, **res))
+def _spec_hash(study: Study) -> str:
+    return hashlib.sha256(json.dumps(study.canonical, sort_keys=True).encode()).hexdigest()
+
+
+def _digest(arrays: dict[str, Any], header: dict[str, Any]) -> str:
+    """sha256 over a chunk's header and its arrays (names, dtypes, shapes, bytes)."""
+    h = hashlib.sha256(json.dumps(header, sort_keys=True).encode())
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _chunk_header(study: Study, k: int) -> dict[str, Any]:
+    idx = study.chunk_indices(k)
+    return {"format": FORMAT, "spec_sha256": _spec_hash(study), "chunk": k,
+            "start": idx.start, "stop": idx.stop}
+
+
+def _write_chunk(study: Study, out: Path, res: dict[str, Any]) -> None:
+    """The chunk's arrays and ``check``: its header (format, spec hash, sample range) and
+    the sha256 over header and arrays, verified by :func:`_read_chunk`."""
+    header = _chunk_header(study, int(res["chunk"]))
+    check = json.dumps({**header, "sha256": _digest(res, header)})
+    _atomic_write(_chunk_path(out, header["chunk"]),
+                  lambda f: np.savez(f, **res, check=np.array(check.encode())))
+
+
+#: a chunk file larger than this is not one of ours (a chunk of 10⁴ samples is ~1 MB)
+_CHUNK_MAX_BYTES = 1 << 30
 
 
 def _read_chunk(study: Study, out: Path, k: int) -> dict[str, NDArray[Any]] | None:
-    """A finished chunk file, or None when it is missing or not this chunk's."""
+    """A finished chunk file that verifies, or None (missing, unreadable, another spec's or
+    chunk's, or its content changed): computed again.
+
+    The members are read whole first (zipfile checks their CRC-32), so a flipped byte is
+    found before numpy parses a header from it; then the header and the sha256 over the
+    arrays must match this study and chunk.
+    """
     path = _chunk_path(out, k)
-    if not path.exists():
-        return None
     try:
-        with open(path, "rb") as fh, np.load(fh) as z:  # fh: closed also when np.load fails
-            data = {name: z[name] for name in z.files}
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
-        return None  # unreadable (truncated, foreign): computed again
+        if not path.is_file() or path.stat().st_size > _CHUNK_MAX_BYTES:
+            return None
+        with zipfile.ZipFile(path) as zf:
+            raw = {}
+            for info in zf.infolist():
+                if info.file_size > _CHUNK_MAX_BYTES or not info.filename.endswith(".npy"):
+                    return None
+                raw[info.filename[:-4]] = zf.read(info)
+        data = {name: np.lib.format.read_array(io.BytesIO(b), allow_pickle=False)
+                for name, b in raw.items()}
+        check = json.loads(bytes(data.pop("check")[()]).decode())
+        header = _chunk_header(study, k)
+        if ({key: check.get(key) for key in header} != header
+                or check.get("sha256") != _digest(data, header)):
+            return None
+    except Exception:  # any damage (whatever the parser makes of it): not a finished chunk
+        return None
     idx = study.chunk_indices(k)
     if not np.array_equal(data.get("index"), np.arange(idx.start, idx.stop)):
         return None
@@ -308,15 +359,50 @@ def _first_difference(a: Any, b: Any, path: str = "") -> tuple[str, Any, Any] | 
     return None if a == b else (path, a, b)
 
 
+def _foreign(out: Path) -> list[str]:
+    """The entries of ``out`` a new study did not write: all but its lock, an empty
+    chunks/ folder and its own temporary files (of a killed run)."""
+    found = []
+    for entry in sorted(out.iterdir()):
+        name = entry.name
+        if name == LOCK_NAME or _is_own_tmp(name):
+            continue
+        if name == "chunks" and entry.is_dir() and not any(entry.iterdir()):
+            continue
+        found.append(name)
+    return found
+
+
+def _is_own_tmp(name: str) -> bool:
+    """A temporary file of :func:`_atomic_write` for one of the study's files."""
+    parts = name.split(".")
+    return (len(parts) >= 4 and parts[0] == "" and parts[-1] == "tmp" and parts[-2].isdigit()
+            and ".".join(parts[1:-2]) in OWNED)
+
+
+def _remove_stale_tmp(out: Path) -> None:
+    """Temporary files of an interrupted or killed run (the lock is ours: none is in use)."""
+    for folder in (out, out / "chunks"):
+        if folder.is_dir():
+            for stale in folder.glob(".*.tmp"):
+                if folder != out or _is_own_tmp(stale.name):
+                    stale.unlink(missing_ok=True)
+
+
 def _prepare(study: Study, out: Path, resume: bool) -> bool:
     """DIR/study.json: written for a new study (returns True), compared with the spec on
-    resume (returns False)."""
+    resume (returns False). A new study refuses a folder holding files it did not write."""
     meta = out / "study.json"
-    (out / "chunks").mkdir(parents=True, exist_ok=True)
-    for stale in (out / "chunks").glob(".*.tmp"):  # an interrupted write: never a result
-        stale.unlink()
+    _remove_stale_tmp(out)
     if meta.exists():
-        stored = json.loads(meta.read_text())
+        try:
+            stored = json.loads(meta.read_text())
+            if not isinstance(stored, dict) or not isinstance(stored.get("spec"), dict):
+                raise ValueError("no spec")
+        except (OSError, ValueError, UnicodeDecodeError):
+            raise ValueError(f"--out = {str(out)!r} is invalid: its study.json is not a "
+                             "pdo-fmu study's; allowed a new or empty folder, or the folder "
+                             "of a study") from None
         if not resume:
             raise ValueError(f"--out = {str(out)!r} is invalid: allowed a folder without a "
                              "study, or --resume to continue the one it holds")
@@ -325,23 +411,121 @@ def _prepare(study: Study, out: Path, resume: bool) -> bool:
             key, here, there = diff
             raise SpecError(key, here, f"the stored study's value {there!r} (--resume "
                             f"continues the spec in {meta}; another spec needs another --out)")
+        (out / "chunks").mkdir(exist_ok=True)
         return False
-    if any((out / "chunks").glob("chunk_*.npz")):
+    if (out / "chunks").is_dir() and any((out / "chunks").glob("chunk_*.npz")):
         raise ValueError(f"--out = {str(out)!r} is invalid: it holds chunk files but no "
                          "study.json")
+    foreign = _foreign(out)
+    if foreign:  # never replace a user's file (a demo's summary.json, say)
+        shown = ", ".join(foreign[:5]) + (", ..." if len(foreign) > 5 else "")
+        raise ValueError(f"--out = {str(out)!r} is invalid: allowed a new or empty folder, or "
+                         f"the folder of a study (with --resume); it holds {len(foreign)} "
+                         f"entr{'y' if len(foreign) == 1 else 'ies'} this study did not write "
+                         f"({shown})")
+    (out / "chunks").mkdir(exist_ok=True)
     meta_text = json.dumps({"format": FORMAT, "spec": study.canonical}, indent=1)
     _atomic_write(meta, lambda f: f.write(meta_text), mode="w")
     return True
 
 
-def _discard(out: Path, created: bool) -> None:
+def _discard(out: Path) -> None:
     """Undo a new study that failed before any chunk finished: nothing to resume, and a
-    plain rerun must find a folder without a study (the study.json of this run, the empty
-    chunks/ folder, and ``out`` itself when this run created it and it is empty)."""
+    plain rerun must find a folder without a study (the study.json of this run and the
+    empty chunks/ folder; run_study then removes ``out`` when it created it)."""
     (out / "study.json").unlink(missing_ok=True)
-    for folder in [out / "chunks"] + ([out] if created else []):
-        with contextlib.suppress(OSError):  # not empty: someone else's files stay
-            folder.rmdir()
+    with contextlib.suppress(OSError):  # not empty: someone else's files stay
+        (out / "chunks").rmdir()
+
+
+# --------------------------------------------------------------------------- the lock
+def _lock_info() -> dict[str, Any]:
+    return {"pid": os.getpid(), "host": socket.gethostname(),
+            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "command": " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""}
+
+
+def _holder(info: dict[str, Any]) -> str:
+    return (f"pid {info.get('pid', '?')} on {info.get('host', '?')}, started "
+            f"{info.get('started', '?')}: {info.get('command') or '?'}")
+
+
+def _read_lock(fd: int) -> dict[str, Any]:
+    try:
+        info = json.loads(os.pread(fd, 65536, 0).decode())
+        return info if isinstance(info, dict) else {}
+    except (OSError, ValueError):
+        return {}
+
+
+def _pid_running(pid: Any) -> bool:
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # someone else's process: it exists
+        return True
+    return True
+
+
+def _try_lock(fd: int, info: dict[str, Any]) -> bool:
+    """Take the lock on ``fd``: an flock (released by the kernel when its holder dies, also
+    by SIGKILL); without fcntl, a lock whose holder on this host no longer runs is stale."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return not (info.get("host") == socket.gethostname() and _pid_running(info.get("pid")))
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+@contextlib.contextmanager
+def _study_lock(out: Path) -> Iterator[None]:
+    """Hold ``out/.study.lock`` (holder pid, host, start time, command) while the block runs.
+
+    A second study (or a ``--resume``) on the same folder is refused with
+    :class:`StudyBusy` naming the holder; the lock of a study that was killed is stale
+    and taken over, with a note on stderr.
+    """
+    path = out / LOCK_NAME
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        previous = _read_lock(fd)
+        if not _try_lock(fd, previous):
+            for _ in range(40):  # the holder may not have written its name yet
+                if previous:
+                    break
+                time.sleep(0.05)
+                previous = _read_lock(fd)
+            os.close(fd)
+            raise StudyBusy(f"--out = {str(out)!r} is invalid: a study is running in it "
+                            f"({_holder(previous)}; lock file {path}); allowed another --out, "
+                            "or --resume once that study has ended")
+        try:  # the holder may have ended and removed the file between open and lock
+            same = os.path.samestat(os.fstat(fd), os.stat(path))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    if previous.get("pid") not in (None, os.getpid()):
+        print(f"note: --out {str(out)!r}: the lock of a study that is no longer running "
+              f"({_holder(previous)}) is stale; taken over", file=sys.stderr)
+    mine = json.dumps(_lock_info()).encode()
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, mine, 0)
+    os.fsync(fd)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            path.unlink()
+        os.close(fd)
 
 
 def _token(study: Study) -> str:
@@ -393,6 +577,64 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+#: How long the address given as ``scheduler`` has to answer as a Dask scheduler (s)
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+def _not_a_scheduler(address: str, why: str) -> ValueError:
+    return ValueError(f"scheduler = {address!r} is invalid: allowed the address of a running "
+                      f"Dask scheduler, tcp://HOST:PORT ({why})")
+
+
+async def _identity(address: str, timeout: float) -> Any:
+    from distributed.comm import connect
+
+    comm = await connect(address, timeout=timeout)
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        return await comm.read()
+    finally:
+        comm.abort()
+
+
+def _probe_scheduler(address: str, timeout: float | None = None) -> None:
+    """Ask ``address`` who it is, within ``timeout`` seconds (default
+    :data:`SCHEDULER_TIMEOUT_S`, or dask's connect timeout if shorter), before dask's
+    Client does.
+
+    The Client waits without limit for a handshake that a silent listener never sends,
+    and reads a garbage frame's length as an allocation (MemoryError); here either is a
+    ValueError naming the address. Run in a thread of its own: any caller, also one
+    inside an event loop.
+    """
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    if timeout is None:
+        import dask.config
+        from dask.utils import parse_timedelta
+
+        connect = parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"), "s")
+        timeout = min(SCHEDULER_TIMEOUT_S, float(connect or SCHEDULER_TIMEOUT_S))
+
+    def ask() -> Any:
+        return asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
+
+    try:
+        with ThreadPoolExecutor(1) as pool:
+            info = pool.submit(ask).result()
+    except TimeoutError:
+        raise _not_a_scheduler(address, f"nothing answered as one within {timeout:g} s"
+                               ) from None
+    except Exception as err:  # garbage from the other side (a frame length allocated:
+        # MemoryError), whatever the parser made of it
+        raise _not_a_scheduler(address, f"{type(err).__name__}: {err}") from None
+    kind = info.get("type") if isinstance(info, dict) else None
+    if kind != "Scheduler":
+        raise _not_a_scheduler(address, f"it answered as {kind or 'something else'!s}, not "
+                               "as a scheduler")
+
+
 def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
              workers: int | None, scheduler: str | None,
              on_result: Callable[[dict[str, Any]], None]) -> dict[str, Any]:
@@ -406,12 +648,12 @@ def _execute(study: Study, todo: list[int], fmus: tuple[str, str] | None,
 
     with contextlib.ExitStack() as stack:
         if scheduler is not None:
+            _probe_scheduler(scheduler)
             try:
-                client = stack.enter_context(Client(scheduler, set_as_default=False))
+                client = stack.enter_context(Client(scheduler, set_as_default=False,
+                                                    timeout=SCHEDULER_TIMEOUT_S))
             except (OSError, ValueError, TypeError) as err:  # unreachable, or no address
-                raise ValueError(f"scheduler = {scheduler!r} is invalid: allowed the address "
-                                 "of a running Dask scheduler, tcp://HOST:PORT "
-                                 f"({type(err).__name__}: {err})") from None
+                raise _not_a_scheduler(scheduler, f"{type(err).__name__}: {err}") from None
             how = {"mode": "scheduler", "scheduler": scheduler,
                    "workers": len(client.scheduler_info().get("workers", {}))}
         else:
@@ -447,7 +689,8 @@ def run_study(spec: str | Path | dict[str, Any] | Study, out: str | Path, *,
     out : path
         Output folder (created): study.json, chunks/, samples.csv/npz, summary.json, PNGs.
     workers : int, optional
-        Worker processes of a LocalCluster (default: the machine's CPUs); 0 runs
+        Worker processes of a LocalCluster (default: the machine's CPUs; more than
+        :func:`default_workers` are capped to it, with a note on stderr); 0 runs
         serially in this process.
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://HOST:PORT``) instead.
@@ -467,7 +710,11 @@ def run_study(spec: str | Path | dict[str, Any] | Study, out: str | Path, *,
     SpecError
         A bad spec, an invalid sample, or on resume a spec that differs from the stored one.
     ValueError
-        Bad arguments (``workers``, an ``out`` that holds another study without ``resume``).
+        Bad arguments (``workers``, an ``out`` that holds another study without ``resume``,
+        or files this study did not write); :class:`StudyBusy`: another study runs in
+        ``out``.
+    OSError
+        A file that cannot be written (a full disk), naming it; finished chunks stay.
     """
     if isinstance(spec, Study):
         study = spec
@@ -482,17 +729,32 @@ def run_study(spec: str | Path | dict[str, Any] | Study, out: str | Path, *,
     if scheduler is not None and workers is not None:
         raise ValueError(f"workers = {workers!r} is invalid with scheduler = {scheduler!r}: "
                          "allowed one of them (the cluster has its own workers)")
+    cpus = default_workers()
+    if workers is not None and workers > cpus:  # more processes than CPUs only cost
+        print(f"note: workers = {workers} is more than the {cpus} CPUs this process may use: "
+              f"{cpus} worker processes instead (each more is a process of its own, its "
+              "start-up and memory, and no faster; a --scheduler cluster has its own "
+              "workers)", file=sys.stderr)
+        workers = cpus
     out = Path(out)
     study.check_samples()  # the samples' loops are valid, before anything runs
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    new = _prepare(study, out, resume)
+    discarded = False
     try:
-        return _run(study, out, workers, scheduler, progress)
-    except Exception:  # an interrupted study (KeyboardInterrupt) stays, to be resumed
-        if new and not any((out / "chunks").glob("chunk_*.npz")):
-            _discard(out, created)
-        raise
+        with _study_lock(out):
+            new = _prepare(study, out, resume)
+            try:
+                return _run(study, out, workers, scheduler, progress)
+            except Exception:  # an interrupted study (KeyboardInterrupt) stays, to be resumed
+                if new and not any((out / "chunks").glob("chunk_*.npz")):
+                    _discard(out)
+                    discarded = True
+                raise
+    finally:
+        if discarded and created:  # this run made the folder: empty again, it goes
+            with contextlib.suppress(OSError):
+                out.rmdir()
 
 
 def _run(study: Study, out: Path, workers: int | None, scheduler: str | None,
@@ -508,7 +770,7 @@ def _run(study: Study, out: Path, workers: int | None, scheduler: str | None,
     with tqdm(total=study.n_samples, initial=n_done, unit="sample", disable=not progress,
               desc="study", smoothing=0.1) as bar:
         def on_result(res: dict[str, Any]) -> None:
-            _write_chunk(out, res)
+            _write_chunk(study, out, res)
             bar.update(len(res["index"]))
 
         how = _execute(study, todo, fmus, workers, scheduler, on_result) if todo else {

@@ -27,7 +27,8 @@ def study_options(s: argparse.ArgumentParser) -> None:
                    "yield.png, histograms.png, failures.png")
     s.add_argument("--workers", type=count, default=None,
                    help="worker processes of a local Dask cluster (default: the machine's "
-                   "CPUs); 0 = serially in this process")
+                   "CPUs, also the most: more are capped, with a note); 0 = serially in this "
+                   "process")
     s.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                    help="run on an existing Dask cluster instead (its workers must import "
                    "pdo_fmu and, for the FMU engine, see --out)")
@@ -57,11 +58,14 @@ def study(args: argparse.Namespace) -> dict[str, object]:
     print(f"{s['n_samples']} samples ({s['run']['mode']}, {s['run']['chunks_resumed']} of "
           f"{s['run']['chunks']} chunks resumed, {s['run']['elapsed_s']:.1f} s): "
           f"yield {s['yield']:.4f} [{lo:.4f}, {hi:.4f}] (Wilson 95 %), pass = {s['criterion']}")
+    def value(v: float | None, fmt: str) -> str:  # None: not defined (one sample, one value)
+        return "-" if v is None else format(v, fmt)
+
     for q in s["parameters"]:
-        rho = q["spearman_with_failure"]
         print(f"  {q['name']}: Spearman with failure "
-              f"{'-' if rho is None else f'{rho:+.3f}'}, yield below/above median "
-              f"{q['yield_below_median']:.3f}/{q['yield_at_or_above_median']:.3f}")
+              f"{value(q['spearman_with_failure'], '+.3f')}, yield below/above median "
+              f"{value(q['yield_below_median'], '.3f')}/"
+              f"{value(q['yield_at_or_above_median'], '.3f')}")
     print(f"most influential: {', '.join(s['ranking'][:2]) or '-'}")
     for path in s["files"].values():
         print(f"wrote {path}")
