@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..core.limits import Limit
+from ..core.limits import F0_MAX, TS_MAX, Limit
 from ..core.modes import cantilever_roots
 from ..core.validation import check_real
 from .params import PDOParams
@@ -120,6 +120,34 @@ class PhysicalBeam:
             object.__setattr__(self, "q_factor", tuple(
                 check_real(f"q_factor[{k + 1}]", q, 0.5, 1e30, lo_open=True)
                 for k, q in enumerate(qs)))
+        self._check_scales()
+
+    def _check_scales(self) -> None:
+        """The derived scales (A, I, EI, ρA, T, γ) as finite, non-zero doubles.
+
+        Each input is within (0, 1e30], but their products may still leave double precision
+        (``length = 1e-300``: T underflows to 0, then 1/T divides by zero); the input
+        farthest from 1 in decades is named.
+        """
+        names = ("length", "width", "thickness", "youngs_modulus", "density")
+        try:
+            scales = {"A = b*h": self.area, "I = b*h^3/12": self.inertia,
+                      "E*I": self.bending_stiffness, "rho*A": self.mass_per_length,
+                      "T = l^2*sqrt(rho*A/(E*I))": self.time_scale}
+            if self.damping is not None:
+                scales["gamma = c*l^2/sqrt(rho*A*E*I)"] = self.gamma  # type: ignore[assignment]
+            bad = next((f"{k} = {v!r}" for k, v in scales.items() if not math.isfinite(v)
+                        or (v == 0.0 and not k.startswith("gamma"))), None)
+        except (OverflowError, ZeroDivisionError) as err:
+            bad = f"derived scales cannot be computed ({err})"
+        if bad is None:
+            return
+        worst = max(names, key=lambda n: abs(math.log10(getattr(self, n))))
+        given = ", ".join(f"{n} = {getattr(self, n)!r}" for n in names if n != worst)
+        raise ValueError(
+            f"{worst} = {getattr(self, worst)!r} is invalid with {given}: the beam's {bad}, "
+            "outside double precision; allowed inputs whose derived scales A, I, E*I, rho*A, "
+            "T (and gamma) are finite and non-zero")
 
     # ------------------------------------------------------------- geometry
     @property
@@ -181,7 +209,9 @@ class PhysicalBeam:
     def F0_from_impulse(self, impulse: float) -> float:
         """F₀ = P l²/(EI·T) for a point pulse of impulse P (N·s)."""
         p = check_real("impulse", impulse, 0.0, 1e30, lo_open=True)
-        return p * self.length**2 / (self.bending_stiffness * self.time_scale)
+        with np.errstate(all="ignore"):  # out of range: refused by the caller
+            return float(np.float64(p) * self.length**2
+                         / (self.bending_stiffness * self.time_scale))
 
     def pdo_params(self, sampling_frequency: float, *, impulse: float | None = None,
                    force: float | None = None, pulse_duration: float | None = None,
@@ -232,8 +262,20 @@ class PhysicalBeam:
                              f"pulse_duration = {pulse_duration!r} s: allowed one of them")
         if width:
             loop["pulse_width"] = width
-        return PDOParams(gamma=self.gamma, Ts=1.0 / (fs * self.time_scale),
-                         F0=self.F0_from_impulse(impulse), **loop)  # type: ignore[arg-type]
+        t = self.time_scale
+        ts = 1.0 / (fs * t) if fs * t > 0.0 else math.inf
+        if not 0.0 < ts <= TS_MAX:  # fs*T under- or overflowed, or a period beyond TS_MAX
+            raise ValueError(
+                f"sampling_frequency = {fs!r} Hz is invalid with this beam (T = {t:.6g} s): it "
+                f"gives Ts = 1/(fs*T) = {ts!r}; allowed fs >= {1.0 / (TS_MAX * t):.6g} Hz "
+                f"(0 < Ts <= {TS_MAX:g})")
+        f0 = self.F0_from_impulse(impulse)
+        if not 0.0 < f0 <= F0_MAX:
+            raise ValueError(
+                f"impulse = {impulse!r} N*s is invalid with this beam: it gives F0 = "
+                f"P*l^2/(E*I*T) = {f0!r}; allowed 0 < F0 <= {F0_MAX:g}, an impulse up to "
+                f"{F0_MAX * self.bending_stiffness * t / self.length**2:.6g} N*s")
+        return PDOParams(gamma=self.gamma, Ts=ts, F0=f0, **loop)  # type: ignore[arg-type]
 
     def check_validity(self, params: PDOParams, *, n_steps: int | None = None,
                        tip_amplitude: float | None = None, warn: bool = True) -> list[str]:

@@ -299,7 +299,8 @@ def test_an_unexpected_exception_is_an_internal_error_not_an_fmu_error(tmp_path)
     fmus = ["--fmu-dir", str(tmp_path)]
     for argv in (["map", "--steps", "10"], ["simulate", "--steps", "10", *fmus]):
         module = "pdo_fmu.physics.pdo_map" if argv[0] == "map" else "pdo_fmu.fmi.master"
-        name = "iterate_map" if argv[0] == "map" else "cosimulate"
+        # map without --csv runs the batch map (it keeps only the tail of the run)
+        name = "iterate_map_batch" if argv[0] == "map" else "cosimulate"
         r = _run_patched(module, name, "raise ZeroDivisionError('boom')", argv)
         assert r.returncode == 1, r.stderr
         assert "internal error" in r.stderr and "ZeroDivisionError: boom" in r.stderr

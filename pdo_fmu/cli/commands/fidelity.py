@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -44,7 +45,7 @@ def fidelity(args: argparse.Namespace) -> dict[str, object]:
     p = loop_params(args)
     modes = []
     for m in args.map_modes:
-        if m != int(m):
+        if not math.isfinite(m) or m != int(m):
             raise ValueError(f"--map-modes = {csv_numbers(args.map_modes)!r} is invalid: "
                              "allowed whole numbers 1 ... 100")
         modes.append(int(m))

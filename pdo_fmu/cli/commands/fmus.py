@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 from ...core.limits import DEFAULTS
 from ...core.validation import check_int, check_real
 from ...physics.params import PDOParams
+from ...studies.files import atomic_path
 from ..options import (
     CLOCKS_HELP,
     CROSSCHECK_STEPS,
@@ -201,7 +202,8 @@ def simulate(args: argparse.Namespace) -> dict[str, object]:
         cosim = cosimulate(p, args.steps, beam, ctrl, substeps=args.substeps)
     summary = _cosim_summary(args, p, cosim, {"command": "simulate"})
     if args.csv:
-        cosim.to_csv(args.csv)
+        with atomic_path(args.csv) as tmp:  # whole or not at all (Ctrl-C, a full disk)
+            cosim.to_csv(tmp)
         print(f"trajectory (outputs before each pulse) written to {args.csv}")
     if args.plot or args.gif:
         from ...studies.figures import animate_profile, case_label, plot_tip_motion
@@ -241,7 +243,8 @@ def verify(args: argparse.Namespace) -> dict[str, object]:
                              {"command": "verify", "verification": result.to_dict()})
     print(result.report())
     if args.csv:
-        cosim.to_csv(args.csv)
+        with atomic_path(args.csv) as tmp:  # whole or not at all (Ctrl-C, a full disk)
+            cosim.to_csv(tmp)
     summary["exit_status"] = 0 if result.ok else 1
     return summary
 

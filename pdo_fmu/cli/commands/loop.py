@@ -31,18 +31,58 @@ def map_options(m: argparse.ArgumentParser) -> None:
     add_json(m)
 
 
+#: The most memory a ``map --csv`` run may record: the whole trajectory, then its CSV
+#: columns (docs/commands.md, "Memory"); without --csv the map keeps only the final
+#: quarter of its bits (:func:`_map_tail`), whatever ``--steps``.
+CSV_RECORD_BYTES = 2 * 2**30
+
+
+def csv_bytes_per_sample(n_modes: int) -> int:
+    """Bytes a ``map --csv`` run holds per sample: t, y, b, impulse and x, v of each mode
+    in the trajectory (8·(2M + 3) + 1), and again in the CSV's columns (8·(2M + 4))."""
+    return 8 * (2 * n_modes + 3) + 1 + 8 * (2 * n_modes + 4)
+
+
+def _map_tail(p, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The steady amplitudes and the final bits (the last quarter, at least 64) of a run,
+    from the batch map without recording the trajectory: the same numbers as
+    ``steady_amplitude(iterate_map(p, n).x)`` and its bits (one kernel, a batch of one)."""
+    from ...physics.pdo_map import iterate_map_batch
+
+    window = max(1, int(round(0.25 * (n + 1))))  # steady_amplitude's window
+    bits_last = min(n + 1, max(64, (n + 1) // 4))
+    res = iterate_map_batch([p], n, window=window, bits_last=bits_last)
+    return res.amplitude[0], res.bits_tail[:, 0]
+
+
 def map_command(args: argparse.Namespace) -> dict[str, object]:
     """Iterate the map; the loop report and the trajectory CSV asked for."""
     from ...physics.pdo_map import iterate_map
 
     p = loop_params(args)
-    traj = iterate_map(p, args.steps)
+    if args.csv:  # the whole trajectory is recorded: bounded
+        per = csv_bytes_per_sample(p.n_modes)
+        most = CSV_RECORD_BYTES // per - 1
+        if args.steps > most:
+            raise ValueError(
+                f"--steps = {args.steps} is invalid with --csv and --modes {p.n_modes}: "
+                f"allowed --steps <= {most} (a --csv run records the whole trajectory, "
+                f"{per} bytes per sample, up to {CSV_RECORD_BYTES // 2**30} GiB; without "
+                "--csv any --steps runs in little memory)")
     print(f"Ts = {p.Ts:.6g}, f = {np.array2string(p.f, precision=5)}, "
           f"alpha = {p.alpha[0]:.8f}, zeta = {np.array2string(p.zeta, precision=4)}")
-    summary = loop_summary(args, p, traj.x, traj.bits, {"command": "map",
-                                                        "n_steps": args.steps})
+    extra: dict[str, object] = {"command": "map", "n_steps": args.steps}
+    if not args.csv:
+        amp, bits = _map_tail(p, args.steps)
+        return loop_summary(args, p, None, bits, extra, amplitudes=amp,
+                            n_samples=args.steps + 1)
+    traj = iterate_map(p, args.steps)
+    summary = loop_summary(args, p, traj.x, traj.bits, extra)
     if args.csv:
-        traj.to_csv(args.csv)
+        from ...studies.files import atomic_path
+
+        with atomic_path(args.csv) as tmp:  # whole or not at all (Ctrl-C, a full disk)
+            traj.to_csv(tmp)
         print(f"trajectory (post-pulse states) written to {args.csv}")
     return summary
 
@@ -65,9 +105,11 @@ def spectrum(args: argparse.Namespace) -> dict[str, object]:
     p = loop_params(args)
     tail = check_int("--tail", args.tail, 16, 10**8)
     if args.source == "map":
-        from ...physics.pdo_map import iterate_map
+        from ...physics.pdo_map import iterate_map_batch
 
-        bits = iterate_map(p, args.steps).bits
+        # only the last --tail bits are analysed: not the whole trajectory
+        bits = iterate_map_batch([p], args.steps, window=1,
+                                 bits_last=min(tail, args.steps + 1)).bits_tail[:, 0]
     else:
         from ...fmi.master import cosimulate
         from .fmus import build_fmus
@@ -76,9 +118,10 @@ def spectrum(args: argparse.Namespace) -> dict[str, object]:
             built = build_fmus(tmp, p.n_modes)
             bits = cosimulate(p, args.steps, built.beam, built.controller).b
     s = run_spectrum(p, bits[-tail:], args.out, n_steps=args.steps, source=args.source)
+    lines = ("latched: no spectrum line" if s["latched"] else "strongest peaks "
+             f"{np.array2string(np.array(s['peak_frequencies']), precision=4)} cycles/sample")
     print(f"bit-pattern period: {s['period'] if s['period'] else 'none within the window'}; "
-          f"strongest peaks {np.array2string(np.array(s['peak_frequencies']), precision=4)} "
-          f"cycles/sample; mode aliases "
+          f"{lines}; mode aliases "
           f"{np.array2string(np.array(s['mode_aliases']), precision=4)}")
     print(f"figure: {s['figure']}")
     return {"command": "spectrum", **s}

@@ -20,11 +20,18 @@ from ..options import csv_numbers
 __all__ = ["loop_summary"]
 
 
-def loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray, bits: np.ndarray,
-                 extra: dict[str, object]) -> dict[str, object]:
-    """Loop state, amplitudes, dominant mode and last bits of a run, printed and returned."""
-    amp = steady_amplitude(x)
-    window = max(1, len(bits) // 4)
+def loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray | None,
+                 bits: np.ndarray, extra: dict[str, object], *,
+                 amplitudes: np.ndarray | None = None,
+                 n_samples: int | None = None) -> dict[str, object]:
+    """Loop state, amplitudes, dominant mode and last bits of a run, printed and returned.
+
+    ``x`` and ``bits`` of every sample; or, of a run that kept only its tail (``map``),
+    ``amplitudes`` (:func:`steady_amplitude` of its x), the last bits (at least the final
+    quarter and 64) and the run's ``n_samples``.
+    """
+    amp = steady_amplitude(x) if amplitudes is None else np.asarray(amplitudes, dtype=float)
+    window = max(1, (len(bits) if n_samples is None else n_samples) // 4)
     state = loop_state(amp, p.zeta, bits[-window:])
     summary = {
         **extra,
