@@ -473,14 +473,19 @@ def _pid_running(pid: Any) -> bool:
 def _try_lock(fd: int, info: dict[str, Any]) -> bool:
     """Take the lock on ``fd``: an flock (released by the kernel when its holder dies, also
     by SIGKILL); without fcntl, a lock whose holder on this host no longer runs is stale."""
+    def by_pid() -> bool:
+        return not (info.get("host") == socket.gethostname() and _pid_running(info.get("pid")))
+
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX
-        return not (info.get("host") == socket.gethostname() and _pid_running(info.get("pid")))
+        return by_pid()
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         return False
+    except OSError:  # pragma: no cover - a file system without flock (ENOLCK)
+        return by_pid()
     return True
 
 
