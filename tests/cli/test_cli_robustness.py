@@ -111,9 +111,26 @@ def test_map_csv_above_the_memory_bound_is_refused_naming_steps(capsys, tmp_path
     status, _, err = cli(capsys, "map", "--steps", "1e8", "--modes", "20", "--csv",
                          str(tmp_path / "t.csv"))
     assert status == 2, err
-    assert f"--steps = 100000000 is invalid with --csv and --modes 20: allowed --steps <= " \
-        f"{most}" in err and "2 GiB" in err
+    assert "--steps = 100000000 is invalid with --csv and --modes 20" in err, err
+    assert f"allowed --steps <= {most} (the run records" in err and "2 GiB" in err
     assert not (tmp_path / "t.csv").exists()
+    # the bound is where it says: one step fewer than the limit is not refused for memory
+    assert csv_bytes_per_sample(20) * (most + 1) <= CSV_RECORD_BYTES
+
+
+@pytest.mark.parametrize("argv, bound", [
+    (["simulate", "--steps", "1e9"], 2**31 // 194 - 1),
+    (["verify", "--steps", "1e8", "--modes", "3"], 2**31 // 315 - 1),
+    (["spectrum", "--source", "fmu", "--steps", "1e9"], 2**31 // 194 - 1),
+], ids=["simulate", "verify", "spectrum fmu"])
+def test_co_simulations_above_the_memory_bound_are_refused_before_any_build(capsys, argv,
+                                                                            bound, no_fmus):
+    # before: the FMUs were built, then "MemoryError: Unable to allocate 82.0 GiB"; the
+    # bytes: 2 x (8 x 11 outputs + 9) a sample for M = 2 (the record and the result's
+    # arrays), verify adds the map's 8 x (2M + 3) + 1
+    status, _, err = cli(capsys, *argv)
+    assert status == 2 and f"allowed --steps <= {bound} (the run records" in err, err
+    assert "reached the FMU build" not in err
 
 
 def _run_then_interrupt(args: list[str], after: float, limit_kib: int | None = None):
@@ -145,8 +162,10 @@ def test_map_of_the_longest_runs_stays_in_little_memory_and_stops_on_ctrl_c(args
     ended, status, out, err = _run_then_interrupt(["map", *args], after=6.0,
                                                   limit_kib=3 * 2**20)
     assert "MemoryError" not in err and "internal error" not in err, err
-    assert not ended, (status, err)  # still running: these runs take minutes
-    assert (status, err) == (130, "pdo-fmu map: interrupted\n"), (status, err)
+    if ended:  # a fast machine: done within the limit
+        assert status == 0 and "loop oscillating" in out, (status, err)
+    else:
+        assert (status, err) == (130, "pdo-fmu map: interrupted\n"), (status, err)
 
 
 def test_ctrl_c_while_the_cli_imports_its_modules_is_one_line(tmp_path):

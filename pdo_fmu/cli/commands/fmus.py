@@ -29,7 +29,7 @@ from ..options import (
     loop_params,
     platform_list,
 )
-from .summary import loop_summary
+from .summary import check_record, loop_summary
 
 if TYPE_CHECKING:
     from ...fmi.packaging import BuiltFMUs
@@ -192,11 +192,27 @@ def _cosim_summary(args: argparse.Namespace, p: PDOParams, cosim,
                          "fmi": variant.fmi_version, "clocks": variant.clocked, **extra})
 
 
+def cosim_bytes_per_sample(n_modes: int, substeps: int) -> int:
+    """Bytes a co-simulation records per sample: ``substeps`` rows of the recorded outputs,
+    the bit and the impulse (fmi/recording.py), and again in the result's arrays."""
+    from ...fmi.recording import record_names
+
+    return 2 * max(1, substeps) * (8 * len(record_names(n_modes)) + 9)
+
+
+def _check_cosim_record(args: argparse.Namespace, p: PDOParams, map_too: bool) -> None:
+    per = cosim_bytes_per_sample(p.n_modes, args.substeps)
+    if map_too:  # verify also records the map's trajectory (see loop.csv_bytes_per_sample)
+        per += 8 * (2 * p.n_modes + 3) + 1
+    check_record(args, per, f"with --modes {p.n_modes} and --substeps {args.substeps}")
+
+
 def simulate(args: argparse.Namespace) -> dict[str, object]:
     """Co-simulate the FMUs; the loop report, the CSV and the figures asked for."""
     from ...fmi.master import cosimulate
 
     p = loop_params(args)
+    _check_cosim_record(args, p, map_too=False)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
         beam, ctrl = _fmus(args, tmp)
         cosim = cosimulate(p, args.steps, beam, ctrl, substeps=args.substeps)
@@ -234,6 +250,7 @@ def verify(args: argparse.Namespace) -> dict[str, object]:
     from ...fmi.verify import verify as verify_pair
 
     p = loop_params(args)
+    _check_cosim_record(args, p, map_too=True)
     with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
         beam, ctrl = _fmus(args, tmp)
         tol = check_real("--tol", args.tol, 0.0, 1.0)

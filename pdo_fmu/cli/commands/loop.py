@@ -18,7 +18,7 @@ from ..options import (
     loop_params,
     out_option,
 )
-from .summary import loop_summary
+from .summary import RECORD_BYTES, check_record, loop_summary
 
 __all__ = ["map_options", "map_command", "spectrum_options", "spectrum"]
 
@@ -34,7 +34,7 @@ def map_options(m: argparse.ArgumentParser) -> None:
 #: The most memory a ``map --csv`` run may record: the whole trajectory, then its CSV
 #: columns (docs/commands.md, "Memory"); without --csv the map keeps only the final
 #: quarter of its bits (:func:`_map_tail`), whatever ``--steps``.
-CSV_RECORD_BYTES = 2 * 2**30
+CSV_RECORD_BYTES = RECORD_BYTES
 
 
 def csv_bytes_per_sample(n_modes: int) -> int:
@@ -61,14 +61,9 @@ def map_command(args: argparse.Namespace) -> dict[str, object]:
 
     p = loop_params(args)
     if args.csv:  # the whole trajectory is recorded: bounded
-        per = csv_bytes_per_sample(p.n_modes)
-        most = CSV_RECORD_BYTES // per - 1
-        if args.steps > most:
-            raise ValueError(
-                f"--steps = {args.steps} is invalid with --csv and --modes {p.n_modes}: "
-                f"allowed --steps <= {most} (a --csv run records the whole trajectory, "
-                f"{per} bytes per sample, up to {CSV_RECORD_BYTES // 2**30} GiB; without "
-                "--csv any --steps runs in little memory)")
+        check_record(args, csv_bytes_per_sample(p.n_modes),
+                     f"with --csv and --modes {p.n_modes} (without --csv any --steps runs "
+                     "in little memory)")
     print(f"Ts = {p.Ts:.6g}, f = {np.array2string(p.f, precision=5)}, "
           f"alpha = {p.alpha[0]:.8f}, zeta = {np.array2string(p.zeta, precision=4)}")
     extra: dict[str, object] = {"command": "map", "n_steps": args.steps}
@@ -112,8 +107,10 @@ def spectrum(args: argparse.Namespace) -> dict[str, object]:
                                  bits_last=min(tail, args.steps + 1)).bits_tail[:, 0]
     else:
         from ...fmi.master import cosimulate
-        from .fmus import build_fmus
+        from .fmus import build_fmus, cosim_bytes_per_sample
 
+        check_record(args, cosim_bytes_per_sample(p.n_modes, 1),
+                     f"with --source fmu and --modes {p.n_modes}")
         with tempfile.TemporaryDirectory(prefix="pdo_fmu_fmus_") as tmp:
             built = build_fmus(tmp, p.n_modes)
             bits = cosimulate(p, args.steps, built.beam, built.controller).b

@@ -17,7 +17,22 @@ from ...physics.params import PDOParams
 from ...studies.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 from ..options import csv_numbers
 
-__all__ = ["loop_summary"]
+__all__ = ["loop_summary", "RECORD_BYTES", "check_record"]
+
+
+#: The most memory a run may record (the whole trajectory: ``map --csv``, the FMU
+#: co-simulations; docs/commands.md, "Memory"): above it ``--steps`` is refused, exit 2.
+RECORD_BYTES = 2 * 2**30
+
+
+def check_record(args: argparse.Namespace, per_sample: int, what: str) -> None:
+    """Refuse ``--steps`` whose record would pass :data:`RECORD_BYTES` (``per_sample``
+    bytes a sample; ``what`` says what is recorded and why)."""
+    most = RECORD_BYTES // per_sample - 1
+    if args.steps > most:
+        raise ValueError(f"--steps = {args.steps} is invalid {what}: allowed --steps <= "
+                         f"{most} (the run records {per_sample} bytes per sample, up to "
+                         f"{RECORD_BYTES // 2**30} GiB)")
 
 
 def loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray | None,
