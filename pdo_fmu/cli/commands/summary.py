@@ -17,14 +17,36 @@ from ...physics.params import PDOParams
 from ...studies.analysis import bit_string, dominant_mode, loop_state, steady_amplitude
 from ..options import csv_numbers
 
-__all__ = ["loop_summary"]
+__all__ = ["loop_summary", "RECORD_BYTES", "check_record"]
 
 
-def loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray, bits: np.ndarray,
-                 extra: dict[str, object]) -> dict[str, object]:
-    """Loop state, amplitudes, dominant mode and last bits of a run, printed and returned."""
-    amp = steady_amplitude(x)
-    window = max(1, len(bits) // 4)
+#: The most memory a run may record (the whole trajectory: ``map --csv``, the FMU
+#: co-simulations; docs/commands.md, "Memory"): above it ``--steps`` is refused, exit 2.
+RECORD_BYTES = 2 * 2**30
+
+
+def check_record(args: argparse.Namespace, per_sample: int, what: str) -> None:
+    """Refuse ``--steps`` whose record would pass :data:`RECORD_BYTES` (``per_sample``
+    bytes a sample; ``what`` says what is recorded and why)."""
+    most = RECORD_BYTES // per_sample - 1
+    if args.steps > most:
+        raise ValueError(f"--steps = {args.steps} is invalid {what}: allowed --steps <= "
+                         f"{most} (the run records {per_sample} bytes per sample, up to "
+                         f"{RECORD_BYTES // 2**30} GiB)")
+
+
+def loop_summary(args: argparse.Namespace, p: PDOParams, x: np.ndarray | None,
+                 bits: np.ndarray, extra: dict[str, object], *,
+                 amplitudes: np.ndarray | None = None,
+                 n_samples: int | None = None) -> dict[str, object]:
+    """Loop state, amplitudes, dominant mode and last bits of a run, printed and returned.
+
+    ``x`` and ``bits`` of every sample; or, of a run that kept only its tail (``map``),
+    ``amplitudes`` (:func:`steady_amplitude` of its x), the last bits (at least the final
+    quarter and 64) and the run's ``n_samples``.
+    """
+    amp = steady_amplitude(x) if amplitudes is None else np.asarray(amplitudes, dtype=float)
+    window = max(1, (len(bits) if n_samples is None else n_samples) // 4)
     state = loop_state(amp, p.zeta, bits[-window:])
     summary = {
         **extra,
