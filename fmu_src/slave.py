@@ -30,8 +30,9 @@ from .limits import STEP_MAX
 
 _TYPES = {"Real": Real, "Integer": Integer}
 #: Serialised FMU states: format name and version (bump the version when the layout changes).
-#: Version 2: the beam's state carries the active pulse (docs/model.md §10.1).
-STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 2
+#: Version 2: the beam's state carries the active pulse (docs/model.md §10.1); version 3: its
+#: step count, the counter of the thermal draws (docs/model.md §11.4).
+STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 3
 
 
 def _guid_hash(guid):

@@ -15,6 +15,12 @@ arriving while a pulse still acts is refused.
 
 Each mode may have its own damping γᵢ (``gamma`` a scalar or one value per mode).
 
+Thermal noise (``kT`` > 0, docs/model.md §11.2, §11.4): after the motion of step m (1-based,
+counted in the state as ``steps``) each mode i adds the exact Gaussian increment of that
+step, (Δx, Δẋ) = (l₁₁n₁, l₂₁n₁ + l₂₂n₂) with (n₁, n₂) the pair of counter m of stream
+256 + i under ``seed`` (:mod:`pdo_fmu.core.noise`): with steps of Ts (k = 1) the map's
+increment of sample m, with Ts/k the exact increment of each shorter step.
+
 The per-step work is plain Python floats (the FMU steps one sample at a time,
 where numpy's per-call overhead would dominate); the transition coefficients
 come from :mod:`pdo_fmu.core.oscillator` and are cached per segment length.
@@ -28,6 +34,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .limits import (
+    FMU_NOISE_LIMITS,
     IMPULSE_LIMIT,
     LIMITS,
     PROFILE_POINTS,
@@ -37,12 +44,13 @@ from .limits import (
     check_position,
 )
 from .modes import cantilever_roots, mode_shapes
+from .noise import normal_pairs, stream_key, thermal_factor, thermal_stream
 from .oscillator import (
     dissipation_form,
     forced_response_coefficients,
     free_response_coefficients,
 )
-from .validation import check_real, check_real_vector
+from .validation import check_int, check_real, check_real_vector
 
 __all__ = ["BeamModel", "PROFILE_POINTS"]
 
@@ -65,6 +73,10 @@ class BeamModel:
         Modal state at the start time.
     pulse_duration : float
         Duration d of the force an impulse starts, 0 ≤ d ≤ 10⁶ (0: the delta kick).
+    kT : float
+        Thermal energy of the force noise, 0 ≤ kT ≤ 10¹⁰⁰ (0: none; docs/model.md §11.2).
+    seed : int
+        Seed of the thermal noise, 0 … 2³¹ − 1 (docs/model.md §11.1).
 
     Raises
     ------
@@ -81,8 +93,12 @@ class BeamModel:
         x0: Sequence[float],
         xdot0: Sequence[float],
         pulse_duration: float = 0.0,
+        kT: float = 0.0,
+        seed: int = 0,
     ) -> None:
         m = int(check("n_modes", n_modes))
+        self.kT = float(FMU_NOISE_LIMITS["kT"].check("kT", kT))
+        self.seed = int(FMU_NOISE_LIMITS["seed"].check("seed", seed))
         self.n_modes = m
         self.gamma = _check_gammas(gamma, m)
         self.pulse_duration = float(check("pulse_duration", pulse_duration))
@@ -106,6 +122,11 @@ class BeamModel:
         self.pulse_left = 0.0  # time the active pulse still acts (0: none)
         self._coeffs: dict[float, list[tuple[float, ...]]] = {}
         self._forced: dict[float, list[tuple[float, ...]]] = {}
+        self.steps = 0  # successful steps: the counter of the thermal draws
+        self._thermal = self.kT > 0.0 and any(g > 0.0 for g in self.gamma)
+        self._thermal_keys = np.array([stream_key(self.seed, thermal_stream(i + 1))
+                                       for i in range(m)], dtype=np.uint64)
+        self._factors: dict[float, list[tuple[float, float, float]]] = {}
         problem = self.energy_problem()
         if problem is not None:
             raise ValueError(problem)
@@ -188,10 +209,34 @@ class BeamModel:
         """
         if self.pulse_duration > 0.0:
             self._step_pulsed(impulse, h)
-            return
-        if impulse != 0.0:
-            self.kick(impulse)
-        self.advance(h)
+        else:
+            if impulse != 0.0:
+                self.kick(impulse)
+            self.advance(h)
+        self.steps += 1
+        if self._thermal:
+            self.add_thermal(h, self.steps)
+
+    def _thermal_factor(self, h: float) -> list[tuple[float, float, float]]:
+        """Per mode: the Cholesky factor (l₁₁, l₂₁, l₂₂) of the increment over h (cached)."""
+        f = self._factors.get(h)
+        if f is None:
+            parts = thermal_factor(h, self._omega0_arr, self._gamma_arr, self.kT)
+            f = list(zip(*(a.tolist() for a in parts), strict=True))
+            if len(self._factors) >= _CACHE_SIZE:
+                self._factors.pop(next(iter(self._factors)))
+            self._factors[h] = f
+        return f
+
+    def add_thermal(self, h: float, counter: int) -> None:
+        """Add the exact thermal increment of a step h with draw counter ``counter``
+        (docs/model.md §11.2): (Δx, Δẋ) = (l₁₁n₁, l₂₁n₁ + l₂₂n₂) per mode."""
+        n1, n2 = normal_pairs(self._thermal_keys, np.uint64(counter))
+        x, xdot = self.x, self.xdot
+        for i, ((l11, l21, l22), a, b) in enumerate(zip(
+                self._thermal_factor(h), n1.tolist(), n2.tolist(), strict=True)):
+            x[i] += l11 * a
+            xdot[i] += l21 * a + l22 * b
 
     def pulse_problem(self, impulse: float) -> str | None:
         """Why ``impulse`` cannot start a pulse now, or None (always None for d = 0)."""
@@ -300,6 +345,7 @@ class BeamModel:
             "energy_dissipated": self.energy_dissipated,
             "pulse_force": self.pulse_force,
             "pulse_left": self.pulse_left,
+            "steps": self.steps,
         }
 
     def set_state(self, state: dict[str, object]) -> None:
@@ -316,6 +362,7 @@ class BeamModel:
         e_inj = check_real("energy_injected", state["energy_injected"])
         e_dis = check_real("energy_dissipated", state["energy_dissipated"])
         force, left = self._check_pulse(state["pulse_force"], state["pulse_left"])
+        steps = check_int("steps", state["steps"], 0, 2**53)
         energy = sum(0.5 * (v * v + (w * u) * (w * u)) for u, v, w in zip(x, xdot, self.omega0,
                                                                        strict=True))
         if not math.isfinite(energy):
@@ -323,6 +370,7 @@ class BeamModel:
                              "allowed states whose energy is finite")
         self.x, self.xdot, self.energy_injected, self.energy_dissipated = x, xdot, e_inj, e_dis
         self.pulse_force, self.pulse_left = force, left
+        self.steps = steps
 
     def _check_pulse(self, force: object, left: object) -> tuple[float, float]:
         """The active pulse of a state: 0 ≤ left ≤ d, |force·d| ≤ IMPULSE_LIMIT, both 0 or none."""

@@ -9,6 +9,12 @@ Between sampling instants the impulse output is 0. The bit output b = sgn(y − 
 of the current input is for monitoring (direct feedthrough); the impulse does not depend on y at the
 same instant, so the closed loop has no algebraic loop.
 
+Noise (docs/model.md §11.3, §11.4): at sampling instant n the comparator sees
+y + eₙ, eₙ = ``comparator_noise``·N(n) (stream 1), and the pulse is
+Jₙ = −σF₀b₍ₙ₋L₋₁₎(1 + ``pulse_noise``·N(n)) (stream 2), the map's draws of sample n under
+``seed`` (:func:`pdo_fmu.core.noise.normals`); the counter is the instant's index n,
+already part of the state. Between instants the bit output uses eₙ of the last instant.
+
 Communication steps may be Ts/k (k ≥ 1 integer). Sampling instants are counted
 from the accumulated step sizes with a relative tolerance of 1e−6·Ts (engines
 such as libcosim step in whole nanoseconds); a step that would jump across an
@@ -20,6 +26,7 @@ from __future__ import annotations
 from collections import deque
 
 from .limits import (
+    FMU_NOISE_LIMITS,
     STEP_TOLERANCE,
     check,
     check_b_pre,
@@ -28,6 +35,7 @@ from .limits import (
     check_sigma,
     check_Ts,
 )
+from .noise import STREAM_COMPARATOR, STREAM_PULSE, normals
 from .validation import check_int, check_real
 
 __all__ = ["PulseControllerModel", "STEP_TOLERANCE", "quantise"]
@@ -56,6 +64,11 @@ class PulseControllerModel:
         Bits before the start, −1, 0 or 1.
     offset : float
         Comparator offset y₀, |y₀| ≤ 10¹⁵⁰: bₙ = sgn(y − y₀).
+    comparator_noise, pulse_noise : float
+        Standard deviation of the comparator noise, relative standard deviation of the
+        pulse strength (0: none; docs/model.md §11.3).
+    seed : int
+        Seed of both, 0 … 2³¹ − 1 (docs/model.md §11.1).
 
     Raises
     ------
@@ -64,8 +77,14 @@ class PulseControllerModel:
     """
 
     def __init__(self, Ts: float, L: int, sigma: int, F0: float, b_pre: int,
-                 offset: float = 0.0) -> None:
+                 offset: float = 0.0, comparator_noise: float = 0.0,
+                 pulse_noise: float = 0.0, seed: int = 0) -> None:
         self.Ts = check_Ts(Ts)
+        self.comparator_noise = float(
+            FMU_NOISE_LIMITS["comparator_noise"].check("comparator_noise", comparator_noise))
+        self.pulse_noise = float(FMU_NOISE_LIMITS["pulse_noise"].check("pulse_noise",
+                                                                       pulse_noise))
+        self.seed = int(FMU_NOISE_LIMITS["seed"].check("seed", seed))
         self.offset = float(check("offset", offset))
         self.L = check_L(L)
         self.sigma = check_sigma(sigma)
@@ -87,13 +106,27 @@ class PulseControllerModel:
         """Jₙ at a sampling instant (0 at τ₀ and between instants)."""
         if not self.at_sample or self.n == 0:
             return 0.0
+        if self.pulse_noise > 0.0:  # the map's amplitude b(1 + η g_n), then −σF₀ times it
+            a = self.delay[0] * (1.0 + self.pulse_noise * self._normal(STREAM_PULSE))
+            return -self.sigma * self.F0 * a
         return -self.sigma * self.F0 * self.delay[0]
 
+    def _normal(self, stream: int) -> float:
+        """The normal of the current instant n in ``stream`` (docs/model.md §11.1)."""
+        return float(normals(self.seed, stream, [self.n])[0])
+
+    def sensed(self) -> float:
+        """y + eₙ, the comparator's input (y without comparator noise)."""
+        if self.comparator_noise > 0.0:
+            return self.y + self.comparator_noise * self._normal(STREAM_COMPARATOR)
+        return self.y
+
     def bit(self) -> int:
-        """sgn(y − y₀) of the current input (y₀ = 0: sgn(y), no subtraction)."""
+        """sgn(y + eₙ − y₀) of the current input (y₀ = 0: no subtraction)."""
+        y = self.sensed()
         if self.offset == 0.0:
-            return quantise(self.y)
-        return quantise(self.y - self.offset)
+            return quantise(y)
+        return quantise(y - self.offset)
 
     @property
     def b(self) -> int:
@@ -116,7 +149,8 @@ class PulseControllerModel:
         """Advance by h (checked with :meth:`check_step` first)."""
         if self.phase == 0.0:  # at a sampling instant: sample b_n
             offset = self.offset  # inlined bit(): this is on every sampling instant
-            self.delay.append(quantise(self.y if offset == 0.0 else self.y - offset))
+            y = self.sensed() if self.comparator_noise > 0.0 else self.y
+            self.delay.append(quantise(y if offset == 0.0 else y - offset))
         phase = self.phase + h
         if abs(phase - self.Ts) <= STEP_TOLERANCE * self.Ts:
             self.n += 1

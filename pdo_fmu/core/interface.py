@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 from .limits import (
     DEFAULTS,
+    FMU_NOISE_LIMITS,
     INPUT_LIMITS,
     LIMITS,
     PROFILE_POINTS,
@@ -91,7 +92,9 @@ class Variable:
         """The allowed values of this row (``LIMITS[limit]``), checked at initialisation."""
         if not self.limit:
             return None
-        return LIMITS[self.limit] if self.causality == "parameter" else INPUT_LIMITS[self.limit]
+        if self.causality != "parameter":
+            return INPUT_LIMITS[self.limit]
+        return LIMITS[self.limit] if self.limit in LIMITS else FMU_NOISE_LIMITS[self.limit]
 
     @property
     def initial(self) -> str | None:
@@ -198,6 +201,14 @@ TABLE: dict[str, tuple[Variable, ...]] = {
         _real("energy_dissipated", _OUT, "energy dissipated by damping so far (closed-form "
               "gamma * integral of xdot^2)"),
         _real("u", _OUT, "beam deflection u(xi = {xi:.1f})", shape="profile"),
+        # the noise (docs/model.md §11.4), last: the value references above stay those of
+        # the noise-free FMUs
+        _real("kT", _PARAM, "thermal energy kT of the force noise on every mode (units of "
+              "energy: <xdot_i^2> = kT); the exact increment of each step (0 = none)",
+              start=DEFAULTS["kT"], limit="kT"),
+        Variable("seed", "Integer", _PARAM, "fixed", "seed of the thermal noise: the draw of "
+                 "step m depends only on (seed, mode, m)", start=DEFAULTS["seed"],
+                 limit="seed"),
     ),
     "PulseController": (
         _real("Ts", _PARAM, "sampling period Ts (time of eq. (3))", start=default_Ts(), limit="Ts"),
@@ -217,11 +228,22 @@ TABLE: dict[str, tuple[Variable, ...]] = {
               "communication points (no direct feedthrough)",
               clocked="impulse J_n = -sigma*F0*b_(n-L-1) of the last tick n of the clock sample "
               "(J_0 = 0), held between ticks"),
-        Variable("b", "Integer", _OUT, "discrete", "bit sgn(y - offset) of the current input "
-                 "(+1 for y >= offset): the PDO bitstream", depends_on=("y",),
-                 clocked="bit b_n = sgn(y - offset) sampled at the last tick n of the clock "
+        Variable("b", "Integer", _OUT, "discrete", "bit sgn(y + e_n - offset) of the current input "
+                 "(+1 for y + e_n >= offset; e_n the comparator noise of the last sampling "
+                 "instant n, 0 without): the PDO bitstream", depends_on=("y",),
+                 clocked="bit b_n = sgn(y + e_n - offset) sampled at the last tick n of the clock "
                  "sample (+1 for y >= offset; +1 before the first tick): the PDO bitstream, "
                  "held between ticks"),
+        # the noise (docs/model.md §11.4), last (as the beam's)
+        _real("comparator_noise", _PARAM, "standard deviation of the Gaussian noise e_n added "
+              "to y before the comparator at sampling instant n (0 = none)",
+              start=DEFAULTS["comparator_noise"], limit="comparator_noise"),
+        _real("pulse_noise", _PARAM, "relative standard deviation of each pulse's strength: "
+              "J_n = -sigma*F0*b_(n-L-1)*(1 + pulse_noise*g_n) (0 = none)",
+              start=DEFAULTS["pulse_noise"], limit="pulse_noise"),
+        Variable("seed", "Integer", _PARAM, "fixed", "seed of the comparator and pulse noise: "
+                 "the draws of instant n depend only on (seed, source, n)",
+                 start=DEFAULTS["seed"], limit="seed"),
     ),
 }
 

@@ -25,6 +25,7 @@ __all__ = [
     "default_Ts", "default_x0", "default_xdot0", "check", "check_gamma", "check_position",
     "check_Ts", "check_L", "check_sigma", "check_F0", "check_b_pre",
     "MAP_LIMITS", "KT_MAX", "PULSE_NOISE_MAX", "SEED_MAX", "check_map", "check_seed",
+    "FMU_NOISE_LIMITS", "FMU_SEED_MAX",
 ]
 
 #: Largest extra loop delay L accepted.
@@ -153,16 +154,30 @@ LIMITS: dict[str, Limit] = {
 }
 
 
-#: The map's parameters that the FMUs and the Modelica package do not have (yet): the noise
-#: of docs/model.md §11 and the open loop F₀ = 0 (``LIMITS["F0"]``, 0 < F₀, stays the FMUs' and
-#: Modelica's). ``seed`` is 0 … 2⁶⁴ − 1 (:func:`check_seed`). tests/project/test_defaults.py checks
-#: that every key of LIMITS has its Modelica assert, so these join LIMITS with theirs.
+#: The map's ranges where the FMUs' and the Modelica package's differ or are absent: the
+#: noise of docs/model.md §11 (the FMUs': :data:`FMU_NOISE_LIMITS`, Modelica has none) and
+#: the open loop F₀ = 0 (``LIMITS["F0"]``, 0 < F₀, stays the FMUs' and Modelica's). ``seed``
+#: is 0 … 2⁶⁴ − 1 (:func:`check_seed`). tests/project/test_defaults.py checks that every key
+#: of LIMITS has its Modelica assert.
 MAP_LIMITS: dict[str, Limit] = {
     "F0": Limit(0.0, F0_MAX),
     "kT": Limit(0.0, KT_MAX),
     "comparator_noise": Limit(0.0, STATE_LIMIT),
     "pulse_noise": Limit(0.0, PULSE_NOISE_MAX),
     "seed": Limit(0, SEED_MAX, integer=True),
+}
+
+
+#: Largest seed of the FMUs: an FMI 2.0 Integer is 32-bit signed, and FMI 3.0 takes the same
+#: row as Int32 (docs/design.md §2), so the FMUs reproduce the map's seeds 0 … 2³¹ − 1.
+FMU_SEED_MAX = 2**31 - 1
+#: The noise parameters of the FMUs (docs/model.md §11.4): the map's ranges, the seed 0 …
+#: FMU_SEED_MAX. Not in LIMITS: the Modelica blocks have no noise (docs/model.md §11.4).
+FMU_NOISE_LIMITS: dict[str, Limit] = {
+    "kT": MAP_LIMITS["kT"],
+    "comparator_noise": MAP_LIMITS["comparator_noise"],
+    "pulse_noise": MAP_LIMITS["pulse_noise"],
+    "seed": Limit(0, FMU_SEED_MAX, integer=True),
 }
 
 

@@ -33,13 +33,17 @@ def _fail(name: str, value: object, allowed: str) -> ValueError:
 
 
 def range_text(name: str, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
-    """``lo <= name < hi`` as the error messages write it (``%g`` numbers)."""
+    """``lo <= name < hi`` as the error messages write it (``%g`` numbers; integers from
+    2³¹ − 1 up exactly, the seeds' bounds)."""
+    def show(v: float) -> str:
+        return str(v) if isinstance(v, int) and abs(v) >= 2**31 - 1 else f"{v:g}"
+
     parts = []
     if lo is not None:
-        parts.append(f"{lo:g} {'<' if lo_open else '<='} ")
+        parts.append(f"{show(lo)} {'<' if lo_open else '<='} ")
     parts.append(name)
     if hi is not None:
-        parts.append(f" {'<' if hi_open else '<='} {hi:g}")
+        parts.append(f" {'<' if hi_open else '<='} {show(hi)}")
     return "".join(parts)
 
 

@@ -206,8 +206,12 @@ GLUE_SOURCES = {2: ("fmi2_glue.c", "fmi2_runtime.c", "native_glue.c", "runtime.c
                 3: ("fmi3_glue.c", "native_glue.c", "runtime.c", "pdo_math.c")}
 #: The headers of the native C sources (the FMI headers aside), by FMI major version.
 GLUE_HEADERS = {2: ("fmi2_runtime.h", "native_glue.h", "runtime.h", "model.h", "quantise.h",
-                    "pdo_math.h"),
-                3: ("native_glue.h", "runtime.h", "model.h", "quantise.h", "pdo_math.h")}
+                    "pdo_math.h", "noise.h"),
+                3: ("native_glue.h", "runtime.h", "model.h", "quantise.h", "pdo_math.h",
+                    "noise.h")}
+#: The headers that live in pdo_fmu/core, not in native/: the noise generator the map's kernel
+#: and the native FMUs share (docs/model.md §11.1), packed into sources/ like the others.
+CORE_HEADERS = ("noise.h",)
 #: The FMI headers (vendored in include/, Reference-FMUs v0.0.39), by FMI major version.
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
                3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
@@ -242,7 +246,9 @@ def c_sources(model: str, fmi: int = 2) -> tuple[str, ...]:
 
 def native_text(name: str) -> str:
     """The text of ``pdo_fmu/fmi/native/<name>`` (a C source or header; ``include/…`` for
-    the FMI headers)."""
+    the FMI headers; :data:`CORE_HEADERS` from ``pdo_fmu/core``)."""
+    if name in CORE_HEADERS:
+        return (importlib.resources.files("pdo_fmu.core") / name).read_text()
     node = importlib.resources.files("pdo_fmu.fmi") / "native"
     for part in name.split("/"):
         node = node / part

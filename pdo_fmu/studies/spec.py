@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..core.limits import DEFAULTS, LIMITS, MAP_LIMITS, MAX_MODES, Limit
+from ..core.limits import DEFAULTS, FMU_SEED_MAX, LIMITS, MAP_LIMITS, MAX_MODES, Limit
 from ..physics.params import PDOParams
 from ..physics.pdo_map import MAX_STEPS
 from ..physics.units import SI_DERIVED, SI_INPUTS, PhysicalBeam
@@ -93,8 +93,6 @@ _LOOP: dict[str, Limit | None] = {
     "kT": MAP_LIMITS["kT"], "comparator_noise": MAP_LIMITS["comparator_noise"],
     "pulse_noise": MAP_LIMITS["pulse_noise"], "seed": MAP_LIMITS["seed"],
 }
-#: the noise sources (docs/model.md §11) of [base] and [vary]; ``seed`` is their seed
-_NOISE = ("kT", "comparator_noise", "pulse_noise")
 #: the SI keys (the CLI's SI options) and their limits, and what a physical beam
 #: determines (refused together with one, as by the CLI): physics/units.py
 _SI, _SI_DERIVED = SI_INPUTS, SI_DERIVED
@@ -744,15 +742,13 @@ def _parse_engine(t: dict[str, Any]) -> Engine:
 
 def _check_engine_noise(engine: Engine, base: dict[str, Any],
                         varied: tuple[Varied, ...]) -> None:
-    """Noise and F₀ = 0 the FMUs do not model yet are refused with kind = 'fmu', never
-    dropped."""
+    """What the FMUs do not take is refused with kind = 'fmu', never dropped: seeds above
+    2³¹ − 1 (their 32-bit Integer, docs/design.md §2) and F₀ = 0."""
     if engine.kind != "fmu":
         return
-    for name in (*_NOISE, "temperature"):
-        if base.get(name) or any(v.name == name for v in varied):
-            raise SpecError(f"base.{name}", base.get(name), "0 with engine.kind = 'fmu' "
-                            "(noise needs FMUs built with noise parameters; kind = 'map' "
-                            "has it)")
+    if base.get("seed", 0) > FMU_SEED_MAX:
+        raise SpecError("base.seed", base["seed"], f"0 <= seed <= {FMU_SEED_MAX} with "
+                        "engine.kind = 'fmu' (the FMUs' seed is a 32-bit Integer)")
     if base.get("F0", 1.0) == 0.0 or any(v.name == "F0" and v.support()[0] <= 0.0
                                          for v in varied):
         raise SpecError("base.F0", base.get("F0"), "F0 > 0 with engine.kind = 'fmu' (the "

@@ -102,12 +102,23 @@ def test_temperature_gives_the_thermal_energy_of_the_physical_beam(capsys):
 
 
 @pytest.mark.parametrize("command", ["simulate", "verify"])
-@pytest.mark.parametrize("args", [["--kT", "1e-9"], ["--comparator-noise", "1e-6"],
-                                  ["--pulse-noise", "0.1"], ["--F0", "0"]])
-def test_the_fmu_commands_refuse_what_their_fmus_do_not_model(capsys, command, args):
+@pytest.mark.parametrize(("args", "needle"), [
+    (["--seed", str(2**31)], f"--seed = {2**31} is invalid with the FMUs: allowed 0 <= --seed "
+     f"<= {2**31 - 1}"),
+    (["--F0", "0"], "--F0 = 0.0 is invalid with the FMUs: allowed 0 < F0"),
+])
+def test_the_fmu_commands_refuse_what_their_fmus_do_not_take(capsys, command, args, needle):
     assert run([command, *args, "--steps", "10"]) == 2
-    err = capsys.readouterr().err
-    assert f"{args[0]} = " in err and "is invalid with the FMUs" in err
+    assert needle in capsys.readouterr().err
+
+
+def test_verify_with_noise_agrees_with_the_map_through_the_fmus(capsys):
+    # the FMUs take the noise (docs/model.md §11.4): the same seed gives the map's bits
+    status = run(["verify", "--kT", "1e-8", "--comparator-noise", "1e-3", "--pulse-noise",
+                  "0.2", "--seed", "5", "--steps", "300", "--json"])
+    summary = _last_json(capsys)
+    assert status == 0 and summary["verification"]["bit_mismatches"] == 0, summary
+    assert summary["params"]["comparator_noise"] == 1e-3 and summary["params"]["seed"] == 5
 
 
 def test_sweep_passes_the_noise_on(tmp_path):
@@ -154,7 +165,8 @@ def test_a_spec_temperature_is_the_cli_temperature():
     ({"base": {"temperature": 300.0}}, "base.temperature", "a physical beam"),
     ({"base": {"seed": 3}, "vary": {"seed": {"grid": [1, 2]}}}, "vary.seed",
      "unknown parameter"),
-    ({"base": {"kT": 1e-9}, "engine": {"kind": "fmu"}}, "base.kT", "engine.kind = 'fmu'"),
+    ({"base": {"seed": 2**31}, "engine": {"kind": "fmu"}}, "base.seed",
+     f"0 <= seed <= {2**31 - 1} with engine.kind = 'fmu'"),
     ({"base": {"F0": 0.0}, "engine": {"kind": "fmu"}}, "base.F0", "engine.kind = 'fmu'"),
 ])
 def test_a_spec_refuses_bad_noise_keys_naming_them(spec, key, needle):

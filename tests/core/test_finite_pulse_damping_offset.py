@@ -162,7 +162,9 @@ def test_delta_zero_is_todays_kick_bit_for_bit():
         a.kick(j)  # today's sequence, written out
         a.advance(TS)
         b.step(j, TS)
-    assert a.get_state() == b.get_state()
+    moved = b.get_state()
+    assert moved.pop("steps") == len(IMPULSES)  # step() counts the steps (the noise counter)
+    assert {k: v for k, v in a.get_state().items() if k != "steps"} == moved
 
 
 def test_a_short_pulse_tends_to_the_kick_at_rate_delta():

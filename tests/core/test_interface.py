@@ -6,7 +6,7 @@ import pytest
 
 from pdo_fmu import PDOParams
 from pdo_fmu.core.interface import MODELS, TABLE, expand
-from pdo_fmu.core.limits import DEFAULTS, LIMITS, default_Ts
+from pdo_fmu.core.limits import DEFAULTS, FMU_NOISE_LIMITS, LIMITS, default_Ts
 from pdo_fmu.fmi.interface import markdown_table, parameter_values, update_readme
 
 # the variable tables live on the FMU page of the documentation site
@@ -33,8 +33,9 @@ def test_expanded_beam_variables_are_contiguous_per_array(m):
     names = [v.name for v in expand("ModalBeam", m)]
     # independent count: 3 scalar parameters (xi_s, xi_a, pulse_duration), 3 arrays of M
     # parameters (gamma, x0, xdot0), n_modes, impulse, y, u_tip, 3 arrays of M outputs,
-    # 3 energies, 11 profile points
-    assert len(names) == 3 + 3 * m + 1 + 1 + 2 + 3 * m + 3 + 11
+    # 3 energies, 11 profile points, then the noise parameters kT and seed
+    assert len(names) == 3 + 3 * m + 1 + 1 + 2 + 3 * m + 3 + 11 + 2
+    assert names[-2:] == ["kT", "seed"]
     for base in ("gamma", "x0", "xdot0", "x", "xdot", "v"):
         refs = [names.index(f"{base}[{i + 1}]") for i in range(m)]
         assert refs == list(range(refs[0], refs[0] + m))
@@ -47,7 +48,7 @@ def test_parameter_rows_are_pdoparams_fields_with_its_defaults():
         for row in TABLE[model]:
             if row.causality != "parameter":
                 continue
-            assert row.limit in LIMITS, row.name
+            assert row.limit in LIMITS or row.limit in FMU_NOISE_LIMITS, row.name
             start = row.start(p.n_modes) if callable(row.start) else row.start
             if row.name == "gamma":  # per mode in the FMUs: PDOParams' one γ for every mode
                 assert start == (p.gamma,) * p.n_modes == (DEFAULTS["gamma"],) * p.n_modes

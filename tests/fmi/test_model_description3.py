@@ -58,15 +58,17 @@ def test_fmpy_validates_the_fmi3_description(tmp_path, model, clocks, n_modes):
 
 def test_controller_value_references_and_types_of_the_contract(tmp_path):
     # the contract: 0 time, row r -> r + 1 in TABLE order (Ts L sigma F0 b_pre offset y
-    # impulse b), the clock last; Real -> Float64, Integer -> Int32
+    # impulse b, then the noise comparator_noise pulse_noise seed), the clock last;
+    # Real -> Float64, Integer -> Int32
     expected = {"time": (0, "Float64"), "Ts": (1, "Float64"), "L": (2, "Int32"),
                 "sigma": (3, "Int32"), "F0": (4, "Float64"), "b_pre": (5, "Int32"),
                 "offset": (6, "Float64"), "y": (7, "Float64"), "impulse": (8, "Float64"),
-                "b": (9, "Int32")}
+                "b": (9, "Int32"), "comparator_noise": (10, "Float64"),
+                "pulse_noise": (11, "Float64"), "seed": (12, "Int32")}
     for clocks in (False, True):
         md = read(tmp_path, model_description3_xml("PulseController", 2, "{t}", clocks))
         got = {v.name: (v.valueReference, v.type) for v in md.modelVariables}
-        want = dict(expected, **({"sample": (10, "Clock")} if clocks else {}))
+        want = dict(expected, **({"sample": (13, "Clock")} if clocks else {}))
         assert got == want
 
 
@@ -93,7 +95,9 @@ def test_beam_arrays_dimensions_and_structural_parameter(tmp_path, n_modes):
     scalars = [name for name in names if name not in (*per_mode, "u")]
     assert all(v[name].shape == () for name in scalars)
     assert v["time"].causality == "independent" and v["time"].valueReference == 0
-    assert {x.type for x in md.modelVariables} == {"Float64", "UInt64"}  # no Integer row left
+    # the beam's one Integer row is the noise seed (Int32, docs/design.md §2)
+    assert {x.type for x in md.modelVariables} == {"Float64", "UInt64", "Int32"}
+    assert [x.name for x in md.modelVariables if x.type == "Int32"] == ["seed"]
 
 
 def test_controller_clocked_variant_as_the_contract(tmp_path):

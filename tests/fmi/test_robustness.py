@@ -31,7 +31,7 @@ import struct
 import pytest
 
 from pdo_fmu.core.interface import expand
-from pdo_fmu.core.limits import F0_MAX, LIMITS, MAX_DELAY, TS_MAX, default_Ts
+from pdo_fmu.core.limits import F0_MAX, FMU_NOISE_LIMITS, LIMITS, MAX_DELAY, TS_MAX, default_Ts
 from pdo_fmu.core.modes import cantilever_roots
 from tests.harness.isolated import run_isolated
 
@@ -103,11 +103,12 @@ def _limit_values():
         for var in expand(model, 2):
             if var.row.causality != "parameter":
                 continue
-            limit = LIMITS[var.row.limit]
+            limit = var.row.allowed  # LIMITS, or the noise's FMU_NOISE_LIMITS
             if limit.choices is not None:
                 bad = [max(limit.choices) + 1] + ([0] if 0 not in limit.choices else [])
-            elif limit.integer:
-                bad = [int(limit.lo) - 1, int(limit.hi) + 1]
+            elif limit.integer:  # the seed's top 2**31 - 1 is the 32-bit Integer's own
+                bad = [int(limit.lo) - 1] + ([int(limit.hi) + 1] if limit.hi < 2**31 - 1
+                                             else [])
             else:
                 bad = [math.nan, math.inf, -math.inf, limit.hi * 2 if limit.hi else 1.0]
                 if limit.lo_open:
@@ -290,7 +291,7 @@ def results(fmu_paths):
 def test_a_parameter_outside_its_limit_is_refused_at_initialisation(results, backend, label):
     which, name, limit, value = INIT[label]
     with pytest.raises(ValueError) as err:  # the reference: pdo_fmu.core.limits
-        LIMITS[limit].check(name, value)
+        (LIMITS[limit] if limit in LIMITS else FMU_NOISE_LIMITS[limit]).check(name, value)
     r = results(backend)[label]
     assert r["set"] == OK and r["status"] == ERROR, r
     text = f"initialisation refused: {err.value}"
@@ -950,7 +951,8 @@ def _layout(model, backend, m=2):
         values = (["impulse"] + [f"x[{i}]" for i in range(1, m + 1)]
                   + [f"xdot[{i}]" for i in range(1, m + 1)]
                   + ["energy_injected", "energy_dissipated"]
-                  + ["pulse_force", "pulse_left"])  # the finite pulse acting (model §10)
+                  + ["pulse_force", "pulse_left"]  # the finite pulse acting (model §10)
+                  + ["beam_steps"])  # the beam's own step count: the thermal draws' counter
     else:
         values = ["y", "head", "n", "phase"] + [f"delay[{k}]" for k in range(MAX_DELAY + 1)]
         values += ["impulse", "b"] if backend == "native3-clocked" else []
@@ -991,6 +993,8 @@ FIELDS = {  # field changes with a valid checksum -> the refusal names the field
     "time inf": ("ctrl", {"time": math.inf}, "time = inf is invalid"),
     "time inf, beam": ("beam", {"time": math.inf}, "time = inf is invalid"),
     "steps 0.5": ("beam", {"steps": 0.5}, "step count = 0.5 is invalid"),
+    "beam steps -1": ("beam", {"beam_steps": -1.0}, "steps = -1.0 is invalid: allowed an "
+                      "integer 0 <= steps <= 2**53"),
     "xi_s nan": ("beam", {"xi_s": math.nan}, "parameter xi_s = nan is invalid"),
     "xi_a 7": ("beam", {"xi_a": 7.0}, "parameter xi_a = 7.0 is invalid"),
     "gamma[2] nan": ("beam", {"gamma[2]": math.nan}, "parameter gamma[2] = nan is invalid"),

@@ -38,8 +38,11 @@ M = int(DEFAULTS["n_modes"])
 #: Modelica name → name in DEFAULTS / LIMITS / PDOParams
 MO_NAME = {"M": "n_modes"}
 #: parameters every source must state (f1 exists only where f1 is an input)
+#: the noise (docs/model.md §11): PDOParams, the CLI and the FMUs; not the Modelica blocks,
+#: which have no noise (docs/model.md §11.4: Modelica's Integer is 32-bit, SplitMix64 needs 64)
+NOISE_PARAMETERS = ("kT", "comparator_noise", "pulse_noise", "seed")
 PARAMETERS = ("n_modes", "gamma", "f1", "Ts", "L", "sigma", "F0", "xi_s", "xi_a", "x0",
-              "xdot0", "b_pre", "pulse_width", "offset")
+              "xdot0", "b_pre", "pulse_width", "offset", *NOISE_PARAMETERS)
 
 
 # ----------------------------------------------------------- independent numbers
@@ -116,7 +119,9 @@ def from_cli() -> dict[str, object]:
 #: CLI option dest → parameter, for the "(default …)" of the help texts
 CLI_DEST = {"modes": "n_modes", "f1": "f1", "gamma": "gamma", "L": "L", "sigma": "sigma",
             "F0": "F0", "xi_s": "xi_s", "xi_a": "xi_a", "b_pre": "b_pre", "Ts": "Ts",
-            "offset": "offset", "pulse_width": "pulse_width"}
+            "offset": "offset", "pulse_width": "pulse_width", "kT": "kT",
+            "comparator_noise": "comparator_noise", "pulse_noise": "pulse_noise",
+            "seed": "seed"}
 
 
 def from_cli_help() -> dict[str, object]:
@@ -286,11 +291,15 @@ def test_fmus_run_with_their_defaults(fmu_dirs):
     assert not bad, "\n".join(bad)
 
 
+#: the Modelica blocks: the FMUs' parameters without the noise (docs/model.md §11.4)
+MODELICA_PARAMETERS = tuple(k for k in FMU_PARAMETERS if k not in NOISE_PARAMETERS)
+
+
 def test_modelica_defaults():
     values = from_modelica()
-    bad = compare("Modelica (models/PDO)", values, FMU_PARAMETERS)
+    bad = compare("Modelica (models/PDO)", values, MODELICA_PARAMETERS)
     assert not bad, "\n".join(bad)
-    assert set(values) == set(FMU_PARAMETERS), "parameters other than the loop's"
+    assert set(values) == set(MODELICA_PARAMETERS), "parameters other than the loop's"
 
 
 def test_every_source_agrees_with_every_other(python_md, native_md):

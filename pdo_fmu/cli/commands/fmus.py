@@ -179,14 +179,14 @@ def _fmus(args: argparse.Namespace, tmp: str) -> tuple[Path, Path]:
 
 
 def _check_fmu_loop(p: PDOParams) -> None:
-    """What the FMUs do not model yet is refused, never dropped: noise and F0 = 0."""
-    noisy = [(name, getattr(p, name)) for name in ("kT", "comparator_noise", "pulse_noise")
-             if getattr(p, name)]
-    if noisy:
-        name, value = noisy[0]
-        raise ValueError(f"--{name.replace('_', '-')} = {value!r} is invalid with the FMUs: "
-                         "allowed only 0 (noise needs FMUs built with noise parameters; "
-                         "this version's FMUs have none — the map, pdo-fmu map, has it)")
+    """What the FMUs do not take is refused, never dropped: seeds above 2³¹ − 1 (FMI 2.0's
+    Integer, docs/design.md §2) and the open loop F0 = 0."""
+    from ...core.limits import FMU_SEED_MAX
+
+    if p.seed > FMU_SEED_MAX:
+        raise ValueError(f"--seed = {p.seed} is invalid with the FMUs: allowed 0 <= --seed <= "
+                         f"{FMU_SEED_MAX} (the FMUs' seed is a 32-bit Integer; the map takes "
+                         "seeds up to 2**64 - 1)")
     if p.F0 == 0.0:
         raise ValueError("--F0 = 0.0 is invalid with the FMUs: allowed 0 < F0 <= 1e+100 "
                          "(the open loop F0 = 0 is the map's, pdo-fmu map)")

@@ -20,11 +20,17 @@
  * with the pythonfmu build to rounding (tests/fmi/test_native.py); exp, expm1, sin and
  * cos are pdo_math.c's, not the platform's libm, and nothing is fused (pdo_math.h),
  * so every platform computes the same bits (docs/platforms.md).
+ * Thermal noise (kT > 0, docs/model.md §11.2, §11.4): after the motion of step m (1-based, the
+ * state's step count) each mode adds the exact increment of that step,
+ * (dx, dxdot) = (l11 n1, l21 n1 + l22 n2), L the Cholesky factor of the step's covariance
+ * (pdo_fmu.core.noise.thermal_covariance, the same formulas) and (n1, n2) the pair of counter
+ * m of stream 256 + i under `seed` (noise.h): at steps of Ts the map's draws of sample m.
  */
 #include <stdio.h>
 
 #include "pdo_math.h" /* first: no fused multiply-add in this file */
 #include "model.h"
+#include "noise.h"
 
 struct ModelData {
     double gamma[N_MODES];                            /* damping gamma_i per mode */
@@ -38,6 +44,12 @@ struct ModelData {
     double psi_u[N_PROFILE][N_MODES];
     double h_cached;                                  /* h of phi and q, -1 = none */
     double phi[N_MODES][4], q[N_MODES][3];
+    double kT;                                        /* thermal energy (0: no noise) */
+    int thermal;                                      /* kT > 0 and some gamma_i > 0 */
+    uint64_t key[N_MODES];                            /* stream 256 + i under the seed */
+    double steps;                                     /* successful steps (the counter) */
+    double h_thermal;                                 /* h of lf, -1 = none */
+    double lf[N_MODES][3];                            /* l11, l21, l22 per mode over h */
 };
 
 const size_t MODEL_DATA_SIZE = sizeof(ModelData);
@@ -100,6 +112,63 @@ static void forced_at(const ModelData *m, double h, double g[N_MODES][2]) {
     }
 }
 
+/* gamma * integral_0^h s(u)^2 du by the Taylor series of the impulse response s, for
+ * omega0 h <= 1 (pdo_fmu.core.noise._integral_s2_series, term by term) */
+static double integral_s2_series(double h, double w0, double g) {
+    enum { NT = 32 };
+    double sig[NT];
+    sig[0] = 0.0;
+    sig[1] = h;
+    double gh = g * h, wh = w0 * h, wh2 = wh * wh;
+    for (int k = 0; k < NT - 2; k++)
+        sig[k + 2] = -(gh * (k + 1) * sig[k + 1] + wh2 * sig[k]) / ((k + 2) * (k + 1));
+    double total = 0.0;
+    for (int n = NT - 1; n > 1; n--) { /* smallest terms first */
+        double q = 0.0;
+        for (int j = 1; j < n; j++) q = q + sig[j] * sig[n - j];
+        total = total + q / (n + 1);
+    }
+    return h * total;
+}
+
+/* the Cholesky factor of the thermal increment over h for every mode
+ * (pdo_fmu.core.noise.thermal_covariance and thermal_factor, docs/model.md §11.2 (T4)) */
+static void thermal_factors(ModelData *m, double h) {
+    for (int i = 0; i < N_MODES; i++) {
+        double g = m->gamma[i], w0 = m->omega0[i], kt = m->kT, a = 0.5 * g;
+        double wd = sqrt((w0 - a) * (w0 + a)), decay = pdo_exp(-a * h);
+        double sn = pdo_sin(wd * h), cs = pdo_cos(wd * h), s_h = decay * sn / wd;
+        double g_int;
+        if (w0 * h <= 1.0) g_int = g * integral_s2_series(h, w0, g);
+        else {
+            double e2 = decay * decay;
+            double num = 4.0 * wd * wd * -pdo_expm1(-g * h) - 2.0 * g * g * e2 * sn * sn
+                         - 4.0 * g * wd * e2 * sn * cs;
+            g_int = num / (2.0 * wd * wd * (g * g + 4.0 * wd * wd));
+        }
+        double q_xx = 2.0 * kt * g_int, q_xv = g * kt * s_h * s_h;
+        double q_vv = w0 * w0 * q_xx + 2.0 * g * kt * s_h * (decay * cs);
+        if (!(q_vv > 0.0)) q_vv = 0.0;
+        double l11 = sqrt(q_xx), l21 = l11 > 0.0 ? q_xv / l11 : 0.0;
+        double r = q_vv - l21 * l21;
+        m->lf[i][0] = l11;
+        m->lf[i][1] = l21;
+        m->lf[i][2] = sqrt(r > 0.0 ? r : 0.0);
+    }
+    m->h_thermal = h;
+}
+
+/* add the exact thermal increment of a step h with draw counter `counter` to x[], xdot[] */
+static void add_thermal(ModelData *m, double h, double counter, double *x, double *xdot) {
+    if (h != m->h_thermal) thermal_factors(m, h);
+    for (int i = 0; i < N_MODES; i++) {
+        double n1, n2;
+        pdo_noise_pair(m->key[i], (uint64_t)counter, &n1, &n2);
+        x[i] += m->lf[i][0] * n1;
+        xdot[i] += m->lf[i][1] * n1 + m->lf[i][2] * n2;
+    }
+}
+
 static double dot(const double *p, const double *x) {
     double u = 0.0;
     for (int i = 0; i < N_MODES; i++) u += p[i] * x[i];
@@ -123,6 +192,14 @@ void model_build(ModelData *m, const double *par) {
     for (int k = 0; k < N_PROFILE; k++) mode_shapes(PROFILE_XI[k], m->psi_u[k]);
     m->e_inj = m->e_dis = 0.0;
     m->h_cached = -1.0;
+    m->kT = par[P_KT];
+    m->thermal = 0;
+    for (int i = 0; i < N_MODES; i++) {
+        m->key[i] = pdo_noise_key((uint64_t)par[P_SEED], PDO_NOISE_STREAM_THERMAL + i + 1);
+        if (m->kT > 0.0 && m->gamma[i] > 0.0) m->thermal = 1;
+    }
+    m->steps = 0.0;
+    m->h_thermal = -1.0;
 }
 
 /* E = sum_i (xdot_i^2 + (Omega_i^2 x_i)^2) / 2 of a modal state (the energy output) */
@@ -174,6 +251,13 @@ int model_set_integer(ModelData *m, unsigned vr, int v) {
 /* Finite energy bounds every output: |xdot_i|, |Omega_i^2 x_i| <= sqrt(2E) < 1.9e154, so y,
  * u_tip, u[k] (|psi| <= 2, M <= 100 terms) and v stay finite. */
 int model_check(const ModelData *m, char *why, size_t n) {
+    if (m->thermal && pdo_noise_self_test() != 0) { /* noise.h: the map's draws, or refuse */
+        snprintf(why, n, "the noise generator of this binary does not reproduce "
+                 "pdo_fmu/core/noise.py (pdo_noise_self_test = %d): allowed only binaries "
+                 "compiled without fused multiply-add (-ffp-contract=off) and with SSE2 or a "
+                 "64-bit target", pdo_noise_self_test());
+        return 1;
+    }
     double e = energy_of(m, m->x, m->xdot);
     if (isfinite(e) && isfinite(m->e_inj) && isfinite(m->e_dis)) return 0;
     snprintf(why, n, "the modal state has no finite energy (energy = %s, energy_injected = %s, "
@@ -286,8 +370,10 @@ int model_do_step(ModelData *m, double h, char *why, size_t n) {
         left -= seg;
         if (!(left > 0.0)) force = left = 0.0;
     }
+    if (m->thermal) add_thermal(m, h, m->steps + 1.0, x, xdot);
     double e_dis = m->e_dis + lost, e = energy_of(m, x, xdot);
     if (not_finite(m, " and h = ", h, e, e_inj, e_dis, why, n)) return 1;
+    m->steps += 1.0;
     for (int i = 0; i < N_MODES; i++) { m->x[i] = x[i]; m->xdot[i] = xdot[i]; }
     m->e_inj = e_inj;
     m->e_dis = e_dis;
@@ -317,8 +403,9 @@ int model_tick(ModelData *m, char *why, size_t n) {
 #endif
 
 /* the state: impulse, x[M], xdot[M], energy_injected, energy_dissipated, then the active
- * pulse: its force J/d and the time it has left (both 0: none) */
-const unsigned MODEL_N_VALUES = 5 + 2 * N_MODES;
+ * pulse: its force J/d and the time it has left (both 0: none), then the step count (the
+ * counter of the thermal draws) */
+const unsigned MODEL_N_VALUES = 6 + 2 * N_MODES;
 
 void model_save(const ModelData *m, double *v) {
     v[0] = m->impulse;
@@ -327,6 +414,7 @@ void model_save(const ModelData *m, double *v) {
     v[2 + 2 * N_MODES] = m->e_dis;
     v[3 + 2 * N_MODES] = m->pulse_force;
     v[4 + 2 * N_MODES] = m->pulse_left;
+    v[5 + 2 * N_MODES] = m->steps;
 }
 
 int model_load(ModelData *m, const double *v, char *why, size_t n) {
@@ -371,6 +459,13 @@ int model_load(ModelData *m, const double *v, char *why, size_t n) {
                  PDO_REPR(m->duration));
         return 1;
     }
+    double steps = v[5 + 2 * N_MODES];
+    if (!(steps >= 0.0 && steps <= 9007199254740992.0 && steps == floor(steps))) {
+        snprintf(why, n, "steps = %s is invalid: allowed an integer 0 <= steps <= 2**53",
+                 PDO_REPR(steps));
+        return 1;
+    }
+    m->steps = steps;
     m->impulse = v[0];
     for (int i = 0; i < N_MODES; i++) { m->x[i] = v[1 + i]; m->xdot[i] = v[1 + N_MODES + i]; }
     m->e_inj = v[1 + 2 * N_MODES];

@@ -48,10 +48,23 @@ typedef struct {
 #define STATE_BYTES (sizeof(StateHeader) + sizeof(double) * (CORE_VALUES + MODEL_N_VALUES))
 
 /* ----------------------------------------------------- parameters */
+/* a bound as pdo_fmu.core.validation.range_text writes it: %g, integers from 2^31 - 1 up
+ * exactly (the noise seed's bound) */
+static void bound_text(char *buf, size_t n, const ParameterDesc *p, double v) {
+    if (p->type == TYPE_INTEGER && fabs(v) >= 2147483647.0) snprintf(buf, n, "%.0f", v);
+    else snprintf(buf, n, "%g", v);
+}
+
 static void range_text(char *buf, size_t n, const ParameterDesc *p) {
-    char lo[40] = "", hi[40] = "";
-    if (p->has_lo) snprintf(lo, sizeof lo, "%g %s ", p->lo, p->lo_open ? "<" : "<=");
-    if (p->has_hi) snprintf(hi, sizeof hi, " %s %g", p->hi_open ? "<" : "<=", p->hi);
+    char lo[40] = "", hi[40] = "", num[32];
+    if (p->has_lo) {
+        bound_text(num, sizeof num, p, p->lo);
+        snprintf(lo, sizeof lo, "%s %s ", num, p->lo_open ? "<" : "<=");
+    }
+    if (p->has_hi) {
+        bound_text(num, sizeof num, p, p->hi);
+        snprintf(hi, sizeof hi, " %s %s", p->hi_open ? "<" : "<=", num);
+    }
     snprintf(buf, n, "%s%s%s", lo, p->name, hi);
 }
 

@@ -10,15 +10,22 @@
  * J_0 = 0, bits before the start = b_pre), 0 between instants; the bit output
  * b = sgn(y - y0) answers the current input at once (direct feedthrough).
  * docs/design.md §1 (sgn(0) = +1) and §3 (communication steps Ts/k).
+ * Noise (docs/model.md §11.3-§11.4): at instant n the comparator sees y + e_n,
+ * e_n = comparator_noise * N(n) of stream 1, and the pulse is J_n (1 + pulse_noise * N(n))
+ * of stream 2, the map's draws under `seed` (noise.h, the counter n of the state); between
+ * instants the bit output uses e_n of the last instant.
  */
 #include "pdo_math.h" /* math.h, and no fused multiply-add in this file */
 #include <stdio.h>
 
 #include "model.h"
+#include "noise.h"
 #include "quantise.h"
 
 struct ModelData {
     double Ts, F0, offset;
+    double comparator_noise, pulse_noise;
+    uint64_t key_comparator, key_pulse; /* stream keys under the seed (noise.h) */
     int L, sigma;
     double y;                   /* input */
     int delay[MAX_DELAY + 1];   /* ring of L+1 bits: oldest at head */
@@ -39,6 +46,10 @@ void model_build(ModelData *m, const double *par) {
     m->offset = par[P_OFFSET];
     m->L = (int)par[P_L];
     m->sigma = (int)par[P_SIGMA];
+    m->comparator_noise = par[P_COMPARATOR_NOISE];
+    m->pulse_noise = par[P_PULSE_NOISE];
+    m->key_comparator = pdo_noise_key((uint64_t)par[P_SEED], PDO_NOISE_STREAM_COMPARATOR);
+    m->key_pulse = pdo_noise_key((uint64_t)par[P_SEED], PDO_NOISE_STREAM_PULSE);
     int b_pre = (int)par[P_B_PRE];
     for (int k = 0; k <= m->L && k <= MAX_DELAY; k++) m->delay[k] = b_pre;
     m->head = 0; m->n = 0; m->phase = 0.0;
@@ -48,9 +59,23 @@ void model_build(ModelData *m, const double *par) {
 #endif
 }
 
-/* J_n = -sigma F0 b_(n-L-1) at sampling instant n >= 1 (the oldest bit of the ring) */
+/* the normal of counter n of a stream of one normal per sample: z1 of pair n/2 for even n,
+ * z2 for odd n (pdo_fmu.core.noise.single_normals) */
+static double normal_at(uint64_t key, long n) {
+    double z1, z2;
+    pdo_noise_pair(key, (uint64_t)n >> 1, &z1, &z2);
+    return (n & 1) ? z2 : z1;
+}
+
+/* J_n = -sigma F0 b_(n-L-1) at sampling instant n >= 1 (the oldest bit of the ring); with
+ * pulse noise the map's amplitude b (1 + pulse_noise g_n) first */
 static double pulse(const ModelData *m) {
-    return m->n == 0 ? 0.0 : -m->sigma * m->F0 * m->delay[m->head];
+    if (m->n == 0) return 0.0;
+    if (m->pulse_noise > 0.0) {
+        double a = m->delay[m->head] * (1.0 + m->pulse_noise * normal_at(m->key_pulse, m->n));
+        return -m->sigma * m->F0 * a;
+    }
+    return -m->sigma * m->F0 * m->delay[m->head];
 }
 
 /* plain builds: the impulse at a sampling instant, 0 between them; clocked builds: the
@@ -65,7 +90,9 @@ static double impulse_now(const ModelData *m) {
 
 /* sgn(y - y0) of the current input (y0 = 0: sgn(y), no subtraction) */
 static int bit_of(const ModelData *m) {
-    return m->offset == 0.0 ? quantise(m->y) : quantise(m->y - m->offset);
+    double y = m->y;
+    if (m->comparator_noise > 0.0) y = y + m->comparator_noise * normal_at(m->key_comparator, m->n);
+    return m->offset == 0.0 ? quantise(y) : quantise(y - m->offset);
 }
 
 /* sample b_n = sgn(y - y0) into the ring, dropping b_(n-L-1) */
@@ -140,9 +167,17 @@ int model_do_step(ModelData *m, double h, char *why, size_t n) {
 }
 #endif
 
-/* the outputs are a bit and +-sigma F0 (F0 <= F0_MAX): always finite */
+/* the outputs are a bit and +-sigma F0 (F0 <= F0_MAX), times a finite factor with pulse
+ * noise: always finite. With noise, the generator's self-test (noise.h) must pass: a build
+ * that contracts into fused multiply-adds would draw other numbers than the map. */
 int model_check(const ModelData *m, char *why, size_t n) {
-    (void)m; (void)why; (void)n;
+    if ((m->comparator_noise > 0.0 || m->pulse_noise > 0.0) && pdo_noise_self_test() != 0) {
+        snprintf(why, n, "the noise generator of this binary does not reproduce "
+                 "pdo_fmu/core/noise.py (pdo_noise_self_test = %d): allowed only binaries "
+                 "compiled without fused multiply-add (-ffp-contract=off) and with SSE2 or a "
+                 "64-bit target", pdo_noise_self_test());
+        return 1;
+    }
     return 0;
 }
 
@@ -197,9 +232,9 @@ int model_load(ModelData *m, const double *v, char *why, size_t n) {
     }
 #if CLOCKED
     double j = v[5 + MAX_DELAY], bit = v[6 + MAX_DELAY];
-    if (!(j == 0.0 || fabs(j) == m->F0)) {
-        snprintf(why, n, "impulse of the last tick = %s is invalid: allowed 0 or +-F0 = +-%s",
-                 PDO_REPR(j), PDO_REPR(m->F0));
+    if (m->pulse_noise > 0.0 ? !isfinite(j) : !(j == 0.0 || fabs(j) == m->F0)) {
+        snprintf(why, n, "impulse of the last tick = %s is invalid: allowed %s", PDO_REPR(j),
+                 m->pulse_noise > 0.0 ? "a finite real number (pulse noise)" : "0 or +-F0");
         return 1;
     }
     if (!(bit == -1.0 || bit == 1.0)) {
