@@ -1,6 +1,7 @@
 """µs per closed-loop step, native vs pythonfmu FMUs: fmpy (our master and a lean loop),
 libcosim, and the C host of tests/c_host; and the native FMI 3.0 FMUs, plain and clocked, in
-our master (run by run_bench.py; ends with os._exit).
+our master; the native FMI 2.0 pair with noise on (docs/model.md §11.4) as a ratio to the
+noise-free pair in the same run (run by run_bench.py; ends with os._exit).
 
 The fmpy figures are the best of ``repeat`` runs, the two backends interleaved;
 the master's cost per step is that of N steps less that of 0 steps (loading,
@@ -33,6 +34,33 @@ def libcosim_us(ssp: Path, ts: float, n: int) -> float:
 
 #: The FMI 2.0 headers vendored with the native runtime.
 HEADERS = HERE.parent / "pdo_fmu" / "fmi" / "native" / "include"
+
+
+#: the noise of the bench's noisy pair: every source on (docs/model.md §11)
+NOISE = {"kT": 1e-8, "comparator_noise": 1e-4, "pulse_noise": 0.05, "seed": 2026}
+
+
+def noise_row(beam: Path, controller: Path, n: int, repeat: int) -> dict[str, float]:
+    """µs per closed-loop step of one native FMI 2.0 pair in our master, noise-free and with
+    every noise source on (:data:`NOISE`), interleaved, best of ``repeat``, N − 0 steps."""
+    from pdo_fmu import PDOParams
+    from pdo_fmu.fmi.master import cosimulate
+
+    loops = {"noise_free": PDOParams(), "noise": PDOParams(**NOISE)}
+    for p in loops.values():  # warm-up
+        cosimulate(p, 0, beam, controller)
+    best: dict[str, float] = {}
+    for _ in range(repeat):
+        for name, p in loops.items():
+            for steps in (0, n):
+                t0 = time.perf_counter()
+                cosimulate(p, steps, beam, controller)
+                key = f"{name}_{steps}"
+                best[key] = min(time.perf_counter() - t0, best.get(key, float("inf")))
+    us = {name: (best[f"{name}_{n}"] - best[f"{name}_0"]) / n * 1e6 for name in loops}
+    return {"native_noise_free_master_us": us["noise_free"],
+            "native_noise_master_us": us["noise"],
+            "ratio_noise_to_noise_free": us["noise"] / us["noise_free"]}
 
 
 def main() -> None:
@@ -76,6 +104,7 @@ def main() -> None:
             out[f"{name}_libcosim_us"] = libcosim_us(builds[name].ssp, p.Ts, n)
         out["ratio_clocked_to_plain_fmi3"] = (out["native3_clocked_master_us"]
                                               / out["native3_master_us"])
+        out.update(noise_row(builds["native"].beam, builds["native"].controller, n, repeat))
         host = Path(tmp) / "pdo_host"
         subprocess.run(["gcc", "-std=c99", "-O2", "-D_POSIX_C_SOURCE=199309L",
                         f"-I{HEADERS}", "-o", str(host),

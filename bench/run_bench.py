@@ -150,6 +150,12 @@ def markdown(r: dict) -> str:
         f"{n['native3_master_us'] / n['native_master_us']:.2f} |",
         f"| FMI 3.0, clocked (Event Mode at every tick) | {n['native3_clocked_master_us']:.1f} | "
         f"{n['native3_clocked_master_us'] / n['native_master_us']:.2f} |",
+        "",
+        "| native FMI 2.0 pair in our fmpy master, same run | us/step | / noise-free |",
+        "|---|---|---|",
+        f"| noise-free | {n['native_noise_free_master_us']:.1f} | 1.00 |",
+        f"| with noise (thermal, comparator, pulse; docs/model.md §11) | "
+        f"{n['native_noise_master_us']:.1f} | {n['ratio_noise_to_noise_free']:.2f} |",
         f"| clocked / plain FMI 3.0 | {n['ratio_clocked_to_plain_fmi3']:.2f} (target <= 2) | |",
         "",
         "| our fmpy master | us/step |",
@@ -256,6 +262,9 @@ def main() -> None:
           f"{nb['native_c_host_us']:.3f} (target 0.1); FMI 3.0 master plain "
           f"{nb['native3_master_us']:.1f}, clocked {nb['native3_clocked_master_us']:.1f} "
           f"(clocked / plain {nb['ratio_clocked_to_plain_fmi3']:.2f}, target 2)")
+    print(f"native FMI 2.0 pair with noise on: {nb['native_noise_master_us']:.1f} us/step, "
+          f"{nb['ratio_noise_to_noise_free']:.2f} x the noise-free "
+          f"{nb['native_noise_free_master_us']:.1f} (same run)")
     for name, us in results["platforms"]["us_per_step"].items():
         print(f"native pair on {name} ({results['platforms']['how'][name]}), us/step: "
               + ", ".join(f"{variant} {value:.2f}" for variant, value in us.items()))

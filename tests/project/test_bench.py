@@ -43,6 +43,9 @@ def test_bench_quick_writes_results(tmp_path):
     ratio = targets["pythonfmu pair / do-nothing pythonfmu pair, our fmpy master"]
     assert ratio["measured"] == c["ratio"] and ratio["target"] == 1.5
     assert ratio["met"] == (c["ratio"] <= 1.5)
+    # the noisy native pair beside the noise-free one of the same run (information, no target)
+    assert n["ratio_noise_to_noise_free"] == (n["native_noise_master_us"]
+                                              / n["native_noise_free_master_us"])
     native = targets["native pair, our fmpy master"]
     assert native["measured"] == n["native_master_us"] and native["target"] == 10.0
     md = (tmp_path / "results.md").read_text()  # the human-readable copy
@@ -55,5 +58,6 @@ def test_bench_quick_writes_results(tmp_path):
     assert (f"| x86_64-linux (run natively) | {us['fmi2']:.2f} | {us['fmi3']:.2f} | "
             f"{us['fmi3-clocked']:.2f} |") in md
     assert f"| ratio ours / do-nothing | {c['ratio']:.2f}" in md
+    assert f"{n['native_noise_master_us']:.1f} | {n['ratio_noise_to_noise_free']:.2f} |" in md
     for t in res["targets"]:
         assert f"| {t['what']} | {t['measured']:.3g} {t['unit']} |" in md
