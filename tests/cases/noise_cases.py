@@ -79,3 +79,17 @@ def state_round_trips3(beam_path: str, ctrl_path: str, params_kwargs: dict, k: i
         ctrl.fmu.setFMUState(ctrl.fmu.deserializeFMUState(blob_c))
         restored = _loop3(beam, ctrl, 300, h, start, m)
     return {"first": first, "again": again, "restored": restored}
+
+
+def crosscheck_noise(beam: str, controller: str, out: str, kwargs: dict, n: int):
+    """write_crosscheck of a noisy loop: the ReadMe texts and the controller's reference bits."""
+    import numpy as np
+
+    from pdo_fmu import PDOParams
+    from pdo_fmu.fmi.crosscheck import write_crosscheck
+
+    folders = write_crosscheck(out, beam, controller, n, PDOParams(**kwargs))
+    ref = np.genfromtxt(folders["PulseController"] / "PulseController_ref.csv", delimiter=",",
+                        names=True)
+    return {model: (folder / "ReadMe.txt").read_text() for model, folder in folders.items()}, [
+        int(b) for b in ref["b"]]

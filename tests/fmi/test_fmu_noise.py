@@ -109,3 +109,15 @@ def test_substeps_draw_another_realisation_of_the_same_process(native_fmus):
                              str(built.controller), cases)
     ref = iterate_map(PDOParams(**cases[0][0]), 300)
     assert compare(one, ref).ok and not compare(four, ref).ok
+
+
+def test_crosscheck_files_of_a_noisy_loop_state_its_noise(tmp_path, native_fmus):
+    built = native_fmus(2)
+    kw = dict(kT=1e-8, comparator_noise=1e-3, pulse_noise=0.2, seed=9)
+    readmes, bits = run_isolated("tests.cases.noise_cases:crosscheck_noise", str(built.beam),
+                                 str(built.controller), str(tmp_path), kw, 200)
+    assert np.array_equal(bits, iterate_map(PDOParams(**kw), 200).bits)  # the map's bits
+    for model, names in (("ModalBeam", ("kT", "seed")),
+                         ("PulseController", ("comparator_noise", "pulse_noise", "seed"))):
+        for name in names:  # the parameters to set, named in the ReadMe
+            assert name in readmes[model], (model, name, readmes[model])
