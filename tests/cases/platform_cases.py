@@ -40,6 +40,12 @@ CASES["m2_pulse_gamma"] = dict(n_modes=2, f1=0.19, L=1, xi_s=0.9, xi_a=0.75, pul
                                gamma=(0.004, 0.03))
 CASES["m3_pulse_gamma"] = dict(n_modes=3, f1=0.27, sigma=-1, L=2, xi_s=0.83, xi_a=0.71,
                                b_pre=1, pulse_width=0.45, gamma=(0.05, 0.2, 0.4))
+# the noise (docs/model.md §11.4): noise.h and the thermal factor give the same draws everywhere
+CASES["m2_noise"] = dict(n_modes=2, f1=0.19, L=1, xi_s=0.9, kT=1e-8, comparator_noise=1e-3,
+                         pulse_noise=0.2, seed=2**31 - 1)
+CASES["m3_noise_pulse_gamma"] = dict(n_modes=3, f1=0.27, sigma=-1, pulse_width=0.45,
+                                     gamma=(0.05, 0.2, 0.4), kT=1e-6, comparator_noise=1e-3,
+                                     pulse_noise=0.1, seed=12345)
 
 
 def hex64(value: float) -> str:
