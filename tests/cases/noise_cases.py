@@ -50,7 +50,8 @@ def _loop3(beam, ctrl, n, h, start, n_modes):
 
 def state_round_trips3(beam_path: str, ctrl_path: str, params_kwargs: dict, k: int):
     """fmi3Get/SetFMUState and (de)serialisation of a plain FMI 3.0 pair with noise: the
-    following steps repeat exactly (as tests/cases/fmu_cases.state_round_trips for FMI 2.0)."""
+    following steps repeat exactly (as state_round_trips of tests/cases/fmu_cases.py for
+    FMI 2.0)."""
     from pdo_fmu import PDOParams
     from pdo_fmu.fmi.instance import LoadedFMU
     from pdo_fmu.fmi.interface import beam_parameters, controller_parameters
