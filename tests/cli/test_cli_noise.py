@@ -148,6 +148,12 @@ def test_a_spec_takes_the_noise_keys():
     assert [p.kT for p in varied.sample_params(range(2), varied.inputs(range(2)))] == [0.0, 1e-8]
 
 
+def test_an_fmu_study_takes_the_noise_with_a_32_bit_seed():
+    study = parse_spec({"base": {"kT": 1e-9, "pulse_noise": 0.1, "seed": 2**31 - 1},
+                        "engine": {"kind": "fmu"}, **_RUN})
+    assert (study.params().kT, study.params().seed) == (1e-9, 2**31 - 1)
+
+
 def test_a_spec_temperature_is_the_cli_temperature():
     base = {"length": 200e-6, "width": 20e-6, "thickness": 2e-6, "E": 169e9, "density": 2330.0,
             "Q": 1000.0, "fs": 1e6, "impulse": 1e-12, "temperature": 300.0}
