@@ -8,8 +8,9 @@ bit and the states agree within 1e−9 (pdo_fmu.fmi.verify), for M = 1, 2, 3, wi
 source alone and all together. The reference is the map (physics/pdo_map, its own noisy
 loop in the complex coordinates); the check that the noise acts: the noise-free map
 disagrees with every run. State rollback replays identical bits (FMI 2.0 both backends,
-plain FMI 3.0). With k > 1 the beam draws the exact increment of each shorter step: another
-realisation (the map disagrees) of the same process (equipartition holds on the FMUs).
+FMI 3.0 plain and clocked). With k > 1 the beam draws the exact increment of each shorter
+step: another realisation (the map disagrees) of the same process (equipartition holds on
+the FMUs).
 """
 
 from __future__ import annotations
@@ -88,6 +89,18 @@ def test_fmi3_state_rollback_with_noise_replays_the_same_bits(k, fmi3_fmus):
         bits = [row[0] for row in r["first"]]
         ref = iterate_map(PDOParams(**kw), 38 + len(bits)).bits[38:38 + len(bits)]
         assert np.array_equal(bits, ref)
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_fmi3_clocked_state_rollback_with_noise_replays_the_same_bits(k, fmi3_fmus):
+    built = fmi3_fmus(2, True)
+    kw = dict(SOURCES["all, finite pulse, L = 1"], seed=77)
+    r = run_isolated("tests.cases.noise_cases:state_round_trips3_clocked", str(built.beam),
+                     str(built.controller), kw, k)
+    assert r["first"] == r["again"] == r["restored"]
+    if k == 1:  # the replay is the noisy loop: the map's bits from tick 37
+        bits = [row[0] for row in r["first"]]
+        assert np.array_equal(bits, iterate_map(PDOParams(**kw), 37 + len(bits)).bits[37:-1])
 
 
 def test_substeps_draw_another_realisation_of_the_same_process(native_fmus):
