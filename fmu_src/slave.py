@@ -30,8 +30,9 @@ from .limits import STEP_MAX
 _TYPES = {"Real": Real, "Integer": Integer}
 #: Serialised FMU states: format name and version (bump the version when the layout changes).
 #: Version 2: the beam's state carries the active pulse (docs/model.md §10.1); version 3: a
-#: checksum in the header, the lifecycle state in the values (docs/design.md §2).
-STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 3
+#: checksum in the header, the lifecycle state in the values (docs/design.md §2); version 4:
+#: the beam's step count, the counter of its thermal draws (docs/model.md §11.4).
+STATE_FORMAT, STATE_VERSION = "pdo-fmu pythonfmu state", 4
 #: the fields of a state's values (slave_support.encode_state), and of its "params"
 _STATE_KEYS = frozenset({"params", "model", "inputs", "time", "lifecycle"})
 _PARAMS_KEYS = frozenset({"values", "initialized", "failure"})
