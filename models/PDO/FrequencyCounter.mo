@@ -68,8 +68,9 @@ gate with a bit before them (N, N &minus; 1 in the first gate); always valid
 (pdo_fmu.core.readout.count_gate).</li>
 <li><code>estimator = 1</code>, demodulating: the phase of the bits' fundamental per gate at a
 reference f<sub>ref</sub> acquired in the first gate, f<sub>osc</sub> from the phase advance
-between gates; <code>valid</code> = 0 where the gate left the capture range or has no
-fundamental, and the next gate acquires again
+between gates; <code>valid</code> = 0 where the gate left the capture range, has no
+fundamental or has no sign change (a latched loop: f<sub>osc</sub> = 0), and the next gate
+acquires again
 (<a href=\"modelica://PDO.Functions.demodGate\">Functions.demodGate</a>, the operations of
 pdo_fmu.core.readout.demod_gate with readout's polynomials for sin, cos and atan2). The block
 keeps the last N bits in a shift register (one array equation per instant, N numbers moved:

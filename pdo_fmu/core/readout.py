@@ -244,20 +244,27 @@ def demod_gate(bits: ArrayLike, state: DemodState | None = None
         :func:`gate_phasor` at f_ref (the index of each gate starts at 0, so the reference
         phase falls back by f_ref·N per gate).
     valid : bool
-        False when the gate has no fundamental (X = 0: a latched loop, constant bits) or
-        |f − f_ref|·N > ¼ (the frequency moved out of the reference's capture range); the
-        state then returns to acquisition, and the next gate acquires again.
+        False when the gate has no sign change (a latched loop, constant bits: f = 0, in
+        either state), no fundamental (X = 0) or |f − f_ref|·N > ¼ (the frequency moved out
+        of the reference's capture range); the state then returns to acquisition, and the
+        next gate acquires again (docs/sensor.md, "The estimators").
     state : DemodState
         For the next gate.
+
+    Notes
+    -----
+    The sign changes are checked first: constant bits have a small non-zero phasor unless
+    f_ref·N is an integer, the same every gate, so after acquisition the phase advance
+    alone would read round(f_ref·N)/N, valid when that is within the capture range.
     """
     b = _bits(bits)
     n = len(b)
     if state is None:
         state = DemodState()
+    changes, pairs, _ = count_gate(b)
+    if changes == 0:
+        return 0.0, False, DemodState()
     if state.gates == 0:
-        changes, pairs, _ = count_gate(b)
-        if changes == 0:
-            return 0.0, False, DemodState()
         f_ref = split_frequency(b, count_frequency(changes, pairs))
         re, im = gate_phasor(b, f_ref)
         if re == 0.0 and im == 0.0:

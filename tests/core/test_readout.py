@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from pdo_fmu.core import readout as r
 
@@ -93,6 +95,38 @@ def test_demodulation_flags_a_latched_gate_and_a_jump_and_reacquires():
     assert not ok and state.gates == 0
     f, ok, state = r.demod_gate(b, state)
     assert ok and abs(f - 0.3) < 1e-5
+
+
+def test_constant_gates_after_acquisition_are_invalid_and_reacquire():
+    # f_ref·N = 4.758 is within ¼ of 5: constant bits have a small non-zero phasor whose
+    # phase repeats gate after gate, and the phase advance alone would read
+    # f = round(f_ref·N)/N = 0.3125 "valid"; no sign change is no oscillation (invalid,
+    # f = 0, and the next gate acquires: docs/sensor.md, "The estimators")
+    f_ref, n = 0.29737396, 16
+    for level in (1, -1):
+        const = np.full(n, level, dtype=np.int8)
+        re, im = r.gate_phasor(const, f_ref)
+        assert math.hypot(re, im) > 0.5  # not X = 0: the phasor does not flag them
+        state = r.DemodState(f_ref, r.phase_turns(im, re), 3)
+        for _ in range(4):
+            f, ok, state = r.demod_gate(const, state)
+            assert (f, ok, state) == (0.0, False, r.DemodState())
+    # acquired on the oscillation, then latched: every constant gate invalid, f = 0
+    bits = np.concatenate([_square(f_ref, 4 * n), np.full(10 * n, -1, dtype=np.int8)])
+    f, valid = r.demod_run(bits, n)
+    assert valid[:4].all() and not valid[4:].any() and not f[4:].any()
+    # and a gate that oscillates again after the latch acquires again
+    f, ok, state = r.demod_gate(_square(f_ref, n), r.DemodState())
+    assert ok and state.gates == 1
+
+
+@given(f_ref=st.floats(1e-3, 0.499), n=st.integers(r.MIN_GATE, 4000),
+       phase=st.floats(-0.5, 0.5), gates=st.integers(0, 10**6), level=st.sampled_from([1, -1]))
+def test_a_gate_without_a_sign_change_is_never_valid(f_ref, n, phase, gates, level):
+    f, ok, state = r.demod_gate(np.full(n, level, dtype=np.int8),
+                                r.DemodState(f_ref if gates else 0.0, phase if gates else 0.0,
+                                             gates))
+    assert (f, ok, state) == (0.0, False, r.DemodState())
 
 
 def test_bad_gates_are_refused_naming_the_parameter():

@@ -314,7 +314,8 @@ def test_demodulating_block_acquires_loses_and_reacquires_as_readout():
     """Every branch of readout.demod_gate but X = 0 (test_readout_functions_...): no sign
     change at the acquisition, acquisition, tracking, a jump out of the capture range
     (the advance, aliased into ±½ turn, beyond ¼: invalid; the next gate acquires
-    again)."""
+    again), no sign change after acquisition (the constant tail: f_ref·16 = 4.758 is within
+    ¼ of 5, yet every constant gate is invalid, f = 0)."""
     from pdo_fmu.core import readout
 
     gate = 16
@@ -324,6 +325,8 @@ def test_demodulating_block_acquires_loses_and_reacquires_as_readout():
     # the reference takes each branch: no sign change (f = 0), out of range (f ≠ 0)
     assert not valid[0] and f[0] == 0.0 and valid[1:5].all()
     assert not valid[5] and abs(f[5] - f[1]) * gate > 0.25 and valid[6]  # f[1] = f_ref
+    assert valid[6:8].all() and abs(f[6] - 0.29737396) < 1e-8  # the reference acquired
+    assert not valid[8:].any() and not f[8:].any()  # y = −1 from t = 128: constant gates
     ends = np.arange(1, N // gate + 1) * gate - 1
     assert np.allclose(mo["counter.f_osc"][ends], f, rtol=0, atol=DEMOD_ATOL)
     assert np.array_equal(mo["counter.valid"][ends], valid.astype(int))
@@ -353,7 +356,8 @@ def test_readout_literals_are_readouts():
 
 def test_readout_functions_agree_with_readout():
     """sincosTurns, phaseTurns and demodGate evaluated by rumoca against readout's (the
-    reduction's edges, large turns, every octant and axis; demodGate's X = 0 branch)."""
+    reduction's edges, large turns, every octant and axis; demodGate's X = 0 branch and
+    its constant bits after acquisition)."""
     from pdo_fmu.core import readout
 
     rng = np.random.default_rng(7)
@@ -362,6 +366,9 @@ def test_readout_functions_agree_with_readout():
     yx = np.concatenate([[[0, 0], [0, 1], [0, -1], [1, 0], [-1, 0], [1, 1], [-1, -1], [3, -3],
                           [1e-300, 1], [1, 1e-300]], rng.normal(size=(40, 2))])
     lit = "{" + ", ".join(repr(float(v)) for v in t) + "}"
+    # the phase of 16 constant bits at f_ref = 0.29737396 (f_ref·16 within ¼ of 5): with it
+    # carried, the phase advance alone would say 5/16, valid
+    latched = readout.phase_turns(*readout.gate_phasor(-np.ones(16), 0.29737396)[::-1])
     ys = "{" + ", ".join(repr(float(v)) for v in yx[:, 0]) + "}"
     xs = "{" + ", ".join(repr(float(v)) for v in yx[:, 1]) + "}"
     source = f"""
@@ -373,13 +380,15 @@ model ReadoutCheck "evaluates the read-out functions"
   Real c[{len(t)}] "cos";
   Real s[{len(t)}] "sin";
   Real a[{len(yx)}] "phase";
-  Real g[5] "demodGate on constant bits at f_ref = 1/4: X = 0 exactly";
+  Real g[5] "demodGate on alternating bits at f_ref = 1/4: X = 0 exactly";
+  Real k[5] "demodGate on constant bits after acquisition, in the capture range";
 equation
   der(z) = 1;
   c = {{PDO.Functions.sincosTurns(t[k])*{{1, 0}} for k in 1:{len(t)}}};
   s = {{PDO.Functions.sincosTurns(t[k])*{{0, 1}} for k in 1:{len(t)}}};
   a = {{PDO.Functions.phaseTurns(y[k], x[k]) for k in 1:{len(yx)}}};
-  g = PDO.Functions.demodGate({{1, 1, 1, 1, 1, 1, 1, 1}}, 0.25, 0.1, 3);
+  g = PDO.Functions.demodGate({{1, -1, 1, -1, 1, -1, 1, -1}}, 0.25, 0.1, 3);
+  k = PDO.Functions.demodGate({{{", ".join(["-1"] * 16)}}}, 0.29737396, {latched!r}, 3);
 end ReadoutCheck;
 """
     model = rumoca.Session(roots=[str(MODELS)]).loads(source, model="ReadoutCheck")
@@ -393,9 +402,15 @@ end ReadoutCheck;
     phase = [readout.phase_turns(y, x) for y, x in yx]
     assert np.allclose([data[f"a[{k}]"] for k in range(1, len(yx) + 1)], phase, rtol=0,
                        atol=DEMOD_ATOL)
-    f, valid, state = readout.demod_gate(np.ones(8), readout.DemodState(0.25, 0.1, 3))
+    alternating = np.tile([1, -1], 4)
+    assert readout.gate_phasor(alternating, 0.25) == (0.0, 0.0)
+    f, valid, state = readout.demod_gate(alternating, readout.DemodState(0.25, 0.1, 3))
     assert not valid and f == 0.25 and state == readout.DemodState()
     assert [data[f"g[{k}]"] for k in range(1, 6)] == [0.25, 0.0, 0.0, 0.0, 0.0]
+    f, valid, state = readout.demod_gate(-np.ones(16),
+                                         readout.DemodState(0.29737396, latched, 3))
+    assert not valid and f == 0.0 and state == readout.DemodState()
+    assert [data[f"k[{k}]"] for k in range(1, 6)] == [0.0, 0.0, 0.0, 0.0, 0.0]
 
 
 @pytest.mark.parametrize(("modification", "message"), [

@@ -250,6 +250,48 @@ def test_state_rollback_replays_the_same_estimates(counter_builds, variant):
     assert first[-1][0] == pytest.approx(f_ref[-1], abs=0)
 
 
+# ------------------------------------------------------------ a latched input
+def gate_ends(fmu, bits, gate, estimator, ts):
+    """Step the counter through ``bits``: (f_osc, valid, gates) after each gate's last bit."""
+    from tests.harness import raw_fmu
+
+    raw = raw_fmu.RawFMU(fmu)
+    c = raw.new(b"latched")
+    assert raw.initialise(c, {"Ts": ts, "gate": gate, "estimator": estimator}) == raw_fmu.OK
+    rows = []
+    for n, b in enumerate(bits):
+        assert raw.set(c, "b", int(b)) == raw_fmu.OK
+        assert raw.step(c, n * ts, ts) == raw_fmu.OK
+        if (n + 1) % gate == 0:
+            rows.append(raw.get(c, ["f_osc", "valid", "gates"])[1])
+    raw.free(c)
+    return rows
+
+
+#: four gates of 16 at f = 0.29737396 (f·16 = 4.758, within ¼ of 5), then the loop latched:
+#: the constant bits' phasor repeats, and the phase advance alone would read 5/16 "valid"
+LATCHED_GATE = 16
+LATCHED_BITS = np.concatenate([
+    np.where(np.cos(2 * np.pi * 0.29737396 * np.arange(64) + 0.3) >= 0, 1, -1),
+    np.full(10 * LATCHED_GATE, -1)])
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("estimator", [0, 1])
+def test_counter_fmu_on_a_latched_input_after_acquisition(counter_builds, variant, estimator):
+    rows = run_isolated(f"{__name__}:gate_ends", str(counter_builds(variant).counter),
+                        LATCHED_BITS, LATCHED_GATE, estimator, PDOParams().Ts)
+    f, valid, gates = (np.array(col) for col in zip(*rows, strict=True))
+    ref_f, ref_valid = reference(LATCHED_BITS, LATCHED_GATE, estimator)
+    assert np.array_equal(f, ref_f) and np.array_equal(valid.astype(bool), ref_valid)
+    assert gates.tolist() == list(range(1, len(LATCHED_BITS) // LATCHED_GATE + 1))
+    if estimator == 1:  # demodulating: acquired, then every constant gate invalid, f = 0
+        assert valid[:4].all() and not valid[4:].any() and not f[4:].any()
+    else:  # counting: the changes are its estimate, within 1/(2·pairs) as always (the
+        # first latched gate has one, at its boundary with the carried bit)
+        assert valid.all() and f[4] == 1 / 32 and not f[5:].any()
+
+
 # ------------------------------------------------------------------- the SSP
 def _schema(name):
     import pyssp_standard

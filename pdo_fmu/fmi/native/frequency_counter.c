@@ -158,16 +158,21 @@ static double split_frequency(const signed char *b, long n, double f_ref) {
     return f_ref + phase_turns(i2 * r1 - r2 * i1, r2 * r1 + i2 * i1) / (double)h;
 }
 
-/* readout.demod_gate: the gate's estimate and validity; the state (f_ref, dphase, dgates) */
+/* readout.demod_gate: the gate's estimate and validity; the state (f_ref, dphase, dgates).
+   No sign change (constant bits) is invalid in either state, before the phasor: their
+   phasor is not 0 unless f_ref*n is an integer */
 static void demod_gate(ModelData *m, double *f, int *valid) {
     const signed char *b = m->bits;
     long n = m->gate;
-    double re, im;
+    double re, im, changes, pairs;
+    count_gate(b, n, 0, &changes, &pairs);
+    if (changes == 0.0) {
+        *f = 0.0; *valid = 0;
+        m->f_ref = 0.0; m->dphase = 0.0; m->dgates = 0.0;
+        return;
+    }
     if (m->dgates == 0.0) {
-        double changes, pairs;
-        count_gate(b, n, 0, &changes, &pairs);
         m->f_ref = 0.0; m->dphase = 0.0;
-        if (changes == 0.0) { *f = 0.0; *valid = 0; return; }
         double f_ref = split_frequency(b, n, count_frequency(changes, pairs));
         gate_phasor(b, n, f_ref, &re, &im);
         if (re == 0.0 && im == 0.0) { *f = 0.0; *valid = 0; return; }
