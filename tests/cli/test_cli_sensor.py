@@ -85,8 +85,10 @@ def test_sensor_help_lists_every_option():
         assert option in r.stdout, option
 
 
-def test_a_latched_loop_reports_null_and_no_responsivity():
-    r = run("--sigma", "-1", "--steps", "20000", "--json")  # σ = −1 damps both modes
+@pytest.mark.parametrize("args", [["--sigma", "-1"],  # σ = −1 damps both modes
+                                  ["--offset", "0.5", "--gate", "16", "--skip", "0"]])
+def test_a_latched_loop_reports_null_and_no_responsivity(args):
+    r = run(*args, "--steps", "20000", "--json")
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout.strip().splitlines()[-1])  # strict JSON: no NaN
     assert (s["locked"], s["f_osc"], s["f_osc_demod"], s["responsivity"]) == ([0, 1], 0.0,
