@@ -43,13 +43,13 @@ def main() -> None:
         pairs = {"ours": (built.beam, built.controller),
                  "trivial": (trivial["trivial_beam"], trivial["trivial_controller"])}
         for beam, ctrl in pairs.values():  # warm-up: one-off imports and caches
-            cosimulate(p, 0, beam, ctrl)
+            cosimulate(p, 0, beam, ctrl, master="fmpy")
         best = {(label, n): float("inf") for label in pairs for n in (0, steps)}
         for _ in range(repeat):
             for label, (beam, ctrl) in pairs.items():
                 for n in (0, steps):
                     t0 = time.perf_counter()
-                    cosimulate(p, n, beam, ctrl)
+                    cosimulate(p, n, beam, ctrl, master="fmpy")
                     best[label, n] = min(best[label, n], time.perf_counter() - t0)
         for label in pairs:
             out[f"{label}_us_per_step"] = (best[label, steps] - best[label, 0]) / steps * 1e6

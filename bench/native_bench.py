@@ -48,13 +48,13 @@ def noise_row(beam: Path, controller: Path, n: int, repeat: int) -> dict[str, fl
 
     loops = {"noise_free": PDOParams(), "noise": PDOParams(**NOISE)}
     for p in loops.values():  # warm-up
-        cosimulate(p, 0, beam, controller)
+        cosimulate(p, 0, beam, controller, master="fmpy")
     best: dict[str, float] = {}
     for _ in range(repeat):
         for name, p in loops.items():
             for steps in (0, n):
                 t0 = time.perf_counter()
-                cosimulate(p, steps, beam, controller)
+                cosimulate(p, steps, beam, controller, master="fmpy")
                 key = f"{name}_{steps}"
                 best[key] = min(time.perf_counter() - t0, best.get(key, float("inf")))
     us = {name: (best[f"{name}_{n}"] - best[f"{name}_0"]) / n * 1e6 for name in loops}
@@ -82,13 +82,13 @@ def main() -> None:
                                                        clocks=True)}
         fmi2 = ("pythonfmu", "native")  # the lean loop, libcosim and the C host are FMI 2.0
         for b in builds.values():  # warm-up: one-off imports and caches
-            cosimulate(p, 0, b.beam, b.controller)
+            cosimulate(p, 0, b.beam, b.controller, master="fmpy")
         best: dict[str, float] = {}
         for _ in range(repeat):
             for name, b in builds.items():
                 for steps in (0, n):
                     t0 = time.perf_counter()
-                    cosimulate(p, steps, b.beam, b.controller)
+                    cosimulate(p, steps, b.beam, b.controller, master="fmpy")
                     key = f"{name}_master_s_{steps}"
                     best[key] = min(time.perf_counter() - t0, best.get(key, float("inf")))
                 if name not in fmi2:

@@ -34,6 +34,7 @@ from .limits import (
     check_L,
     check_sigma,
     check_Ts,
+    sampled_step_problem,
 )
 from .noise import STREAM_COMPARATOR, STREAM_PULSE, normals
 from .validation import check_int, check_real
@@ -135,15 +136,7 @@ class PulseControllerModel:
 
     def check_step(self, h: float) -> str | None:
         """Why a step of length h is not allowed now, or None if it is."""
-        if not (h > 0.0) or h != h:
-            return f"step size h = {h!r} is invalid: allowed 0 < h <= Ts = {self.Ts!r}"
-        if self.phase + h > self.Ts * (1.0 + STEP_TOLERANCE):
-            return (
-                f"step size h = {h!r} from t = {self.phase!r} after sampling instant "
-                f"{self.n} jumps across the next sampling instant: allowed h <= "
-                f"{self.Ts - self.phase!r} (communication steps Ts/k, Ts = {self.Ts!r})"
-            )
-        return None
+        return sampled_step_problem(h, self.phase, self.Ts, self.n)
 
     def step(self, h: float) -> None:
         """Advance by h (checked with :meth:`check_step` first)."""

@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from . import readout
-from .limits import STEP_TOLERANCE, check, check_Ts
+from .limits import STEP_TOLERANCE, check, check_Ts, sampled_step_problem
 from .validation import check_int, check_real
 
 __all__ = ["FrequencyCounterModel", "GATES_MAX"]
@@ -73,15 +73,7 @@ class FrequencyCounterModel:
 
     def check_step(self, h: float) -> str | None:
         """Why a step of length h is not allowed now, or None if it is."""
-        if not (h > 0.0) or h != h:
-            return f"step size h = {h!r} is invalid: allowed 0 < h <= Ts = {self.Ts!r}"
-        if self.phase + h > self.Ts * (1.0 + STEP_TOLERANCE):
-            return (
-                f"step size h = {h!r} from t = {self.phase!r} after sampling instant "
-                f"{self.n} jumps across the next sampling instant: allowed h <= "
-                f"{self.Ts - self.phase!r} (communication steps Ts/k, Ts = {self.Ts!r})"
-            )
-        return None
+        return sampled_step_problem(h, self.phase, self.Ts, self.n)
 
     def _take(self) -> None:
         """The bit of sampling instant n into the gate; the gate's estimate if it is its last."""

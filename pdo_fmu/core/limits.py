@@ -22,6 +22,7 @@ from .validation import check_choice, check_int, check_real, range_text
 __all__ = [
     "DEFAULTS", "Limit", "LIMITS", "INPUT_LIMITS", "MAX_MODES", "MAX_DELAY", "TS_MAX", "F0_MAX",
     "STATE_LIMIT", "IMPULSE_LIMIT", "STEP_MAX", "DEFAULT_F1", "PROFILE_POINTS", "STEP_TOLERANCE",
+    "sampled_step_problem",
     "gamma_limit",
     "default_Ts", "default_x0", "default_xdot0", "check", "check_gamma", "check_position",
     "check_Ts", "check_L", "check_sigma", "check_F0", "check_b_pre",
@@ -50,6 +51,19 @@ PROFILE_POINTS = tuple(k / 10 for k in range(11))
 #: Relative tolerance on Ts when counting sampling instants from step sizes
 #: (engines such as libcosim step in whole nanoseconds).
 STEP_TOLERANCE = 1e-6
+
+
+def sampled_step_problem(h: float, phase: float, Ts: float, n: int) -> str | None:
+    """Why a communication step h, at ``phase`` after sampling instant ``n``, is not allowed
+    for a model that acts at the sampling instants (controller, counter), or None: a step
+    may not jump across the next instant (docs/design.md §3)."""
+    if not (h > 0.0) or h != h:
+        return f"step size h = {h!r} is invalid: allowed 0 < h <= Ts = {Ts!r}"
+    if phase + h > Ts * (1.0 + STEP_TOLERANCE):
+        return (f"step size h = {h!r} from t = {phase!r} after sampling instant {n} jumps "
+                f"across the next sampling instant: allowed h <= {Ts - phase!r} "
+                f"(communication steps Ts/k, Ts = {Ts!r})")
+    return None
 #: Largest thermal energy kT (in the units of the energy, docs/model.md §11): the stationary
 #: amplitudes √(kT)/Ωᵢ² and the energy stay far from overflow.
 KT_MAX = 1e100
