@@ -72,7 +72,8 @@ def main() -> None:
     n, n_py, repeat, samples, steps = (int(a) for a in sys.argv[1:6])
     p = PDOParams()
     out: dict[str, object] = {"steps": n, "pythonfmu_steps": n_py, "repeat": repeat,
-                              "info": compiled.MASTER_INFO}
+                              # no machine path in the results
+                              "info": compiled.MASTER_INFO.replace(str(HERE.parent) + "/", "")}
     with tempfile.TemporaryDirectory() as tmp:
         builds = {"native": build_native_fmus(Path(tmp) / "nat", 2),
                   "native3": build_native_fmus(Path(tmp) / "nat3", 2, fmi=3),
