@@ -67,9 +67,9 @@ def test_fmpy_simulate_ssp_gives_the_same_bitstream(ssps, name):
     built, cases = ssps
     ssp, p = cases[name]
     r = run_isolated("tests.cases.crosstool_cases:fmpy_ssp_bits", str(ssp), N)
-    # 15 parameters for M = 2: gamma[1..2], xi_s, xi_a, x0[1..2], xdot0[1..2], pulse_duration;
-    # Ts, L, sigma, F0, b_pre, offset
-    assert r["Ts_bound"] == p.Ts and r["n_params"] == 15
+    # 20 parameters for M = 2: gamma[1..2], xi_s, xi_a, x0[1..2], xdot0[1..2], pulse_duration,
+    # kT, seed; Ts, L, sigma, F0, b_pre, offset, comparator_noise, pulse_noise, seed
+    assert r["Ts_bound"] == p.Ts and r["n_params"] == 20
     ref = reference(built, name)
     # simulate_ssp records each row after stepping from it: b of row n is sgn(y_n)
     assert np.count_nonzero(np.array(r["b"])[:N + 1] != ref) == 0
