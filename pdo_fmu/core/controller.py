@@ -34,6 +34,7 @@ from .limits import (
     check_L,
     check_sigma,
     check_Ts,
+    next_phase,
     sampled_step_problem,
 )
 from .noise import STREAM_COMPARATOR, STREAM_PULSE, normals
@@ -144,12 +145,9 @@ class PulseControllerModel:
             offset = self.offset  # inlined bit(): this is on every sampling instant
             y = self.sensed() if self.comparator_noise > 0.0 else self.y
             self.delay.append(quantise(y if offset == 0.0 else y - offset))
-        phase = self.phase + h
-        if abs(phase - self.Ts) <= STEP_TOLERANCE * self.Ts:
+        self.phase = next_phase(self.phase, h, self.Ts)
+        if self.phase == 0.0:  # h > 0: only the next instant gives 0
             self.n += 1
-            self.phase = 0.0
-        else:
-            self.phase = phase
 
     def get_state(self) -> dict[str, object]:
         """The full dynamic state (delay line, counters, input) as plain JSON values."""

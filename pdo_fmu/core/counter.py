@@ -24,7 +24,7 @@ import math
 import numpy as np
 
 from . import readout
-from .limits import STEP_TOLERANCE, check, check_Ts, sampled_step_problem
+from .limits import check, check_Ts, next_phase, sampled_step_problem
 from .validation import check_int, check_real
 
 __all__ = ["FrequencyCounterModel", "GATES_MAX"]
@@ -93,12 +93,9 @@ class FrequencyCounterModel:
         """Advance by h (checked with :meth:`check_step` first)."""
         if self.phase == 0.0:
             self._take()
-        phase = self.phase + h
-        if abs(phase - self.Ts) <= STEP_TOLERANCE * self.Ts:
+        self.phase = next_phase(self.phase, h, self.Ts)
+        if self.phase == 0.0:  # h > 0: only the next instant gives 0
             self.n += 1
-            self.phase = 0.0
-        else:
-            self.phase = phase
 
     def get_state(self) -> dict[str, object]:
         """The full dynamic state as plain JSON values (the bits of the gate so far)."""

@@ -22,7 +22,7 @@ from .validation import check_choice, check_int, check_real, range_text
 __all__ = [
     "DEFAULTS", "Limit", "LIMITS", "INPUT_LIMITS", "MAX_MODES", "MAX_DELAY", "TS_MAX", "F0_MAX",
     "STATE_LIMIT", "IMPULSE_LIMIT", "STEP_MAX", "DEFAULT_F1", "PROFILE_POINTS", "STEP_TOLERANCE",
-    "sampled_step_problem",
+    "sampled_step_problem", "next_phase",
     "gamma_limit",
     "default_Ts", "default_x0", "default_xdot0", "check", "check_gamma", "check_position",
     "check_Ts", "check_L", "check_sigma", "check_F0", "check_b_pre",
@@ -64,6 +64,14 @@ def sampled_step_problem(h: float, phase: float, Ts: float, n: int) -> str | Non
                 f"across the next sampling instant: allowed h <= {Ts - phase!r} "
                 f"(communication steps Ts/k, Ts = {Ts!r})")
     return None
+
+
+def next_phase(phase: float, h: float, Ts: float) -> float:
+    """The time since the last sampling instant after a step h (allowed by
+    :func:`sampled_step_problem`): 0.0 when the step ends on the next instant, within
+    :data:`STEP_TOLERANCE` (engines such as libcosim step in whole nanoseconds)."""
+    phase = phase + h
+    return 0.0 if abs(phase - Ts) <= STEP_TOLERANCE * Ts else phase
 #: Largest thermal energy kT (in the units of the energy, docs/model.md §11): the stationary
 #: amplitudes √(kT)/Ωᵢ² and the energy stay far from overflow.
 KT_MAX = 1e100
