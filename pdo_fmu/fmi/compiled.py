@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .instance import (
+    Closing,
     FMUVariant,
     check_n_modes,
     file_closed,
@@ -209,7 +210,7 @@ def _extracted(path: Path, md: object, model: str, argument: str
 
 
 # ------------------------------------------------------------------ instances
-class CompiledFMU:
+class CompiledFMU(Closing):
     """One co-simulation FMU of the compiled master: its modelDescription (read and checked as
     :class:`~pdo_fmu.fmi.instance.LoadedFMU` reads it), the extracted files and one
     instance of ``pdo_fmu.fmi._master``. A context manager: on exit the instance is
@@ -293,18 +294,6 @@ class CompiledFMU:
             if self._tmp is not None:
                 self._tmp.cleanup()
                 self._tmp = None
-
-    def __enter__(self) -> CompiledFMU:
-        return self
-
-    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
-        if exc_type is None:
-            self.close()
-            return
-        try:  # an error is in flight: cleanup problems must not replace it
-            self.close()
-        except Exception:
-            pass
 
 
 class _fmpy_errors:

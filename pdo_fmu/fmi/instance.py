@@ -32,10 +32,11 @@ from collections import deque
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Self
 
 import numpy as np
 
-__all__ = ["LoadedFMU", "FMUVariant", "fmu_variant", "fmu_messages", "clear_messages",
+__all__ = ["Closing", "LoadedFMU", "FMUVariant", "fmu_variant", "fmu_messages", "clear_messages",
            "live_instances", "RECENT_MESSAGES", "check_n_modes", "vr_array", "loop_error",
            "read_description", "variant_of", "new_instance_name", "file_closed"]
 
@@ -206,7 +207,27 @@ def fmu_variant(path: str | Path, *, model: str | None = None,
     return _variant_of(_read_description(path, model, argument))
 
 
-class LoadedFMU:
+class Closing:
+    """A context manager that calls ``close()`` on leaving; while an error is in flight,
+    a cleanup problem does not replace it (LoadedFMU, and the compiled master's FMUs)."""
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        if exc_type is None:
+            self.close()
+            return
+        try:  # an error is in flight: cleanup problems must not replace it
+            self.close()
+        except Exception:
+            pass
+
+
+class LoadedFMU(Closing):
     """One instantiated co-simulation FMU (FMI 2.0 or 3.0) with names → value references.
 
     Use as a context manager: the instance is terminated and freed and the
@@ -378,17 +399,6 @@ class LoadedFMU:
             if self._tmp is not None:
                 self._tmp.cleanup()
 
-    def __enter__(self) -> LoadedFMU:
-        return self
-
-    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
-        if exc_type is None:
-            self.close()
-            return
-        try:  # an error is in flight: cleanup problems must not replace it
-            self.close()
-        except Exception:
-            pass
 
 
 def check_n_modes(beam: LoadedFMU, n_modes: int) -> None:
